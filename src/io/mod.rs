@@ -1,0 +1,4 @@
+//! Reading meshes and images, writing images.
+
+pub mod mesh;
+pub mod meshfile;

@@ -1,0 +1,177 @@
+//! The validated scene description: what the TOML file means, in f64, with
+//! every default filled in and every name resolved. Parsing and validation
+//! (`scene::parse`) produce it; scene building (`scene::build`) consumes it.
+
+use crate::error::Place;
+use glam::{DMat4, DVec2, DVec3};
+use std::path::PathBuf;
+
+/// Linear RGB.
+pub type Rgb = DVec3;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneDescription {
+    /// The scene file, for messages; paths below are already resolved
+    /// against its folder.
+    pub file: PathBuf,
+    pub render: RenderSettings,
+    pub camera: CameraDesc,
+    /// Indexed by `ShapeDesc::material`.
+    pub materials: Vec<MaterialDesc>,
+    pub shapes: Vec<ShapeDesc>,
+    pub point_lights: Vec<PointLightDesc>,
+    /// Constant environment radiance, if the scene has `[environment]`.
+    pub environment: Option<Rgb>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FilterKind {
+    Box,
+    Gaussian,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegratorKind {
+    Path,
+    Normals,
+    Albedo,
+    Depth,
+    Uv,
+}
+
+/// How a sphere area light is sampled (extension `render.sphere_sampling`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SphereSampling {
+    /// Uniform over the sphere's area.
+    Area,
+    /// Uniform over the cone of directions the sphere subtends.
+    SolidAngle,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    /// -1 = unbounded, else >= 1.
+    pub max_depth: i32,
+    pub rr_depth: u32,
+    pub seed: u64,
+    pub filter: FilterKind,
+    pub integrator: IntegratorKind,
+    pub sphere_sampling: SphereSampling,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Diagonal,
+    Smaller,
+    Larger,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraDesc {
+    pub eye: DVec3,
+    pub look_at: DVec3,
+    pub up: DVec3,
+    /// Degrees, in (0, 180).
+    pub fov: f64,
+    pub fov_axis: FovAxis,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum TextureDesc {
+    Constant(Rgb),
+    Checkerboard {
+        color0: Rgb,
+        color1: Rgb,
+        scale: DVec2,
+    },
+    Image {
+        /// Resolved path; `place` points at the `file` key for load errors.
+        file: PathBuf,
+        place: Place,
+        scale: DVec2,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum MaterialDesc {
+    Diffuse {
+        reflectance: TextureDesc,
+    },
+    Conductor {
+        eta: Rgb,
+        k: Rgb,
+        /// GGX alpha; 0 is a perfect mirror.
+        roughness: f64,
+    },
+    Dielectric {
+        ior: f64,
+        ext_ior: f64,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeDesc {
+    /// The shape's `name`, else `shapes[i]`.
+    pub name: String,
+    /// Index into `SceneDescription::materials`.
+    pub material: usize,
+    pub emission: Option<Rgb>,
+    pub geometry: GeometryDesc,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalsMode {
+    Auto,
+    Flat,
+    Smooth,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BetaRule {
+    Loop,
+    Warren,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SubdivisionDesc {
+    pub levels: u32,
+    pub beta: BetaRule,
+    pub limit: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshSource {
+    /// Resolved path; `place` points at the `file` key for load errors.
+    File { path: PathBuf, place: Place },
+    Inline(crate::io::mesh::MeshData),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum GeometryDesc {
+    Sphere {
+        center: DVec3,
+        radius: f64,
+    },
+    /// Local square [-1,1]^2 at z = 0, normal +z, placed by `transform`.
+    Rectangle {
+        transform: DMat4,
+    },
+    Mesh {
+        source: MeshSource,
+        transform: DMat4,
+        normals: NormalsMode,
+        subdivision: Option<SubdivisionDesc>,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointLightDesc {
+    pub position: DVec3,
+    /// Radiant intensity, W/sr.
+    pub intensity: Rgb,
+}
