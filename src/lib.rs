@@ -10,3 +10,10 @@ pub mod io;
 pub mod scene;
 
 pub use error::{Error, ErrorKind, Result};
+pub mod accel;
+pub mod cli;
+pub mod geometry;
+pub mod integrator;
+pub mod light;
+pub mod material;
+pub mod render;

@@ -2,3 +2,5 @@
 
 pub mod mesh;
 pub mod meshfile;
+pub mod image;
+pub mod output;

@@ -1,0 +1,5 @@
+//! The BVH over all primitives, spheres and triangles together.
+
+pub mod bvh;
+
+pub use bvh::{Bvh, BvhStats, Hit};

@@ -1,0 +1,12 @@
+//! Rays, shapes and their intersection, surface interactions.
+
+pub mod frame;
+pub mod interaction;
+pub mod primitive;
+pub mod ray;
+pub mod sphere;
+pub mod triangle;
+
+pub use frame::Frame;
+pub use interaction::SurfaceInteraction;
+pub use ray::{offset_ray_origin, Ray};

@@ -1,0 +1,181 @@
+//! Watertight ray–triangle intersection (Woop, Benthin and Wald 2013, with
+//! pbrt-v4's conservative bound on t) and the triangle's parametrization.
+
+use crate::geometry::ray::{gamma, Ray};
+use glam::{DVec3, Vec2, Vec3};
+
+/// A hit on a triangle: distance and barycentrics (b0 + b1 + b2 = 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    pub t: f32,
+    pub b: [f32; 3],
+}
+
+fn permute(v: Vec3, kx: usize, ky: usize, kz: usize) -> Vec3 {
+    Vec3::new(v[kx], v[ky], v[kz])
+}
+
+/// `a*b - c*d` with one rounding (Kahan's algorithm with an FMA).
+fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    let cd = c * d;
+    let err = (-c).mul_add(d, cd);
+    let dop = a.mul_add(b, -cd);
+    dop + err
+}
+
+/// Intersect `ray` with the triangle (p0, p1, p2). Rays through a shared
+/// edge or vertex of a closed mesh hit at least one of its triangles: the
+/// edge functions are evaluated in a ray-aligned frame, and recomputed in
+/// f64 when one is exactly zero, so neighbours agree on which side a ray
+/// passes.
+pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    let d = ray.direction;
+    let mut p0t = p0 - ray.origin;
+    let mut p1t = p1 - ray.origin;
+    let mut p2t = p2 - ray.origin;
+    let ad = d.abs();
+    let kz = if ad.x > ad.y {
+        if ad.x > ad.z {
+            0
+        } else {
+            2
+        }
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    };
+    let kx = (kz + 1) % 3;
+    let ky = (kx + 1) % 3;
+    let d = permute(d, kx, ky, kz);
+    p0t = permute(p0t, kx, ky, kz);
+    p1t = permute(p1t, kx, ky, kz);
+    p2t = permute(p2t, kx, ky, kz);
+    if d.z == 0.0 {
+        return None;
+    }
+    let sx = -d.x / d.z;
+    let sy = -d.y / d.z;
+    let sz = 1.0 / d.z;
+    p0t.x += sx * p0t.z;
+    p0t.y += sy * p0t.z;
+    p1t.x += sx * p1t.z;
+    p1t.y += sy * p1t.z;
+    p2t.x += sx * p2t.z;
+    p2t.y += sy * p2t.z;
+
+    let mut e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
+    let mut e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
+    let mut e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
+    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        let (a, b, c) = (p0t.as_dvec3(), p1t.as_dvec3(), p2t.as_dvec3());
+        e0 = (b.x * c.y - b.y * c.x) as f32;
+        e1 = (c.x * a.y - c.y * a.x) as f32;
+        e2 = (a.x * b.y - a.y * b.x) as f32;
+    }
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    p0t.z *= sz;
+    p1t.z *= sz;
+    p2t.z *= sz;
+    let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
+    let t_max = ray.t_max;
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let b = [e0 * inv_det, e1 * inv_det, e2 * inv_det];
+    let t = t_scaled * inv_det;
+    if !(t < t_max) {
+        return None;
+    }
+
+    // Reject t unless it is certainly positive, given the rounding error of
+    // everything above (pbrt-v4, section 6.8.6).
+    let max_zt = Vec3::new(p0t.z, p1t.z, p2t.z).abs().max_element();
+    let delta_z = gamma(3) * max_zt;
+    let max_xt = Vec3::new(p0t.x, p1t.x, p2t.x).abs().max_element();
+    let max_yt = Vec3::new(p0t.y, p1t.y, p2t.y).abs().max_element();
+    let delta_x = gamma(5) * (max_xt + max_zt);
+    let delta_y = gamma(5) * (max_yt + max_zt);
+    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = Vec3::new(e0, e1, e2).abs().max_element();
+    let delta_t =
+        3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+    if t <= delta_t {
+        return None;
+    }
+    Some(TriangleHit { t, b })
+}
+
+/// The geometry of a triangle at a point, from its corners.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleGeometry {
+    pub p: Vec3,
+    pub p_error: Vec3,
+    /// Unit geometric normal, `(p1 − p0) × (p2 − p0)`: the side from which
+    /// the corners wind counter-clockwise.
+    pub n: Vec3,
+    pub uv: Vec2,
+    pub dpdu: Vec3,
+    pub dpdv: Vec3,
+}
+
+/// Position, error bound, normal, uv and the constant partials `dpdu`,
+/// `dpdv` from the notes' 2×2 system
+/// `(p_i − p_2) = (u_i − u_2) ∂p/∂u + (v_i − v_2) ∂p/∂v`, i = 0, 1.
+/// When the uv determinant vanishes (degenerate or missing uvs), the
+/// partials are any orthogonal pair spanning the triangle's plane.
+pub fn triangle_geometry(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGeometry {
+    let pos = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
+    let p_error = gamma(7) * ((p[0] * b[0]).abs() + (p[1] * b[1]).abs() + (p[2] * b[2]).abs());
+    let cross = (p[1] - p[0]).as_dvec3().cross((p[2] - p[0]).as_dvec3());
+    let n = if cross.length_squared() > 0.0 {
+        cross.normalize().as_vec3()
+    } else {
+        Vec3::Z
+    };
+    let uv_hit = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
+    let (dpdu, dpdv) = triangle_partials(p, uv, n);
+    TriangleGeometry {
+        p: pos,
+        p_error,
+        n,
+        uv: uv_hit,
+        dpdu,
+        dpdv,
+    }
+}
+
+/// ∂p/∂u and ∂p/∂v of the linear parametrization fixed by the corners.
+pub fn triangle_partials(p: [Vec3; 3], uv: [Vec2; 3], n: Vec3) -> (Vec3, Vec3) {
+    let duv02 = (uv[0] - uv[2]).as_dvec2();
+    let duv12 = (uv[1] - uv[2]).as_dvec2();
+    let dp02: DVec3 = (p[0] - p[2]).as_dvec3();
+    let dp12: DVec3 = (p[1] - p[2]).as_dvec3();
+    let det = duv02.x * duv12.y - duv02.y * duv12.x;
+    let scale = duv02.abs().max_element().max(duv12.abs().max_element());
+    if det.abs() > 1e-12 * scale * scale && det.is_finite() {
+        let inv = 1.0 / det;
+        let dpdu = (dp02 * duv12.y - dp12 * duv02.y) * inv;
+        let dpdv = (dp12 * duv02.x - dp02 * duv12.x) * inv;
+        if dpdu.cross(dpdv).length_squared() > 0.0 && dpdu.is_finite() && dpdv.is_finite() {
+            return (dpdu.as_vec3(), dpdv.as_vec3());
+        }
+    }
+    let f = crate::geometry::Frame::from_normal(n);
+    (f.s, f.t)
+}
+
+/// Twice the area's vector: `(p1 − p0) × (p2 − p0)`, computed in f64.
+pub fn area_vector(p: [Vec3; 3]) -> DVec3 {
+    (p[1] - p[0]).as_dvec3().cross((p[2] - p[0]).as_dvec3())
+}

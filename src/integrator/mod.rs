@@ -1,0 +1,39 @@
+//! Integrators: the path tracer and the AOVs.
+
+pub mod aov;
+pub mod path;
+
+use crate::render::sampler::Sampler;
+use crate::scene::description::IntegratorKind;
+use crate::scene::Scene;
+use crate::geometry::Ray;
+use glam::Vec3;
+
+/// Counts a render keeps about its rays, summed over threads.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    pub camera: u64,
+    pub bounce: u64,
+    pub shadow: u64,
+}
+
+impl RayCounts {
+    pub fn add(&mut self, o: &RayCounts) {
+        self.camera += o.camera;
+        self.bounce += o.bounce;
+        self.shadow += o.shadow;
+    }
+
+    pub fn total(&self) -> u64 {
+        self.camera + self.bounce + self.shadow
+    }
+}
+
+/// The radiance (or AOV value) carried back along a camera ray.
+pub fn estimate(scene: &Scene, ray: &Ray, sampler: &mut Sampler, counts: &mut RayCounts) -> Vec3 {
+    counts.camera += 1;
+    match scene.settings.integrator {
+        IntegratorKind::Path => path::li(scene, *ray, sampler, counts),
+        kind => aov::value(scene, ray, kind),
+    }
+}

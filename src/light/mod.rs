@@ -1,0 +1,321 @@
+//! Lights: area lights on spheres and triangles, point lights, a constant
+//! environment; chosen in proportion to their power.
+
+pub mod distribution;
+
+pub use distribution::Distribution1D;
+
+use crate::geometry::sphere::Sphere;
+use crate::geometry::Frame;
+use crate::scene::description::SphereSampling;
+use glam::{DVec3, Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Luminance of linear Rec. 709 RGB.
+pub fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Light {
+    Sphere {
+        shape: u32,
+        sphere: Sphere,
+        emission: Vec3,
+    },
+    /// The emitting triangles of one shape, sampled by area.
+    Triangles {
+        shape: u32,
+        triangles: Vec<[Vec3; 3]>,
+        areas: Distribution1D,
+        emission: Vec3,
+    },
+    Point {
+        position: Vec3,
+        intensity: Vec3,
+    },
+    Environment {
+        radiance: Vec3,
+    },
+}
+
+/// A direction toward a light, from a reference point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSample {
+    /// Unit direction from the reference point to the light.
+    pub wi: Vec3,
+    /// Emitted radiance arriving along -wi (zero from a back face).
+    pub radiance: Vec3,
+    /// Solid-angle density of this sample, selection included; for a point
+    /// light the selection probability alone.
+    pub pdf: f32,
+    pub delta: bool,
+    /// The point on the light and what a shadow ray needs to end short of it:
+    /// `None` for the environment (the shadow ray is unbounded).
+    pub target: Option<LightPoint>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightPoint {
+    pub p: Vec3,
+    pub p_error: Vec3,
+    /// Geometric normal there (zero for point lights).
+    pub n: Vec3,
+}
+
+impl Light {
+    /// Emitted power, for choosing among lights. `scene_radius` bounds the
+    /// scene, for the environment.
+    pub fn power(&self, scene_radius: f32) -> f64 {
+        let p = match self {
+            Light::Sphere {
+                sphere, emission, ..
+            } => PI * sphere.area() * luminance(*emission),
+            Light::Triangles {
+                areas, emission, ..
+            } => PI * areas.total() as f32 * luminance(*emission),
+            Light::Point { intensity, .. } => 4.0 * PI * luminance(*intensity),
+            Light::Environment { radiance } => {
+                4.0 * PI * PI * scene_radius * scene_radius * luminance(*radiance)
+            }
+        };
+        p as f64
+    }
+}
+
+/// Uniform direction on the unit sphere.
+pub fn sample_uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Uniform point on a triangle, as barycentrics.
+pub fn sample_triangle(u: Vec2) -> [f32; 3] {
+    let s = u.x.sqrt();
+    let b1 = 1.0 - s;
+    let b2 = u.y * s;
+    [1.0 - b1 - b2, b1, b2]
+}
+
+/// All lights and the power distribution that chooses among them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightSet {
+    pub lights: Vec<Light>,
+    choice: Option<Distribution1D>,
+    pub sphere_sampling: SphereSampling,
+}
+
+impl LightSet {
+    pub fn new(lights: Vec<Light>, scene_radius: f32, sphere_sampling: SphereSampling) -> Self {
+        let powers: Vec<f64> = lights.iter().map(|l| l.power(scene_radius)).collect();
+        let choice = Distribution1D::new(&powers);
+        LightSet {
+            lights,
+            choice,
+            sphere_sampling,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.choice.is_none()
+    }
+
+    pub fn selection_pmf(&self, light: usize) -> f32 {
+        self.choice.as_ref().map_or(0.0, |c| c.pmf(light))
+    }
+
+    /// Choose a light by power and sample a direction to it from `p`.
+    pub fn sample(&self, p: Vec3, u_choice: f32, u: Vec2) -> Option<LightSample> {
+        let choice = self.choice.as_ref()?;
+        let (i, pmf) = choice.sample(u_choice);
+        let mut s = self.sample_light(i, p, u)?;
+        s.pdf *= pmf;
+        if !(s.pdf > 0.0) || !s.pdf.is_finite() {
+            return None;
+        }
+        Some(s)
+    }
+
+    /// Sample light `i` from `p`; pdf without the selection probability.
+    pub fn sample_light(&self, i: usize, p: Vec3, u: Vec2) -> Option<LightSample> {
+        match &self.lights[i] {
+            Light::Point {
+                position,
+                intensity,
+            } => {
+                let d = *position - p;
+                let dist2 = d.length_squared();
+                if !(dist2 > 0.0) {
+                    return None;
+                }
+                Some(LightSample {
+                    wi: d / dist2.sqrt(),
+                    radiance: *intensity / dist2,
+                    pdf: 1.0,
+                    delta: true,
+                    target: Some(LightPoint {
+                        p: *position,
+                        p_error: Vec3::ZERO,
+                        n: Vec3::ZERO,
+                    }),
+                })
+            }
+            Light::Environment { radiance } => {
+                let wi = sample_uniform_sphere(u);
+                Some(LightSample {
+                    wi,
+                    radiance: *radiance,
+                    pdf: 1.0 / (4.0 * PI),
+                    delta: false,
+                    target: None,
+                })
+            }
+            Light::Triangles {
+                triangles,
+                areas,
+                emission,
+                ..
+            } => {
+                // One number picks the triangle and, rescaled, the point.
+                let (t, _, ux) = areas.sample_remapped(u.x);
+                let tri = triangles[t];
+                let b = sample_triangle(Vec2::new(ux, u.y));
+                let q = tri[0] * b[0] + tri[1] * b[1] + tri[2] * b[2];
+                let cross = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+                let n = cross.normalize_or_zero();
+                let p_error = crate::geometry::ray::gamma(7)
+                    * ((tri[0] * b[0]).abs() + (tri[1] * b[1]).abs() + (tri[2] * b[2]).abs());
+                let area_total = areas.total() as f32;
+                area_sample(p, q, n, p_error, *emission, 1.0 / area_total)
+            }
+            Light::Sphere {
+                sphere, emission, ..
+            } => {
+                let inside = (p - sphere.center).length_squared() <= sphere.radius * sphere.radius;
+                if self.sphere_sampling == SphereSampling::Area || inside {
+                    let local = sample_uniform_sphere(u).as_dvec3() * sphere.radius as f64;
+                    let g = sphere.geometry_from_local(local);
+                    area_sample(p, g.p, g.n, g.p_error, *emission, 1.0 / sphere.area())
+                } else {
+                    sample_sphere_cone(sphere, p, u, *emission)
+                }
+            }
+        }
+    }
+
+    /// Solid-angle density with which `sample` (selection included) picks
+    /// the direction from `p` to `q` on light `i`, whose normal there is `n`.
+    pub fn pdf(&self, i: usize, p: Vec3, q: Vec3, n: Vec3) -> f32 {
+        let sel = self.selection_pmf(i);
+        if sel == 0.0 {
+            return 0.0;
+        }
+        sel * match &self.lights[i] {
+            Light::Point { .. } => 0.0,
+            Light::Environment { .. } => 1.0 / (4.0 * PI),
+            Light::Triangles { areas, .. } => {
+                area_to_solid_angle(p, q, n, 1.0 / (areas.total() as f32))
+            }
+            Light::Sphere { sphere, .. } => {
+                let dc2 = (p - sphere.center).length_squared();
+                let r2 = sphere.radius * sphere.radius;
+                if self.sphere_sampling == SphereSampling::Area || dc2 <= r2 {
+                    area_to_solid_angle(p, q, n, 1.0 / sphere.area())
+                } else {
+                    1.0 / (2.0 * PI * cone_one_minus_cos_max(sphere, p))
+                }
+            }
+        }
+    }
+}
+
+fn area_to_solid_angle(p: Vec3, q: Vec3, n: Vec3, pdf_area: f32) -> f32 {
+    let d = q - p;
+    let dist2 = d.length_squared();
+    let cos = (d.dot(n) / dist2.sqrt()).abs();
+    if cos == 0.0 || dist2 == 0.0 {
+        return 0.0;
+    }
+    pdf_area * dist2 / cos
+}
+
+fn area_sample(p: Vec3, q: Vec3, n: Vec3, p_error: Vec3, emission: Vec3, pdf_area: f32) -> Option<LightSample> {
+    let d = q - p;
+    let dist2 = d.length_squared();
+    if !(dist2 > 0.0) {
+        return None;
+    }
+    let wi = d / dist2.sqrt();
+    let pdf = area_to_solid_angle(p, q, n, pdf_area);
+    if !(pdf > 0.0) || !pdf.is_finite() {
+        return None;
+    }
+    // One-sided: the light emits toward the side its normal faces.
+    let radiance = if n.dot(-wi) > 0.0 { emission } else { Vec3::ZERO };
+    Some(LightSample {
+        wi,
+        radiance,
+        pdf,
+        delta: false,
+        target: Some(LightPoint { p: q, p_error, n }),
+    })
+}
+
+/// 1 − cos θ_max of the cone a sphere subtends from outside point `p`,
+/// accurate for small cones too.
+fn cone_one_minus_cos_max(sphere: &Sphere, p: Vec3) -> f32 {
+    let dc2 = (p - sphere.center).as_dvec3().length_squared();
+    let r2 = (sphere.radius as f64).powi(2);
+    let sin2 = r2 / dc2;
+    // 1 − √(1 − s) = s / (1 + √(1 − s)), no cancellation for small s.
+    (sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt())) as f32
+}
+
+/// Sample the cone of directions a sphere subtends from outside point `p`
+/// uniformly, and find the point it leaves on the sphere (the visible cap).
+fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Option<LightSample> {
+    let c = sphere.center.as_dvec3();
+    let pd = p.as_dvec3();
+    let dc = (c - pd).length();
+    let r = sphere.radius as f64;
+    let sin2_max = (r * r) / (dc * dc);
+    let sin_max = sin2_max.sqrt();
+    let one_minus_cos_max = sin2_max / (1.0 + (1.0 - sin2_max).max(0.0).sqrt());
+    // cos θ uniform in [cos θ_max, 1]; written via sin²θ so tiny cones keep digits.
+    let uu = u.x as f64;
+    let one_minus_cos = uu * one_minus_cos_max;
+    let sin2_theta = one_minus_cos * (2.0 - one_minus_cos);
+    let cos_theta = 1.0 - one_minus_cos;
+    // Angle α at the centre between the direction to p and the sampled point.
+    let cos_alpha = sin2_theta / sin_max + cos_theta * (1.0 - sin2_theta / sin2_max).max(0.0).sqrt();
+    let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
+    let phi = u.y as f64 * 2.0 * std::f64::consts::PI;
+    let to_p = (pd - c) / dc;
+    let frame = Frame::from_normal(to_p.as_vec3());
+    let local = DVec3::new(sin_alpha * phi.cos(), sin_alpha * phi.sin(), cos_alpha);
+    let n = (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z).normalize();
+    let g = sphere.geometry_from_local(n * r);
+    let d = g.p - p;
+    let dist = d.length();
+    if !(dist > 0.0) {
+        return None;
+    }
+    let wi = d / dist;
+    let pdf = (1.0 / (2.0 * std::f64::consts::PI * one_minus_cos_max)) as f32;
+    if !(pdf.is_finite() && pdf > 0.0) {
+        return None;
+    }
+    Some(LightSample {
+        wi,
+        radiance: emission,
+        pdf,
+        delta: false,
+        target: Some(LightPoint {
+            p: g.p,
+            p_error: g.p_error,
+            n: g.n,
+        }),
+    })
+}

@@ -1,0 +1,209 @@
+//! BSDFs in the local shading frame (normal = +z). `eval` and `sample`
+//! return the BSDF times |cos θ_i|, so a sample's `weight` is the Monte
+//! Carlo weight `f·|cos θ_i| / pdf`.
+//!
+//! `Diffuse`, `Mirror` and `RoughConductor` reflect on both sides: a
+//! direction pair below the surface is mirrored to the upper side first.
+
+use crate::material::fresnel::{fresnel_conductor, fresnel_dielectric};
+use crate::material::microfacet::Ggx;
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, PI};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bsdf {
+    Diffuse { reflectance: Vec3 },
+    Mirror { eta: Vec3, k: Vec3 },
+    RoughConductor { eta: Vec3, k: Vec3, alpha: f32 },
+    /// Smooth dielectric; `eta` = η_inside / η_outside, outside being the
+    /// side the shading normal points to.
+    Dielectric { eta: f32 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample {
+    pub wi: Vec3,
+    /// f·|cos θ_i| / pdf.
+    pub weight: Vec3,
+    /// Solid-angle density, or the discrete probability for delta lobes.
+    pub pdf: f32,
+    pub delta: bool,
+    /// Relative index of refraction crossed (1 for reflection), for
+    /// Russian roulette (Mitsuba's `eta`).
+    pub eta: f32,
+}
+
+/// Cosine-weighted hemisphere direction (Malley's method on a concentric
+/// disk map).
+pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3 {
+    let d = sample_concentric_disk(u);
+    let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
+    let o = 2.0 * u - Vec2::ONE;
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, (PI / 4.0) * (o.y / o.x))
+    } else {
+        (o.y, PI / 2.0 - (PI / 4.0) * (o.x / o.y))
+    };
+    Vec2::new(r * theta.cos(), r * theta.sin())
+}
+
+fn flip_up(wo: Vec3, wi: Vec3) -> (Vec3, Vec3) {
+    if wo.z < 0.0 {
+        (-wo, -wi)
+    } else {
+        (wo, wi)
+    }
+}
+
+fn reflect(wo: Vec3) -> Vec3 {
+    Vec3::new(-wo.x, -wo.y, wo.z)
+}
+
+impl Bsdf {
+    /// True if the BSDF has no smooth component (emitter sampling is useless).
+    pub fn is_delta(&self) -> bool {
+        matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
+    }
+
+    /// f(wo, wi)·|cos θ_i|; zero for delta lobes.
+    pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        match *self {
+            Bsdf::Diffuse { reflectance } => {
+                let (wo, wi) = flip_up(wo, wi);
+                if wo.z <= 0.0 || wi.z <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                reflectance * (FRAC_1_PI * wi.z)
+            }
+            Bsdf::RoughConductor { eta, k, alpha } => {
+                let (wo, wi) = flip_up(wo, wi);
+                if wo.z <= 0.0 || wi.z <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let m = (wo + wi).normalize();
+                let ggx = Ggx { alpha };
+                let f = fresnel_conductor(wo.dot(m), eta, k);
+                f * (ggx.d(m) * ggx.g(wo, wi, m) / (4.0 * wo.z))
+            }
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
+        }
+    }
+
+    /// Solid-angle density with which `sample` picks `wi`; zero for delta lobes.
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        match *self {
+            Bsdf::Diffuse { .. } => {
+                let (wo, wi) = flip_up(wo, wi);
+                if wo.z <= 0.0 || wi.z <= 0.0 {
+                    return 0.0;
+                }
+                FRAC_1_PI * wi.z
+            }
+            Bsdf::RoughConductor { alpha, .. } => {
+                let (wo, wi) = flip_up(wo, wi);
+                if wo.z <= 0.0 || wi.z <= 0.0 {
+                    return 0.0;
+                }
+                let m = (wo + wi).normalize();
+                let d = wo.dot(m);
+                if d <= 0.0 {
+                    return 0.0;
+                }
+                Ggx { alpha }.pdf_visible(wo, m) / (4.0 * d)
+            }
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
+        }
+    }
+
+    /// Sample an incident direction for outgoing `wo`.
+    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+        if wo.z == 0.0 {
+            return None;
+        }
+        let side = wo.z.signum();
+        match *self {
+            Bsdf::Diffuse { reflectance } => {
+                let mut wi = sample_cosine_hemisphere(u);
+                if wi.z <= 0.0 {
+                    return None;
+                }
+                let pdf = FRAC_1_PI * wi.z;
+                wi.z *= side;
+                Some(BsdfSample {
+                    wi,
+                    weight: reflectance,
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
+            }
+            Bsdf::Mirror { eta, k } => {
+                let wi = reflect(wo);
+                Some(BsdfSample {
+                    wi,
+                    weight: fresnel_conductor(wo.z.abs(), eta, k),
+                    pdf: 1.0,
+                    delta: true,
+                    eta: 1.0,
+                })
+            }
+            Bsdf::RoughConductor { eta, k, alpha } => {
+                let wo_up = wo * side;
+                let ggx = Ggx { alpha };
+                let m = ggx.sample_visible(wo_up, u);
+                let d = wo_up.dot(m);
+                if d <= 0.0 {
+                    return None;
+                }
+                let wi_up = 2.0 * d * m - wo_up;
+                if wi_up.z <= 0.0 {
+                    return None;
+                }
+                let pdf = ggx.pdf_visible(wo_up, m) / (4.0 * d);
+                if pdf <= 0.0 {
+                    return None;
+                }
+                let f = fresnel_conductor(d, eta, k);
+                Some(BsdfSample {
+                    wi: wi_up * side,
+                    weight: f * ggx.g1(wi_up, m),
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
+            }
+            Bsdf::Dielectric { eta } => {
+                let (f, cos_t) = fresnel_dielectric(wo.z, eta);
+                if u_lobe < f {
+                    Some(BsdfSample {
+                        wi: reflect(wo),
+                        weight: Vec3::ONE,
+                        pdf: f,
+                        delta: true,
+                        eta: 1.0,
+                    })
+                } else {
+                    // η of the side entered over η of the side left.
+                    let eta_t = if wo.z > 0.0 { eta } else { 1.0 / eta };
+                    let wi = Vec3::new(-wo.x / eta_t, -wo.y / eta_t, -side * cos_t);
+                    Some(BsdfSample {
+                        wi: wi.normalize(),
+                        // Radiance is compressed into a narrower cone on
+                        // entering a denser medium.
+                        weight: Vec3::splat(1.0 / (eta_t * eta_t)),
+                        pdf: 1.0 - f,
+                        delta: true,
+                        eta: eta_t,
+                    })
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,387 @@
+//! Scene building: description (f64) → render scene (f32, render frame).
+//!
+//! Meshes are loaded and transformed in f64, then everything moves into a
+//! frame centred on the scene's bounds and scaled to unit size, so f32
+//! keeps its full relative precision wherever the scene sits and whatever
+//! its units. The image does not change: lengths scale uniformly, point
+//! light intensities by the square of the scale.
+
+use crate::accel::Bvh;
+use crate::error::{Error, Result};
+use crate::geometry::primitive::Primitive;
+use crate::geometry::sphere::Sphere;
+use crate::io::mesh::MeshData;
+use crate::light::{Distribution1D, Light, LightSet};
+use crate::material::{ImageTexture, Material, Texture};
+use crate::render::camera::{image_plane_half_extents, Camera};
+use crate::scene::description::*;
+use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};
+use glam::{DMat3, DMat4, DVec3, Vec2, Vec3};
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// A shape's geometry in scene coordinates, after loading and transforms.
+enum WorldGeometry {
+    Sphere { center: DVec3, radius: f64 },
+    Mesh(MeshData),
+}
+
+pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
+    let geometries = desc
+        .shapes
+        .iter()
+        .map(world_geometry)
+        .collect::<Result<Vec<_>>>()?;
+    let frame = render_frame(&geometries);
+    let s = frame.scale;
+
+    let mut images = Vec::new();
+    let mut image_index: HashMap<PathBuf, u32> = HashMap::new();
+    let mut materials = Vec::with_capacity(desc.materials.len());
+    for m in &desc.materials {
+        materials.push(match m {
+            MaterialDesc::Diffuse { reflectance } => Material::Diffuse {
+                reflectance: texture(reflectance, &mut images, &mut image_index)?,
+            },
+            MaterialDesc::Conductor { eta, k, roughness } => Material::Conductor {
+                eta: eta.as_vec3(),
+                k: k.as_vec3(),
+                alpha: *roughness as f32,
+            },
+            MaterialDesc::Dielectric { ior, ext_ior } => Material::Dielectric {
+                eta: (*ior / *ext_ior) as f32,
+            },
+        });
+    }
+
+    let mut primitives = Vec::new();
+    let mut meshes = Vec::new();
+    let mut shapes = Vec::with_capacity(desc.shapes.len());
+    let mut lights = Vec::new();
+    for (i, (sd, g)) in desc.shapes.iter().zip(&geometries).enumerate() {
+        let shape_id = i as u32;
+        let emission = sd.emission.filter(|e| e.max_element() > 0.0).map(|e| e.as_vec3());
+        let mut light = None;
+        match g {
+            WorldGeometry::Sphere { center, radius } => {
+                let sphere = Sphere::new(frame.to_render(*center).as_vec3(), (*radius * s) as f32);
+                primitives.push(Primitive::Sphere {
+                    sphere,
+                    shape: shape_id,
+                });
+                if let Some(e) = emission {
+                    light = Some(lights.len() as u32);
+                    lights.push(Light::Sphere {
+                        shape: shape_id,
+                        sphere,
+                        emission: e,
+                    });
+                }
+            }
+            WorldGeometry::Mesh(md) => {
+                let mesh_id = meshes.len() as u32;
+                let normals = match &sd.geometry {
+                    GeometryDesc::Mesh { normals, .. } => *normals,
+                    _ => NormalsMode::Flat,
+                };
+                let mesh = render_mesh(md, &frame, normals, shape_id);
+                let mut emitting = Vec::new();
+                let mut areas = Vec::new();
+                for (f, t) in mesh.triangles.iter().enumerate() {
+                    let p = [
+                        mesh.positions[t[0] as usize],
+                        mesh.positions[t[1] as usize],
+                        mesh.positions[t[2] as usize],
+                    ];
+                    // Degenerate triangles can never be hit; keep them out.
+                    let area = 0.5 * crate::geometry::triangle::area_vector(p).length();
+                    if !(area > 0.0) {
+                        continue;
+                    }
+                    if (p[1] - p[0]).cross(p[2] - p[0]) == Vec3::ZERO {
+                        continue;
+                    }
+                    primitives.push(Primitive::Triangle {
+                        p,
+                        mesh: mesh_id,
+                        face: f as u32,
+                    });
+                    if emission.is_some() {
+                        emitting.push(p);
+                        areas.push(area);
+                    }
+                }
+                if let (Some(e), Some(d)) = (emission, Distribution1D::new(&areas)) {
+                    light = Some(lights.len() as u32);
+                    lights.push(Light::Triangles {
+                        shape: shape_id,
+                        triangles: emitting,
+                        areas: d,
+                        emission: e,
+                    });
+                }
+                meshes.push(mesh);
+            }
+        }
+        shapes.push(Shape {
+            name: sd.name.clone(),
+            material: sd.material as u32,
+            emission,
+            light,
+        });
+    }
+    for pl in &desc.point_lights {
+        if pl.intensity.max_element() > 0.0 {
+            lights.push(Light::Point {
+                position: frame.to_render(pl.position).as_vec3(),
+                intensity: (pl.intensity * (s * s)).as_vec3(),
+            });
+        }
+    }
+    let environment_radiance = desc.environment.unwrap_or(DVec3::ZERO).as_vec3();
+    let mut environment = None;
+    if environment_radiance.max_element() > 0.0 {
+        environment = Some(lights.len() as u32);
+        lights.push(Light::Environment {
+            radiance: environment_radiance,
+        });
+    }
+
+    let bvh = Bvh::build(primitives);
+    // Radius of the render frame's bounds (unit size), for the environment's power.
+    let scene_radius = 0.5 * 3f32.sqrt();
+    let lights = LightSet::new(lights, scene_radius, desc.render.sphere_sampling);
+
+    let cam = &desc.camera;
+    let eye = frame.to_render(cam.eye);
+    let forward = (cam.look_at - cam.eye).normalize();
+    let up = cam.up.normalize();
+    let half = image_plane_half_extents(cam.fov, cam.fov_axis, desc.render.width, desc.render.height);
+    let camera = Camera::new(
+        eye.as_vec3(),
+        forward.as_vec3(),
+        up.as_vec3(),
+        half,
+        desc.render.width,
+        desc.render.height,
+    );
+    let has_textures = materials.iter().any(|m| m.uses_textures());
+    Ok(Scene {
+        settings: desc.render.clone(),
+        frame,
+        camera,
+        materials,
+        images,
+        shapes,
+        meshes,
+        bvh,
+        lights,
+        environment,
+        environment_radiance,
+        has_textures,
+    })
+}
+
+fn texture(
+    t: &TextureDesc,
+    images: &mut Vec<ImageTexture>,
+    index: &mut HashMap<PathBuf, u32>,
+) -> Result<Texture> {
+    Ok(match t {
+        TextureDesc::Constant(c) => Texture::Constant(c.as_vec3()),
+        TextureDesc::Checkerboard {
+            color0,
+            color1,
+            scale,
+        } => Texture::Checkerboard {
+            color0: color0.as_vec3(),
+            color1: color1.as_vec3(),
+            scale: scale.as_vec2(),
+        },
+        TextureDesc::Image { file, place, scale } => {
+            let image = match index.get(file) {
+                Some(&i) => i,
+                None => {
+                    let img = crate::io::image::load_image_texture(file, place)?;
+                    images.push(img);
+                    let i = images.len() as u32 - 1;
+                    index.insert(file.clone(), i);
+                    i
+                }
+            };
+            Texture::Image {
+                image,
+                scale: scale.as_vec2(),
+            }
+        }
+    })
+}
+
+/// Load and place a shape's geometry in scene coordinates (f64).
+fn world_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
+    match &sd.geometry {
+        GeometryDesc::Sphere { center, radius } => Ok(WorldGeometry::Sphere {
+            center: *center,
+            radius: *radius,
+        }),
+        GeometryDesc::Rectangle { transform } => {
+            let mut md = MeshData {
+                positions: vec![
+                    DVec3::new(-1.0, -1.0, 0.0),
+                    DVec3::new(1.0, -1.0, 0.0),
+                    DVec3::new(1.0, 1.0, 0.0),
+                    DVec3::new(-1.0, 1.0, 0.0),
+                ],
+                triangles: vec![[0, 1, 2], [0, 2, 3]],
+                uvs: vec![
+                    glam::DVec2::new(0.0, 0.0),
+                    glam::DVec2::new(1.0, 0.0),
+                    glam::DVec2::new(1.0, 1.0),
+                    glam::DVec2::new(0.0, 1.0),
+                ],
+                uv_triangles: vec![Some([0, 1, 2]), Some([0, 2, 3])],
+                normals: vec![],
+                normal_triangles: vec![],
+            };
+            // A rectangle's front is its local +z carried by the inverse
+            // transpose; a mirroring transform would turn the winding
+            // around, so wind the other way then.
+            if transform.determinant() < 0.0 {
+                for t in md.triangles.iter_mut().chain(md.uv_triangles.iter_mut().flatten()) {
+                    t.swap(1, 2);
+                }
+            }
+            Ok(WorldGeometry::Mesh(transform_mesh(md, transform)))
+        }
+        GeometryDesc::Mesh {
+            source,
+            transform,
+            subdivision,
+            ..
+        } => {
+            if subdivision.is_some() {
+                return Err(Error::input(format!(
+                    "shape '{}': Loop subdivision is not implemented in this version of limn",
+                    sd.name
+                ))
+                .at_key(format!("{}.subdivision", sd.name)));
+            }
+            let md = match source {
+                MeshSource::File { path, place } => crate::io::meshfile::load_mesh(path)
+                    .map_err(|e| {
+                        let mut e = e.with_place(place);
+                        e.message = format!("shape '{}': {}", sd.name, e.message);
+                        e
+                    })?,
+                MeshSource::Inline(md) => md.clone(),
+            };
+            Ok(WorldGeometry::Mesh(transform_mesh(md, transform)))
+        }
+    }
+}
+
+fn transform_mesh(mut md: MeshData, m: &DMat4) -> MeshData {
+    if *m == DMat4::IDENTITY {
+        return md;
+    }
+    for p in &mut md.positions {
+        *p = m.transform_point3(*p);
+    }
+    let nm = DMat3::from_mat4(*m).inverse().transpose();
+    for n in &mut md.normals {
+        *n = nm * *n;
+    }
+    md
+}
+
+/// Centre of the geometry's bounds and the scale that makes them unit size.
+fn render_frame(geometries: &[WorldGeometry]) -> RenderFrame {
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for g in geometries {
+        match g {
+            WorldGeometry::Sphere { center, radius } => {
+                lo = lo.min(*center - *radius);
+                hi = hi.max(*center + *radius);
+            }
+            WorldGeometry::Mesh(md) => {
+                for p in &md.positions {
+                    lo = lo.min(*p);
+                    hi = hi.max(*p);
+                }
+            }
+        }
+    }
+    if !(lo.x <= hi.x) {
+        return RenderFrame {
+            center: DVec3::ZERO,
+            scale: 1.0,
+        };
+    }
+    let extent = (hi - lo).max_element();
+    let scale = if extent > 0.0 && extent.is_finite() {
+        1.0 / extent
+    } else {
+        1.0
+    };
+    RenderFrame {
+        center: 0.5 * (lo + hi),
+        scale,
+    }
+}
+
+fn render_mesh(md: &MeshData, frame: &RenderFrame, mode: NormalsMode, shape: u32) -> Mesh {
+    let positions: Vec<Vec3> = md.positions.iter().map(|p| frame.to_render(*p).as_vec3()).collect();
+    let uvs = md.uvs.iter().map(|uv| uv.as_vec2()).collect::<Vec<Vec2>>();
+    let (normals, normal_triangles) = match mode {
+        NormalsMode::Flat => (vec![], vec![]),
+        NormalsMode::Auto => {
+            let normals = md
+                .normals
+                .iter()
+                .map(|n| n.normalize_or_zero().as_vec3())
+                .collect();
+            (normals, md.normal_triangles.clone())
+        }
+        NormalsMode::Smooth => smooth_normals(md),
+    };
+    Mesh {
+        shape,
+        positions,
+        triangles: md.triangles.clone(),
+        uvs,
+        uv_triangles: md.uv_triangles.clone(),
+        normals,
+        normal_triangles,
+    }
+}
+
+/// Vertex normals as the sum of the unnormalized face normals around each
+/// position (area-weighted), vertices at the same position counting as one.
+fn smooth_normals(md: &MeshData) -> (Vec<Vec3>, Vec<Option<[u32; 3]>>) {
+    let mut welded: HashMap<[u64; 3], u32> = HashMap::new();
+    let ids: Vec<u32> = md
+        .positions
+        .iter()
+        .map(|p| {
+            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+            let next = welded.len() as u32;
+            *welded.entry(key).or_insert(next)
+        })
+        .collect();
+    let mut sums = vec![DVec3::ZERO; welded.len()];
+    for t in &md.triangles {
+        let p = t.map(|i| md.positions[i as usize]);
+        let c = (p[1] - p[0]).cross(p[2] - p[0]);
+        for &i in t {
+            sums[ids[i as usize] as usize] += c;
+        }
+    }
+    let normals = sums.iter().map(|n| n.normalize_or_zero().as_vec3()).collect();
+    let tris = md
+        .triangles
+        .iter()
+        .map(|t| Some(t.map(|i| ids[i as usize])))
+        .collect();
+    (normals, tris)
+}

@@ -1,0 +1,136 @@
+//! The render-time scene: f32, in the well-conditioned render frame, with
+//! flat geometry in BVH order. Built by `scene::build`, read by the
+//! integrators.
+
+use crate::accel::Bvh;
+use crate::geometry::primitive::Primitive;
+use crate::geometry::triangle::triangle_geometry;
+use crate::geometry::{Ray, SurfaceInteraction};
+use crate::light::LightSet;
+use crate::material::{ImageTexture, Material};
+use crate::render::camera::Camera;
+use crate::scene::description::RenderSettings;
+use glam::{DVec3, Vec2, Vec3};
+
+/// The map from scene coordinates to the render frame:
+/// `render = (scene − center) · scale`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderFrame {
+    pub center: DVec3,
+    pub scale: f64,
+}
+
+impl RenderFrame {
+    pub fn to_render(&self, p: DVec3) -> DVec3 {
+        (p - self.center) * self.scale
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shape {
+    pub name: String,
+    pub material: u32,
+    /// Radiance emitted from the front side.
+    pub emission: Option<Vec3>,
+    /// Index in `LightSet::lights` when the shape is a light.
+    pub light: Option<u32>,
+}
+
+/// A triangle mesh in the render frame, with face-varying attributes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    pub shape: u32,
+    pub positions: Vec<Vec3>,
+    pub triangles: Vec<[u32; 3]>,
+    pub uvs: Vec<Vec2>,
+    pub uv_triangles: Vec<Option<[u32; 3]>>,
+    /// Unit shading normals; empty for flat shading.
+    pub normals: Vec<Vec3>,
+    pub normal_triangles: Vec<Option<[u32; 3]>>,
+}
+
+pub struct Scene {
+    pub settings: RenderSettings,
+    pub frame: RenderFrame,
+    pub camera: Camera,
+    pub materials: Vec<Material>,
+    pub images: Vec<ImageTexture>,
+    pub shapes: Vec<Shape>,
+    pub meshes: Vec<Mesh>,
+    pub bvh: Bvh,
+    pub lights: LightSet,
+    /// Index of the environment in `lights`, if any.
+    pub environment: Option<u32>,
+    pub environment_radiance: Vec3,
+    /// Whether any material evaluates a texture (then uv is needed).
+    pub has_textures: bool,
+}
+
+impl Scene {
+    /// The closest hit along `ray`, with its full surface interaction.
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
+        let hit = self.bvh.intersect(ray)?;
+        Some(self.interaction(ray, &self.bvh.primitives[hit.primitive as usize], hit.local.t, hit.local.b))
+    }
+
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        self.bvh.occluded(ray)
+    }
+
+    fn interaction(&self, ray: &Ray, prim: &Primitive, t: f32, b: [f32; 3]) -> SurfaceInteraction {
+        match *prim {
+            Primitive::Sphere { sphere, shape } => {
+                let g = sphere.geometry_at(ray, t);
+                SurfaceInteraction {
+                    p: g.p,
+                    p_error: g.p_error,
+                    n: g.n,
+                    ns: g.n,
+                    uv: g.uv,
+                    dpdu: g.dpdu,
+                    dpdv: g.dpdv,
+                    t,
+                    shape,
+                }
+            }
+            Primitive::Triangle { p, mesh, face } => {
+                let m = &self.meshes[mesh as usize];
+                let f = face as usize;
+                // Without uvs, a triangle's corners get (0,0), (1,0), (0,1),
+                // so uv = (b1, b2) as in Mitsuba.
+                let uv = match m.uv_triangles.get(f).copied().flatten() {
+                    Some(t) => [m.uvs[t[0] as usize], m.uvs[t[1] as usize], m.uvs[t[2] as usize]],
+                    None => [Vec2::ZERO, Vec2::X, Vec2::Y],
+                };
+                let g = triangle_geometry(p, uv, b);
+                let ns = match m.normal_triangles.get(f).copied().flatten() {
+                    Some(t) => {
+                        let n = m.normals[t[0] as usize] * b[0]
+                            + m.normals[t[1] as usize] * b[1]
+                            + m.normals[t[2] as usize] * b[2];
+                        let n = n.normalize_or_zero();
+                        if n == Vec3::ZERO {
+                            g.n
+                        } else if n.dot(g.n) < 0.0 {
+                            -n
+                        } else {
+                            n
+                        }
+                    }
+                    None => g.n,
+                };
+                SurfaceInteraction {
+                    p: g.p,
+                    p_error: g.p_error,
+                    n: g.n,
+                    ns,
+                    uv: g.uv,
+                    dpdu: g.dpdu,
+                    dpdv: g.dpdv,
+                    t,
+                    shape: m.shape,
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,122 @@
+//! Scene descriptions built in code, so tests can enter the pipeline after
+//! parsing.
+#![allow(dead_code)]
+
+use glam::{DMat4, DVec2, DVec3};
+use limn::render::film::Film;
+use limn::scene::description::*;
+use limn::scene::{build_scene, Scene};
+use std::path::PathBuf;
+
+pub fn settings(width: u32, height: u32, spp: u32) -> RenderSettings {
+    RenderSettings {
+        width,
+        height,
+        spp,
+        max_depth: 8,
+        rr_depth: 5,
+        seed: 0,
+        filter: FilterKind::Box,
+        integrator: IntegratorKind::Path,
+        sphere_sampling: SphereSampling::SolidAngle,
+    }
+}
+
+pub fn camera(eye: [f64; 3], look_at: [f64; 3], fov: f64) -> CameraDesc {
+    CameraDesc {
+        eye: DVec3::from(eye),
+        look_at: DVec3::from(look_at),
+        up: DVec3::Y,
+        fov,
+        fov_axis: FovAxis::X,
+    }
+}
+
+pub fn empty_scene(render: RenderSettings, camera: CameraDesc) -> SceneDescription {
+    SceneDescription {
+        file: PathBuf::from("test.toml"),
+        render,
+        camera,
+        materials: vec![],
+        shapes: vec![],
+        point_lights: vec![],
+        environment: None,
+    }
+}
+
+pub fn diffuse(r: f64) -> MaterialDesc {
+    MaterialDesc::Diffuse {
+        reflectance: TextureDesc::Constant(DVec3::splat(r)),
+    }
+}
+
+pub fn add_material(d: &mut SceneDescription, m: MaterialDesc) -> usize {
+    d.materials.push(m);
+    d.materials.len() - 1
+}
+
+pub fn sphere(center: [f64; 3], radius: f64, material: usize, emission: Option<f64>) -> ShapeDesc {
+    ShapeDesc {
+        name: "sphere".into(),
+        material,
+        emission: emission.map(DVec3::splat),
+        geometry: GeometryDesc::Sphere {
+            center: DVec3::from(center),
+            radius,
+        },
+    }
+}
+
+pub fn rectangle(transform: DMat4, material: usize, emission: Option<f64>) -> ShapeDesc {
+    ShapeDesc {
+        name: "rectangle".into(),
+        material,
+        emission: emission.map(DVec3::splat),
+        geometry: GeometryDesc::Rectangle { transform },
+    }
+}
+
+pub fn inline_mesh(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>, uvs: Option<Vec<DVec2>>, material: usize) -> ShapeDesc {
+    let n = triangles.len();
+    let (uvs, uv_triangles) = match uvs {
+        Some(u) => (u, triangles.iter().map(|t| Some(*t)).collect()),
+        None => (vec![], vec![None; 0]),
+    };
+    let _ = n;
+    ShapeDesc {
+        name: "mesh".into(),
+        material,
+        emission: None,
+        geometry: GeometryDesc::Mesh {
+            source: MeshSource::Inline(limn::io::mesh::MeshData {
+                positions,
+                triangles,
+                uvs,
+                uv_triangles,
+                normals: vec![],
+                normal_triangles: vec![],
+            }),
+            transform: DMat4::IDENTITY,
+            normals: NormalsMode::Flat,
+            subdivision: None,
+        },
+    }
+}
+
+pub fn build(d: &SceneDescription) -> Scene {
+    build_scene(d).expect("test scene builds")
+}
+
+/// Render on the current rayon pool; returns the film.
+pub fn render(scene: &Scene) -> Film {
+    limn::render::render(scene, 0..scene.settings.spp, &|_, _| {}).0
+}
+
+/// Per-pixel mean and the standard error of that mean, from the film's sums.
+pub fn pixel_mean_and_se(film: &Film, i: usize) -> (DVec3, DVec3) {
+    let s = film.pixels[i];
+    let n = s.count as f64;
+    let mean = s.sum / n;
+    let var = (s.sum_sq / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
+    (mean, (var / n).map(f64::sqrt))
+}

@@ -1,0 +1,215 @@
+//! Each light kind and sampling strategy estimates the irradiance at a
+//! point as its closed form gives it, within noise; sample densities agree
+//! with `LightSet::pdf`, which MIS relies on.
+
+use glam::{Vec2, Vec3};
+use limn::geometry::sphere::Sphere;
+use limn::light::{Distribution1D, Light, LightSet};
+use limn::render::sampler::Sampler;
+use limn::scene::description::SphereSampling;
+use std::f64::consts::PI;
+
+/// Monte Carlo irradiance at `p` with normal `n`: (mean, standard error).
+fn irradiance(set: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
+    let (mut s, mut s2) = (0.0f64, 0.0f64);
+    for i in 0..samples {
+        let mut sm = Sampler::new(7, i, 0, 0);
+        let uc = sm.next_1d();
+        let u = sm.next_2d();
+        let v = match set.sample(p, uc, u) {
+            Some(ls) => {
+                let cos = n.dot(ls.wi).max(0.0);
+                if !ls.delta {
+                    // The density a sample reports is the one pdf() gives.
+                    let light = (0..set.lights.len())
+                        .find(|&l| set.selection_pmf(l) > 0.0 && matches_target(set, l, &ls))
+                        .unwrap();
+                    let (q, qn) = ls.target.map_or((Vec3::ZERO, Vec3::ZERO), |t| (t.p, t.n));
+                    let pdf = set.pdf(light, p, q, qn);
+                    assert!((pdf - ls.pdf).abs() <= 2e-3 * ls.pdf, "pdf {pdf} vs sample {}", ls.pdf);
+                }
+                (ls.radiance.x * cos / ls.pdf) as f64
+            }
+            None => 0.0,
+        };
+        s += v;
+        s2 += v * v;
+    }
+    let n = samples as f64;
+    let mean = s / n;
+    (mean, ((s2 / n - mean * mean).max(0.0) / n).sqrt())
+}
+
+/// Which light produced a sample (by the kind of its target), for the tests
+/// with a single light per kind.
+fn matches_target(set: &LightSet, l: usize, ls: &limn::light::LightSample) -> bool {
+    match (&set.lights[l], ls.target) {
+        (Light::Environment { .. }, None) => true,
+        (Light::Sphere { sphere, .. }, Some(t)) => ((t.p - sphere.center).length() - sphere.radius).abs() < 1e-4,
+        (Light::Triangles { .. }, Some(t)) => t.n != Vec3::ZERO,
+        _ => false,
+    }
+}
+
+fn check(set: &LightSet, p: Vec3, n: Vec3, exact: f64) {
+    let (mean, se) = irradiance(set, p, n, 200_000);
+    assert!(
+        (mean - exact).abs() < 4.5 * se + 1e-6 * exact,
+        "estimate {mean} ± {se}, exact {exact}"
+    );
+    // And the test can tell a 3% error apart.
+    assert!((mean - 1.03 * exact).abs() > 4.5 * se, "test too weak: se {se}");
+}
+
+fn sphere_set(sampling: SphereSampling, center: Vec3, r: f32, l: f32) -> LightSet {
+    LightSet::new(
+        vec![Light::Sphere {
+            shape: 0,
+            sphere: Sphere::new(center, r),
+            emission: Vec3::splat(l),
+        }],
+        1.0,
+        sampling,
+    )
+}
+
+#[test]
+fn sphere_light_irradiance_both_strategies() {
+    // A sphere wholly above the horizon irradiates like π L sin²α cos θ.
+    let (r, l) = (0.3f32, 2.0f32);
+    let center = Vec3::new(0.4, 0.2, 1.5);
+    let d = center.length() as f64;
+    let cos = (center.z as f64) / d;
+    let exact = PI * l as f64 * (r as f64 / d).powi(2) * cos;
+    for sampling in [SphereSampling::SolidAngle, SphereSampling::Area] {
+        let set = sphere_set(sampling, center, r, l);
+        check(&set, Vec3::ZERO, Vec3::Z, exact);
+    }
+}
+
+#[test]
+fn solid_angle_sampling_has_lower_variance() {
+    let center = Vec3::new(0.0, 0.0, 1.5);
+    let se = |s| irradiance(&sphere_set(s, center, 0.3, 1.0), Vec3::ZERO, Vec3::Z, 50_000).1;
+    assert!(se(SphereSampling::SolidAngle) < 0.5 * se(SphereSampling::Area));
+}
+
+#[test]
+fn tiny_distant_sphere_light() {
+    // A small cone (sin²θmax ~ 1e-8) keeps its digits.
+    let center = Vec3::new(0.0, 0.0, 100.0);
+    let r = 0.01f32;
+    let exact = PI * (r as f64 / 100.0).powi(2);
+    check(&sphere_set(SphereSampling::SolidAngle, center, r, 1.0), Vec3::ZERO, Vec3::Z, exact);
+}
+
+/// Lambert's formula for a polygon's irradiance (all of it above the horizon).
+fn polygon_irradiance(verts: &[Vec3], p: Vec3, n: Vec3, l: f64) -> f64 {
+    let mut sum = 0.0f64;
+    for i in 0..verts.len() {
+        let a = (verts[i] - p).as_dvec3().normalize();
+        let b = (verts[(i + 1) % verts.len()] - p).as_dvec3().normalize();
+        let theta = a.dot(b).clamp(-1.0, 1.0).acos();
+        sum += theta * a.cross(b).normalize().dot(n.as_dvec3());
+    }
+    0.5 * l * sum.abs()
+}
+
+fn quad_light(verts: [Vec3; 4], l: f32) -> LightSet {
+    let tris = vec![[verts[0], verts[1], verts[2]], [verts[0], verts[2], verts[3]]];
+    let areas: Vec<f64> = tris
+        .iter()
+        .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64)
+        .collect();
+    LightSet::new(
+        vec![Light::Triangles {
+            shape: 0,
+            triangles: tris,
+            areas: Distribution1D::new(&areas).unwrap(),
+            emission: Vec3::splat(l),
+        }],
+        1.0,
+        SphereSampling::SolidAngle,
+    )
+}
+
+#[test]
+fn rectangle_light_irradiance() {
+    // A tilted quad above the point, wound so its front faces down (−z side).
+    let verts = [
+        Vec3::new(-0.5, -0.3, 1.0),
+        Vec3::new(-0.4, 0.6, 1.2),
+        Vec3::new(0.7, 0.5, 1.1),
+        Vec3::new(0.6, -0.4, 0.9),
+    ];
+    let n_light = (verts[1] - verts[0]).cross(verts[2] - verts[0]);
+    assert!(n_light.z < 0.0);
+    let exact = polygon_irradiance(&verts, Vec3::ZERO, Vec3::Z, 3.0);
+    check(&quad_light(verts, 3.0), Vec3::ZERO, Vec3::Z, exact);
+}
+
+#[test]
+fn rectangle_light_is_one_sided() {
+    // The same quad wound the other way faces up: nothing reaches the point.
+    let verts = [
+        Vec3::new(0.6, -0.4, 0.9),
+        Vec3::new(0.7, 0.5, 1.1),
+        Vec3::new(-0.4, 0.6, 1.2),
+        Vec3::new(-0.5, -0.3, 1.0),
+    ];
+    let (mean, _) = irradiance(&quad_light(verts, 3.0), Vec3::ZERO, Vec3::Z, 10_000);
+    assert_eq!(mean, 0.0);
+}
+
+#[test]
+fn point_light_irradiance() {
+    let pos = Vec3::new(0.3, -0.4, 2.0);
+    let set = LightSet::new(
+        vec![Light::Point {
+            position: pos,
+            intensity: Vec3::splat(5.0),
+        }],
+        1.0,
+        SphereSampling::SolidAngle,
+    );
+    let d2 = pos.length_squared() as f64;
+    let exact = 5.0 * (pos.z as f64 / d2.sqrt()) / d2;
+    let (mean, _) = irradiance(&set, Vec3::ZERO, Vec3::Z, 100);
+    assert!((mean - exact).abs() < 1e-5 * exact, "{mean} vs {exact}");
+}
+
+#[test]
+fn environment_irradiance() {
+    let set = LightSet::new(
+        vec![Light::Environment { radiance: Vec3::splat(0.7) }],
+        1.0,
+        SphereSampling::SolidAngle,
+    );
+    check(&set, Vec3::ZERO, Vec3::Z, PI * 0.7);
+}
+
+#[test]
+fn several_lights_add_up() {
+    // Power-proportional choice among lights still sums their irradiance.
+    let center = Vec3::new(0.4, 0.2, 1.5);
+    let sphere_exact = {
+        let d = center.length() as f64;
+        PI * 2.0 * (0.3 / d).powi(2) * (center.z as f64 / d)
+    };
+    let set = LightSet::new(
+        vec![
+            Light::Sphere {
+                shape: 0,
+                sphere: Sphere::new(center, 0.3),
+                emission: Vec3::splat(2.0),
+            },
+            Light::Environment { radiance: Vec3::splat(0.1) },
+        ],
+        1.0,
+        SphereSampling::SolidAngle,
+    );
+    // The environment is blocked by nothing here, so it adds π·0.1.
+    let exact = sphere_exact + PI * 0.1;
+    check(&set, Vec3::ZERO, Vec3::Z, exact);
+    let _ = Vec2::ZERO;
+}
