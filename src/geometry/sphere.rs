@@ -60,6 +60,20 @@ impl Sphere {
                 (y, x)
             }
         };
+        // An origin on the surface up to the rounding of f32 coordinates (a
+        // ray spawned from this sphere, or a user's ray started on it) has
+        // one root that is zero in exact arithmetic: drop it, keep the other.
+        let scale = ray.origin.abs().max_element() as f64 + self.center.abs().max_element() as f64 + r;
+        let on_surface = (f.length() - r).abs() <= 8.0 * f32::EPSILON as f64 * scale;
+        let (t0, t1) = if on_surface {
+            if t0.abs() < t1.abs() {
+                (t1, t1)
+            } else {
+                (t0, t0)
+            }
+        } else {
+            (t0, t1)
+        };
         let t_max = ray.t_max as f64;
         for t in [t0, t1] {
             if t > 0.0 && t < t_max {

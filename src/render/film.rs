@@ -195,23 +195,25 @@ mod tests {
     }
 
     #[test]
-    fn tiles_merge_into_the_whole() {
+    fn a_tile_with_its_margin_catches_every_weight() {
         let f = Filter::Gaussian;
-        let mut whole = Film::new(8, 8);
-        let mut a = Film::window(8, 8, 0, 0, 6, 8);
-        let mut b = Film::window(8, 8, 2, 0, 8, 8);
-        let pos = Vec2::new(4.3, 3.7);
-        whole.add_sample(f, 4, 3, pos, Vec3::ONE);
-        a.add_sample(f, 4, 3, pos, Vec3::ONE);
-        // b owns pixel 4 too in this test; a sample belongs to one tile only,
-        // so merge a alone and compare.
-        let mut merged = Film::new(8, 8);
-        merged.merge(&a);
-        let _ = &mut b;
-        // Pixel 6 and 7 lie outside a's window: lost there, which is why
-        // tiles carry a margin of `Filter::margin` pixels.
-        assert_eq!(merged.pixels[3 * 8 + 4], whole.pixels[3 * 8 + 4]);
-        assert!(whole.pixels[3 * 8 + 6].weight > 0.0);
-        assert_eq!(merged.pixels[3 * 8 + 6].weight, 0.0);
+        let m = f.margin();
+        let mut whole = Film::new(16, 16);
+        let mut tile = Film::window(16, 16, 4 - m, 4 - m, 8 + m, 8 + m);
+        let mut i = 0u32;
+        for y in 4..8 {
+            for x in 4..8 {
+                i += 1;
+                let pos = Vec2::new(x as f32 + (i % 7) as f32 / 7.0, y as f32 + (i % 5) as f32 / 5.0);
+                let l = Vec3::new(i as f32, 1.0, 0.5);
+                whole.add_sample(f, x, y, pos, l);
+                tile.add_sample(f, x, y, pos, l);
+            }
+        }
+        let mut merged = Film::new(16, 16);
+        merged.merge(&tile);
+        assert_eq!(merged.pixels, whole.pixels);
+        // A sample near a pixel's edge reaches two pixels over.
+        assert!(whole.pixels[4 * 16 + 2].weight > 0.0);
     }
 }

@@ -1,0 +1,178 @@
+//! BSDFs: the density integrates to the probability of a sample, sampled
+//! densities equal `pdf()`, sample weights equal eval/pdf, reciprocity,
+//! energy at most 1, and the sampled distribution matches eval.
+
+use glam::{Vec2, Vec3};
+use limn::light::sample_uniform_sphere;
+use limn::material::Bsdf;
+use limn::render::sampler::Sampler;
+use std::f32::consts::PI;
+
+fn smooth_bsdfs() -> Vec<(&'static str, Bsdf)> {
+    vec![
+        ("diffuse", Bsdf::Diffuse { reflectance: Vec3::new(0.8, 0.5, 0.2) }),
+        ("rough gold 0.3", Bsdf::RoughConductor { eta: Vec3::new(0.143, 0.374, 1.442), k: Vec3::new(3.983, 2.385, 1.603), alpha: 0.3 }),
+        ("rough alu 0.05", Bsdf::RoughConductor { eta: Vec3::new(1.657, 0.880, 0.521), k: Vec3::new(9.224, 6.270, 4.837), alpha: 0.05 }),
+        ("rough 0.8", Bsdf::RoughConductor { eta: Vec3::splat(1.5), k: Vec3::splat(3.0), alpha: 0.8 }),
+    ]
+}
+
+fn wos() -> Vec<Vec3> {
+    vec![
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(0.5, 0.1, 0.8).normalize(),
+        Vec3::new(-0.9, 0.3, 0.15).normalize(),
+        Vec3::new(0.3, -0.2, -0.9).normalize(), // from below: two-sided
+    ]
+}
+
+#[test]
+fn pdf_integrates_to_sampling_probability() {
+    for (name, b) in smooth_bsdfs() {
+        for wo in wos() {
+            let n = 400_000;
+            let (mut s, mut s2) = (0.0f64, 0.0f64);
+            for i in 0..n {
+                let mut sm = Sampler::new(1, i, 0, 0);
+                let wi = sample_uniform_sphere(sm.next_2d());
+                let v = (b.pdf(wo, wi) * 4.0 * PI) as f64;
+                s += v;
+                s2 += v * v;
+            }
+            let mean = s / n as f64;
+            let se = ((s2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+            // The probability that sample() succeeds.
+            let m = 100_000;
+            let ok = (0..m)
+                .filter(|&i| {
+                    let mut sm = Sampler::new(2, i, 0, 0);
+                    b.sample(wo, sm.next_1d(), sm.next_2d()).is_some()
+                })
+                .count() as f64
+                / m as f64;
+            let se_ok = (ok * (1.0 - ok) / m as f64).sqrt();
+            assert!(mean <= 1.0 + 4.0 * se, "{name} {wo:?}: ∫pdf = {mean}");
+            assert!((mean - ok).abs() < 4.0 * (se + se_ok) + 1e-3, "{name} {wo:?}: ∫pdf {mean} ± {se} vs P(sample) {ok}");
+        }
+    }
+}
+
+#[test]
+fn samples_report_pdf_and_weight_consistently() {
+    for (name, b) in smooth_bsdfs() {
+        for wo in wos() {
+            for i in 0..2000 {
+                let mut sm = Sampler::new(3, i, 0, 0);
+                let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) else { continue };
+                let pdf = b.pdf(wo, s.wi);
+                assert!((pdf - s.pdf).abs() <= 1e-3 * pdf.max(1e-3), "{name}: pdf {pdf} vs {}", s.pdf);
+                let w = b.eval(wo, s.wi) / s.pdf;
+                assert!((w - s.weight).abs().max_element() <= 2e-3 * w.max_element().max(1e-2), "{name}: weight {w:?} vs {:?}", s.weight);
+                assert!(s.wi.z * wo.z > 0.0, "{name}: reflection stays on wo's side");
+                assert!((s.wi.length() - 1.0).abs() < 1e-4);
+            }
+        }
+    }
+}
+
+#[test]
+fn reciprocity() {
+    for (name, b) in smooth_bsdfs() {
+        for i in 0..500 {
+            let mut sm = Sampler::new(4, i, 0, 0);
+            let a = sample_uniform_sphere(sm.next_2d());
+            let c = sample_uniform_sphere(sm.next_2d());
+            if a.z * c.z <= 0.0 || a.z.abs() < 1e-3 || c.z.abs() < 1e-3 {
+                continue;
+            }
+            let f1 = b.eval(a, c) / c.z.abs();
+            let f2 = b.eval(c, a) / a.z.abs();
+            assert!((f1 - f2).abs().max_element() <= 1e-3 * f1.max_element().max(1e-3), "{name}: {f1:?} vs {f2:?}");
+        }
+    }
+}
+
+#[test]
+fn energy_at_most_one() {
+    for (name, b) in smooth_bsdfs() {
+        for wo in wos() {
+            let n = 50_000;
+            let mut sum = Vec3::ZERO;
+            for i in 0..n {
+                let mut sm = Sampler::new(5, i, 0, 0);
+                if let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) {
+                    sum += s.weight;
+                }
+            }
+            let albedo = sum / n as f32;
+            assert!(albedo.max_element() <= 1.0 + 1e-2, "{name} {wo:?}: albedo {albedo:?}");
+        }
+    }
+    // A white diffuse surface reflects everything.
+    let b = Bsdf::Diffuse { reflectance: Vec3::ONE };
+    let wo = Vec3::new(0.2, 0.3, 0.9).normalize();
+    let total: f32 = (0..10_000).map(|i| { let mut sm = Sampler::new(6, i, 0, 0); b.sample(wo, sm.next_1d(), sm.next_2d()).unwrap().weight.x }).sum();
+    assert!((total / 10_000.0 - 1.0).abs() < 1e-5);
+}
+
+#[test]
+fn sampled_distribution_matches_eval() {
+    // E_sample[g · weight] = ∫ g f cos dω (by uniform sphere sampling), for a
+    // lopsided test function g, so a sampler that puts directions in the
+    // wrong place fails even when pdf() agrees with it.
+    let g = |w: Vec3| (1.0 + w.x).powi(2) * (1.2 - w.y);
+    for (name, b) in smooth_bsdfs() {
+        for wo in wos() {
+            let n = 300_000u32;
+            let (mut a, mut a2, mut c, mut c2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for i in 0..n {
+                let mut sm = Sampler::new(8, i, 0, 0);
+                if let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) {
+                    let v = (g(s.wi) * s.weight.x) as f64;
+                    a += v;
+                    a2 += v * v;
+                }
+                let wi = sample_uniform_sphere(Sampler::new(9, i, 0, 0).next_2d());
+                let v = (g(wi) * b.eval(wo, wi).x * 4.0 * PI) as f64;
+                c += v;
+                c2 += v * v;
+            }
+            let nf = n as f64;
+            let (ma, mc) = (a / nf, c / nf);
+            let se = ((a2 / nf - ma * ma).max(0.0) / nf).sqrt() + ((c2 / nf - mc * mc).max(0.0) / nf).sqrt();
+            assert!((ma - mc).abs() < 4.5 * se + 1e-4, "{name} {wo:?}: sampled {ma} vs integrated {mc} (± {se})");
+        }
+    }
+}
+
+#[test]
+fn dielectric_sampling_splits_by_fresnel_and_conserves_energy() {
+    let b = Bsdf::Dielectric { eta: 1.5 };
+    let wo = Vec3::new(0.6, 0.0, 0.8);
+    let n = 100_000;
+    let mut reflected = 0;
+    for i in 0..n {
+        let mut sm = Sampler::new(10, i, 0, 0);
+        let s = b.sample(wo, sm.next_1d(), sm.next_2d()).unwrap();
+        assert!(s.delta);
+        if s.wi.z > 0.0 {
+            reflected += 1;
+            assert!((s.wi - Vec3::new(-0.6, 0.0, 0.8)).length() < 1e-6);
+        } else {
+            // Snell: sin θt = sin θi / η, radiance scaled by 1/η².
+            assert!((s.wi.x + 0.6 / 1.5).abs() < 1e-5);
+            assert!((s.weight.x - 1.0 / 2.25).abs() < 1e-6);
+            assert!((s.eta - 1.5).abs() < 1e-6);
+        }
+    }
+    let f = limn::material::fresnel::fresnel_dielectric(0.8, 1.5).0;
+    let frac = reflected as f32 / n as f32;
+    assert!((frac - f).abs() < 4.0 * (f * (1.0 - f) / n as f32).sqrt());
+    // From inside beyond the critical angle: always reflected.
+    let inside = Vec3::new(0.8, 0.0, -0.6);
+    for i in 0..100 {
+        let mut sm = Sampler::new(11, i, 0, 0);
+        assert!(b.sample(inside, sm.next_1d(), sm.next_2d()).unwrap().wi.z < 0.0);
+    }
+    let _ = Vec2::ZERO;
+}
