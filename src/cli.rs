@@ -34,11 +34,17 @@ impl Overrides {
         }
         if let Some(v) = self.max_depth {
             if v == 0 || v < -1 {
-                return Err(Error::input(format!("must be -1 (unbounded) or at least 1, got {v}")).at_key("--max-depth"));
+                return Err(
+                    Error::input(format!("must be -1 (unbounded) or at least 1, got {v}"))
+                        .at_key("--max-depth"),
+                );
             }
             r.max_depth = v;
         }
-        for (v, key, field) in [(self.width, "--width", &mut r.width), (self.height, "--height", &mut r.height)] {
+        for (v, key, field) in [
+            (self.width, "--width", &mut r.width),
+            (self.height, "--height", &mut r.height),
+        ] {
             if let Some(v) = v {
                 if v == 0 {
                     return Err(Error::input("must be at least 1, got 0").at_key(key));
@@ -111,15 +117,32 @@ pub fn scene_info(path: &Path) -> Result<String> {
     let scene = build_scene(&desc)?;
     let mut s = String::new();
     let r = &scene.settings;
-    let _ = writeln!(s, "{}: {}x{}, {} spp, max_depth {}", path.display(), r.width, r.height, r.spp, r.max_depth);
+    let _ = writeln!(
+        s,
+        "{}: {}x{}, {} spp, max_depth {}",
+        path.display(),
+        r.width,
+        r.height,
+        r.spp,
+        r.max_depth
+    );
     for (i, shape) in scene.shapes.iter().enumerate() {
-        let tris: usize = scene.meshes.iter().filter(|m| m.shape == i as u32).map(|m| m.triangles.len()).sum();
+        let tris: usize = scene
+            .meshes
+            .iter()
+            .filter(|m| m.shape == i as u32)
+            .map(|m| m.triangles.len())
+            .sum();
         let kind = if scene.meshes.iter().any(|m| m.shape == i as u32) {
             format!("{tris} triangles")
         } else {
             "sphere".to_string()
         };
-        let light = if shape.light.is_some() { ", emitter" } else { "" };
+        let light = if shape.light.is_some() {
+            ", emitter"
+        } else {
+            ""
+        };
         let _ = writeln!(s, "  {}: {kind}{light}", shape.name);
     }
     let b = scene.bvh.stats();

@@ -5,6 +5,10 @@
 //! [`accel`] (BVH) → [`integrator`] over the camera's tiles → [`render::film`]
 //! → image files in [`io`].
 
+// `!(x > 0.0)` is how this code says "not positive, or NaN": the negated
+// comparison is deliberate wherever it appears.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod error;
 pub mod io;
 pub mod scene;

@@ -15,7 +15,12 @@ use std::time::Instant;
 /// float RGB) or PNG (8-bit sRGB) image, chosen by the output's extension.
 /// Exit codes: 0 success, 2 bad scene, mesh, image or flags, 1 other failure.
 #[derive(Parser, Debug)]
-#[command(name = "render", version, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+#[command(
+    name = "render",
+    version,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

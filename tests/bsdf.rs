@@ -10,10 +10,36 @@ use std::f32::consts::PI;
 
 fn smooth_bsdfs() -> Vec<(&'static str, Bsdf)> {
     vec![
-        ("diffuse", Bsdf::Diffuse { reflectance: Vec3::new(0.8, 0.5, 0.2) }),
-        ("rough gold 0.3", Bsdf::RoughConductor { eta: Vec3::new(0.143, 0.374, 1.442), k: Vec3::new(3.983, 2.385, 1.603), alpha: 0.3 }),
-        ("rough alu 0.05", Bsdf::RoughConductor { eta: Vec3::new(1.657, 0.880, 0.521), k: Vec3::new(9.224, 6.270, 4.837), alpha: 0.05 }),
-        ("rough 0.8", Bsdf::RoughConductor { eta: Vec3::splat(1.5), k: Vec3::splat(3.0), alpha: 0.8 }),
+        (
+            "diffuse",
+            Bsdf::Diffuse {
+                reflectance: Vec3::new(0.8, 0.5, 0.2),
+            },
+        ),
+        (
+            "rough gold 0.3",
+            Bsdf::RoughConductor {
+                eta: Vec3::new(0.143, 0.374, 1.442),
+                k: Vec3::new(3.983, 2.385, 1.603),
+                alpha: 0.3,
+            },
+        ),
+        (
+            "rough alu 0.05",
+            Bsdf::RoughConductor {
+                eta: Vec3::new(1.657, 0.880, 0.521),
+                k: Vec3::new(9.224, 6.270, 4.837),
+                alpha: 0.05,
+            },
+        ),
+        (
+            "rough 0.8",
+            Bsdf::RoughConductor {
+                eta: Vec3::splat(1.5),
+                k: Vec3::splat(3.0),
+                alpha: 0.8,
+            },
+        ),
     ]
 }
 
@@ -52,7 +78,10 @@ fn pdf_integrates_to_sampling_probability() {
                 / m as f64;
             let se_ok = (ok * (1.0 - ok) / m as f64).sqrt();
             assert!(mean <= 1.0 + 4.0 * se, "{name} {wo:?}: ∫pdf = {mean}");
-            assert!((mean - ok).abs() < 4.0 * (se + se_ok) + 1e-3, "{name} {wo:?}: ∫pdf {mean} ± {se} vs P(sample) {ok}");
+            assert!(
+                (mean - ok).abs() < 4.0 * (se + se_ok) + 1e-3,
+                "{name} {wo:?}: ∫pdf {mean} ± {se} vs P(sample) {ok}"
+            );
         }
     }
 }
@@ -63,11 +92,21 @@ fn samples_report_pdf_and_weight_consistently() {
         for wo in wos() {
             for i in 0..2000 {
                 let mut sm = Sampler::new(3, i, 0, 0);
-                let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) else { continue };
+                let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) else {
+                    continue;
+                };
                 let pdf = b.pdf(wo, s.wi);
-                assert!((pdf - s.pdf).abs() <= 1e-3 * pdf.max(1e-3), "{name}: pdf {pdf} vs {}", s.pdf);
+                assert!(
+                    (pdf - s.pdf).abs() <= 1e-3 * pdf.max(1e-3),
+                    "{name}: pdf {pdf} vs {}",
+                    s.pdf
+                );
                 let w = b.eval(wo, s.wi) / s.pdf;
-                assert!((w - s.weight).abs().max_element() <= 2e-3 * w.max_element().max(1e-2), "{name}: weight {w:?} vs {:?}", s.weight);
+                assert!(
+                    (w - s.weight).abs().max_element() <= 2e-3 * w.max_element().max(1e-2),
+                    "{name}: weight {w:?} vs {:?}",
+                    s.weight
+                );
                 assert!(s.wi.z * wo.z > 0.0, "{name}: reflection stays on wo's side");
                 assert!((s.wi.length() - 1.0).abs() < 1e-4);
             }
@@ -87,7 +126,10 @@ fn reciprocity() {
             }
             let f1 = b.eval(a, c) / c.z.abs();
             let f2 = b.eval(c, a) / a.z.abs();
-            assert!((f1 - f2).abs().max_element() <= 1e-3 * f1.max_element().max(1e-3), "{name}: {f1:?} vs {f2:?}");
+            assert!(
+                (f1 - f2).abs().max_element() <= 1e-3 * f1.max_element().max(1e-3),
+                "{name}: {f1:?} vs {f2:?}"
+            );
         }
     }
 }
@@ -105,13 +147,23 @@ fn energy_at_most_one() {
                 }
             }
             let albedo = sum / n as f32;
-            assert!(albedo.max_element() <= 1.0 + 1e-2, "{name} {wo:?}: albedo {albedo:?}");
+            assert!(
+                albedo.max_element() <= 1.0 + 1e-2,
+                "{name} {wo:?}: albedo {albedo:?}"
+            );
         }
     }
     // A white diffuse surface reflects everything.
-    let b = Bsdf::Diffuse { reflectance: Vec3::ONE };
+    let b = Bsdf::Diffuse {
+        reflectance: Vec3::ONE,
+    };
     let wo = Vec3::new(0.2, 0.3, 0.9).normalize();
-    let total: f32 = (0..10_000).map(|i| { let mut sm = Sampler::new(6, i, 0, 0); b.sample(wo, sm.next_1d(), sm.next_2d()).unwrap().weight.x }).sum();
+    let total: f32 = (0..10_000)
+        .map(|i| {
+            let mut sm = Sampler::new(6, i, 0, 0);
+            b.sample(wo, sm.next_1d(), sm.next_2d()).unwrap().weight.x
+        })
+        .sum();
     assert!((total / 10_000.0 - 1.0).abs() < 1e-5);
 }
 
@@ -139,8 +191,12 @@ fn sampled_distribution_matches_eval() {
             }
             let nf = n as f64;
             let (ma, mc) = (a / nf, c / nf);
-            let se = ((a2 / nf - ma * ma).max(0.0) / nf).sqrt() + ((c2 / nf - mc * mc).max(0.0) / nf).sqrt();
-            assert!((ma - mc).abs() < 4.5 * se + 1e-4, "{name} {wo:?}: sampled {ma} vs integrated {mc} (± {se})");
+            let se = ((a2 / nf - ma * ma).max(0.0) / nf).sqrt()
+                + ((c2 / nf - mc * mc).max(0.0) / nf).sqrt();
+            assert!(
+                (ma - mc).abs() < 4.5 * se + 1e-4,
+                "{name} {wo:?}: sampled {ma} vs integrated {mc} (± {se})"
+            );
         }
     }
 }

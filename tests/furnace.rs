@@ -30,13 +30,25 @@ fn furnace(material: MaterialDesc, max_depth: i32) -> (f64, f64) {
 #[test]
 fn diffuse_white_sphere_vanishes() {
     let (mean, se) = furnace(diffuse(1.0), -1);
-    assert!((mean - 1.0).abs() < 4.0 * se.max(1e-4), "mean {mean} ± {se}");
+    assert!(
+        (mean - 1.0).abs() < 4.0 * se.max(1e-4),
+        "mean {mean} ± {se}"
+    );
 }
 
 #[test]
 fn glass_sphere_vanishes() {
-    let (mean, se) = furnace(MaterialDesc::Dielectric { ior: 1.5, ext_ior: 1.0 }, -1);
-    assert!((mean - 1.0).abs() < 4.0 * se.max(1e-4), "mean {mean} ± {se}");
+    let (mean, se) = furnace(
+        MaterialDesc::Dielectric {
+            ior: 1.5,
+            ext_ior: 1.0,
+        },
+        -1,
+    );
+    assert!(
+        (mean - 1.0).abs() < 4.0 * se.max(1e-4),
+        "mean {mean} ± {se}"
+    );
 }
 
 #[test]

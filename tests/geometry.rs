@@ -23,15 +23,21 @@ fn p_uv(c: DVec3, r: f64, u: f64, v: f64) -> DVec3 {
 fn sphere_known_hits_and_misses() {
     let s = Sphere::new(Vec3::new(1.0, 2.0, 3.0), 2.0);
     // Straight at it from outside: first hit at distance 10 − 2.
-    let t = s.intersect(&ray([1.0, 2.0, 13.0], [0.0, 0.0, -1.0])).unwrap();
+    let t = s
+        .intersect(&ray([1.0, 2.0, 13.0], [0.0, 0.0, -1.0]))
+        .unwrap();
     assert!((t - 8.0).abs() < 1e-5);
     // Pointing away: nothing.
     assert_eq!(s.intersect(&ray([1.0, 2.0, 13.0], [0.0, 0.0, 1.0])), None);
     // Passing by at distance 2.01: miss; at 1.99: hit.
     assert_eq!(s.intersect(&ray([3.01, 2.0, 13.0], [0.0, 0.0, -1.0])), None);
-    assert!(s.intersect(&ray([2.99, 2.0, 13.0], [0.0, 0.0, -1.0])).is_some());
+    assert!(s
+        .intersect(&ray([2.99, 2.0, 13.0], [0.0, 0.0, -1.0]))
+        .is_some());
     // From the centre: the far wall at distance r.
-    let t = s.intersect(&ray([1.0, 2.0, 3.0], [0.3, -0.2, 0.9])).unwrap();
+    let t = s
+        .intersect(&ray([1.0, 2.0, 3.0], [0.3, -0.2, 0.9]))
+        .unwrap();
     assert!((t - 2.0).abs() < 1e-6);
 }
 
@@ -44,7 +50,9 @@ fn sphere_tangent_ray_touches() {
         assert!((t - 5.0).abs() < 1e-3, "tangent hit at {t}");
     }
     // Just inside the tangent: a hit near t = 5, with two close roots.
-    let t = s.intersect(&ray([0.999, 0.0, 5.0], [0.0, 0.0, -1.0])).unwrap();
+    let t = s
+        .intersect(&ray([0.999, 0.0, 5.0], [0.0, 0.0, -1.0]))
+        .unwrap();
     assert!((t - (5.0 - (1.0f32 - 0.999 * 0.999).sqrt())).abs() < 1e-4);
 }
 
@@ -64,9 +72,13 @@ fn sphere_ray_starting_on_surface() {
 fn sphere_is_precise_far_from_its_radius() {
     // Radius 1e-3 seen from 1e3 away: the quadratic's terms differ by 1e12.
     let s = Sphere::new(Vec3::new(0.0, 0.0, -1000.0), 1e-3);
-    let t = s.intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, -1.0])).unwrap();
+    let t = s
+        .intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, -1.0]))
+        .unwrap();
     assert!(((t as f64) - (1000.0 - 1e-3)).abs() < 1e-4, "{t}");
-    let t = s.intersect(&ray([0.0005, 0.0, 0.0], [0.0, 0.0, -1.0])).unwrap();
+    let t = s
+        .intersect(&ray([0.0005, 0.0, 0.0], [0.0, 0.0, -1.0]))
+        .unwrap();
     let want = 1000.0 - (1e-6f64 - 0.0005f64.powi(2)).sqrt();
     assert!(((t as f64) - want).abs() < 1e-4);
 }
@@ -79,12 +91,22 @@ fn sphere_partials_match_finite_differences() {
     for &(u, v) in &[(0.1, 0.3), (0.45, 0.5), (0.8, 0.77), (0.3, 0.05)] {
         let p = p_uv(c, r, u, v);
         let g = s.geometry_from_local(p - c);
-        assert!((g.uv - Vec2::new(u as f32, v as f32)).length() < 1e-5, "uv {:?}", g.uv);
+        assert!(
+            (g.uv - Vec2::new(u as f32, v as f32)).length() < 1e-5,
+            "uv {:?}",
+            g.uv
+        );
         let h = 1e-6;
         let dpdu = (p_uv(c, r, u + h, v) - p_uv(c, r, u - h, v)) / (2.0 * h);
         let dpdv = (p_uv(c, r, u, v + h) - p_uv(c, r, u, v - h)) / (2.0 * h);
-        assert!((g.dpdu.as_dvec3() - dpdu).length() < 1e-4 * dpdu.length(), "dpdu");
-        assert!((g.dpdv.as_dvec3() - dpdv).length() < 1e-4 * dpdv.length(), "dpdv");
+        assert!(
+            (g.dpdu.as_dvec3() - dpdu).length() < 1e-4 * dpdu.length(),
+            "dpdu"
+        );
+        assert!(
+            (g.dpdv.as_dvec3() - dpdv).length() < 1e-4 * dpdv.length(),
+            "dpdv"
+        );
         // The notes' normal dpdu × dpdv points into the sphere; the surface's
         // front (where a sphere light emits) is outward, its negation.
         let cross = dpdu.cross(dpdv).normalize();
@@ -116,7 +138,11 @@ fn sphere_area_by_integrating_the_partials() {
 
 #[test]
 fn triangle_hits_with_barycentrics() {
-    let (p0, p1, p2) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0));
+    let (p0, p1, p2) = (
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    );
     let h = intersect_triangle(&ray([0.5, 0.25, 3.0], [0.0, 0.0, -1.0]), p0, p1, p2).unwrap();
     assert!((h.t - 3.0).abs() < 1e-6);
     assert!((h.b[1] - 0.25).abs() < 1e-6 && (h.b[2] - 0.125).abs() < 1e-6);
@@ -138,16 +164,32 @@ fn triangle_hits_with_barycentrics() {
 fn triangle_shared_edge_is_watertight() {
     // Rays exactly through the shared diagonal of a quad hit one of its two
     // triangles, never neither.
-    let q = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+    let q = [
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
     let mut misses = 0;
     for i in 0..=1000 {
         let s = -1.0 + 2.0 * i as f32 / 1000.0;
-        let r = Ray::new(Vec3::new(s, s, 1.0), Vec3::new(0.001, -0.0007, -1.0).normalize(), f32::INFINITY);
-        let r2 = Ray::new(r.origin - Vec3::new(0.001, -0.0007, 0.0) * 1.0, Vec3::new(0.0, 0.0, -1.0), f32::INFINITY);
+        let r = Ray::new(
+            Vec3::new(s, s, 1.0),
+            Vec3::new(0.001, -0.0007, -1.0).normalize(),
+            f32::INFINITY,
+        );
+        let r2 = Ray::new(
+            r.origin - Vec3::new(0.001, -0.0007, 0.0) * 1.0,
+            Vec3::new(0.0, 0.0, -1.0),
+            f32::INFINITY,
+        );
         for r in [r, r2] {
             let a = intersect_triangle(&r, q[0], q[1], q[2]).is_some();
             let b = intersect_triangle(&r, q[0], q[2], q[3]).is_some();
-            let inside = { let p = r.at((0.0 - r.origin.z) / r.direction.z); p.x.abs() < 0.999 && p.y.abs() < 0.999 };
+            let inside = {
+                let p = r.at((0.0 - r.origin.z) / r.direction.z);
+                p.x.abs() < 0.999 && p.y.abs() < 0.999
+            };
             if inside && !a && !b {
                 misses += 1;
             }
@@ -158,8 +200,16 @@ fn triangle_shared_edge_is_watertight() {
 
 #[test]
 fn triangle_partials_reproduce_the_parametrization() {
-    let p = [Vec3::new(0.2, 0.1, 0.0), Vec3::new(1.5, 0.3, 0.4), Vec3::new(0.1, 1.2, -0.3)];
-    let uv = [Vec2::new(0.1, 0.2), Vec2::new(0.9, 0.25), Vec2::new(0.3, 0.8)];
+    let p = [
+        Vec3::new(0.2, 0.1, 0.0),
+        Vec3::new(1.5, 0.3, 0.4),
+        Vec3::new(0.1, 1.2, -0.3),
+    ];
+    let uv = [
+        Vec2::new(0.1, 0.2),
+        Vec2::new(0.9, 0.25),
+        Vec2::new(0.3, 0.8),
+    ];
     let g = triangle_geometry(p, uv, [1.0 / 3.0; 3]);
     // p_i − p_0 = (u_i − u_0) ∂p/∂u + (v_i − v_0) ∂p/∂v for every corner.
     for i in 1..3 {
@@ -175,7 +225,11 @@ fn triangle_partials_reproduce_the_parametrization() {
 
 #[test]
 fn degenerate_uvs_still_give_a_tangent_frame() {
-    let p = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 1.0)];
+    let p = [
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 1.0),
+    ];
     for uv in [[Vec2::ZERO; 3], [Vec2::ZERO, Vec2::X, Vec2::X * 2.0]] {
         let g = triangle_geometry(p, uv, [0.2, 0.3, 0.5]);
         assert!(g.dpdu.is_finite() && g.dpdv.is_finite());

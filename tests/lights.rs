@@ -26,7 +26,11 @@ fn irradiance(set: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
                         .unwrap();
                     let (q, qn) = ls.target.map_or((Vec3::ZERO, Vec3::ZERO), |t| (t.p, t.n));
                     let pdf = set.pdf(light, p, q, qn);
-                    assert!((pdf - ls.pdf).abs() <= 2e-3 * ls.pdf, "pdf {pdf} vs sample {}", ls.pdf);
+                    assert!(
+                        (pdf - ls.pdf).abs() <= 2e-3 * ls.pdf,
+                        "pdf {pdf} vs sample {}",
+                        ls.pdf
+                    );
                 }
                 (ls.radiance.x * cos / ls.pdf) as f64
             }
@@ -45,7 +49,9 @@ fn irradiance(set: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
 fn matches_target(set: &LightSet, l: usize, ls: &limn::light::LightSample) -> bool {
     match (&set.lights[l], ls.target) {
         (Light::Environment { .. }, None) => true,
-        (Light::Sphere { sphere, .. }, Some(t)) => ((t.p - sphere.center).length() - sphere.radius).abs() < 1e-4,
+        (Light::Sphere { sphere, .. }, Some(t)) => {
+            ((t.p - sphere.center).length() - sphere.radius).abs() < 1e-4
+        }
         (Light::Triangles { .. }, Some(t)) => t.n != Vec3::ZERO,
         _ => false,
     }
@@ -58,7 +64,10 @@ fn check(set: &LightSet, p: Vec3, n: Vec3, exact: f64) {
         "estimate {mean} ± {se}, exact {exact}"
     );
     // And the test can tell a 3% error apart.
-    assert!((mean - 1.03 * exact).abs() > 4.5 * se, "test too weak: se {se}");
+    assert!(
+        (mean - 1.03 * exact).abs() > 4.5 * se,
+        "test too weak: se {se}"
+    );
 }
 
 fn sphere_set(sampling: SphereSampling, center: Vec3, r: f32, l: f32) -> LightSet {
@@ -90,7 +99,15 @@ fn sphere_light_irradiance_both_strategies() {
 #[test]
 fn solid_angle_sampling_has_lower_variance() {
     let center = Vec3::new(0.0, 0.0, 1.5);
-    let se = |s| irradiance(&sphere_set(s, center, 0.3, 1.0), Vec3::ZERO, Vec3::Z, 50_000).1;
+    let se = |s| {
+        irradiance(
+            &sphere_set(s, center, 0.3, 1.0),
+            Vec3::ZERO,
+            Vec3::Z,
+            50_000,
+        )
+        .1
+    };
     assert!(se(SphereSampling::SolidAngle) < 0.5 * se(SphereSampling::Area));
 }
 
@@ -100,7 +117,12 @@ fn tiny_distant_sphere_light() {
     let center = Vec3::new(0.0, 0.0, 100.0);
     let r = 0.01f32;
     let exact = PI * (r as f64 / 100.0).powi(2);
-    check(&sphere_set(SphereSampling::SolidAngle, center, r, 1.0), Vec3::ZERO, Vec3::Z, exact);
+    check(
+        &sphere_set(SphereSampling::SolidAngle, center, r, 1.0),
+        Vec3::ZERO,
+        Vec3::Z,
+        exact,
+    );
 }
 
 /// Lambert's formula for a polygon's irradiance (all of it above the horizon).
@@ -116,7 +138,10 @@ fn polygon_irradiance(verts: &[Vec3], p: Vec3, n: Vec3, l: f64) -> f64 {
 }
 
 fn quad_light(verts: [Vec3; 4], l: f32) -> LightSet {
-    let tris = vec![[verts[0], verts[1], verts[2]], [verts[0], verts[2], verts[3]]];
+    let tris = vec![
+        [verts[0], verts[1], verts[2]],
+        [verts[0], verts[2], verts[3]],
+    ];
     let areas: Vec<f64> = tris
         .iter()
         .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64)
@@ -181,7 +206,9 @@ fn point_light_irradiance() {
 #[test]
 fn environment_irradiance() {
     let set = LightSet::new(
-        vec![Light::Environment { radiance: Vec3::splat(0.7) }],
+        vec![Light::Environment {
+            radiance: Vec3::splat(0.7),
+        }],
         1.0,
         SphereSampling::SolidAngle,
     );
@@ -203,7 +230,9 @@ fn several_lights_add_up() {
                 sphere: Sphere::new(center, 0.3),
                 emission: Vec3::splat(2.0),
             },
-            Light::Environment { radiance: Vec3::splat(0.1) },
+            Light::Environment {
+                radiance: Vec3::splat(0.1),
+            },
         ],
         1.0,
         SphereSampling::SolidAngle,

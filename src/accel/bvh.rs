@@ -57,7 +57,11 @@ impl Bvh {
                 Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
             })
             .collect();
-        let cwbvh = build_cwbvh(&aabbs, BvhBuildParams::medium_build(), &mut Duration::default());
+        let cwbvh = build_cwbvh(
+            &aabbs,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
         let ordered = cwbvh
             .primitive_indices
             .iter()
@@ -86,19 +90,20 @@ impl Bvh {
         let mut best: Option<Hit> = None;
         let mut ray_hit = RayHit::none();
         let mut r = *ray;
-        self.cwbvh.ray_traverse(to_obvhs(ray), &mut ray_hit, |_, id| {
-            match self.primitives[id].intersect(&r) {
-                Some(h) => {
-                    r.t_max = h.t;
-                    best = Some(Hit {
-                        primitive: id as u32,
-                        local: h,
-                    });
-                    h.t
+        self.cwbvh
+            .ray_traverse(to_obvhs(ray), &mut ray_hit, |_, id| {
+                match self.primitives[id].intersect(&r) {
+                    Some(h) => {
+                        r.t_max = h.t;
+                        best = Some(Hit {
+                            primitive: id as u32,
+                            local: h,
+                        });
+                        h.t
+                    }
+                    None => f32::INFINITY,
                 }
-                None => f32::INFINITY,
-            }
-        });
+            });
         best
     }
 
@@ -107,11 +112,11 @@ impl Bvh {
         if self.primitives.is_empty() {
             return false;
         }
-        !self
-            .cwbvh
-            .ray_traverse_miss(to_obvhs(ray), |_, id| match self.primitives[id].intersect(ray) {
+        !self.cwbvh.ray_traverse_miss(to_obvhs(ray), |_, id| {
+            match self.primitives[id].intersect(ray) {
                 Some(h) => h.t,
                 None => f32::INFINITY,
-            })
+            }
+        })
     }
 }

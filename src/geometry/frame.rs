@@ -30,7 +30,11 @@ impl Frame {
             return Self::from_normal(n);
         }
         let s = s / len;
-        Frame { s, t: n.cross(s), n }
+        Frame {
+            s,
+            t: n.cross(s),
+            n,
+        }
     }
 
     pub fn to_local(&self, v: Vec3) -> Vec3 {

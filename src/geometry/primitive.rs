@@ -45,7 +45,9 @@ impl Primitive {
             Primitive::Triangle { p, .. } => {
                 intersect_triangle(ray, p[0], p[1], p[2]).map(|h| PrimitiveHit { t: h.t, b: h.b })
             }
-            Primitive::Sphere { sphere, .. } => sphere.intersect(ray).map(|t| PrimitiveHit { t, b: [0.0; 3] }),
+            Primitive::Sphere { sphere, .. } => sphere
+                .intersect(ray)
+                .map(|t| PrimitiveHit { t, b: [0.0; 3] }),
         }
     }
 }

@@ -63,7 +63,8 @@ impl Sphere {
         // An origin on the surface up to the rounding of f32 coordinates (a
         // ray spawned from this sphere, or a user's ray started on it) has
         // one root that is zero in exact arithmetic: drop it, keep the other.
-        let scale = ray.origin.abs().max_element() as f64 + self.center.abs().max_element() as f64 + r;
+        let scale =
+            ray.origin.abs().max_element() as f64 + self.center.abs().max_element() as f64 + r;
         let on_surface = (f.length() - r).abs() <= 8.0 * f32::EPSILON as f64 * scale;
         let (t0, t1) = if on_surface {
             if t0.abs() < t1.abs() {

@@ -3,10 +3,10 @@
 pub mod aov;
 pub mod path;
 
+use crate::geometry::Ray;
 use crate::render::sampler::Sampler;
 use crate::scene::description::IntegratorKind;
 use crate::scene::Scene;
-use crate::geometry::Ray;
 use glam::Vec3;
 
 /// Counts a render keeps about its rays, summed over threads.

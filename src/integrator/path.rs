@@ -31,7 +31,11 @@ struct PrevVertex {
 /// A ray from the surface toward `wi`, starting off the surface by its
 /// error bound.
 pub fn spawn_ray(si: &SurfaceInteraction, wi: Vec3) -> Ray {
-    Ray::new(offset_ray_origin(si.p, si.p_error, si.n, wi), wi, f32::INFINITY)
+    Ray::new(
+        offset_ray_origin(si.p, si.p_error, si.n, wi),
+        wi,
+        f32::INFINITY,
+    )
 }
 
 /// A shadow ray from the surface to a light sample, ending short of the

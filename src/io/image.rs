@@ -32,7 +32,8 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
     if ext == "exr" {
-        return load_exr(path).map_err(|e| fail(format!("cannot read EXR image {}: {e}", path.display())));
+        return load_exr(path)
+            .map_err(|e| fail(format!("cannot read EXR image {}: {e}", path.display())));
     }
     let img = image::ImageReader::open(path)
         .map_err(|e| fail(format!("cannot open image {}: {e}", path.display())))?
@@ -47,7 +48,13 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
     }
     let texels = rgb
         .pixels()
-        .map(|p| Vec3::new(srgb_to_linear(p[0]), srgb_to_linear(p[1]), srgb_to_linear(p[2])))
+        .map(|p| {
+            Vec3::new(
+                srgb_to_linear(p[0]),
+                srgb_to_linear(p[1]),
+                srgb_to_linear(p[2]),
+            )
+        })
         .collect();
     Ok(ImageTexture {
         width,
@@ -64,7 +71,9 @@ fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
             let (w, h) = (resolution.width(), resolution.height());
             (w, h, vec![Vec3::ZERO; w * h])
         },
-        |(w, _, texels): &mut (usize, usize, Vec<Vec3>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+        |(w, _, texels): &mut (usize, usize, Vec<Vec3>),
+         pos,
+         (r, g, b, _a): (f32, f32, f32, f32)| {
             texels[pos.y() * *w + pos.x()] = Vec3::new(r, g, b);
         },
     )

@@ -1,6 +1,6 @@
 //! Reading meshes and images, writing images.
 
+pub mod image;
 pub mod mesh;
 pub mod meshfile;
-pub mod image;
 pub mod output;

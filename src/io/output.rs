@@ -60,7 +60,10 @@ pub fn write_image(path: &Path, image: &Image, meta: &ImageMeta, exposure: f32) 
 }
 
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = format!(".{name}.tmp-{}", std::process::id());
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp),
@@ -91,7 +94,11 @@ pub fn write_atomically(
     })
 }
 
-fn write_exr(w: &mut BufWriter<File>, image: &Image, meta: &ImageMeta) -> std::result::Result<(), String> {
+fn write_exr(
+    w: &mut BufWriter<File>,
+    image: &Image,
+    meta: &ImageMeta,
+) -> std::result::Result<(), String> {
     use exr::meta::attribute::AttributeValue;
     use exr::prelude::*;
     let width = image.width as usize;
@@ -110,14 +117,33 @@ fn write_exr(w: &mut BufWriter<File>, image: &Image, meta: &ImageMeta) -> std::r
     );
     let mut img = Image::from_layer(layer);
     let other = &mut img.attributes.other;
-    other.insert(Text::from("limn:spp"), AttributeValue::I32(meta.spp.min(i32::MAX as u32) as i32));
-    other.insert(Text::from("limn:seed"), AttributeValue::Text(Text::from(meta.seed.to_string().as_str())));
-    other.insert(Text::from("limn:render_seconds"), AttributeValue::F64(meta.seconds));
-    other.insert(Text::from("limn:integrator"), AttributeValue::Text(Text::from(meta.integrator.as_str())));
-    img.write().non_parallel().to_buffered(w).map_err(|e| e.to_string())
+    other.insert(
+        Text::from("limn:spp"),
+        AttributeValue::I32(meta.spp.min(i32::MAX as u32) as i32),
+    );
+    other.insert(
+        Text::from("limn:seed"),
+        AttributeValue::Text(Text::from(meta.seed.to_string().as_str())),
+    );
+    other.insert(
+        Text::from("limn:render_seconds"),
+        AttributeValue::F64(meta.seconds),
+    );
+    other.insert(
+        Text::from("limn:integrator"),
+        AttributeValue::Text(Text::from(meta.integrator.as_str())),
+    );
+    img.write()
+        .non_parallel()
+        .to_buffered(w)
+        .map_err(|e| e.to_string())
 }
 
-fn write_png(w: &mut BufWriter<File>, image: &Image, exposure: f32) -> std::result::Result<(), String> {
+fn write_png(
+    w: &mut BufWriter<File>,
+    image: &Image,
+    exposure: f32,
+) -> std::result::Result<(), String> {
     let scale = 2f32.powf(exposure);
     let mut bytes = Vec::with_capacity(image.pixels.len() * 3);
     for p in image.pixels {
@@ -126,6 +152,8 @@ fn write_png(w: &mut BufWriter<File>, image: &Image, exposure: f32) -> std::resu
             bytes.push((v * 255.0 + 0.5) as u8);
         }
     }
-    let buf = image::RgbImage::from_raw(image.width, image.height, bytes).ok_or("bad image size")?;
-    buf.write_to(w, image::ImageFormat::Png).map_err(|e| e.to_string())
+    let buf =
+        image::RgbImage::from_raw(image.width, image.height, bytes).ok_or("bad image size")?;
+    buf.write_to(w, image::ImageFormat::Png)
+        .map_err(|e| e.to_string())
 }

@@ -49,7 +49,9 @@ impl Distribution1D {
     pub fn sample(&self, u: f32) -> (usize, f32) {
         let u = u as f64;
         // First i with cdf[i+1] > u, skipping zero-weight entries.
-        let i = self.cdf[1..].partition_point(|&c| c <= u).min(self.len() - 1);
+        let i = self.cdf[1..]
+            .partition_point(|&c| c <= u)
+            .min(self.len() - 1);
         (i, self.pmf(i))
     }
 

@@ -241,7 +241,14 @@ fn area_to_solid_angle(p: Vec3, q: Vec3, n: Vec3, pdf_area: f32) -> f32 {
     pdf_area * dist2 / cos
 }
 
-fn area_sample(p: Vec3, q: Vec3, n: Vec3, p_error: Vec3, emission: Vec3, pdf_area: f32) -> Option<LightSample> {
+fn area_sample(
+    p: Vec3,
+    q: Vec3,
+    n: Vec3,
+    p_error: Vec3,
+    emission: Vec3,
+    pdf_area: f32,
+) -> Option<LightSample> {
     let d = q - p;
     let dist2 = d.length_squared();
     if !(dist2 > 0.0) {
@@ -253,7 +260,11 @@ fn area_sample(p: Vec3, q: Vec3, n: Vec3, p_error: Vec3, emission: Vec3, pdf_are
         return None;
     }
     // One-sided: the light emits toward the side its normal faces.
-    let radiance = if n.dot(-wi) > 0.0 { emission } else { Vec3::ZERO };
+    let radiance = if n.dot(-wi) > 0.0 {
+        emission
+    } else {
+        Vec3::ZERO
+    };
     Some(LightSample {
         wi,
         radiance,
@@ -289,13 +300,15 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
     let sin2_theta = one_minus_cos * (2.0 - one_minus_cos);
     let cos_theta = 1.0 - one_minus_cos;
     // Angle α at the centre between the direction to p and the sampled point.
-    let cos_alpha = sin2_theta / sin_max + cos_theta * (1.0 - sin2_theta / sin2_max).max(0.0).sqrt();
+    let cos_alpha =
+        sin2_theta / sin_max + cos_theta * (1.0 - sin2_theta / sin2_max).max(0.0).sqrt();
     let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
     let phi = u.y as f64 * 2.0 * std::f64::consts::PI;
     let to_p = (pd - c) / dc;
     let frame = Frame::from_normal(to_p.as_vec3());
     let local = DVec3::new(sin_alpha * phi.cos(), sin_alpha * phi.sin(), cos_alpha);
-    let n = (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z).normalize();
+    let n =
+        (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z).normalize();
     let g = sphere.geometry_from_local(n * r);
     let d = g.p - p;
     let dist = d.length();

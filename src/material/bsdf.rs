@@ -12,12 +12,23 @@ use std::f32::consts::{FRAC_1_PI, PI};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Bsdf {
-    Diffuse { reflectance: Vec3 },
-    Mirror { eta: Vec3, k: Vec3 },
-    RoughConductor { eta: Vec3, k: Vec3, alpha: f32 },
+    Diffuse {
+        reflectance: Vec3,
+    },
+    Mirror {
+        eta: Vec3,
+        k: Vec3,
+    },
+    RoughConductor {
+        eta: Vec3,
+        k: Vec3,
+        alpha: f32,
+    },
     /// Smooth dielectric; `eta` = η_inside / η_outside, outside being the
     /// side the shading normal points to.
-    Dielectric { eta: f32 },
+    Dielectric {
+        eta: f32,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -37,9 +37,16 @@ impl ImageTexture {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Texture {
     Constant(Vec3),
-    Checkerboard { color0: Vec3, color1: Vec3, scale: Vec2 },
+    Checkerboard {
+        color0: Vec3,
+        color1: Vec3,
+        scale: Vec2,
+    },
     /// `image` indexes the render scene's image list.
-    Image { image: u32, scale: Vec2 },
+    Image {
+        image: u32,
+        scale: Vec2,
+    },
 }
 
 impl Texture {

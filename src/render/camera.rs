@@ -18,7 +18,12 @@ pub struct Camera {
 
 /// Half extents (x, y) of the image plane at unit distance for a full
 /// field of view `fov_deg` along `axis` (Mitsuba's `fov_axis` meaning).
-pub fn image_plane_half_extents(fov_deg: f64, axis: FovAxis, width: u32, height: u32) -> (f64, f64) {
+pub fn image_plane_half_extents(
+    fov_deg: f64,
+    axis: FovAxis,
+    width: u32,
+    height: u32,
+) -> (f64, f64) {
     let t = (fov_deg.to_radians() * 0.5).tan();
     let (w, h) = (width as f64, height as f64);
     let axis = match axis {
@@ -40,7 +45,14 @@ pub fn image_plane_half_extents(fov_deg: f64, axis: FovAxis, width: u32, height:
 
 impl Camera {
     /// `eye`, `forward` (unit) and `up` are in the render frame.
-    pub fn new(eye: Vec3, forward: Vec3, up: Vec3, half_extents: (f64, f64), width: u32, height: u32) -> Self {
+    pub fn new(
+        eye: Vec3,
+        forward: Vec3,
+        up: Vec3,
+        half_extents: (f64, f64),
+        width: u32,
+        height: u32,
+    ) -> Self {
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
         Camera {

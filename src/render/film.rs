@@ -204,7 +204,10 @@ mod tests {
         for y in 4..8 {
             for x in 4..8 {
                 i += 1;
-                let pos = Vec2::new(x as f32 + (i % 7) as f32 / 7.0, y as f32 + (i % 5) as f32 / 5.0);
+                let pos = Vec2::new(
+                    x as f32 + (i % 7) as f32 / 7.0,
+                    y as f32 + (i % 5) as f32 / 5.0,
+                );
                 let l = Vec3::new(i as f32, 1.0, 0.5);
                 whole.add_sample(f, x, y, pos, l);
                 tile.add_sample(f, x, y, pos, l);

@@ -32,7 +32,11 @@ pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 /// Render sample indices `samples` (a range of the full `0..spp`) of every
 /// pixel. Pixel sums depend only on (seed, pixel, sample index), never on
 /// the thread count or the order tiles finish in.
-pub fn render(scene: &Scene, samples: std::ops::Range<u32>, progress: Progress) -> (Film, RenderStats) {
+pub fn render(
+    scene: &Scene,
+    samples: std::ops::Range<u32>,
+    progress: Progress,
+) -> (Film, RenderStats) {
     let start = Instant::now();
     let (w, h) = (scene.settings.width, scene.settings.height);
     let filter = Filter::from(scene.settings.filter);

@@ -60,7 +60,10 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let mut lights = Vec::new();
     for (i, (sd, g)) in desc.shapes.iter().zip(&geometries).enumerate() {
         let shape_id = i as u32;
-        let emission = sd.emission.filter(|e| e.max_element() > 0.0).map(|e| e.as_vec3());
+        let emission = sd
+            .emission
+            .filter(|e| e.max_element() > 0.0)
+            .map(|e| e.as_vec3());
         let mut light = None;
         match g {
             WorldGeometry::Sphere { center, radius } => {
@@ -156,7 +159,8 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let eye = frame.to_render(cam.eye);
     let forward = (cam.look_at - cam.eye).normalize();
     let up = cam.up.normalize();
-    let half = image_plane_half_extents(cam.fov, cam.fov_axis, desc.render.width, desc.render.height);
+    let half =
+        image_plane_half_extents(cam.fov, cam.fov_axis, desc.render.width, desc.render.height);
     let camera = Camera::new(
         eye.as_vec3(),
         forward.as_vec3(),
@@ -247,7 +251,11 @@ fn world_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
             // transpose; a mirroring transform would turn the winding
             // around, so wind the other way then.
             if transform.determinant() < 0.0 {
-                for t in md.triangles.iter_mut().chain(md.uv_triangles.iter_mut().flatten()) {
+                for t in md
+                    .triangles
+                    .iter_mut()
+                    .chain(md.uv_triangles.iter_mut().flatten())
+                {
                     t.swap(1, 2);
                 }
             }
@@ -267,12 +275,13 @@ fn world_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
                 .at_key(format!("{}.subdivision", sd.name)));
             }
             let md = match source {
-                MeshSource::File { path, place } => crate::io::meshfile::load_mesh(path)
-                    .map_err(|e| {
+                MeshSource::File { path, place } => {
+                    crate::io::meshfile::load_mesh(path).map_err(|e| {
                         let mut e = e.with_place(place);
                         e.message = format!("shape '{}': {}", sd.name, e.message);
                         e
-                    })?,
+                    })?
+                }
                 MeshSource::Inline(md) => md.clone(),
             };
             Ok(WorldGeometry::Mesh(transform_mesh(md, transform)))
@@ -331,7 +340,11 @@ fn render_frame(geometries: &[WorldGeometry]) -> RenderFrame {
 }
 
 fn render_mesh(md: &MeshData, frame: &RenderFrame, mode: NormalsMode, shape: u32) -> Mesh {
-    let positions: Vec<Vec3> = md.positions.iter().map(|p| frame.to_render(*p).as_vec3()).collect();
+    let positions: Vec<Vec3> = md
+        .positions
+        .iter()
+        .map(|p| frame.to_render(*p).as_vec3())
+        .collect();
     let uvs = md.uvs.iter().map(|uv| uv.as_vec2()).collect::<Vec<Vec2>>();
     let (normals, normal_triangles) = match mode {
         NormalsMode::Flat => (vec![], vec![]),
@@ -377,7 +390,10 @@ fn smooth_normals(md: &MeshData) -> (Vec<Vec3>, Vec<Option<[u32; 3]>>) {
             sums[ids[i as usize] as usize] += c;
         }
     }
-    let normals = sums.iter().map(|n| n.normalize_or_zero().as_vec3()).collect();
+    let normals = sums
+        .iter()
+        .map(|n| n.normalize_or_zero().as_vec3())
+        .collect();
     let tris = md
         .triangles
         .iter()

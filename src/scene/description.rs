@@ -147,7 +147,10 @@ pub struct SubdivisionDesc {
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshSource {
     /// Resolved path; `place` points at the `file` key for load errors.
-    File { path: PathBuf, place: Place },
+    File {
+        path: PathBuf,
+        place: Place,
+    },
     Inline(crate::io::mesh::MeshData),
 }
 

@@ -70,7 +70,12 @@ impl Scene {
     /// The closest hit along `ray`, with its full surface interaction.
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
         let hit = self.bvh.intersect(ray)?;
-        Some(self.interaction(ray, &self.bvh.primitives[hit.primitive as usize], hit.local.t, hit.local.b))
+        Some(self.interaction(
+            ray,
+            &self.bvh.primitives[hit.primitive as usize],
+            hit.local.t,
+            hit.local.b,
+        ))
     }
 
     pub fn occluded(&self, ray: &Ray) -> bool {
@@ -99,7 +104,11 @@ impl Scene {
                 // Without uvs, a triangle's corners get (0,0), (1,0), (0,1),
                 // so uv = (b1, b2) as in Mitsuba.
                 let uv = match m.uv_triangles.get(f).copied().flatten() {
-                    Some(t) => [m.uvs[t[0] as usize], m.uvs[t[1] as usize], m.uvs[t[2] as usize]],
+                    Some(t) => [
+                        m.uvs[t[0] as usize],
+                        m.uvs[t[1] as usize],
+                        m.uvs[t[2] as usize],
+                    ],
                     None => [Vec2::ZERO, Vec2::X, Vec2::Y],
                 };
                 let g = triangle_geometry(p, uv, b);

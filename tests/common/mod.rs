@@ -76,7 +76,12 @@ pub fn rectangle(transform: DMat4, material: usize, emission: Option<f64>) -> Sh
     }
 }
 
-pub fn inline_mesh(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>, uvs: Option<Vec<DVec2>>, material: usize) -> ShapeDesc {
+pub fn inline_mesh(
+    positions: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    uvs: Option<Vec<DVec2>>,
+    material: usize,
+) -> ShapeDesc {
     let n = triangles.len();
     let (uvs, uv_triangles) = match uvs {
         Some(u) => (u, triangles.iter().map(|t| Some(*t)).collect()),

@@ -1,0 +1,92 @@
+//! The same scene, seed and spp give the same pixels for any thread count.
+
+mod common;
+use common::*;
+use glam::{DMat4, DVec3};
+use limn::scene::description::{FilterKind, MaterialDesc};
+
+fn scene(filter: FilterKind) -> limn::scene::Scene {
+    let mut s = settings(40, 24, 4);
+    s.filter = filter;
+    let mut d = empty_scene(s, camera([0.0, 1.0, 4.0], [0.0, 0.5, 0.0], 50.0));
+    let white = add_material(&mut d, diffuse(0.7));
+    let glass = add_material(
+        &mut d,
+        MaterialDesc::Dielectric {
+            ior: 1.5,
+            ext_ior: 1.0,
+        },
+    );
+    let metal = add_material(
+        &mut d,
+        MaterialDesc::Conductor {
+            eta: DVec3::splat(0.2),
+            k: DVec3::splat(3.0),
+            roughness: 0.2,
+        },
+    );
+    d.shapes.push(rectangle(
+        DMat4::from_scale(DVec3::splat(3.0)) * DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2),
+        white,
+        None,
+    ));
+    d.shapes.push(sphere([-0.6, 0.5, 0.0], 0.5, glass, None));
+    d.shapes.push(sphere([0.6, 0.5, 0.0], 0.5, metal, None));
+    d.shapes
+        .push(sphere([0.0, 2.5, 1.0], 0.3, white, Some(10.0)));
+    d.environment = Some(DVec3::splat(0.1));
+    build(&d)
+}
+
+fn render_with(threads: usize, filter: FilterKind) -> Vec<u64> {
+    let sc = scene(filter);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let film = pool.install(|| render(&sc));
+    film.pixels
+        .iter()
+        .flat_map(|p| {
+            [
+                p.weighted.x.to_bits(),
+                p.weighted.y.to_bits(),
+                p.weighted.z.to_bits(),
+                p.weight.to_bits(),
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn one_and_two_threads_give_identical_pixels() {
+    for filter in [FilterKind::Box, FilterKind::Gaussian] {
+        let a = render_with(1, filter);
+        let b = render_with(2, filter);
+        let c = render_with(3, filter);
+        assert!(a.iter().any(|&x| x != 0));
+        assert_eq!(a, b, "{filter:?}");
+        assert_eq!(a, c, "{filter:?}");
+    }
+}
+
+#[test]
+fn another_seed_gives_other_pixels() {
+    let a = render_with(2, FilterKind::Box);
+    let mut s = scene(FilterKind::Box);
+    s.settings.seed = 1;
+    let film = render(&s);
+    let b: Vec<u64> = film
+        .pixels
+        .iter()
+        .flat_map(|p| {
+            [
+                p.weighted.x.to_bits(),
+                p.weighted.y.to_bits(),
+                p.weighted.z.to_bits(),
+                p.weight.to_bits(),
+            ]
+        })
+        .collect();
+    assert_ne!(a, b);
+}
