@@ -125,3 +125,25 @@ pub fn pixel_mean_and_se(film: &Film, i: usize) -> (DVec3, DVec3) {
     let var = (s.sum_sq / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
     (mean, (var / n).map(f64::sqrt))
 }
+
+/// Read an RGB EXR: (width, height, pixels row by row from the top).
+pub fn read_exr(path: &std::path::Path) -> (usize, usize, Vec<[f32; 3]>) {
+    use exr::prelude::*;
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), res.height(), vec![[0.0f32; 3]; res.width() * res.height()]),
+        |(w, _, px): &mut (usize, usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b];
+        },
+    )
+    .expect("readable EXR");
+    image.layer_data.channel_data.pixels
+}
+
+/// A fresh, empty scratch folder for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("limn-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}

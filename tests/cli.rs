@@ -1,0 +1,191 @@
+//! End to end through the `render` binary: every scene renders, bad input
+//! of each kind exits 2 with a message naming its place, and a failed run
+//! leaves an existing output file untouched.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn render_bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_render"))
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(args: &[&str]) -> Output {
+    render_bin().args(args).output().expect("render runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn every_scene_renders() {
+    let dir = scratch("scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(root().join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        n += 1;
+        let out = dir.join(format!("{}.exr", path.file_stem().unwrap().to_string_lossy()));
+        let o = run(&[path.to_str().unwrap(), "-o", out.to_str().unwrap(), "--spp", "4", "--width", "64", "--height", "48"]);
+        assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
+        let (w, h, px) = read_exr(&out);
+        assert_eq!((w, h), (64, 48));
+        assert!(px.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+        let mean: f64 = px.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / px.len() as f64;
+        // Lit, and not blown out: every scene is exposed for display.
+        assert!(mean > 0.01 && mean < 2.0, "{}: mean {mean}", path.display());
+    }
+    assert!(n >= 4, "expected at least four scenes, found {n}");
+}
+
+#[test]
+fn png_output_and_aov_integrators() {
+    let dir = scratch("png");
+    let scene = root().join("scenes/cornell-box.toml");
+    let out = dir.join("c.png");
+    let o = run(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--spp", "2", "--width", "32", "--height", "32", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stderr.is_empty(), "--quiet prints nothing: {}", stderr(&o));
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    for aov in ["normals", "albedo", "depth", "uv"] {
+        let out = dir.join(format!("{aov}.exr"));
+        let o = run(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--spp", "1", "--width", "16", "--height", "16", "--integrator", aov]);
+        assert!(o.status.success(), "{aov}: {}", stderr(&o));
+    }
+    // Depth is in scene units: the back wall of the box is 4.9 from the eye.
+    let (w, h, px) = read_exr(&dir.join("depth.exr"));
+    let centre = px[(h / 2) * w + w / 2][0];
+    assert!((centre - 4.9).abs() < 0.05, "depth at the centre {centre}");
+}
+
+/// A scene file in `dir` with `body`.
+fn scene_file(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+const GOOD: &str = r#"
+[render]
+width = 8
+height = 8
+spp = 1
+
+[camera]
+eye = [0, 0, 5]
+look_at = [0, 0, 0]
+fov = 40
+
+[materials.white]
+type = "diffuse"
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "white"
+emission = 1
+"#;
+
+/// Run with bad input: exit 2, the message names `needles`, and the
+/// existing output file is untouched.
+fn assert_bad_input(args: &[&str], out: &Path, needles: &[&str]) {
+    std::fs::write(out, b"precious").unwrap();
+    let o = run(args);
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "args {args:?}: {msg}");
+    for n in needles {
+        assert!(msg.contains(n), "message should name {n:?}: {msg}");
+    }
+    assert!(!msg.contains("panicked"), "{msg}");
+    assert_eq!(std::fs::read(out).unwrap(), b"precious", "output destroyed by a failed run");
+}
+
+#[test]
+fn bad_scenes_exit_2_naming_the_place() {
+    let dir = scratch("bad");
+    let out = dir.join("out.exr");
+    let o = out.to_str().unwrap();
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        ("syntax.toml", GOOD.replace("radius = 1", "radius = = 1"), vec!["syntax.toml:15"]),
+        ("unknown-key.toml", GOOD.replace("radius = 1", "radius = 1\nradiuss = 2"), vec!["unknown-key.toml:16", "radiuss"]),
+        ("radius.toml", GOOD.replace("radius = 1", "radius = -1"), vec!["radius.toml:15", "shapes[0].radius"]),
+        ("material.toml", GOOD.replace("material = \"white\"", "material = \"whit\""), vec!["material.toml:16", "whit"]),
+        ("nan.toml", GOOD.replace("fov = 40", "fov = nan"), vec!["nan.toml:10", "camera.fov"]),
+        ("fov.toml", GOOD.replace("fov = 40", "fov = 180"), vec!["fov.toml:10", "camera.fov"]),
+        ("mesh.toml", GOOD.replace("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1", "type = \"mesh\"\nfile = \"missing.obj\""), vec!["missing.obj"]),
+        ("type.toml", GOOD.replace("spp = 1", "spp = \"many\""), vec!["type.toml:5", "render.spp"]),
+    ];
+    for (name, body, needles) in &cases {
+        let s = scene_file(&dir, name, body);
+        assert_bad_input(&[s.to_str().unwrap(), "-o", o], &out, needles);
+    }
+    // A malformed OBJ names the OBJ file and its line.
+    std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
+    let s = scene_file(&dir, "badobj.toml", &GOOD.replace("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1", "type = \"mesh\"\nfile = \"bad.obj\""));
+    assert_bad_input(&[s.to_str().unwrap(), "-o", o], &out, &["bad.obj:4"]);
+    // An unreadable image texture names the image.
+    std::fs::write(dir.join("tex.png"), b"not a png").unwrap();
+    let s = scene_file(&dir, "tex.toml", &GOOD.replace("type = \"diffuse\"", "type = \"diffuse\"\nreflectance = { texture = \"image\", file = \"tex.png\" }"));
+    assert_bad_input(&[s.to_str().unwrap(), "-o", o], &out, &["tex.png"]);
+    // A missing scene file.
+    assert_bad_input(&[dir.join("nope.toml").to_str().unwrap(), "-o", o], &out, &["nope.toml"]);
+}
+
+#[test]
+fn bad_flags_exit_2() {
+    let dir = scratch("flags");
+    let out = dir.join("out.exr");
+    let s = scene_file(&dir, "good.toml", GOOD);
+    let s = s.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    assert_bad_input(&[s, "-o", o, "--spp", "0"], &out, &["--spp"]);
+    assert_bad_input(&[s, "-o", o, "--spp", "lots"], &out, &["--spp"]);
+    assert_bad_input(&[s, "-o", o, "--max-depth", "0"], &out, &["--max-depth"]);
+    assert_bad_input(&[s, "-o", o, "--threads", "0"], &out, &["--threads"]);
+    assert_bad_input(&[s, "-o", o, "--integrator", "magic"], &out, &["magic"]);
+    assert_bad_input(&[s, "-o", o, "--bogus"], &out, &["--bogus"]);
+    let bad_ext = dir.join("out.jpg");
+    std::fs::write(&bad_ext, b"precious").unwrap();
+    let r = run(&[s, "-o", bad_ext.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert_eq!(std::fs::read(&bad_ext).unwrap(), b"precious");
+    // Missing -o.
+    assert_eq!(run(&[s]).status.code(), Some(2));
+}
+
+#[test]
+fn good_run_replaces_output_and_unwritable_output_exits_1() {
+    let dir = scratch("write");
+    let s = scene_file(&dir, "good.toml", GOOD);
+    let out = dir.join("out.exr");
+    std::fs::write(&out, b"old").unwrap();
+    let o = run(&[s.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (w, h, _) = read_exr(&out);
+    assert_eq!((w, h), (8, 8));
+    // No temporary files are left behind.
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    let o = run(&[s.to_str().unwrap(), "-o", dir.join("no/such/dir/out.exr").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+}
+
+#[test]
+fn help_explains() {
+    let o = run(&["--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    for word in ["--spp", "--seed", "--threads", "--max-depth", "--quiet", "--exposure", "Exit codes"] {
+        assert!(text.contains(word), "--help lacks {word}");
+    }
+}
