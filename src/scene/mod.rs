@@ -2,6 +2,8 @@
 
 pub mod description;
 pub mod parse;
+mod schema;
+mod tree;
 
 pub use description::SceneDescription;
 pub use parse::{load_scene, parse_scene_str};
