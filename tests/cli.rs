@@ -33,13 +33,32 @@ fn every_scene_renders() {
             continue;
         }
         n += 1;
-        let out = dir.join(format!("{}.exr", path.file_stem().unwrap().to_string_lossy()));
-        let o = run(&[path.to_str().unwrap(), "-o", out.to_str().unwrap(), "--spp", "4", "--width", "64", "--height", "48"]);
+        let out = dir.join(format!(
+            "{}.exr",
+            path.file_stem().unwrap().to_string_lossy()
+        ));
+        let o = run(&[
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--spp",
+            "4",
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ]);
         assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
         let (w, h, px) = read_exr(&out);
         assert_eq!((w, h), (64, 48));
-        assert!(px.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
-        let mean: f64 = px.iter().map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0).sum::<f64>() / px.len() as f64;
+        assert!(px
+            .iter()
+            .all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+        let mean: f64 = px
+            .iter()
+            .map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0)
+            .sum::<f64>()
+            / px.len() as f64;
         // Lit, and not blown out: every scene is exposed for display.
         assert!(mean > 0.01 && mean < 2.0, "{}: mean {mean}", path.display());
     }
@@ -51,14 +70,41 @@ fn png_output_and_aov_integrators() {
     let dir = scratch("png");
     let scene = root().join("scenes/cornell-box.toml");
     let out = dir.join("c.png");
-    let o = run(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--spp", "2", "--width", "32", "--height", "32", "--quiet"]);
+    let o = run(&[
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--spp",
+        "2",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(o.stderr.is_empty(), "--quiet prints nothing: {}", stderr(&o));
+    assert!(
+        o.stderr.is_empty(),
+        "--quiet prints nothing: {}",
+        stderr(&o)
+    );
     let bytes = std::fs::read(&out).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
     for aov in ["normals", "albedo", "depth", "uv"] {
         let out = dir.join(format!("{aov}.exr"));
-        let o = run(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--spp", "1", "--width", "16", "--height", "16", "--integrator", aov]);
+        let o = run(&[
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--spp",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--integrator",
+            aov,
+        ]);
         assert!(o.status.success(), "{aov}: {}", stderr(&o));
     }
     // Depth is in scene units: the back wall of the box is 4.9 from the eye.
@@ -107,7 +153,11 @@ fn assert_bad_input(args: &[&str], out: &Path, needles: &[&str]) {
         assert!(msg.contains(n), "message should name {n:?}: {msg}");
     }
     assert!(!msg.contains("panicked"), "{msg}");
-    assert_eq!(std::fs::read(out).unwrap(), b"precious", "output destroyed by a failed run");
+    assert_eq!(
+        std::fs::read(out).unwrap(),
+        b"precious",
+        "output destroyed by a failed run"
+    );
 }
 
 #[test]
@@ -116,14 +166,49 @@ fn bad_scenes_exit_2_naming_the_place() {
     let out = dir.join("out.exr");
     let o = out.to_str().unwrap();
     let cases: Vec<(&str, String, Vec<&str>)> = vec![
-        ("syntax.toml", GOOD.replace("radius = 1", "radius = = 1"), vec!["syntax.toml:15"]),
-        ("unknown-key.toml", GOOD.replace("radius = 1", "radius = 1\nradiuss = 2"), vec!["unknown-key.toml:16", "radiuss"]),
-        ("radius.toml", GOOD.replace("radius = 1", "radius = -1"), vec!["radius.toml:15", "shapes[0].radius"]),
-        ("material.toml", GOOD.replace("material = \"white\"", "material = \"whit\""), vec!["material.toml:16", "whit"]),
-        ("nan.toml", GOOD.replace("fov = 40", "fov = nan"), vec!["nan.toml:10", "camera.fov"]),
-        ("fov.toml", GOOD.replace("fov = 40", "fov = 180"), vec!["fov.toml:10", "camera.fov"]),
-        ("mesh.toml", GOOD.replace("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1", "type = \"mesh\"\nfile = \"missing.obj\""), vec!["missing.obj"]),
-        ("type.toml", GOOD.replace("spp = 1", "spp = \"many\""), vec!["type.toml:5", "render.spp"]),
+        (
+            "syntax.toml",
+            GOOD.replace("radius = 1", "radius = = 1"),
+            vec!["syntax.toml:15"],
+        ),
+        (
+            "unknown-key.toml",
+            GOOD.replace("radius = 1", "radius = 1\nradiuss = 2"),
+            vec!["unknown-key.toml:16", "radiuss"],
+        ),
+        (
+            "radius.toml",
+            GOOD.replace("radius = 1", "radius = -1"),
+            vec!["radius.toml:15", "shapes[0].radius"],
+        ),
+        (
+            "material.toml",
+            GOOD.replace("material = \"white\"", "material = \"whit\""),
+            vec!["material.toml:16", "whit"],
+        ),
+        (
+            "nan.toml",
+            GOOD.replace("fov = 40", "fov = nan"),
+            vec!["nan.toml:10", "camera.fov"],
+        ),
+        (
+            "fov.toml",
+            GOOD.replace("fov = 40", "fov = 180"),
+            vec!["fov.toml:10", "camera.fov"],
+        ),
+        (
+            "mesh.toml",
+            GOOD.replace(
+                "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1",
+                "type = \"mesh\"\nfile = \"missing.obj\"",
+            ),
+            vec!["missing.obj"],
+        ),
+        (
+            "type.toml",
+            GOOD.replace("spp = 1", "spp = \"many\""),
+            vec!["type.toml:5", "render.spp"],
+        ),
     ];
     for (name, body, needles) in &cases {
         let s = scene_file(&dir, name, body);
@@ -131,14 +216,32 @@ fn bad_scenes_exit_2_naming_the_place() {
     }
     // A malformed OBJ names the OBJ file and its line.
     std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
-    let s = scene_file(&dir, "badobj.toml", &GOOD.replace("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1", "type = \"mesh\"\nfile = \"bad.obj\""));
+    let s = scene_file(
+        &dir,
+        "badobj.toml",
+        &GOOD.replace(
+            "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1",
+            "type = \"mesh\"\nfile = \"bad.obj\"",
+        ),
+    );
     assert_bad_input(&[s.to_str().unwrap(), "-o", o], &out, &["bad.obj:4"]);
     // An unreadable image texture names the image.
     std::fs::write(dir.join("tex.png"), b"not a png").unwrap();
-    let s = scene_file(&dir, "tex.toml", &GOOD.replace("type = \"diffuse\"", "type = \"diffuse\"\nreflectance = { texture = \"image\", file = \"tex.png\" }"));
+    let s = scene_file(
+        &dir,
+        "tex.toml",
+        &GOOD.replace(
+            "type = \"diffuse\"",
+            "type = \"diffuse\"\nreflectance = { texture = \"image\", file = \"tex.png\" }",
+        ),
+    );
     assert_bad_input(&[s.to_str().unwrap(), "-o", o], &out, &["tex.png"]);
     // A missing scene file.
-    assert_bad_input(&[dir.join("nope.toml").to_str().unwrap(), "-o", o], &out, &["nope.toml"]);
+    assert_bad_input(
+        &[dir.join("nope.toml").to_str().unwrap(), "-o", o],
+        &out,
+        &["nope.toml"],
+    );
 }
 
 #[test]
@@ -174,9 +277,16 @@ fn good_run_replaces_output_and_unwritable_output_exits_1() {
     let (w, h, _) = read_exr(&out);
     assert_eq!((w, h), (8, 8));
     // No temporary files are left behind.
-    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
-    let o = run(&[s.to_str().unwrap(), "-o", dir.join("no/such/dir/out.exr").to_str().unwrap()]);
+    let o = run(&[
+        s.to_str().unwrap(),
+        "-o",
+        dir.join("no/such/dir/out.exr").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
 }
 
@@ -185,7 +295,15 @@ fn help_explains() {
     let o = run(&["--help"]);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
-    for word in ["--spp", "--seed", "--threads", "--max-depth", "--quiet", "--exposure", "Exit codes"] {
+    for word in [
+        "--spp",
+        "--seed",
+        "--threads",
+        "--max-depth",
+        "--quiet",
+        "--exposure",
+        "Exit codes",
+    ] {
         assert!(text.contains(word), "--help lacks {word}");
     }
 }

@@ -3,6 +3,8 @@
 pub mod build;
 pub mod description;
 pub mod parse;
+mod schema;
+mod tree;
 pub mod world;
 
 pub use build::build_scene;

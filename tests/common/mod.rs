@@ -131,8 +131,16 @@ pub fn read_exr(path: &std::path::Path) -> (usize, usize, Vec<[f32; 3]>) {
     use exr::prelude::*;
     let image = read_first_rgba_layer_from_file(
         path,
-        |res, _| (res.width(), res.height(), vec![[0.0f32; 3]; res.width() * res.height()]),
-        |(w, _, px): &mut (usize, usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+        |res, _| {
+            (
+                res.width(),
+                res.height(),
+                vec![[0.0f32; 3]; res.width() * res.height()],
+            )
+        },
+        |(w, _, px): &mut (usize, usize, Vec<[f32; 3]>),
+         pos,
+         (r, g, b, _a): (f32, f32, f32, f32)| {
             px[pos.y() * *w + pos.x()] = [r, g, b];
         },
     )
