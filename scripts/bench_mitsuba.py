@@ -1,0 +1,103 @@
+#!/usr/bin/env python3
+"""Time Mitsuba 3 on a scene, as the baseline limn is compared against.
+
+Run inside the venv that scripts/mitsuba_env.sh makes, with the environment
+it prints (DRJIT_LIBLLVM_PATH for the llvm_* variants):
+
+    eval "$(scripts/mitsuba_env.sh)"
+    "$LIMN_MITSUBA_VENV/bin/python" scripts/bench_mitsuba.py \
+        scripts/mitsuba/cornell-box.xml --variant llvm_ad_rgb --runs 3 --exr out.exr
+
+The scene is loaded once; then `mi.render` is called --runs times with the
+same seed and only that call (plus the wait for its result) is timed, so
+scene loading, BVH building and, for llvm_*, the scene's JIT set-up are
+left out. The first render of an llvm_* variant also traces and compiles the
+kernel (Dr.Jit keeps compiled kernels in a disk cache under ~/.drjit, so a
+later process may find it there): the median is therefore given over all
+runs and over the runs after the first.
+
+Msamples/s = width * height * spp / seconds / 1e6, with the film size and
+spp of the scene (or --spp).
+"""
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scene", help="Mitsuba 3 XML scene")
+    ap.add_argument("--variant", default="llvm_ad_rgb", help="Mitsuba variant (default llvm_ad_rgb)")
+    ap.add_argument("--runs", type=int, default=3, help="timed renders (default 3)")
+    ap.add_argument("--spp", type=int, default=None, help="override the scene's samples per pixel")
+    ap.add_argument("--seed", type=int, default=0, help="sampler seed of every run (default 0)")
+    ap.add_argument("--exr", default=None, help="write the last run's image here (linear RGB EXR)")
+    ap.add_argument("--png", default=None, help="write the last run's image here (sRGB PNG preview)")
+    ap.add_argument("--json", action="store_true", help="also print one JSON line with the results")
+    args = ap.parse_args()
+    if args.runs < 1:
+        ap.error("--runs must be >= 1")
+
+    if args.variant.startswith("llvm_") and not os.environ.get("DRJIT_LIBLLVM_PATH"):
+        print("warning: DRJIT_LIBLLVM_PATH is not set; Dr.Jit may pick a system LLVM "
+              "older than 16 and crash (see scripts/mitsuba_env.sh)", file=sys.stderr)
+
+    import drjit as dr
+    import mitsuba as mi
+
+    mi.set_variant(args.variant)
+
+    t0 = time.perf_counter()
+    scene = mi.load_file(args.scene)
+    load_s = time.perf_counter() - t0
+
+    sensor = scene.sensors()[0]
+    width, height = (int(v) for v in sensor.film().crop_size())
+    spp = args.spp if args.spp is not None else int(sensor.sampler().sample_count())
+    samples = width * height * spp
+
+    times = []
+    img = None
+    for i in range(args.runs):
+        t0 = time.perf_counter()
+        img = mi.render(scene, spp=spp, seed=args.seed)
+        dr.eval(img)
+        dr.sync_thread()
+        times.append(time.perf_counter() - t0)
+        print(f"run {i + 1}/{args.runs}: {times[-1]:.3f} s  "
+              f"{samples / times[-1] / 1e6:.3f} Msamples/s", flush=True)
+
+    med_all = statistics.median(times)
+    med_rest = statistics.median(times[1:]) if len(times) > 1 else None
+
+    print(f"mitsuba {mi.__version__}  variant {args.variant}  scene {args.scene}")
+    print(f"{width}x{height}  spp {spp}  samples {samples}  scene load {load_s:.3f} s")
+    print(f"median over all {len(times)} runs: {med_all:.3f} s  {samples / med_all / 1e6:.3f} Msamples/s")
+    if med_rest is not None:
+        print(f"median without the first run ({len(times) - 1} runs): {med_rest:.3f} s  "
+              f"{samples / med_rest / 1e6:.3f} Msamples/s")
+
+    if args.exr:
+        mi.Bitmap(img).write(args.exr)
+        print(f"wrote {args.exr}")
+    if args.png:
+        mi.util.write_bitmap(args.png, img)
+        print(f"wrote {args.png}")
+
+    if args.json:
+        print(json.dumps({
+            "mitsuba": mi.__version__, "variant": args.variant, "scene": args.scene,
+            "width": width, "height": height, "spp": spp, "runs": times,
+            "median_s": med_all, "median_msamples_s": samples / med_all / 1e6,
+            "median_rest_s": med_rest,
+            "median_rest_msamples_s": samples / med_rest / 1e6 if med_rest else None,
+            "load_s": load_s,
+        }))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+#!/usr/bin/env python3
+"""Render a Mitsuba 3 reference image of a scene, for limn to be compared to.
+
+    eval "$(scripts/mitsuba_env.sh)"
+    "$LIMN_MITSUBA_VENV/bin/python" scripts/mitsuba_reference.py \
+        scripts/mitsuba/cornell-box.xml --name cornell-box --scene scenes/cornell-box.toml \
+        --spp 16384 --exr reference_images/cornell-box.exr \
+        --png docs/images/cornell-box-mitsuba.png --manifest reference_images/manifest.toml
+
+The image is rendered in passes of --pass-spp samples per pixel (so that the
+llvm_* variants' wavefront fits in memory), pass i with sampler seed
+--seed + i, and the passes are averaged. With the box filter every sample
+counts for its own pixel with weight 1 and every pixel gets --pass-spp
+samples a pass, so the average is the same estimator as one render with
+--spp samples per pixel.
+
+The EXR is linear RGB (float32). The PNG is a preview: clamped to [0, 1] and
+sRGB-encoded, nothing else. The manifest entry [NAME] is replaced (or added)
+with the scene, Mitsuba version, variant, spp and seconds of rendering.
+"""
+
+import argparse
+import datetime
+import os
+import sys
+import time
+
+
+def write_manifest(path, name, entry):
+    lines = []
+    if os.path.exists(path):
+        with open(path, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    # drop an existing [name] section (up to the next section header)
+    out, skip = [], False
+    for line in lines:
+        stripped = line.strip()
+        if stripped.startswith("[") and stripped.endswith("]"):
+            skip = stripped == f'["{name}"]' or stripped == f"[{name}]"
+        if not skip:
+            out.append(line)
+    while out and not out[-1].strip():
+        out.pop()
+    if not out:
+        out = ["# Mitsuba 3 reference images: one table per image, named after its scene.",
+               "# Written by scripts/mitsuba_reference.py."]
+    out.append("")
+    out.append(f'["{name}"]')
+    for key, value in entry.items():
+        if isinstance(value, str):
+            out.append(f'{key} = "{value}"')
+        elif isinstance(value, float):
+            out.append(f"{key} = {value:.1f}")
+        else:
+            out.append(f"{key} = {value}")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("\n".join(out) + "\n")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("xml", help="Mitsuba 3 XML scene")
+    ap.add_argument("--name", required=True, help="name of the manifest entry, e.g. cornell-box")
+    ap.add_argument("--scene", required=True, help="the limn scene the XML stands for (recorded in the manifest)")
+    ap.add_argument("--variant", default="llvm_ad_rgb")
+    ap.add_argument("--spp", type=int, required=True, help="total samples per pixel")
+    ap.add_argument("--pass-spp", type=int, default=256, help="samples per pixel of one pass (default 256)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the first pass (default 0)")
+    ap.add_argument("--exr", required=True)
+    ap.add_argument("--png", default=None)
+    ap.add_argument("--manifest", default=None)
+    ap.add_argument("--note", default=None, help="free text recorded in the manifest entry")
+    args = ap.parse_args()
+    if args.spp % args.pass_spp != 0:
+        ap.error("--spp must be a multiple of --pass-spp")
+    passes = args.spp // args.pass_spp
+
+    import numpy as np
+    import mitsuba as mi
+
+    mi.set_variant(args.variant)
+    scene = mi.load_file(args.xml)
+    sensor = scene.sensors()[0]
+    width, height = (int(v) for v in sensor.film().crop_size())
+
+    acc = np.zeros((height, width, 3), dtype=np.float64)
+    t0 = time.perf_counter()
+    for i in range(passes):
+        img = mi.render(scene, spp=args.pass_spp, seed=args.seed + i)
+        acc += np.array(img, dtype=np.float64)
+        done = time.perf_counter() - t0
+        print(f"pass {i + 1}/{passes}  {done:.1f} s", file=sys.stderr, flush=True)
+    seconds = time.perf_counter() - t0
+    acc /= passes
+    img = acc.astype(np.float32)
+
+    for path in (args.exr, args.png, args.manifest):
+        if path and os.path.dirname(path):
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+    mi.Bitmap(img, pixel_format=mi.Bitmap.PixelFormat.RGB).write(args.exr)
+    if args.png:
+        mi.util.write_bitmap(args.png, img)
+    print(f"{args.name}: {width}x{height} spp {args.spp} ({passes} passes of {args.pass_spp}) "
+          f"{args.variant} mitsuba {mi.__version__}: {seconds:.1f} s; mean {img.mean():.5f}")
+
+    if args.manifest:
+        entry = {
+            "scene": args.scene,
+            "mitsuba_scene": args.xml,
+            "image": os.path.relpath(args.exr, os.path.dirname(os.path.abspath(args.manifest))),
+            "mitsuba_version": mi.__version__,
+            "variant": args.variant,
+            "width": width,
+            "height": height,
+            "spp": args.spp,
+            "passes": passes,
+            "first_seed": args.seed,
+            "seconds": seconds,
+            "date": datetime.date.today().isoformat(),
+        }
+        if args.note:
+            entry["note"] = args.note.replace("\\", "\\\\").replace('"', '\\"')
+        write_manifest(args.manifest, args.name, entry)
+        print(f"updated {args.manifest} [{args.name}]")
+
+
+if __name__ == "__main__":
+    main()
