@@ -169,22 +169,22 @@ fn bad_scenes_exit_2_naming_the_place() {
         (
             "syntax.toml",
             GOOD.replace("radius = 1", "radius = = 1"),
-            vec!["syntax.toml:15"],
+            vec!["syntax.toml:18"],
         ),
         (
             "unknown-key.toml",
             GOOD.replace("radius = 1", "radius = 1\nradiuss = 2"),
-            vec!["unknown-key.toml:16", "radiuss"],
+            vec!["unknown-key.toml:19", "radiuss"],
         ),
         (
             "radius.toml",
             GOOD.replace("radius = 1", "radius = -1"),
-            vec!["radius.toml:15", "shapes[0].radius"],
+            vec!["radius.toml:18", "shapes[0].radius"],
         ),
         (
             "material.toml",
             GOOD.replace("material = \"white\"", "material = \"whit\""),
-            vec!["material.toml:16", "whit"],
+            vec!["material.toml:19", "whit"],
         ),
         (
             "nan.toml",

@@ -77,7 +77,6 @@ fn sphere_set(sampling: SphereSampling, center: Vec3, r: f32, l: f32) -> LightSe
             sphere: Sphere::new(center, r),
             emission: Vec3::splat(l),
         }],
-        1.0,
         sampling,
     )
 }
@@ -153,7 +152,6 @@ fn quad_light(verts: [Vec3; 4], l: f32) -> LightSet {
             areas: Distribution1D::new(&areas).unwrap(),
             emission: Vec3::splat(l),
         }],
-        1.0,
         SphereSampling::SolidAngle,
     )
 }
@@ -194,7 +192,6 @@ fn point_light_irradiance() {
             position: pos,
             intensity: Vec3::splat(5.0),
         }],
-        1.0,
         SphereSampling::SolidAngle,
     );
     let d2 = pos.length_squared() as f64;
@@ -209,7 +206,6 @@ fn environment_irradiance() {
         vec![Light::Environment {
             radiance: Vec3::splat(0.7),
         }],
-        1.0,
         SphereSampling::SolidAngle,
     );
     check(&set, Vec3::ZERO, Vec3::Z, PI * 0.7);
@@ -234,7 +230,6 @@ fn several_lights_add_up() {
                 radiance: Vec3::splat(0.1),
             },
         ],
-        1.0,
         SphereSampling::SolidAngle,
     );
     // The environment is blocked by nothing here, so it adds π·0.1.

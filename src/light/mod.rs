@@ -64,9 +64,9 @@ pub struct LightPoint {
 }
 
 impl Light {
-    /// Emitted power, for choosing among lights. `scene_radius` bounds the
-    /// scene, for the environment.
-    pub fn power(&self, scene_radius: f32) -> f64 {
+    /// Emitted power of a finite light (one-sided area lights: π·A·L),
+    /// for choosing among lights; not defined for the environment (0).
+    pub fn power(&self) -> f64 {
         let p = match self {
             Light::Sphere {
                 sphere, emission, ..
@@ -75,9 +75,7 @@ impl Light {
                 areas, emission, ..
             } => PI * areas.total() as f32 * luminance(*emission),
             Light::Point { intensity, .. } => 4.0 * PI * luminance(*intensity),
-            Light::Environment { radiance } => {
-                4.0 * PI * PI * scene_radius * scene_radius * luminance(*radiance)
-            }
+            Light::Environment { .. } => 0.0,
         };
         p as f64
     }
@@ -108,9 +106,40 @@ pub struct LightSet {
 }
 
 impl LightSet {
-    pub fn new(lights: Vec<Light>, scene_radius: f32, sphere_sampling: SphereSampling) -> Self {
-        let powers: Vec<f64> = lights.iter().map(|l| l.power(scene_radius)).collect();
-        let choice = Distribution1D::new(&powers);
+    /// Finite lights are chosen in proportion to their power. An
+    /// environment's power grows with the scene's bounding radius, which
+    /// says little about how much of it reaches a given point (a large floor
+    /// would starve every other light), so when there are finite lights too
+    /// the environment gets a fixed half of the choices, as infinite lights
+    /// do in pbrt-v4's light BVH.
+    pub fn new(lights: Vec<Light>, sphere_sampling: SphereSampling) -> Self {
+        let finite: f64 = lights
+            .iter()
+            .filter(|l| !matches!(l, Light::Environment { .. }))
+            .map(Light::power)
+            .filter(|p| p.is_finite() && *p > 0.0)
+            .sum();
+        let n_env = lights
+            .iter()
+            .filter(
+                |l| matches!(l, Light::Environment { radiance } if radiance.max_element() > 0.0),
+            )
+            .count() as f64;
+        let weights: Vec<f64> = lights
+            .iter()
+            .map(|l| match l {
+                Light::Environment { radiance } if radiance.max_element() > 0.0 => {
+                    if finite > 0.0 {
+                        finite / n_env
+                    } else {
+                        1.0
+                    }
+                }
+                Light::Environment { .. } => 0.0,
+                l => l.power(),
+            })
+            .collect();
+        let choice = Distribution1D::new(&weights);
         LightSet {
             lights,
             choice,

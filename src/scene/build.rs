@@ -151,9 +151,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     }
 
     let bvh = Bvh::build(primitives);
-    // Radius of the render frame's bounds (unit size), for the environment's power.
-    let scene_radius = 0.5 * 3f32.sqrt();
-    let lights = LightSet::new(lights, scene_radius, desc.render.sphere_sampling);
+    let lights = LightSet::new(lights, desc.render.sphere_sampling);
 
     let cam = &desc.camera;
     let eye = frame.to_render(cam.eye);
