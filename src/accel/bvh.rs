@@ -3,6 +3,7 @@
 //! reports indexes them directly.
 
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
+use crate::geometry::triangle::ShearedRay;
 use crate::geometry::Ray;
 use glam::Vec3A;
 use obvhs::aabb::Aabb;
@@ -87,12 +88,13 @@ impl Bvh {
         if self.primitives.is_empty() {
             return None;
         }
+        let sheared = ShearedRay::new(ray)?;
         let mut best: Option<Hit> = None;
         let mut ray_hit = RayHit::none();
         let mut r = *ray;
         self.cwbvh
             .ray_traverse(to_obvhs(ray), &mut ray_hit, |_, id| {
-                match self.primitives[id].intersect(&r) {
+                match self.primitives[id].intersect(&r, &sheared) {
                     Some(h) => {
                         r.t_max = h.t;
                         best = Some(Hit {
@@ -112,8 +114,11 @@ impl Bvh {
         if self.primitives.is_empty() {
             return false;
         }
+        let Some(sheared) = ShearedRay::new(ray) else {
+            return false;
+        };
         !self.cwbvh.ray_traverse_miss(to_obvhs(ray), |_, id| {
-            match self.primitives[id].intersect(ray) {
+            match self.primitives[id].intersect(ray, &sheared) {
                 Some(h) => h.t,
                 None => f32::INFINITY,
             }

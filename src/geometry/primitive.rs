@@ -1,7 +1,7 @@
 //! What the BVH holds: triangles and spheres in one flat array.
 
 use crate::geometry::sphere::Sphere;
-use crate::geometry::triangle::intersect_triangle;
+use crate::geometry::triangle::{intersect_triangle_sheared, ShearedRay};
 use crate::geometry::Ray;
 use glam::Vec3;
 
@@ -39,11 +39,13 @@ impl Primitive {
         }
     }
 
+    /// Intersect with `ray`, whose watertight-test setup is `sheared`.
     #[inline]
-    pub fn intersect(&self, ray: &Ray) -> Option<PrimitiveHit> {
+    pub fn intersect(&self, ray: &Ray, sheared: &ShearedRay) -> Option<PrimitiveHit> {
         match self {
             Primitive::Triangle { p, .. } => {
-                intersect_triangle(ray, p[0], p[1], p[2]).map(|h| PrimitiveHit { t: h.t, b: h.b })
+                intersect_triangle_sheared(sheared, ray.t_max, p[0], p[1], p[2])
+                    .map(|h| PrimitiveHit { t: h.t, b: h.b })
             }
             Primitive::Sphere { sphere, .. } => sphere
                 .intersect(ray)

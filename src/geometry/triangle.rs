@@ -11,52 +11,79 @@ pub struct TriangleHit {
     pub b: [f32; 3],
 }
 
-fn permute(v: Vec3, kx: usize, ky: usize, kz: usize) -> Vec3 {
-    Vec3::new(v[kx], v[ky], v[kz])
+/// The per-ray part of the watertight test: the axis permutation that
+/// makes the direction's largest component z, and the shear that maps the
+/// direction to +z. Computed once per ray, not once per triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShearedRay {
+    origin: Vec3,
+    k: [usize; 3],
+    shear: Vec3,
 }
 
-/// `a*b - c*d` with one rounding (Kahan's algorithm with an FMA).
-fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
-    let cd = c * d;
-    let err = (-c).mul_add(d, cd);
-    let dop = a.mul_add(b, -cd);
-    dop + err
-}
-
-/// Intersect `ray` with the triangle (p0, p1, p2). Rays through a shared
-/// edge or vertex of a closed mesh hit at least one of its triangles: the
-/// edge functions are evaluated in a ray-aligned frame, and recomputed in
-/// f64 when one is exactly zero, so neighbours agree on which side a ray
-/// passes.
-pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
-    let d = ray.direction;
-    let mut p0t = p0 - ray.origin;
-    let mut p1t = p1 - ray.origin;
-    let mut p2t = p2 - ray.origin;
-    let ad = d.abs();
-    let kz = if ad.x > ad.y {
-        if ad.x > ad.z {
-            0
+impl ShearedRay {
+    pub fn new(ray: &Ray) -> Option<Self> {
+        let ad = ray.direction.abs();
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z {
+                0
+            } else {
+                2
+            }
+        } else if ad.y > ad.z {
+            1
         } else {
             2
+        };
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        let d = ray.direction.to_array();
+        if d[kz] == 0.0 || !ray.direction.is_finite() {
+            return None;
         }
-    } else if ad.y > ad.z {
-        1
-    } else {
-        2
-    };
-    let kx = (kz + 1) % 3;
-    let ky = (kx + 1) % 3;
-    let d = permute(d, kx, ky, kz);
-    p0t = permute(p0t, kx, ky, kz);
-    p1t = permute(p1t, kx, ky, kz);
-    p2t = permute(p2t, kx, ky, kz);
-    if d.z == 0.0 {
-        return None;
+        Some(ShearedRay {
+            origin: ray.origin,
+            k: [kx, ky, kz],
+            shear: Vec3::new(-d[kx] / d[kz], -d[ky] / d[kz], 1.0 / d[kz]),
+        })
     }
-    let sx = -d.x / d.z;
-    let sy = -d.y / d.z;
-    let sz = 1.0 / d.z;
+
+    #[inline]
+    fn permute(&self, v: Vec3) -> Vec3 {
+        let a = v.to_array();
+        Vec3::new(a[self.k[0]], a[self.k[1]], a[self.k[2]])
+    }
+}
+
+/// `a*b - c*d` with one rounding: the f32 products are exact in f64. (An
+/// FMA-based Kahan difference is as accurate, but without a hardware FMA in
+/// the default x86-64 target it becomes a slow library call.)
+#[inline]
+fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
+    (a as f64 * b as f64 - c as f64 * d as f64) as f32
+}
+
+/// Intersect `ray` with the triangle (p0, p1, p2).
+pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
+    intersect_triangle_sheared(&ShearedRay::new(ray)?, ray.t_max, p0, p1, p2)
+}
+
+/// The watertight test for a prepared ray. Rays through a shared edge or
+/// vertex of a closed mesh hit at least one of its triangles: the edge
+/// functions are evaluated in the ray-aligned frame with one rounding
+/// each, so neighbours agree on which side of their edge a ray passes.
+#[inline]
+pub fn intersect_triangle_sheared(
+    sr: &ShearedRay,
+    t_max: f32,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+) -> Option<TriangleHit> {
+    let mut p0t = sr.permute(p0 - sr.origin);
+    let mut p1t = sr.permute(p1 - sr.origin);
+    let mut p2t = sr.permute(p2 - sr.origin);
+    let (sx, sy, sz) = (sr.shear.x, sr.shear.y, sr.shear.z);
     p0t.x += sx * p0t.z;
     p0t.y += sy * p0t.z;
     p1t.x += sx * p1t.z;
@@ -64,15 +91,9 @@ pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<Tri
     p2t.x += sx * p2t.z;
     p2t.y += sy * p2t.z;
 
-    let mut e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
-    let mut e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
-    let mut e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
-    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
-        let (a, b, c) = (p0t.as_dvec3(), p1t.as_dvec3(), p2t.as_dvec3());
-        e0 = (b.x * c.y - b.y * c.x) as f32;
-        e1 = (c.x * a.y - c.y * a.x) as f32;
-        e2 = (a.x * b.y - a.y * b.x) as f32;
-    }
+    let e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
+    let e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
+    let e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
     if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
         return None;
     }
@@ -84,7 +105,6 @@ pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<Tri
     p1t.z *= sz;
     p2t.z *= sz;
     let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
-    let t_max = ray.t_max;
     if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
         return None;
     }
@@ -137,11 +157,18 @@ pub struct TriangleGeometry {
 pub fn triangle_geometry(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGeometry {
     let pos = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
     let p_error = gamma(7) * ((p[0] * b[0]).abs() + (p[1] * b[1]).abs() + (p[2] * b[2]).abs());
-    let cross = (p[1] - p[0]).as_dvec3().cross((p[2] - p[0]).as_dvec3());
-    let n = if cross.length_squared() > 0.0 {
-        cross.normalize().as_vec3()
+    let cross = (p[1] - p[0]).cross(p[2] - p[0]);
+    let len2 = cross.length_squared();
+    let n = if len2 > f32::MIN_POSITIVE && len2.is_finite() {
+        cross / len2.sqrt()
     } else {
-        Vec3::Z
+        // Tiny or huge triangles: f64 does not underflow or overflow here.
+        let c = area_vector(p);
+        if c.length_squared() > 0.0 {
+            c.normalize().as_vec3()
+        } else {
+            Vec3::Z
+        }
     };
     let uv_hit = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
     let (dpdu, dpdv) = triangle_partials(p, uv, n);

@@ -101,7 +101,9 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counts: &mut RayCo
 
         let material = &scene.materials[shape.material as usize];
         let bsdf = material.bsdf(si.uv, &scene.images);
-        let frame = Frame::from_normal_and_tangent(si.ns, si.dpdu);
+        // Every BSDF here is isotropic, so the frame's rotation about the
+        // normal does not matter: skip aligning it with dpdu.
+        let frame = Frame::from_normal(si.ns);
         let wo = frame.to_local(-ray.direction);
 
         // Emitter sampling (the sampler's dimensions are drawn either way, so
