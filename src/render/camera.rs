@@ -81,3 +81,59 @@ impl Camera {
         self.forward
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fov_axis_picks_the_extent() {
+        let t = (30f64).to_radians().tan(); // fov 60
+        let close =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+        assert!(close(
+            image_plane_half_extents(60.0, FovAxis::X, 200, 100),
+            (t, t / 2.0)
+        ));
+        assert!(close(
+            image_plane_half_extents(60.0, FovAxis::Y, 200, 100),
+            (2.0 * t, t)
+        ));
+        assert!(close(
+            image_plane_half_extents(60.0, FovAxis::Smaller, 200, 100),
+            (2.0 * t, t)
+        ));
+        assert!(close(
+            image_plane_half_extents(60.0, FovAxis::Larger, 200, 100),
+            (t, t / 2.0)
+        ));
+        assert!(close(
+            image_plane_half_extents(60.0, FovAxis::Smaller, 100, 200),
+            (t, 2.0 * t)
+        ));
+        let d = (200f64 * 200.0 + 100.0 * 100.0).sqrt();
+        assert!(close(
+            image_plane_half_extents(60.0, FovAxis::Diagonal, 200, 100),
+            (t * 200.0 / d, t * 100.0 / d)
+        ));
+    }
+
+    #[test]
+    fn world_x_is_right_and_y_is_up() {
+        // eye on +z looking at the origin, up +y: +x on the right, +y on top.
+        let cam = Camera::new(
+            Vec3::new(0.0, 0.0, 5.0),
+            -Vec3::Z,
+            Vec3::Y,
+            (0.5, 0.5),
+            100,
+            100,
+        );
+        let right = cam.generate_ray(Vec2::new(99.0, 50.0));
+        let top = cam.generate_ray(Vec2::new(50.0, 1.0));
+        assert!(right.direction.x > 0.4 * right.direction.length());
+        assert!(top.direction.y > 0.4 * top.direction.length());
+        let centre = cam.generate_ray(Vec2::new(50.0, 50.0));
+        assert!((centre.direction - -Vec3::Z).length() < 1e-6);
+    }
+}
