@@ -1,4 +1,6 @@
 //! Scene building: description (f64) → render scene (f32, render frame).
+//! Shapes are first loaded and placed in scene coordinates by
+//! [`crate::scene::geometry`], which the Mitsuba exporter shares.
 //!
 //! Meshes are loaded and transformed in f64, then everything moves into a
 //! frame centred on the scene's bounds and scaled to unit size, so f32
@@ -7,7 +9,7 @@
 //! light intensities by the square of the scale.
 
 use crate::accel::Bvh;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::io::mesh::MeshData;
@@ -15,22 +17,17 @@ use crate::light::{Distribution1D, Light, LightSet};
 use crate::material::{ImageTexture, Material, Texture};
 use crate::render::camera::{image_plane_half_extents, Camera};
 use crate::scene::description::*;
+use crate::scene::geometry::{shape_geometry, WorldGeometry};
 use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};
-use glam::{DMat3, DMat4, DVec3, Vec2, Vec3};
+use glam::{DVec3, Vec3};
 use std::collections::HashMap;
 use std::path::PathBuf;
-
-/// A shape's geometry in scene coordinates, after loading and transforms.
-enum WorldGeometry {
-    Sphere { center: DVec3, radius: f64 },
-    Mesh(MeshData),
-}
 
 pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let geometries = desc
         .shapes
         .iter()
-        .map(world_geometry)
+        .map(shape_geometry)
         .collect::<Result<Vec<_>>>()?;
     let frame = render_frame(&geometries);
     let s = frame.scale;
@@ -83,11 +80,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
             }
             WorldGeometry::Mesh(md) => {
                 let mesh_id = meshes.len() as u32;
-                let normals = match &sd.geometry {
-                    GeometryDesc::Mesh { normals, .. } => *normals,
-                    _ => NormalsMode::Flat,
-                };
-                let mesh = render_mesh(md, &frame, normals, shape_id);
+                let mesh = render_mesh(md, &frame, shape_id);
                 let mut emitting = Vec::new();
                 let mut areas = Vec::new();
                 for (f, t) in mesh.triangles.iter().enumerate() {
@@ -219,88 +212,6 @@ fn texture(
     })
 }
 
-/// Load and place a shape's geometry in scene coordinates (f64).
-fn world_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
-    match &sd.geometry {
-        GeometryDesc::Sphere { center, radius } => Ok(WorldGeometry::Sphere {
-            center: *center,
-            radius: *radius,
-        }),
-        GeometryDesc::Rectangle { transform } => {
-            let mut md = MeshData {
-                positions: vec![
-                    DVec3::new(-1.0, -1.0, 0.0),
-                    DVec3::new(1.0, -1.0, 0.0),
-                    DVec3::new(1.0, 1.0, 0.0),
-                    DVec3::new(-1.0, 1.0, 0.0),
-                ],
-                triangles: vec![[0, 1, 2], [0, 2, 3]],
-                uvs: vec![
-                    glam::DVec2::new(0.0, 0.0),
-                    glam::DVec2::new(1.0, 0.0),
-                    glam::DVec2::new(1.0, 1.0),
-                    glam::DVec2::new(0.0, 1.0),
-                ],
-                uv_triangles: vec![Some([0, 1, 2]), Some([0, 2, 3])],
-                normals: vec![],
-                normal_triangles: vec![],
-            };
-            // A rectangle's front is its local +z carried by the inverse
-            // transpose; a mirroring transform would turn the winding
-            // around, so wind the other way then.
-            if transform.determinant() < 0.0 {
-                for t in md
-                    .triangles
-                    .iter_mut()
-                    .chain(md.uv_triangles.iter_mut().flatten())
-                {
-                    t.swap(1, 2);
-                }
-            }
-            Ok(WorldGeometry::Mesh(transform_mesh(md, transform)))
-        }
-        GeometryDesc::Mesh {
-            source,
-            transform,
-            subdivision,
-            ..
-        } => {
-            if subdivision.is_some() {
-                return Err(Error::input(format!(
-                    "shape '{}': Loop subdivision is not implemented in this version of limn",
-                    sd.name
-                ))
-                .at_key(format!("{}.subdivision", sd.name)));
-            }
-            let md = match source {
-                MeshSource::File { path, place } => {
-                    crate::io::meshfile::load_mesh(path).map_err(|e| {
-                        let mut e = e.with_place(place);
-                        e.message = format!("shape '{}': {}", sd.name, e.message);
-                        e
-                    })?
-                }
-                MeshSource::Inline(md) => md.clone(),
-            };
-            Ok(WorldGeometry::Mesh(transform_mesh(md, transform)))
-        }
-    }
-}
-
-fn transform_mesh(mut md: MeshData, m: &DMat4) -> MeshData {
-    if *m == DMat4::IDENTITY {
-        return md;
-    }
-    for p in &mut md.positions {
-        *p = m.transform_point3(*p);
-    }
-    let nm = DMat3::from_mat4(*m).inverse().transpose();
-    for n in &mut md.normals {
-        *n = nm * *n;
-    }
-    md
-}
-
 /// Centre of the geometry's bounds and the scale that makes them unit size.
 fn render_frame(geometries: &[WorldGeometry]) -> RenderFrame {
     let mut lo = DVec3::splat(f64::INFINITY);
@@ -337,65 +248,23 @@ fn render_frame(geometries: &[WorldGeometry]) -> RenderFrame {
     }
 }
 
-fn render_mesh(md: &MeshData, frame: &RenderFrame, mode: NormalsMode, shape: u32) -> Mesh {
-    let positions: Vec<Vec3> = md
-        .positions
-        .iter()
-        .map(|p| frame.to_render(*p).as_vec3())
-        .collect();
-    let uvs = md.uvs.iter().map(|uv| uv.as_vec2()).collect::<Vec<Vec2>>();
-    let (normals, normal_triangles) = match mode {
-        NormalsMode::Flat => (vec![], vec![]),
-        NormalsMode::Auto => {
-            let normals = md
-                .normals
-                .iter()
-                .map(|n| n.normalize_or_zero().as_vec3())
-                .collect();
-            (normals, md.normal_triangles.clone())
-        }
-        NormalsMode::Smooth => smooth_normals(md),
-    };
+fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32) -> Mesh {
     Mesh {
         shape,
-        positions,
+        positions: md
+            .positions
+            .iter()
+            .map(|p| frame.to_render(*p).as_vec3())
+            .collect(),
         triangles: md.triangles.clone(),
-        uvs,
+        uvs: md.uvs.iter().map(|uv| uv.as_vec2()).collect(),
         uv_triangles: md.uv_triangles.clone(),
-        normals,
-        normal_triangles,
+        // A uniform scale and a translation leave directions alone.
+        normals: md
+            .normals
+            .iter()
+            .map(|n| n.normalize_or_zero().as_vec3())
+            .collect(),
+        normal_triangles: md.normal_triangles.clone(),
     }
-}
-
-/// Vertex normals as the sum of the unnormalized face normals around each
-/// position (area-weighted), vertices at the same position counting as one.
-fn smooth_normals(md: &MeshData) -> (Vec<Vec3>, Vec<Option<[u32; 3]>>) {
-    let mut welded: HashMap<[u64; 3], u32> = HashMap::new();
-    let ids: Vec<u32> = md
-        .positions
-        .iter()
-        .map(|p| {
-            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
-            let next = welded.len() as u32;
-            *welded.entry(key).or_insert(next)
-        })
-        .collect();
-    let mut sums = vec![DVec3::ZERO; welded.len()];
-    for t in &md.triangles {
-        let p = t.map(|i| md.positions[i as usize]);
-        let c = (p[1] - p[0]).cross(p[2] - p[0]);
-        for &i in t {
-            sums[ids[i as usize] as usize] += c;
-        }
-    }
-    let normals = sums
-        .iter()
-        .map(|n| n.normalize_or_zero().as_vec3())
-        .collect();
-    let tris = md
-        .triangles
-        .iter()
-        .map(|t| Some(t.map(|i| ids[i as usize])))
-        .collect();
-    (normals, tris)
 }

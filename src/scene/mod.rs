@@ -2,6 +2,7 @@
 
 pub mod build;
 pub mod description;
+pub mod geometry;
 pub mod parse;
 mod schema;
 mod tree;

@@ -1,0 +1,149 @@
+//! Shapes in scene coordinates (f64): meshes loaded, transformed and given
+//! the shading normals the scene asks for. Scene building moves this into
+//! the render frame; the Mitsuba exporter writes it out as it is, so both
+//! see exactly the same geometry.
+
+use crate::error::{Error, Result};
+use crate::io::mesh::MeshData;
+use crate::scene::description::*;
+use glam::{DMat3, DMat4, DVec3};
+use std::collections::HashMap;
+
+/// A shape's geometry in scene coordinates. A mesh's `normals` are the
+/// shading normals (empty for flat shading), already resolved from the
+/// shape's `normals` mode.
+pub enum WorldGeometry {
+    Sphere { center: DVec3, radius: f64 },
+    Mesh(MeshData),
+}
+
+/// Load and place a shape's geometry in scene coordinates (f64).
+pub fn shape_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
+    match &sd.geometry {
+        GeometryDesc::Sphere { center, radius } => Ok(WorldGeometry::Sphere {
+            center: *center,
+            radius: *radius,
+        }),
+        GeometryDesc::Rectangle { transform } => {
+            let mut md = MeshData {
+                positions: vec![
+                    DVec3::new(-1.0, -1.0, 0.0),
+                    DVec3::new(1.0, -1.0, 0.0),
+                    DVec3::new(1.0, 1.0, 0.0),
+                    DVec3::new(-1.0, 1.0, 0.0),
+                ],
+                triangles: vec![[0, 1, 2], [0, 2, 3]],
+                uvs: vec![
+                    glam::DVec2::new(0.0, 0.0),
+                    glam::DVec2::new(1.0, 0.0),
+                    glam::DVec2::new(1.0, 1.0),
+                    glam::DVec2::new(0.0, 1.0),
+                ],
+                uv_triangles: vec![Some([0, 1, 2]), Some([0, 2, 3])],
+                normals: vec![],
+                normal_triangles: vec![],
+            };
+            // A rectangle's front is its local +z carried by the inverse
+            // transpose; a mirroring transform would turn the winding
+            // around, so wind the other way then.
+            if transform.determinant() < 0.0 {
+                for t in md
+                    .triangles
+                    .iter_mut()
+                    .chain(md.uv_triangles.iter_mut().flatten())
+                {
+                    t.swap(1, 2);
+                }
+            }
+            Ok(WorldGeometry::Mesh(transform_mesh(md, transform)))
+        }
+        GeometryDesc::Mesh {
+            source,
+            transform,
+            subdivision,
+            normals,
+        } => {
+            if subdivision.is_some() {
+                return Err(Error::input(format!(
+                    "shape '{}': Loop subdivision is not implemented in this version of limn",
+                    sd.name
+                ))
+                .at_key(format!("{}.subdivision", sd.name)));
+            }
+            let md = match source {
+                MeshSource::File { path, place } => {
+                    crate::io::meshfile::load_mesh(path).map_err(|e| {
+                        let mut e = e.with_place(place);
+                        e.message = format!("shape '{}': {}", sd.name, e.message);
+                        e
+                    })?
+                }
+                MeshSource::Inline(md) => md.clone(),
+            };
+            let md = transform_mesh(md, transform);
+            Ok(WorldGeometry::Mesh(with_normals(md, *normals)))
+        }
+    }
+}
+
+/// Resolve a mesh's shading normals: the file's (`auto`, on the triangles
+/// whose corners all have one), none (`flat`) or computed (`smooth`).
+fn with_normals(mut md: MeshData, mode: NormalsMode) -> MeshData {
+    match mode {
+        NormalsMode::Auto => {}
+        NormalsMode::Flat => {
+            md.normals.clear();
+            md.normal_triangles.clear();
+        }
+        NormalsMode::Smooth => {
+            let (n, t) = smooth_normals(&md);
+            md.normals = n;
+            md.normal_triangles = t;
+        }
+    }
+    md
+}
+
+fn transform_mesh(mut md: MeshData, m: &DMat4) -> MeshData {
+    if *m == DMat4::IDENTITY {
+        return md;
+    }
+    for p in &mut md.positions {
+        *p = m.transform_point3(*p);
+    }
+    let nm = DMat3::from_mat4(*m).inverse().transpose();
+    for n in &mut md.normals {
+        *n = nm * *n;
+    }
+    md
+}
+
+/// Vertex normals as the sum of the unnormalized face normals around each
+/// position (area-weighted), vertices at the same position counting as one.
+fn smooth_normals(md: &MeshData) -> (Vec<DVec3>, Vec<Option<[u32; 3]>>) {
+    let mut welded: HashMap<[u64; 3], u32> = HashMap::new();
+    let ids: Vec<u32> = md
+        .positions
+        .iter()
+        .map(|p| {
+            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+            let next = welded.len() as u32;
+            *welded.entry(key).or_insert(next)
+        })
+        .collect();
+    let mut sums = vec![DVec3::ZERO; welded.len()];
+    for t in &md.triangles {
+        let p = t.map(|i| md.positions[i as usize]);
+        let c = (p[1] - p[0]).cross(p[2] - p[0]);
+        for &i in t {
+            sums[ids[i as usize] as usize] += c;
+        }
+    }
+    let normals = sums.iter().map(|n| n.normalize_or_zero()).collect();
+    let tris = md
+        .triangles
+        .iter()
+        .map(|t| Some(t.map(|i| ids[i as usize])))
+        .collect();
+    (normals, tris)
+}
