@@ -69,12 +69,21 @@ pub struct RenderJob {
     pub threads: Option<usize>,
     pub exposure: f32,
     pub quiet: bool,
+    /// `--check-against REF --max-relmse X`: fail (exit 3) when the render's
+    /// relMSE against REF exceeds X.
+    pub check_against: Option<(PathBuf, f64)>,
 }
 
 /// Load, build, render and write; returns the stats for the summary line.
 pub fn run_render(job: &RenderJob, progress: crate::render::Progress) -> Result<RenderStats> {
-    // Fail on a bad output name before spending time rendering.
+    // Fail on a bad output name or reference before spending time rendering.
     ImageFormat::from_path(&job.output)?;
+    let reference = match &job.check_against {
+        Some((path, _)) => {
+            Some(crate::compare::read_rgb_exr(path).map_err(|e| e.at_key("--check-against"))?)
+        }
+        None => None,
+    };
     let mut desc = load_scene(&job.scene)?;
     job.overrides.apply(&mut desc)?;
     let scene = build_scene(&desc)?;
@@ -107,7 +116,55 @@ pub fn run_render(job: &RenderJob, progress: crate::render::Progress) -> Result<
         &meta,
         job.exposure,
     )?;
+    if let (Some(reference), Some((path, max))) = (reference, &job.check_against) {
+        let ours = crate::compare::RgbImage {
+            width: film.width,
+            height: film.height,
+            pixels,
+        };
+        let m =
+            crate::compare::compare(&ours, &reference).map_err(|e| e.at_key("--check-against"))?;
+        if !(m.relmse <= *max) {
+            return Err(Error {
+                kind: crate::error::ErrorKind::CheckFailed,
+                place: Default::default(),
+                message: format!(
+                    "{} is further from {} than allowed: relMSE {:.4e} > {:.4e} (mean bias {:+.3}%, worst block {:.3}%)",
+                    job.output.display(),
+                    path.display(),
+                    m.relmse,
+                    max,
+                    m.mean_bias * 100.0,
+                    m.worst_block_bias * 100.0
+                ),
+            });
+        }
+    }
     Ok(stats)
+}
+
+/// `render compare A B`: the metrics of A against the reference B, as text
+/// or JSON, and optionally a heatmap PNG.
+pub fn compare_images(a: &Path, b: &Path, heatmap: Option<&Path>, json: bool) -> Result<String> {
+    let ia = crate::compare::read_rgb_exr(a)?;
+    let ib = crate::compare::read_rgb_exr(b)?;
+    let m = crate::compare::compare(&ia, &ib)?;
+    let mut out = if json {
+        m.to_json() + "\n"
+    } else {
+        m.to_text()
+    };
+    if let Some(h) = heatmap {
+        crate::io::output::ImageFormat::from_path(h)?;
+        let top = crate::compare::write_heatmap(&ia, &ib, h)?;
+        if !json {
+            out += &format!(
+                "heatmap {}: relative error from 0 (black) to {top:.4} (pale yellow)\n",
+                h.display()
+            );
+        }
+    }
+    Ok(out)
 }
 
 /// `render info`: what a scene holds once built.

@@ -11,6 +11,9 @@ pub enum ErrorKind {
     Input,
     /// Anything else (I/O while writing, internal failures): exit code 1.
     Runtime,
+    /// A render further from its reference than allowed
+    /// (`--check-against`): exit code 3.
+    CheckFailed,
 }
 
 /// Where in a file an error is. Lines and columns are 1-based.
@@ -85,6 +88,7 @@ impl Error {
         match self.kind {
             ErrorKind::Input => 2,
             ErrorKind::Runtime => 1,
+            ErrorKind::CheckFailed => 3,
         }
     }
 }

@@ -16,6 +16,7 @@ pub mod scene;
 pub use error::{Error, ErrorKind, Result};
 pub mod accel;
 pub mod cli;
+pub mod compare;
 pub mod geometry;
 pub mod integrator;
 pub mod light;

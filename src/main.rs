@@ -2,7 +2,7 @@
 //! errors to exit codes (0 ok, 2 bad input, 1 other failure).
 
 use clap::{Parser, Subcommand, ValueEnum};
-use limn::cli::{run_render, scene_info, Overrides, RenderJob};
+use limn::cli::{compare_images, run_render, scene_info, Overrides, RenderJob};
 use limn::scene::description::{IntegratorKind, SphereSampling};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -13,7 +13,8 @@ use std::time::Instant;
 ///
 /// Renders a TOML scene (see docs/scene-format.md) to an EXR (linear
 /// float RGB) or PNG (8-bit sRGB) image, chosen by the output's extension.
-/// Exit codes: 0 success, 2 bad scene, mesh, image or flags, 1 other failure.
+/// Exit codes: 0 success, 2 bad scene, mesh, image or flags, 3 a failed
+/// --check-against, 1 any other failure.
 #[derive(Parser, Debug)]
 #[command(
     name = "render",
@@ -34,6 +35,27 @@ enum Command {
     Info {
         /// The scene file.
         scene: PathBuf,
+    },
+    /// Write a Mitsuba 3 scene (scene.xml, PLY meshes, textures) meaning
+    /// exactly what SCENE means, with Mitsuba's differing defaults stated.
+    ExportMitsuba {
+        /// The scene file.
+        scene: PathBuf,
+        /// Output folder.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Compare image A with the reference B (both EXR): MSE, relMSE
+    /// ((a−b)²/(b²+0.01), averaged), mean bias, worst 4×4 block bias, PSNR.
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// Write a false-colour PNG of the per-pixel relative error, with a legend.
+        #[arg(long)]
+        heatmap: Option<PathBuf>,
+        /// Print the metrics as one JSON object.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -75,6 +97,13 @@ struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
+    /// Compare the render with this reference EXR; exit 3 when its relMSE
+    /// exceeds --max-relmse (the image is written either way).
+    #[arg(long, requires = "max_relmse", value_name = "REF.exr")]
+    check_against: Option<PathBuf>,
+    /// The largest relMSE --check-against accepts.
+    #[arg(long, requires = "check_against", value_name = "X")]
+    max_relmse: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -104,14 +133,29 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> ExitCode {
-    if let Some(Command::Info { scene }) = cli.command {
-        return match scene_info(&scene) {
-            Ok(s) => {
-                print!("{s}");
-                ExitCode::SUCCESS
-            }
-            Err(e) => fail(&e),
-        };
+    let printed = |r: limn::Result<String>| match r {
+        Ok(s) => {
+            print!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(&e),
+    };
+    match cli.command {
+        Some(Command::Info { scene }) => return printed(scene_info(&scene)),
+        Some(Command::ExportMitsuba { scene, output }) => {
+            return printed(
+                limn::scene::load_scene(&scene)
+                    .and_then(|d| limn::io::mitsuba::export_mitsuba(&d, &output))
+                    .map(|p| format!("wrote {}\n", p.display())),
+            )
+        }
+        Some(Command::Compare {
+            a,
+            b,
+            heatmap,
+            json,
+        }) => return printed(compare_images(&a, &b, heatmap.as_deref(), json)),
+        None => {}
     }
     let a = cli.render;
     let (Some(scene), Some(output)) = (a.scene, a.output) else {
@@ -143,6 +187,7 @@ fn run(cli: Cli) -> ExitCode {
         threads: a.threads,
         exposure: a.exposure,
         quiet: a.quiet,
+        check_against: a.check_against.zip(a.max_relmse),
     };
     let bar = if job.quiet || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()

@@ -64,6 +64,20 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
 }
 
 fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
+    let (width, height, texels) = read_exr_rgb(path)?;
+    if texels.iter().any(|t| !t.is_finite()) {
+        return Err("image has NaN or infinite texels".into());
+    }
+    Ok(ImageTexture {
+        width,
+        height,
+        texels,
+    })
+}
+
+/// The first RGB(A) layer of an EXR file: (width, height, pixels from the
+/// top row down). Alpha is ignored; a missing channel reads as 0.
+pub fn read_exr_rgb(path: &Path) -> std::result::Result<(u32, u32, Vec<Vec3>), String> {
     use exr::prelude::*;
     let image = read_first_rgba_layer_from_file(
         path,
@@ -82,12 +96,5 @@ fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
     if w == 0 || h == 0 {
         return Err("empty image".into());
     }
-    if texels.iter().any(|t| !t.is_finite()) {
-        return Err("image has NaN or infinite texels".into());
-    }
-    Ok(ImageTexture {
-        width: w as u32,
-        height: h as u32,
-        texels,
-    })
+    Ok((w as u32, h as u32, texels))
 }

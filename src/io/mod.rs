@@ -3,4 +3,5 @@
 pub mod image;
 pub mod mesh;
 pub mod meshfile;
+pub mod mitsuba;
 pub mod output;
