@@ -200,9 +200,11 @@ fn run(cli: Cli) -> ExitCode {
         b
     };
     let start = Instant::now();
-    let progress = |done: u64, total: u64| {
+    let progress = |done: u64, total: u64, samples: u64| {
         bar.set_length(total);
         bar.set_position(done);
+        let secs = bar.elapsed().as_secs_f64().max(1e-3);
+        bar.set_message(format!("{:.2} Msamples/s", samples as f64 / secs / 1e6));
     };
     let result = run_render(&job, &progress);
     bar.finish_and_clear();

@@ -26,8 +26,8 @@ pub struct RenderStats {
     pub dropped_samples: u64,
 }
 
-/// Called after each finished tile with (tiles done, tiles in all).
-pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
+/// Called after each finished tile with (tiles done, tiles in all, samples done).
+pub type Progress<'a> = &'a (dyn Fn(u64, u64, u64) + Sync);
 
 /// Render sample indices `samples` (a range of the full `0..spp`) of every
 /// pixel. Pixel sums depend only on (seed, pixel, sample index), never on
@@ -47,6 +47,7 @@ pub fn render(
     let n_tiles = tiles.len() as u64;
     let done = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
+    let samples_done = AtomicU64::new(0);
     let results: Vec<(Film, RayCounts)> = tiles
         .par_iter()
         .map(|&(x0, y0)| {
@@ -78,8 +79,10 @@ pub fn render(
                 }
             }
             dropped.fetch_add(bad, Ordering::Relaxed);
+            let n = ((x1 - x0) * (y1 - y0)) as u64 * samples.len() as u64;
+            let sd = samples_done.fetch_add(n, Ordering::Relaxed) + n;
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            progress(d, n_tiles);
+            progress(d, n_tiles, sd);
             (film, counts)
         })
         .collect();

@@ -114,7 +114,7 @@ pub fn build(d: &SceneDescription) -> Scene {
 
 /// Render on the current rayon pool; returns the film.
 pub fn render(scene: &Scene) -> Film {
-    limn::render::render(scene, 0..scene.settings.spp, &|_, _| {}).0
+    limn::render::render(scene, 0..scene.settings.spp, &|_, _, _| {}).0
 }
 
 /// Per-pixel mean and the standard error of that mean, from the film's sums.
