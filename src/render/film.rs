@@ -70,6 +70,70 @@ pub struct PixelSums {
     pub count: u64,
 }
 
+impl PixelSums {
+    pub fn add(&mut self, o: &PixelSums) {
+        self.weighted += o.weighted;
+        self.weight += o.weight;
+        self.sum += o.sum;
+        self.sum_sq += o.sum_sq;
+        self.count += o.count;
+    }
+}
+
+/// Splat sample `l` taken in source pixel `q` at image position `pos` into
+/// `sums`, the pixels of the window `(x0, y0, x1, y1)`. `own` says whether
+/// `q` lies in the window (its unweighted moments are recorded there).
+pub fn splat(
+    filter: Filter,
+    sums: &mut [PixelSums],
+    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    (qx, qy): (u32, u32),
+    own: bool,
+    pos: Vec2,
+    l: Vec3,
+) {
+    let tw = (x1 - x0) as usize;
+    let ld = l.as_dvec3();
+    let at = |x: u32, y: u32| (y - y0) as usize * tw + (x - x0) as usize;
+    if own {
+        let s = &mut sums[at(qx, qy)];
+        s.sum += ld;
+        s.sum_sq += ld * ld;
+        s.count += 1;
+    }
+    match filter {
+        Filter::Box => {
+            if own {
+                let s = &mut sums[at(qx, qy)];
+                s.weighted += ld;
+                s.weight += 1.0;
+            }
+        }
+        Filter::Gaussian => {
+            let m = filter.margin() as i64;
+            let lo_x = (qx as i64 - m).max(x0 as i64);
+            let hi_x = (qx as i64 + m).min(x1 as i64 - 1);
+            let lo_y = (qy as i64 - m).max(y0 as i64);
+            let hi_y = (qy as i64 + m).min(y1 as i64 - 1);
+            for y in lo_y..=hi_y {
+                let wy = filter.eval_1d(pos.y - (y as f32 + 0.5));
+                if wy == 0.0 {
+                    continue;
+                }
+                for x in lo_x..=hi_x {
+                    let w = wy * filter.eval_1d(pos.x - (x as f32 + 0.5));
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let s = &mut sums[at(x as u32, y as u32)];
+                    s.weighted += ld * w as f64;
+                    s.weight += w as f64;
+                }
+            }
+        }
+    }
+}
+
 /// A rectangle of film: the whole image, or a tile with the margin its
 /// filter reaches into.
 #[derive(Clone, Debug, PartialEq)]
@@ -106,46 +170,13 @@ impl Film {
         ((y - self.y0) * (self.x1 - self.x0) + (x - self.x0)) as usize
     }
 
-    /// Add a sample taken in pixel (px, py) at image position `pos`.
-    pub fn add_sample(&mut self, filter: Filter, px: u32, py: u32, pos: Vec2, l: Vec3) {
-        let ld = l.as_dvec3();
-        {
-            let i = self.index(px, py);
-            let s = &mut self.pixels[i];
-            s.sum += ld;
-            s.sum_sq += ld * ld;
-            s.count += 1;
-        }
-        match filter {
-            Filter::Box => {
-                let i = self.index(px, py);
-                let s = &mut self.pixels[i];
-                s.weighted += ld;
-                s.weight += 1.0;
-            }
-            Filter::Gaussian => {
-                let m = filter.margin() as i64;
-                let lo_x = (px as i64 - m).max(self.x0 as i64);
-                let hi_x = (px as i64 + m).min(self.x1 as i64 - 1);
-                let lo_y = (py as i64 - m).max(self.y0 as i64);
-                let hi_y = (py as i64 + m).min(self.y1 as i64 - 1);
-                for y in lo_y..=hi_y {
-                    let wy = filter.eval_1d(pos.y - (y as f32 + 0.5));
-                    if wy == 0.0 {
-                        continue;
-                    }
-                    for x in lo_x..=hi_x {
-                        let w = wy * filter.eval_1d(pos.x - (x as f32 + 0.5));
-                        if w == 0.0 {
-                            continue;
-                        }
-                        let i = self.index(x as u32, y as u32);
-                        let s = &mut self.pixels[i];
-                        s.weighted += ld * w as f64;
-                        s.weight += w as f64;
-                    }
-                }
-            }
+    /// Add a tile's complete pixel sums (its window starts at (x0, y0) and
+    /// is `tw` pixels wide) to this film's.
+    pub fn add_tile(&mut self, x0: u32, y0: u32, tw: usize, sums: &[PixelSums]) {
+        for (k, t) in sums.iter().enumerate() {
+            let (x, y) = (x0 + (k % tw) as u32, y0 + (k / tw) as u32);
+            let i = self.index(x, y);
+            self.pixels[i].add(t);
         }
     }
 
@@ -155,12 +186,7 @@ impl Film {
             for x in other.x0.max(self.x0)..other.x1.min(self.x1) {
                 let o = other.pixels[other.index(x, y)];
                 let i = self.index(x, y);
-                let s = &mut self.pixels[i];
-                s.weighted += o.weighted;
-                s.weight += o.weight;
-                s.sum += o.sum;
-                s.sum_sq += o.sum_sq;
-                s.count += o.count;
+                self.pixels[i].add(&o);
             }
         }
     }
@@ -195,28 +221,35 @@ mod tests {
     }
 
     #[test]
-    fn a_tile_with_its_margin_catches_every_weight() {
+    fn splats_reach_two_pixels_and_respect_the_window() {
         let f = Filter::Gaussian;
-        let m = f.margin();
-        let mut whole = Film::new(16, 16);
-        let mut tile = Film::window(16, 16, 4 - m, 4 - m, 8 + m, 8 + m);
-        let mut i = 0u32;
-        for y in 4..8 {
-            for x in 4..8 {
-                i += 1;
-                let pos = Vec2::new(
-                    x as f32 + (i % 7) as f32 / 7.0,
-                    y as f32 + (i % 5) as f32 / 5.0,
-                );
-                let l = Vec3::new(i as f32, 1.0, 0.5);
-                whole.add_sample(f, x, y, pos, l);
-                tile.add_sample(f, x, y, pos, l);
-            }
-        }
-        let mut merged = Film::new(16, 16);
-        merged.merge(&tile);
-        assert_eq!(merged.pixels, whole.pixels);
-        // A sample near a pixel's edge reaches two pixels over.
-        assert!(whole.pixels[4 * 16 + 2].weight > 0.0);
+        let mut sums = vec![PixelSums::default(); 8 * 8];
+        // A sample in pixel (4, 4) near its left edge reaches pixel 2.
+        splat(
+            f,
+            &mut sums,
+            (0, 0, 8, 8),
+            (4, 4),
+            true,
+            Vec2::new(4.05, 4.5),
+            Vec3::ONE,
+        );
+        assert!(sums[4 * 8 + 2].weight > 0.0);
+        assert_eq!(sums[4 * 8 + 7].weight, 0.0);
+        assert_eq!(sums[4 * 8 + 4].count, 1);
+        assert_eq!(sums[4 * 8 + 3].count, 0);
+        // From outside the window (a margin pixel) it adds weight, no moments.
+        let mut win = vec![PixelSums::default(); 4 * 4];
+        splat(
+            f,
+            &mut win,
+            (4, 4, 8, 8),
+            (3, 5),
+            false,
+            Vec2::new(3.9, 5.5),
+            Vec3::ONE,
+        );
+        assert!(win[4].weight > 0.0);
+        assert!(win.iter().all(|p| p.count == 0));
     }
 }

@@ -1,5 +1,14 @@
-//! The render loop: rayon over image tiles, one random stream per pixel
-//! sample, tile films merged in a fixed order.
+//! The render loop: progressive passes over rayon-parallel image tiles,
+//! one random stream per pixel sample.
+//!
+//! Every pixel's sums are accumulated in one canonical order, whatever the
+//! tiling, crop or thread count: pass by pass (passes cover fixed ranges
+//! of sample indices), and within a pass over the source pixels of its
+//! filter footprint in raster order, then sample index. A tile computes the
+//! complete sums of its own pixels (rendering the samples of the margin its
+//! filter reaches into), so tiles never share a pixel; adding a pass to the
+//! film is then per-pixel, and crops rendered apart place into the frame
+//! bit for bit.
 
 pub mod camera;
 pub mod film;
@@ -7,14 +16,49 @@ pub mod sampler;
 
 use crate::integrator::{estimate, RayCounts};
 use crate::scene::Scene;
-use film::{Film, Filter};
+use film::{Film, Filter, PixelSums};
 use glam::Vec2;
 use rayon::prelude::*;
 use sampler::Sampler;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
-pub const TILE_SIZE: u32 = 16;
+/// Samples per pixel in one pass. Pass k covers sample indices
+/// [k·PASS, (k+1)·PASS); interruption, resume and checkpoints happen
+/// between passes.
+pub const PASS_SAMPLES: u32 = 8;
+
+/// A window of pixels: [x0, x1) × [y0, y1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+/// What to render: which sample indices of every pixel, in which window.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderRequest {
+    pub samples: Range<u32>,
+    pub crop: Crop,
+}
+
+impl RenderRequest {
+    /// All `spp` samples of the whole image.
+    pub fn full(scene: &Scene) -> Self {
+        RenderRequest {
+            samples: 0..scene.settings.spp,
+            crop: Crop {
+                x0: 0,
+                y0: 0,
+                x1: scene.settings.width,
+                y1: scene.settings.height,
+            },
+        }
+    }
+}
 
 /// What a render produced besides the film.
 #[derive(Clone, Debug, Default)]
@@ -24,79 +68,127 @@ pub struct RenderStats {
     pub rays: RayCounts,
     /// Samples whose radiance was NaN or infinite and was dropped.
     pub dropped_samples: u64,
+    /// The sample indices every pixel really has (short of the request when
+    /// stopped early).
+    pub samples_done: Range<u32>,
 }
 
-/// Called after each finished tile with (tiles done, tiles in all, samples done).
+/// Called after each finished tile with (units done, units in all, samples
+/// done), a unit being one tile of one pass.
 pub type Progress<'a> = &'a (dyn Fn(u64, u64, u64) + Sync);
 
-/// Render sample indices `samples` (a range of the full `0..spp`) of every
-/// pixel. Pixel sums depend only on (seed, pixel, sample index), never on
-/// the thread count or the order tiles finish in.
-pub fn render(
+/// Render `req` with no way to stop early.
+pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, RenderStats) {
+    let mut req = RenderRequest::full(scene);
+    req.samples = samples;
+    render_request(scene, &req, progress, &AtomicBool::new(false), None)
+}
+
+fn tile_size(filter: Filter) -> u32 {
+    // A wider filter recomputes a margin around each tile: larger tiles
+    // keep that overhead small ((32+4)²/32² ≈ 1.27).
+    match filter {
+        Filter::Box => 16,
+        Filter::Gaussian => 32,
+    }
+}
+
+/// Render `req`, continuing the sums in `start` when given (a resumed or
+/// progressive render: `start` holds samples before `req.samples`). When
+/// `stop` becomes true, the pass in flight is finished and the render ends
+/// there. `after_pass` is called with the film after every pass.
+pub fn render_request(
     scene: &Scene,
-    samples: std::ops::Range<u32>,
+    req: &RenderRequest,
     progress: Progress,
+    stop: &AtomicBool,
+    mut after_pass: Option<&mut dyn FnMut(&Film, Range<u32>)>,
 ) -> (Film, RenderStats) {
-    let start = Instant::now();
+    let start_time = Instant::now();
     let (w, h) = (scene.settings.width, scene.settings.height);
+    let c = req.crop;
     let filter = Filter::from(scene.settings.filter);
-    let margin = filter.margin();
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE_SIZE))
-        .flat_map(|ty| (0..w.div_ceil(TILE_SIZE)).map(move |tx| (tx * TILE_SIZE, ty * TILE_SIZE)))
+    let margin = filter.margin() as i64;
+    let ts = tile_size(filter);
+    let tiles: Vec<(u32, u32)> = (c.y0..c.y1)
+        .step_by(ts as usize)
+        .flat_map(|y| (c.x0..c.x1).step_by(ts as usize).map(move |x| (x, y)))
         .collect();
-    let n_tiles = tiles.len() as u64;
+    let mut film = Film::window(w, h, c.x0, c.y0, c.x1, c.y1);
+    // Pass boundaries at absolute multiples of PASS_SAMPLES.
+    let mut passes = Vec::new();
+    let mut s = req.samples.start;
+    while s < req.samples.end {
+        let e = ((s / PASS_SAMPLES + 1) * PASS_SAMPLES).min(req.samples.end);
+        passes.push(s..e);
+        s = e;
+    }
+    let units = (tiles.len() * passes.len()) as u64;
     let done = AtomicU64::new(0);
-    let dropped = AtomicU64::new(0);
     let samples_done = AtomicU64::new(0);
-    let results: Vec<(Film, RayCounts)> = tiles
-        .par_iter()
-        .map(|&(x0, y0)| {
-            let x1 = (x0 + TILE_SIZE).min(w);
-            let y1 = (y0 + TILE_SIZE).min(h);
-            let mut film = Film::window(
-                w,
-                h,
-                x0.saturating_sub(margin),
-                y0.saturating_sub(margin),
-                (x1 + margin).min(w),
-                (y1 + margin).min(h),
-            );
-            let mut counts = RayCounts::default();
-            let mut bad = 0u64;
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    for s in samples.clone() {
-                        let mut sampler = Sampler::new(scene.settings.seed, x, y, s);
-                        let pos = Vec2::new(x as f32, y as f32) + sampler.next_2d();
-                        let ray = scene.camera.generate_ray(pos);
-                        let l = estimate(scene, &ray, &mut sampler, &mut counts);
-                        if l.is_finite() {
-                            film.add_sample(filter, x, y, pos, l);
-                        } else {
-                            bad += 1;
+    let dropped = AtomicU64::new(0);
+    let mut rays = RayCounts::default();
+    let mut reached = req.samples.start;
+    for pass in passes {
+        let results: Vec<(Vec<PixelSums>, RayCounts)> = tiles
+            .par_iter()
+            .map(|&(x0, y0)| {
+                let x1 = (x0 + ts).min(c.x1);
+                let y1 = (y0 + ts).min(c.y1);
+                let tw = (x1 - x0) as usize;
+                let mut sums = vec![PixelSums::default(); tw * (y1 - y0) as usize];
+                let mut counts = RayCounts::default();
+                let mut bad = 0u64;
+                // Source pixels: the tile and the margin its filter reaches.
+                let sx0 = (x0 as i64 - margin).max(0) as u32;
+                let sy0 = (y0 as i64 - margin).max(0) as u32;
+                let sx1 = (x1 as i64 + margin).min(w as i64) as u32;
+                let sy1 = (y1 as i64 + margin).min(h as i64) as u32;
+                for qy in sy0..sy1 {
+                    for qx in sx0..sx1 {
+                        let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
+                        for s in pass.clone() {
+                            let mut sampler = Sampler::new(scene.settings.seed, qx, qy, s);
+                            let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
+                            let ray = scene.camera.generate_ray(pos);
+                            let l = estimate(scene, &ray, &mut sampler, &mut counts);
+                            if !l.is_finite() {
+                                // Count each dropped sample once, in its own tile.
+                                if own {
+                                    bad += 1;
+                                }
+                                continue;
+                            }
+                            film::splat(filter, &mut sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
                         }
                     }
                 }
-            }
-            dropped.fetch_add(bad, Ordering::Relaxed);
-            let n = ((x1 - x0) * (y1 - y0)) as u64 * samples.len() as u64;
-            let sd = samples_done.fetch_add(n, Ordering::Relaxed) + n;
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            progress(d, n_tiles, sd);
-            (film, counts)
-        })
-        .collect();
-    let mut film = Film::new(w, h);
-    let mut rays = RayCounts::default();
-    for (tile, counts) in &results {
-        film.merge(tile);
-        rays.add(counts);
+                dropped.fetch_add(bad, Ordering::Relaxed);
+                let n = ((x1 - x0) * (y1 - y0)) as u64 * pass.len() as u64;
+                let sd = samples_done.fetch_add(n, Ordering::Relaxed) + n;
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                progress(d, units, sd);
+                (sums, counts)
+            })
+            .collect();
+        for (&(x0, y0), (sums, counts)) in tiles.iter().zip(&results) {
+            film.add_tile(x0, y0, ((x0 + ts).min(c.x1) - x0) as usize, sums);
+            rays.add(counts);
+        }
+        reached = pass.end;
+        if let Some(f) = after_pass.as_mut() {
+            f(&film, req.samples.start..reached);
+        }
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
     }
     let stats = RenderStats {
-        seconds: start.elapsed().as_secs_f64(),
-        samples: w as u64 * h as u64 * samples.len() as u64,
+        seconds: start_time.elapsed().as_secs_f64(),
+        samples: (c.x1 - c.x0) as u64 * (c.y1 - c.y0) as u64 * (reached - req.samples.start) as u64,
         rays,
         dropped_samples: dropped.load(Ordering::Relaxed),
+        samples_done: req.samples.start..reached,
     };
     (film, stats)
 }
