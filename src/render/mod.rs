@@ -77,6 +77,9 @@ pub struct RenderStats {
 /// done), a unit being one tile of one pass.
 pub type Progress<'a> = &'a (dyn Fn(u64, u64, u64) + Sync);
 
+/// Called after every pass with the film and the sample indices it holds.
+pub type AfterPass<'a> = &'a mut dyn FnMut(&Film, Range<u32>);
+
 /// Render `req` with no way to stop early.
 pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, RenderStats) {
     let mut req = RenderRequest::full(scene);
@@ -102,7 +105,7 @@ pub fn render_request(
     req: &RenderRequest,
     progress: Progress,
     stop: &AtomicBool,
-    mut after_pass: Option<&mut dyn FnMut(&Film, Range<u32>)>,
+    mut after_pass: Option<AfterPass>,
 ) -> (Film, RenderStats) {
     let start_time = Instant::now();
     let (w, h) = (scene.settings.width, scene.settings.height);
