@@ -1,12 +1,18 @@
 //! The library side of the `render` command: flags applied to a scene,
 //! the render run, the image written. `main.rs` only parses and exits.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ErrorKind, Result};
+use crate::io::film_exr::{read_film, write_film, FilmMeta};
 use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
-use crate::render::RenderStats;
+use crate::render::film::Film;
+use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
 use crate::scene::description::{IntegratorKind, SceneDescription, SphereSampling};
-use crate::scene::{build_scene, load_scene};
+use crate::scene::overrides::{load_scene_with_sets, SetFlag};
+use crate::scene::{build_scene, load_scene, Scene};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
 
 /// Settings from the command line that override the scene's `[render]`.
 #[derive(Clone, Debug, Default)]
@@ -62,32 +68,187 @@ impl Overrides {
     }
 }
 
+/// Parse `START..END` (sample indices, END exclusive).
+pub fn parse_samples(s: &str) -> std::result::Result<Range<u32>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected START..END, got {s:?}"))?;
+    let a: u32 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad START in {s:?}"))?;
+    let b: u32 = b.trim().parse().map_err(|_| format!("bad END in {s:?}"))?;
+    if a >= b {
+        return Err(format!("START must be below END, got {s:?}"));
+    }
+    Ok(a..b)
+}
+
+/// Parse `X0,Y0,X1,Y1` (pixels, X1 and Y1 exclusive).
+pub fn parse_crop(s: &str) -> std::result::Result<Crop, String> {
+    let v: Vec<u32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<u32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("expected X0,Y0,X1,Y1 (whole numbers), got {s:?}"))?;
+    if v.len() != 4 || v[0] >= v[2] || v[1] >= v[3] {
+        return Err(format!(
+            "expected X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1, got {s:?}"
+        ));
+    }
+    Ok(Crop {
+        x0: v[0],
+        y0: v[1],
+        x1: v[2],
+        y1: v[3],
+    })
+}
+
+/// One render the CLI was asked for.
+#[derive(Clone, Debug, Default)]
 pub struct RenderJob {
     pub scene: PathBuf,
     pub output: PathBuf,
     pub overrides: Overrides,
+    pub sets: Vec<SetFlag>,
     pub threads: Option<usize>,
     pub exposure: f32,
     pub quiet: bool,
     /// `--check-against REF --max-relmse X`: fail (exit 3) when the render's
     /// relMSE against REF exceeds X.
     pub check_against: Option<(PathBuf, f64)>,
+    /// Only these sample indices of every pixel (default: all of them).
+    pub samples: Option<Range<u32>>,
+    pub crop: Option<Crop>,
+    /// Write the film's exact sums into the EXR (for merge and resume).
+    pub keep_sums: bool,
+    /// Continue this partial render (an EXR with sums).
+    pub resume: Option<PathBuf>,
+    /// Write the output every this many seconds while rendering.
+    pub checkpoint_every: Option<f64>,
+    /// Write statistics as JSON here.
+    pub stats: Option<PathBuf>,
+    /// Accept renders beyond the size limits.
+    pub allow_huge: bool,
 }
 
-/// Load, build, render and write; returns the stats for the summary line.
-pub fn run_render(job: &RenderJob, progress: crate::render::Progress) -> Result<RenderStats> {
+/// How a render ended, for the summary line and `--stats`.
+pub struct RenderOutcome {
+    pub stats: RenderStats,
+    pub interrupted: bool,
+    pub spp: u32,
+}
+
+fn meta_for(scene: &Scene, film: &Film, samples: Range<u32>, seconds: f64, hash: u64) -> FilmMeta {
+    FilmMeta {
+        width: scene.settings.width,
+        height: scene.settings.height,
+        samples,
+        crop: Crop {
+            x0: film.x0,
+            y0: film.y0,
+            x1: film.x1,
+            y1: film.y1,
+        },
+        seed: scene.settings.seed,
+        scene_hash: hash,
+        seconds,
+        integrator: format!("{:?}", scene.settings.integrator).to_lowercase(),
+    }
+}
+
+/// Write `film` to `path` in the format its extension asks for; EXR with
+/// the film's sums when `keep_sums`.
+fn write_output(
+    path: &Path,
+    film: &Film,
+    meta: &FilmMeta,
+    keep_sums: bool,
+    exposure: f32,
+) -> Result<()> {
+    match ImageFormat::from_path(path)? {
+        ImageFormat::Exr => write_film(path, film, meta, keep_sums),
+        ImageFormat::Png => {
+            let pixels = film.develop();
+            write_image(
+                path,
+                &Image {
+                    width: film.x1 - film.x0,
+                    height: film.y1 - film.y0,
+                    pixels: &pixels,
+                },
+                &ImageMeta::default(),
+                exposure,
+            )
+        }
+    }
+}
+
+/// Load, build, render and write one scene. `stop` ends the render after
+/// the pass in flight (SIGINT/SIGTERM); the image then holds the samples
+/// it really has, with its sums, so that `--resume` can continue it.
+pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Result<RenderOutcome> {
     // Fail on a bad output name or reference before spending time rendering.
-    ImageFormat::from_path(&job.output)?;
+    let format = ImageFormat::from_path(&job.output)?;
     let reference = match &job.check_against {
         Some((path, _)) => {
             Some(crate::compare::read_rgb_exr(path).map_err(|e| e.at_key("--check-against"))?)
         }
         None => None,
     };
-    let mut desc = load_scene(&job.scene)?;
+    let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
     job.overrides.apply(&mut desc)?;
+    let hash = crate::scene::hash::scene_hash(&desc)?;
     let scene = build_scene(&desc)?;
-    let spp = scene.settings.spp;
+    let (w, h, spp) = (
+        scene.settings.width,
+        scene.settings.height,
+        scene.settings.spp,
+    );
+    let mut req = RenderRequest::full(&scene);
+    if let Some(c) = job.crop {
+        if c.x1 > w || c.y1 > h {
+            return Err(
+                Error::input(format!("{c:?} reaches outside the {w}x{h} image")).at_key("--crop"),
+            );
+        }
+        req.crop = c;
+    }
+    if let Some(s) = &job.samples {
+        req.samples = s.clone();
+    }
+    let piece = job.samples.is_some() || job.crop.is_some();
+    let keep_sums = job.keep_sums || piece || job.checkpoint_every.is_some();
+    if (keep_sums || job.resume.is_some()) && format != ImageFormat::Exr {
+        return Err(
+            Error::input("pieces, checkpoints and resumed renders need an .exr output")
+                .at_key("-o"),
+        );
+    }
+    let mut start: Option<Film> = None;
+    if let Some(partial) = &job.resume {
+        let (film, meta) = read_film(partial).map_err(|e| e.at_key("--resume"))?;
+        let fail = |m: String| Error::input(m).in_file(partial).at_key("--resume");
+        if meta.scene_hash != hash {
+            return Err(fail(
+                "the partial render is of another scene (or other settings)".into(),
+            ));
+        }
+        if meta.crop != req.crop || meta.samples.start != req.samples.start {
+            return Err(fail(format!(
+                "the partial render holds samples {:?} of {:?}; asked for {:?} of {:?}",
+                meta.samples, meta.crop, req.samples, req.crop
+            )));
+        }
+        if meta.samples.end >= req.samples.end {
+            return Err(fail(format!(
+                "the partial render already has samples {:?}: nothing left to render up to {}",
+                meta.samples, req.samples.end
+            )));
+        }
+        req.samples = meta.samples.end..req.samples.end;
+        start = Some(film);
+    }
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = job.threads {
         if n == 0 {
@@ -98,35 +259,58 @@ pub fn run_render(job: &RenderJob, progress: crate::render::Progress) -> Result<
     let pool = builder
         .build()
         .map_err(|e| Error::runtime(format!("cannot start threads: {e}")))?;
-    let (film, stats) = pool.install(|| crate::render::render(&scene, 0..spp, progress));
-    let pixels = film.develop();
-    let meta = ImageMeta {
-        spp,
-        seed: scene.settings.seed,
-        seconds: stats.seconds,
-        integrator: format!("{:?}", scene.settings.integrator).to_lowercase(),
+    let t0 = Instant::now();
+    let mut last_checkpoint = Instant::now();
+    let mut checkpoint_error: Option<Error> = None;
+    let base_samples = job.samples.clone().unwrap_or(0..spp).start;
+    let mut after = |film: &Film, done: Range<u32>| {
+        if let Some(every) = job.checkpoint_every {
+            if last_checkpoint.elapsed().as_secs_f64() >= every {
+                last_checkpoint = Instant::now();
+                let meta = meta_for(
+                    &scene,
+                    film,
+                    base_samples..done.end,
+                    t0.elapsed().as_secs_f64(),
+                    hash,
+                );
+                if let Err(e) = write_output(&job.output, film, &meta, true, job.exposure) {
+                    checkpoint_error = Some(e);
+                }
+            }
+        }
     };
-    write_image(
+    let (film, stats) =
+        pool.install(|| render_request(&scene, &req, start, progress, stop, Some(&mut after)));
+    if let Some(e) = checkpoint_error {
+        return Err(e);
+    }
+    let interrupted = stats.samples_done.end < req.samples.end;
+    let held = base_samples..stats.samples_done.end;
+    let meta = meta_for(&scene, &film, held.clone(), stats.seconds, hash);
+    write_output(
         &job.output,
-        &Image {
-            width: film.width,
-            height: film.height,
-            pixels: &pixels,
-        },
+        &film,
         &meta,
+        keep_sums || interrupted,
         job.exposure,
     )?;
-    if let (Some(reference), Some((path, max))) = (reference, &job.check_against) {
+    if let Some(p) = &job.stats {
+        write_stats(p, job, &scene, &stats, &held)?;
+    }
+    if let (Some(reference), Some((path, max)), false) =
+        (reference, &job.check_against, interrupted)
+    {
         let ours = crate::compare::RgbImage {
-            width: film.width,
-            height: film.height,
-            pixels,
+            width: film.x1 - film.x0,
+            height: film.y1 - film.y0,
+            pixels: film.develop(),
         };
         let m =
             crate::compare::compare(&ours, &reference).map_err(|e| e.at_key("--check-against"))?;
         if !(m.relmse <= *max) {
             return Err(Error {
-                kind: crate::error::ErrorKind::CheckFailed,
+                kind: ErrorKind::CheckFailed,
                 place: Default::default(),
                 message: format!(
                     "{} is further from {} than allowed: relMSE {:.4e} > {:.4e} (mean bias {:+.3}%, worst block {:.3}%)",
@@ -140,7 +324,68 @@ pub fn run_render(job: &RenderJob, progress: crate::render::Progress) -> Result<
             });
         }
     }
-    Ok(stats)
+    Ok(RenderOutcome {
+        stats,
+        interrupted,
+        spp: held.len() as u32,
+    })
+}
+
+/// Peak resident memory of this process in bytes (Linux), if known.
+pub fn peak_memory_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+fn write_stats(
+    path: &Path,
+    job: &RenderJob,
+    scene: &Scene,
+    stats: &RenderStats,
+    held: &Range<u32>,
+) -> Result<()> {
+    use std::io::Write;
+    let r = &scene.settings;
+    let b = scene.bvh.stats();
+    let secs = stats.seconds.max(1e-9);
+    let json = format!(
+        "{{\n  \"scene\": {:?},\n  \"output\": {:?},\n  \"seconds\": {},\n  \"samples\": {},\n  \"samples_per_second\": {},\n  \
+         \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
+         \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \
+         \"settings\": {{\"width\": {}, \"height\": {}, \"spp\": {}, \"samples\": [{}, {}], \"seed\": {}, \"max_depth\": {}, \
+         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"threads\": {}}}\n}}\n",
+        job.scene.display().to_string(),
+        job.output.display().to_string(),
+        stats.seconds,
+        stats.samples,
+        stats.samples as f64 / secs,
+        stats.rays.camera,
+        stats.rays.bounce,
+        stats.rays.shadow,
+        stats.rays.total(),
+        stats.dropped_samples,
+        b.primitives,
+        b.nodes,
+        b.bytes,
+        peak_memory_bytes().map_or("null".to_string(), |m| m.to_string()),
+        r.width,
+        r.height,
+        r.spp,
+        held.start,
+        held.end,
+        r.seed,
+        r.max_depth,
+        r.rr_depth,
+        r.filter,
+        r.integrator,
+        job.threads.unwrap_or_else(rayon::current_num_threads),
+    );
+    crate::io::output::write_atomically(path, |w| {
+        w.write_all(json.as_bytes()).map_err(|e| e.to_string())
+    })
+    .map_err(|e| e.at_key("--stats"))
 }
 
 /// `render compare A B`: the metrics of A against the reference B, as text
@@ -167,7 +412,6 @@ pub fn compare_images(a: &Path, b: &Path, heatmap: Option<&Path>, json: bool) ->
     Ok(out)
 }
 
-/// `render info`: what a scene holds once built.
 pub fn scene_info(path: &Path) -> Result<String> {
     use std::fmt::Write;
     let desc = load_scene(path)?;

@@ -21,4 +21,5 @@ pub mod geometry;
 pub mod integrator;
 pub mod light;
 pub mod material;
+pub mod merge;
 pub mod render;

@@ -2,11 +2,16 @@
 //! errors to exit codes (0 ok, 2 bad input, 1 other failure).
 
 use clap::{Parser, Subcommand, ValueEnum};
-use limn::cli::{compare_images, run_render, scene_info, Overrides, RenderJob};
+use limn::cli::{
+    compare_images, parse_crop, parse_samples, run_render, scene_info, Overrides, RenderJob,
+};
 use limn::scene::description::{IntegratorKind, SphereSampling};
+use limn::scene::overrides::SetFlag;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// limn: a small, physically based path tracer.
@@ -14,7 +19,8 @@ use std::time::Instant;
 /// Renders a TOML scene (see docs/scene-format.md) to an EXR (linear
 /// float RGB) or PNG (8-bit sRGB) image, chosen by the output's extension.
 /// Exit codes: 0 success, 2 bad scene, mesh, image or flags, 3 a failed
-/// --check-against, 1 any other failure.
+/// --check-against, 130 interrupted (the image so far is written), 1 any
+/// other failure.
 #[derive(Parser, Debug)]
 #[command(
     name = "render",
@@ -45,6 +51,16 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Merge pieces of one render (--samples ranges, --crop windows, or
+    /// both) into the full image, checking they belong together and cover it.
+    Merge {
+        /// The pieces (EXR files written by render with --samples/--crop).
+        #[arg(required = true)]
+        pieces: Vec<PathBuf>,
+        /// The merged image (.exr keeps the sums, so it can be merged again).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Compare image A with the reference B (both EXR): MSE, relMSE
     /// ((a−b)²/(b²+0.01), averaged), mean bias, worst 4×4 block bias, PSNR.
     Compare {
@@ -61,12 +77,17 @@ enum Command {
 
 #[derive(clap::Args, Debug)]
 struct RenderArgs {
-    /// The scene file (TOML).
+    /// The scene file(s) (TOML). With several, -o names a folder.
     #[arg(required = true)]
-    scene: Option<PathBuf>,
-    /// Output image: .exr (linear float32 RGB) or .png (8-bit sRGB).
+    scenes: Vec<PathBuf>,
+    /// Output image: .exr (linear float32 RGB) or .png (8-bit sRGB); or a
+    /// folder (several scenes, or a path ending in /), where each scene
+    /// becomes NAME.exr (or NAME.png with --format png).
     #[arg(short, long, required = true)]
     output: Option<PathBuf>,
+    /// Image format in an output folder.
+    #[arg(long, value_enum, default_value_t = FormatArg::Exr)]
+    format: FormatArg,
     /// Samples per pixel (overrides render.spp).
     #[arg(long)]
     spp: Option<u32>,
@@ -88,22 +109,57 @@ struct RenderArgs {
     /// How sphere lights are sampled (overrides render.sphere_sampling).
     #[arg(long, value_enum)]
     sphere_sampling: Option<SphereSamplingArg>,
+    /// Override any scene key, validated like the file, e.g.
+    /// --set render.spp=256 --set camera.fov=40 --set 'shapes[0].radius=2'.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<SetFlag>,
+    /// Render only these sample indices of every pixel (END exclusive), a
+    /// piece that `render merge` combines with the others.
+    #[arg(long, value_name = "START..END", value_parser = parse_samples)]
+    samples: Option<std::ops::Range<u32>>,
+    /// Render only this window of pixels (X1, Y1 exclusive), a piece for
+    /// `render merge`.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_crop)]
+    crop: Option<limn::render::Crop>,
+    /// Keep the film's exact sums in the EXR, so it can be merged or resumed.
+    #[arg(long)]
+    keep_sums: bool,
+    /// Continue a partial render (an interrupted run's output, a checkpoint,
+    /// or any EXR with sums) up to the requested spp.
+    #[arg(long, value_name = "PARTIAL.exr")]
+    resume: Option<PathBuf>,
+    /// Write the output (with sums) every this many minutes while rendering.
+    #[arg(long, value_name = "MINUTES")]
+    checkpoint_every: Option<f64>,
+    /// Write statistics (time, samples/s, rays, BVH, peak memory, settings) as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    stats: Option<PathBuf>,
     /// Worker threads (default: all cores). The image does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// Exposure in stops for PNG output (EXR is always unscaled).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
-    /// No progress bar and no summary line.
+    /// No progress bar, no log lines, no summary.
     #[arg(short, long)]
     quiet: bool,
-    /// Compare the render with this reference EXR; exit 3 when its relMSE
-    /// exceeds --max-relmse (the image is written either way).
-    #[arg(long, requires = "max_relmse", value_name = "REF.exr")]
+    /// Compare the render with this reference EXR (or, with several scenes,
+    /// REF/NAME.exr in this folder); exit 3 when its relMSE exceeds
+    /// --max-relmse (the image is written either way).
+    #[arg(long, requires = "max_relmse", value_name = "REF")]
     check_against: Option<PathBuf>,
     /// The largest relMSE --check-against accepts.
     #[arg(long, requires = "check_against", value_name = "X")]
     max_relmse: Option<f64>,
+    /// Render even when the image, spp or memory exceed the safety limits.
+    #[arg(long)]
+    allow_huge: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+enum FormatArg {
+    Exr,
+    Png,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -132,6 +188,8 @@ fn main() -> ExitCode {
     }
 }
 
+static STOP: AtomicBool = AtomicBool::new(false);
+
 fn run(cli: Cli) -> ExitCode {
     let printed = |r: limn::Result<String>| match r {
         Ok(s) => {
@@ -155,13 +213,35 @@ fn run(cli: Cli) -> ExitCode {
             heatmap,
             json,
         }) => return printed(compare_images(&a, &b, heatmap.as_deref(), json)),
+        Some(Command::Merge { pieces, output }) => {
+            return printed(limn::merge::merge_to(&pieces, &output))
+        }
         None => {}
     }
     let a = cli.render;
-    let (Some(scene), Some(output)) = (a.scene, a.output) else {
-        eprintln!("error: a scene and -o OUTPUT are required (see --help)");
+    let Some(output) = a.output.clone() else {
+        eprintln!("error: -o OUTPUT is required (see --help)");
         return ExitCode::from(2);
     };
+    // The first SIGINT/SIGTERM finishes the pass in flight and writes what
+    // is there; a second one exits at once (outputs are written atomically,
+    // so nothing is left half-written).
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing the pass in flight, then writing the image (again to quit now)");
+    });
+    let many = a.scenes.len() > 1 || output.is_dir() || output.to_string_lossy().ends_with('/');
+    if many {
+        if let Err(e) = std::fs::create_dir_all(&output) {
+            eprintln!(
+                "error: cannot create output folder {}: {e}",
+                output.display()
+            );
+            return ExitCode::from(1);
+        }
+    }
     let overrides = Overrides {
         spp: a.spp,
         seed: a.seed,
@@ -180,59 +260,156 @@ fn run(cli: Cli) -> ExitCode {
             SphereSamplingArg::Area => SphereSampling::Area,
         }),
     };
-    let job = RenderJob {
-        scene,
-        output,
-        overrides,
-        threads: a.threads,
-        exposure: a.exposure,
-        quiet: a.quiet,
-        check_against: a.check_against.zip(a.max_relmse),
+    let ext = if a.format == FormatArg::Png {
+        "png"
+    } else {
+        "exr"
     };
-    let bar = if job.quiet || !std::io::stderr().is_terminal() {
+    let mut worst: Option<limn::Error> = None;
+    let mut failures = 0;
+    for scene in &a.scenes {
+        let stem = scene
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let out = if many {
+            output.join(format!("{stem}.{ext}"))
+        } else {
+            output.clone()
+        };
+        let check = match (&a.check_against, a.max_relmse) {
+            (Some(r), Some(m)) if r.is_dir() => Some((r.join(format!("{stem}.exr")), m)),
+            (Some(r), Some(m)) => Some((r.clone(), m)),
+            _ => None,
+        };
+        let stats = a.stats.as_ref().map(|p| {
+            if a.scenes.len() > 1 {
+                p.with_file_name(format!(
+                    "{}-{stem}.json",
+                    p.file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default()
+                ))
+            } else {
+                p.clone()
+            }
+        });
+        let job = RenderJob {
+            scene: scene.clone(),
+            output: out,
+            overrides: overrides.clone(),
+            sets: a.sets.clone(),
+            threads: a.threads,
+            exposure: a.exposure,
+            quiet: a.quiet,
+            check_against: check,
+            samples: a.samples.clone(),
+            crop: a.crop,
+            keep_sums: a.keep_sums,
+            resume: a.resume.clone(),
+            checkpoint_every: a.checkpoint_every.map(|m| m * 60.0),
+            stats,
+            allow_huge: a.allow_huge,
+        };
+        match render_one(&job) {
+            Ok(true) => return ExitCode::from(130),
+            Ok(false) => {}
+            Err(e) => {
+                eprintln!("error: {e}");
+                failures += 1;
+                // Report the most serious kind: bad input, then a failed
+                // check, then other failures.
+                let rank = |k: limn::ErrorKind| match k {
+                    limn::ErrorKind::Runtime => 3,
+                    limn::ErrorKind::Input => 2,
+                    limn::ErrorKind::CheckFailed => 1,
+                };
+                if worst.as_ref().is_none_or(|w| rank(e.kind) > rank(w.kind)) {
+                    worst = Some(e);
+                }
+            }
+        }
+    }
+    match worst {
+        None => ExitCode::SUCCESS,
+        Some(e) => {
+            if a.scenes.len() > 1 {
+                eprintln!("{failures} of {} scenes failed", a.scenes.len());
+            }
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+/// Render one job with progress and a summary; Ok(true) if interrupted.
+fn render_one(job: &RenderJob) -> limn::Result<bool> {
+    let terminal = std::io::stderr().is_terminal();
+    let bar = if job.quiet || !terminal {
         indicatif::ProgressBar::hidden()
     } else {
         let b = indicatif::ProgressBar::new(0);
         b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} tiles  {msg}  ETA {eta}")
+            indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}%  {msg}  ETA {eta}")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         b
     };
     let start = Instant::now();
+    // Off a terminal (CI logs), a line every few seconds instead of a bar.
+    let last_log = Mutex::new(Instant::now());
+    let log_lines = !job.quiet && !terminal;
+    let name = job.scene.display().to_string();
     let progress = |done: u64, total: u64, samples: u64| {
+        let secs = start.elapsed().as_secs_f64().max(1e-3);
+        let rate = samples as f64 / secs / 1e6;
         bar.set_length(total);
         bar.set_position(done);
-        let secs = bar.elapsed().as_secs_f64().max(1e-3);
-        bar.set_message(format!("{:.2} Msamples/s", samples as f64 / secs / 1e6));
-    };
-    let result = run_render(&job, &progress);
-    bar.finish_and_clear();
-    match result {
-        Ok(stats) => {
-            if !job.quiet {
-                let secs = stats.seconds.max(1e-9);
-                eprintln!(
-                    "{} → {}: {} samples in {:.2} s ({:.2} Msamples/s, {:.2} Mrays/s; {:.2} s in all)",
-                    job.scene.display(),
-                    job.output.display(),
-                    stats.samples,
-                    stats.seconds,
-                    stats.samples as f64 / secs / 1e6,
-                    stats.rays.total() as f64 / secs / 1e6,
-                    start.elapsed().as_secs_f64()
-                );
-                if stats.dropped_samples > 0 {
+        bar.set_message(format!("{rate:.2} Msamples/s"));
+        if log_lines {
+            if let Ok(mut last) = last_log.lock() {
+                if last.elapsed().as_secs_f64() >= 5.0 && done < total {
+                    *last = Instant::now();
+                    let eta = secs * (total - done) as f64 / done.max(1) as f64;
                     eprintln!(
-                        "warning: {} samples had NaN or infinite radiance and were dropped",
-                        stats.dropped_samples
+                        "render {name}: {:.0}%, {rate:.2} Msamples/s, ETA {eta:.0} s",
+                        100.0 * done as f64 / total.max(1) as f64
                     );
                 }
             }
-            ExitCode::SUCCESS
         }
-        Err(e) => fail(&e),
+    };
+    let result = run_render(job, &progress, &STOP);
+    bar.finish_and_clear();
+    let outcome = result?;
+    let stats = &outcome.stats;
+    if !job.quiet {
+        let secs = stats.seconds.max(1e-9);
+        eprintln!(
+            "{} → {}: {} samples in {:.2} s ({:.2} Msamples/s, {:.2} Mrays/s; {:.2} s in all)",
+            job.scene.display(),
+            job.output.display(),
+            stats.samples,
+            stats.seconds,
+            stats.samples as f64 / secs / 1e6,
+            stats.rays.total() as f64 / secs / 1e6,
+            start.elapsed().as_secs_f64()
+        );
+        if stats.dropped_samples > 0 {
+            eprintln!(
+                "warning: {} samples had NaN or infinite radiance and were dropped",
+                stats.dropped_samples
+            );
+        }
     }
+    if outcome.interrupted {
+        eprintln!(
+            "interrupted: {} holds {} spp; continue with --resume {}",
+            job.output.display(),
+            outcome.spp,
+            job.output.display()
+        );
+    }
+    Ok(outcome.interrupted)
 }
 
 fn fail(e: &limn::Error) -> ExitCode {

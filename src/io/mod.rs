@@ -1,5 +1,6 @@
 //! Reading meshes and images, writing images.
 
+pub mod film_exr;
 pub mod image;
 pub mod mesh;
 pub mod meshfile;

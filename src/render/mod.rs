@@ -84,7 +84,7 @@ pub type AfterPass<'a> = &'a mut dyn FnMut(&Film, Range<u32>);
 pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, RenderStats) {
     let mut req = RenderRequest::full(scene);
     req.samples = samples;
-    render_request(scene, &req, progress, &AtomicBool::new(false), None)
+    render_request(scene, &req, None, progress, &AtomicBool::new(false), None)
 }
 
 fn tile_size(filter: Filter) -> u32 {
@@ -103,6 +103,7 @@ fn tile_size(filter: Filter) -> u32 {
 pub fn render_request(
     scene: &Scene,
     req: &RenderRequest,
+    start: Option<Film>,
     progress: Progress,
     stop: &AtomicBool,
     mut after_pass: Option<AfterPass>,
@@ -117,7 +118,10 @@ pub fn render_request(
         .step_by(ts as usize)
         .flat_map(|y| (c.x0..c.x1).step_by(ts as usize).map(move |x| (x, y)))
         .collect();
-    let mut film = Film::window(w, h, c.x0, c.y0, c.x1, c.y1);
+    let mut film = match start {
+        Some(f) if (f.x0, f.y0, f.x1, f.y1) == (c.x0, c.y0, c.x1, c.y1) => f,
+        _ => Film::window(w, h, c.x0, c.y0, c.x1, c.y1),
+    };
     // Pass boundaries at absolute multiples of PASS_SAMPLES.
     let mut passes = Vec::new();
     let mut s = req.samples.start;

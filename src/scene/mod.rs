@@ -3,6 +3,8 @@
 pub mod build;
 pub mod description;
 pub mod geometry;
+pub mod hash;
+pub mod overrides;
 pub mod parse;
 mod schema;
 mod tree;

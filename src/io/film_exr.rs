@@ -1,0 +1,266 @@
+//! EXR files that carry a film's sums, so that pieces (sample ranges,
+//! crops), interrupted renders and checkpoints can be merged and resumed
+//! exactly.
+//!
+//! Besides R, G, B (the developed image, float32), such a file has the
+//! film's f64 sums bit for bit, each split into two u32 channels
+//! (`limn.<name>.hi`, `.lo`), and attributes naming what it holds: the
+//! sample range, the crop window, the full image size, the seed and a hash
+//! of the scene.
+
+use crate::error::{Error, Result};
+use crate::io::output::write_atomically;
+use crate::render::film::{Film, PixelSums};
+use crate::render::Crop;
+use exr::meta::attribute::AttributeValue;
+use exr::prelude::*;
+use std::ops::Range;
+use std::path::Path;
+
+/// What a film file holds, from its attributes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilmMeta {
+    pub width: u32,
+    pub height: u32,
+    pub samples: Range<u32>,
+    pub crop: Crop,
+    pub seed: u64,
+    pub scene_hash: u64,
+    pub seconds: f64,
+    pub integrator: String,
+}
+
+const SUMS: [&str; 11] = [
+    "weighted.r",
+    "weighted.g",
+    "weighted.b",
+    "weight",
+    "sum.r",
+    "sum.g",
+    "sum.b",
+    "sum_sq.r",
+    "sum_sq.g",
+    "sum_sq.b",
+    "count",
+];
+
+fn sums_of(p: &PixelSums) -> [u64; 11] {
+    [
+        p.weighted.x.to_bits(),
+        p.weighted.y.to_bits(),
+        p.weighted.z.to_bits(),
+        p.weight.to_bits(),
+        p.sum.x.to_bits(),
+        p.sum.y.to_bits(),
+        p.sum.z.to_bits(),
+        p.sum_sq.x.to_bits(),
+        p.sum_sq.y.to_bits(),
+        p.sum_sq.z.to_bits(),
+        p.count,
+    ]
+}
+
+fn pixel_of(v: &[u64; 11]) -> PixelSums {
+    let f = f64::from_bits;
+    PixelSums {
+        weighted: glam::DVec3::new(f(v[0]), f(v[1]), f(v[2])),
+        weight: f(v[3]),
+        sum: glam::DVec3::new(f(v[4]), f(v[5]), f(v[6])),
+        sum_sq: glam::DVec3::new(f(v[7]), f(v[8]), f(v[9])),
+        count: v[10],
+    }
+}
+
+fn text(s: &str) -> AttributeValue {
+    AttributeValue::Text(Text::from(s))
+}
+
+/// Write `film` (its window is the crop) as an EXR: the image, and with
+/// `keep_sums` also the exact sums that `read_film` gives back.
+pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) -> Result<()> {
+    let (w, h) = ((film.x1 - film.x0) as usize, (film.y1 - film.y0) as usize);
+    let image = film.develop();
+    let mut channels: exr::prelude::SmallVec<[AnyChannel<FlatSamples>; 4]> =
+        exr::prelude::SmallVec::new();
+    for (c, name) in ["R", "G", "B"].iter().enumerate() {
+        channels.push(AnyChannel::new(
+            *name,
+            FlatSamples::F32(image.iter().map(|p| p[c]).collect()),
+        ));
+    }
+    if keep_sums {
+        let all: Vec<[u64; 11]> = film.pixels.iter().map(sums_of).collect();
+        for (k, name) in SUMS.iter().enumerate() {
+            let hi = all.iter().map(|v| (v[k] >> 32) as u32).collect();
+            let lo = all.iter().map(|v| v[k] as u32).collect();
+            channels.push(AnyChannel::new(
+                format!("limn.{name}.hi").as_str(),
+                FlatSamples::U32(hi),
+            ));
+            channels.push(AnyChannel::new(
+                format!("limn.{name}.lo").as_str(),
+                FlatSamples::U32(lo),
+            ));
+        }
+    }
+    let mut attrs = LayerAttributes {
+        software_name: Some(Text::from("limn")),
+        ..LayerAttributes::default()
+    };
+    let o = &mut attrs.other;
+    o.insert(
+        Text::from("limn:spp"),
+        AttributeValue::I32(meta.samples.len() as i32),
+    );
+    o.insert(
+        Text::from("limn:samples"),
+        text(&format!("{}..{}", meta.samples.start, meta.samples.end)),
+    );
+    let c = meta.crop;
+    o.insert(
+        Text::from("limn:crop"),
+        text(&format!("{},{},{},{}", c.x0, c.y0, c.x1, c.y1)),
+    );
+    o.insert(
+        Text::from("limn:frame"),
+        text(&format!("{}x{}", meta.width, meta.height)),
+    );
+    o.insert(Text::from("limn:seed"), text(&meta.seed.to_string()));
+    o.insert(
+        Text::from("limn:scene_hash"),
+        text(&format!("{:016x}", meta.scene_hash)),
+    );
+    o.insert(
+        Text::from("limn:render_seconds"),
+        AttributeValue::F64(meta.seconds),
+    );
+    o.insert(Text::from("limn:integrator"), text(&meta.integrator));
+    o.insert(
+        Text::from("limn:has_sums"),
+        AttributeValue::I32(keep_sums as i32),
+    );
+    let layer = Layer::new(
+        (w, h),
+        attrs,
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(channels),
+    );
+    let img = Image::from_layer(layer);
+    write_atomically(path, |wr| {
+        img.write()
+            .non_parallel()
+            .to_buffered(wr)
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Read a film written with its sums: the film (its window the crop) and
+/// what it holds.
+pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
+    let fail = |m: String| Error::input(m).in_file(path);
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| fail(format!("cannot read EXR: {e}")))?;
+    let layer = &image.layer_data;
+    let attr = |k: &str| layer.attributes.other.get(&Text::from(k));
+    let get_text = |k: &str| -> Result<String> {
+        match attr(k) {
+            Some(AttributeValue::Text(t)) => Ok(t.to_string()),
+            _ => Err(fail(format!("not a limn film: attribute {k} is missing"))),
+        }
+    };
+    let bad = |k: &str, v: &str| fail(format!("attribute {k} is malformed: {v:?}"));
+    let samples = {
+        let s = get_text("limn:samples")?;
+        let (a, b) = s.split_once("..").ok_or_else(|| bad("limn:samples", &s))?;
+        a.parse::<u32>().map_err(|_| bad("limn:samples", &s))?
+            ..b.parse::<u32>().map_err(|_| bad("limn:samples", &s))?
+    };
+    let crop = {
+        let s = get_text("limn:crop")?;
+        let v: Vec<u32> = s.split(',').filter_map(|x| x.parse().ok()).collect();
+        if v.len() != 4 || v[0] >= v[2] || v[1] >= v[3] {
+            return Err(bad("limn:crop", &s));
+        }
+        Crop {
+            x0: v[0],
+            y0: v[1],
+            x1: v[2],
+            y1: v[3],
+        }
+    };
+    let (width, height) = {
+        let s = get_text("limn:frame")?;
+        let (a, b) = s.split_once('x').ok_or_else(|| bad("limn:frame", &s))?;
+        (
+            a.parse().map_err(|_| bad("limn:frame", &s))?,
+            b.parse().map_err(|_| bad("limn:frame", &s))?,
+        )
+    };
+    let seed = get_text("limn:seed")?
+        .parse()
+        .map_err(|_| fail("attribute limn:seed is malformed".into()))?;
+    let scene_hash = u64::from_str_radix(&get_text("limn:scene_hash")?, 16)
+        .map_err(|_| fail("attribute limn:scene_hash is malformed".into()))?;
+    let seconds = match attr("limn:render_seconds") {
+        Some(AttributeValue::F64(s)) => *s,
+        Some(AttributeValue::F32(s)) => *s as f64,
+        _ => 0.0,
+    };
+    let integrator = get_text("limn:integrator").unwrap_or_default();
+    let meta = FilmMeta {
+        width,
+        height,
+        samples,
+        crop,
+        seed,
+        scene_hash,
+        seconds,
+        integrator,
+    };
+    if crop.x1 > width || crop.y1 > height {
+        return Err(fail(format!(
+            "crop {crop:?} lies outside the {width}x{height} frame"
+        )));
+    }
+    let size = layer.size;
+    if (size.width(), size.height()) != ((crop.x1 - crop.x0) as usize, (crop.y1 - crop.y0) as usize)
+    {
+        return Err(fail(
+            "image size does not match its limn:crop attribute".into(),
+        ));
+    }
+    let n = size.area();
+    let mut all = vec![[0u64; 11]; n];
+    for (k, name) in SUMS.iter().enumerate() {
+        let find = |suffix: &str| {
+            layer
+                .channel_data
+                .list
+                .iter()
+                .find(|c| c.name == format!("limn.{name}.{suffix}").as_str())
+        };
+        let (Some(hi), Some(lo)) = (find("hi"), find("lo")) else {
+            return Err(fail(format!(
+                "this EXR has no film sums (channel limn.{name}); render with --keep-sums to merge or resume it"
+            )));
+        };
+        let (FlatSamples::U32(hi), FlatSamples::U32(lo)) = (&hi.sample_data, &lo.sample_data)
+        else {
+            return Err(fail(format!("channel limn.{name} is not u32")));
+        };
+        for i in 0..n {
+            all[i][k] = (hi[i] as u64) << 32 | lo[i] as u64;
+        }
+    }
+    let mut film = Film::window(width, height, crop.x0, crop.y0, crop.x1, crop.y1);
+    for (p, v) in film.pixels.iter_mut().zip(&all) {
+        *p = pixel_of(v);
+    }
+    Ok((film, meta))
+}
