@@ -243,7 +243,7 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
                 .channel_data
                 .list
                 .iter()
-                .find(|c| c.name == format!("limn.{name}.{suffix}").as_str())
+                .find(|c| c.name.to_string() == format!("limn.{name}.{suffix}"))
         };
         let (Some(hi), Some(lo)) = (find("hi"), find("lo")) else {
             return Err(fail(format!(
