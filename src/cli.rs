@@ -218,7 +218,8 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         req.samples = s.clone();
     }
     let piece = job.samples.is_some() || job.crop.is_some();
-    let keep_sums = job.keep_sums || piece || job.checkpoint_every.is_some();
+    let keep_sums =
+        job.keep_sums || piece || job.checkpoint_every.is_some() || job.resume.is_some();
     if (keep_sums || job.resume.is_some()) && format != ImageFormat::Exr {
         return Err(
             Error::input("pieces, checkpoints and resumed renders need an .exr output")

@@ -28,9 +28,6 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
                 p.display()
             )))
         };
-        if m.scene_hash != first.scene_hash {
-            return differ("scenes (scene hash)");
-        }
         if (m.width, m.height) != (first.width, first.height) {
             return differ("image sizes");
         }
@@ -39,6 +36,9 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
         }
         if m.integrator != first.integrator {
             return differ("integrators");
+        }
+        if m.scene_hash != first.scene_hash {
+            return differ("scenes or render settings (scene hash)");
         }
     }
     // Group by crop; within a crop, sample ranges must chain without gaps.

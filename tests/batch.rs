@@ -1,0 +1,404 @@
+//! Batch rendering, pieces and merges, interruption and resume, through
+//! the `render` binary.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_render"))
+        .args(args)
+        .output()
+        .expect("render runs")
+}
+
+fn ok(args: &[&str]) -> Output {
+    let o = run(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A small scene with a gaussian filter (whose splats cross tiles and
+/// crops) and enough going on that every pixel differs.
+fn scene(dir: &Path, filter: &str) -> PathBuf {
+    let p = dir.join(format!("scene-{filter}.toml"));
+    std::fs::write(
+        &p,
+        format!(
+            r#"
+[render]
+width = 40
+height = 30
+spp = 32
+filter = "{filter}"
+[camera]
+eye = [0, 1, 4]
+look_at = [0, 0.5, 0]
+fov = 45
+[materials.white]
+type = "diffuse"
+reflectance = 0.7
+[materials.metal]
+type = "conductor"
+eta = [0.2, 0.9, 1.1]
+k = [3.9, 2.4, 2.2]
+roughness = 0.2
+[[shapes]]
+type = "rectangle"
+material = "white"
+transform = {{ scale = 3, rotate = {{ axis = [1, 0, 0], angle = -90 }} }}
+[[shapes]]
+type = "sphere"
+center = [0.3, 0.5, 0]
+radius = 0.5
+material = "metal"
+[[shapes]]
+type = "sphere"
+center = [-1, 2, 1]
+radius = 0.3
+material = "white"
+emission = 20
+[environment]
+radiance = 0.2
+"#
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn film(path: &Path) -> limn::render::film::Film {
+    limn::io::film_exr::read_film(path).unwrap().0
+}
+
+#[test]
+fn crops_merge_into_the_full_render_bit_for_bit() {
+    let dir = scratch("crops");
+    for filter in ["box", "gaussian"] {
+        let sc = scene(&dir, filter);
+        let full = dir.join(format!("full-{filter}.exr"));
+        ok(&[s(&sc), "-o", s(&full), "--keep-sums", "-q"]);
+        // Four crops, cut across tiles, with uneven sizes.
+        let crops = ["0,0,23,11", "23,0,40,11", "0,11,7,30", "7,11,40,30"];
+        let mut pieces = vec![];
+        for (i, c) in crops.iter().enumerate() {
+            let p = dir.join(format!("crop{i}-{filter}.exr"));
+            ok(&[s(&sc), "-o", s(&p), "--crop", c, "-q", "--threads", "1"]);
+            pieces.push(p);
+        }
+        let merged = dir.join(format!("merged-{filter}.exr"));
+        let mut args = vec!["merge"];
+        args.extend(pieces.iter().map(|p| s(p)));
+        args.extend(["-o", s(&merged)]);
+        ok(&args);
+        assert_eq!(
+            film(&merged).pixels,
+            film(&full).pixels,
+            "{filter}: crops merged ≠ full run"
+        );
+    }
+}
+
+#[test]
+fn sample_pieces_merge_to_the_full_render_within_rounding() {
+    let dir = scratch("samples");
+    let sc = scene(&dir, "gaussian");
+    let full = dir.join("full.exr");
+    ok(&[s(&sc), "-o", s(&full), "--keep-sums", "-q"]);
+    let mut pieces = vec![];
+    for (i, r) in ["0..5", "5..16", "16..17", "17..32"].iter().enumerate() {
+        let p = dir.join(format!("piece{i}.exr"));
+        ok(&[s(&sc), "-o", s(&p), "--samples", r, "-q"]);
+        pieces.push(p);
+    }
+    // Merge in a shuffled order: merge sorts by sample range.
+    let merged = dir.join("merged.exr");
+    ok(&[
+        "merge",
+        s(&pieces[2]),
+        s(&pieces[0]),
+        s(&pieces[3]),
+        s(&pieces[1]),
+        "-o",
+        s(&merged),
+    ]);
+    let (a, b) = (film(&merged), film(&full));
+    // The sums are the same numbers added in another grouping: four pieces
+    // add three roundings of at most 2⁻⁵³ relative each to every sum.
+    let bound = 4.0 * f64::EPSILON;
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        assert_eq!(p.count, q.count);
+        for (x, y) in [
+            (p.weighted.x, q.weighted.x),
+            (p.weight, q.weight),
+            (p.sum_sq.y, q.sum_sq.y),
+        ] {
+            assert!((x - y).abs() <= bound * y.abs(), "{x} vs {y}");
+        }
+    }
+    assert_ne!(a.pixels[0].weight, 0.0);
+}
+
+#[test]
+fn merging_what_does_not_belong_together_fails_clearly() {
+    let dir = scratch("badmerge");
+    let sc = scene(&dir, "box");
+    let a = dir.join("a.exr");
+    let b = dir.join("b.exr");
+    ok(&[s(&sc), "-o", s(&a), "--samples", "0..8", "-q"]);
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&b),
+        "--samples",
+        "8..16",
+        "-q",
+        "--seed",
+        "3",
+    ]);
+    let o = run(&["merge", s(&a), s(&b), "-o", s(&dir.join("m.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("seeds differ"));
+    // Another scene.
+    let other = dir.join("other.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&other),
+        "--samples",
+        "8..16",
+        "-q",
+        "--set",
+        "render.max_depth=3",
+    ]);
+    let o = run(&["merge", s(&a), s(&other), "-o", s(&dir.join("m.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("scene"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A gap in the samples.
+    let c = dir.join("c.exr");
+    ok(&[s(&sc), "-o", s(&c), "--samples", "12..16", "-q"]);
+    let o = run(&["merge", s(&a), s(&c), "-o", s(&dir.join("m.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("missing"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A crop missing.
+    let left = dir.join("left.exr");
+    ok(&[s(&sc), "-o", s(&left), "--crop", "0,0,20,30", "-q"]);
+    let o = run(&["merge", s(&left), "-o", s(&dir.join("m.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("20,0,40,30"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // An image without sums.
+    let plain = dir.join("plain.exr");
+    ok(&[s(&sc), "-o", s(&plain), "-q"]);
+    let o = run(&["merge", s(&plain), "-o", s(&dir.join("m.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--keep-sums"));
+}
+
+#[test]
+fn interrupted_render_resumes_to_the_uninterrupted_result() {
+    let dir = scratch("resume");
+    let sc = scene(&dir, "gaussian");
+    let part = dir.join("part.exr");
+    std::fs::write(&part, b"old").unwrap();
+    // Ask for far more than will be rendered, and interrupt.
+    let child = Command::new(env!("CARGO_BIN_EXE_render"))
+        .args([
+            s(&sc),
+            "-o",
+            s(&part),
+            "--spp",
+            "10000000",
+            "-q",
+            "--threads",
+            "1",
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    // SIGINT, as Ctrl-C sends it.
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130));
+    let (pf, meta) = limn::io::film_exr::read_film(&part).unwrap();
+    let k = meta.samples.end;
+    assert!(k > 0 && meta.samples.start == 0, "{:?}", meta.samples);
+    assert_eq!(k % limn::render::PASS_SAMPLES, 0, "stopped between passes");
+    assert!(
+        pf.pixels.iter().all(|p| p.count == k as u64),
+        "every pixel has the {k} samples"
+    );
+    // Resume to k + 20 and compare with an uninterrupted run to k + 20.
+    let target = (k + 20).to_string();
+    let resumed = dir.join("resumed.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&resumed),
+        "--spp",
+        &target,
+        "-q",
+        "--resume",
+        s(&part),
+    ]);
+    let full = dir.join("full.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&full),
+        "--keep-sums",
+        "-q",
+        "--spp",
+        &target,
+    ]);
+    assert_eq!(
+        film(&resumed).pixels,
+        film(&full).pixels,
+        "resumed ≠ uninterrupted"
+    );
+    // Resuming another scene's partial is refused.
+    let o = run(&[
+        s(&sc),
+        "-o",
+        s(&dir.join("x.exr")),
+        "--spp",
+        &target,
+        "--set",
+        "render.seed=9",
+        "--resume",
+        s(&part),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn checkpoints_hold_the_samples_so_far() {
+    let dir = scratch("checkpoint");
+    let sc = scene(&dir, "box");
+    let out = dir.join("out.exr");
+    // A checkpoint after every pass (0 minutes), then the final image.
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&out),
+        "--spp",
+        "24",
+        "-q",
+        "--checkpoint-every",
+        "0",
+    ]);
+    let (_, meta) = limn::io::film_exr::read_film(&out).unwrap();
+    assert_eq!(meta.samples, 0..24);
+}
+
+#[test]
+fn several_scenes_into_a_folder_with_stats_and_sets() {
+    let dir = scratch("batch");
+    let a = scene(&dir, "box");
+    let b = scene(&dir, "gaussian");
+    let out = dir.join("out");
+    let stats = dir.join("stats.json");
+    let o = ok(&[
+        s(&a),
+        s(&b),
+        "-o",
+        s(&out),
+        "--set",
+        "render.spp=3",
+        "--stats",
+        s(&stats),
+    ]);
+    let log = String::from_utf8_lossy(&o.stderr);
+    assert!(log.contains("Msamples/s"), "{log}");
+    for name in ["scene-box", "scene-gaussian"] {
+        let (w, h, _) = read_exr(&out.join(format!("{name}.exr")));
+        assert_eq!((w, h), (40, 30));
+        let js = std::fs::read_to_string(dir.join(format!("stats-{name}.json"))).unwrap();
+        assert!(js.contains("\"spp\": 3"), "{js}");
+        assert!(js.contains("\"samples\": 3600"), "{js}");
+        assert!(js.contains("peak_memory_bytes"));
+        assert!(js.contains("\"nodes\""));
+    }
+    // One bad scene among good ones: the good ones are written, exit 2.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[render]\nspp = 0\n").unwrap();
+    let o = run(&[s(&a), s(&bad), "-o", s(&dir.join("out2"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(dir.join("out2/scene-box.exr").exists());
+    // A bad --set value names the key.
+    let o = run(&[
+        s(&a),
+        "-o",
+        s(&dir.join("x.exr")),
+        "--set",
+        "camera.fov=200",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("camera.fov"));
+}
+
+#[test]
+fn check_against_gates_with_exit_3() {
+    let dir = scratch("check");
+    let sc = scene(&dir, "box");
+    let reference = dir.join("ref.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&reference),
+        "-q",
+        "--spp",
+        "64",
+        "--seed",
+        "5",
+    ]);
+    let out = dir.join("out.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&out),
+        "-q",
+        "--check-against",
+        s(&reference),
+        "--max-relmse",
+        "1",
+    ]);
+    let o = run(&[
+        s(&sc),
+        "-o",
+        s(&out),
+        "-q",
+        "--check-against",
+        s(&reference),
+        "--max-relmse",
+        "1e-9",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
