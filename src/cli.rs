@@ -130,6 +130,11 @@ pub struct RenderJob {
     pub stats: Option<PathBuf>,
     /// Accept renders beyond the size limits.
     pub allow_huge: bool,
+    /// Stop after the pass that spends this many seconds (the image holds
+    /// the spp reached).
+    pub time_limit: Option<f64>,
+    /// Stop once the relMSE estimated from the per-pixel variance falls below this.
+    pub target_error: Option<f64>,
 }
 
 /// How a render ended, for the summary line and `--stats`.
@@ -264,7 +269,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let mut last_checkpoint = Instant::now();
     let mut checkpoint_error: Option<Error> = None;
     let base_samples = job.samples.clone().unwrap_or(0..spp).start;
-    let mut after = |film: &Film, done: Range<u32>| {
+    let mut after = |film: &Film, done: Range<u32>| -> bool {
         if let Some(every) = job.checkpoint_every {
             if last_checkpoint.elapsed().as_secs_f64() >= every {
                 last_checkpoint = Instant::now();
@@ -277,16 +282,24 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
                 );
                 if let Err(e) = write_output(&job.output, film, &meta, true, job.exposure) {
                     checkpoint_error = Some(e);
+                    return true;
                 }
             }
         }
+        job.time_limit
+            .is_some_and(|t| t0.elapsed().as_secs_f64() >= t)
+            || job
+                .target_error
+                .is_some_and(|x| film.estimated_relmse() <= x)
     };
     let (film, stats) =
         pool.install(|| render_request(&scene, &req, start, progress, stop, Some(&mut after)));
     if let Some(e) = checkpoint_error {
         return Err(e);
     }
-    let interrupted = stats.samples_done.end < req.samples.end;
+    // Ended early by a signal, not by a time budget or an error target.
+    let interrupted =
+        stats.samples_done.end < req.samples.end && stop.load(std::sync::atomic::Ordering::Relaxed);
     let held = base_samples..stats.samples_done.end;
     let meta = meta_for(&scene, &film, held.clone(), stats.seconds, hash);
     write_output(

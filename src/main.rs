@@ -154,6 +154,14 @@ struct RenderArgs {
     /// Render even when the image, spp or memory exceed the safety limits.
     #[arg(long)]
     allow_huge: bool,
+    /// Render passes until this many seconds are spent (at most the spp
+    /// asked for); the image holds the spp it reached.
+    #[arg(long, value_name = "SECONDS")]
+    time_limit: Option<f64>,
+    /// Stop once the relMSE estimated from the per-pixel variance falls
+    /// below X (at most the spp asked for).
+    #[arg(long, value_name = "X")]
+    target_error: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
@@ -310,6 +318,8 @@ fn run(cli: Cli) -> ExitCode {
             checkpoint_every: a.checkpoint_every.map(|m| m * 60.0),
             stats,
             allow_huge: a.allow_huge,
+            time_limit: a.time_limit,
+            target_error: a.target_error,
         };
         match render_one(&job) {
             Ok(true) => return ExitCode::from(130),

@@ -402,3 +402,60 @@ fn check_against_gates_with_exit_3() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
+    let dir = scratch("budget");
+    let sc = scene(&dir, "box");
+    let out = dir.join("t.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&out),
+        "--spp",
+        "100000000",
+        "--time-limit",
+        "0.5",
+        "-q",
+        "--keep-sums",
+    ]);
+    let (_, meta) = limn::io::film_exr::read_film(&out).unwrap();
+    assert!(meta.samples.end > 0 && meta.samples.end < 100_000_000);
+    // A target error: the estimate after stopping is below it, and a pass
+    // earlier it was not (the render did not stop needlessly late).
+    let out = dir.join("e.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&out),
+        "--spp",
+        "100000",
+        "--target-error",
+        "2e-3",
+        "-q",
+        "--keep-sums",
+    ]);
+    let (f, meta) = limn::io::film_exr::read_film(&out).unwrap();
+    assert!(f.estimated_relmse() <= 2e-3, "{}", f.estimated_relmse());
+    assert!(meta.samples.end < 100_000);
+    // The estimate predicts the real error: compare with a long render.
+    let reference = dir.join("ref.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&reference),
+        "--spp",
+        "2048",
+        "-q",
+        "--seed",
+        "77",
+    ]);
+    let a = limn::compare::read_rgb_exr(&out).unwrap();
+    let b = limn::compare::read_rgb_exr(&reference).unwrap();
+    let real = limn::compare::compare(&a, &b).unwrap().relmse;
+    let est = f.estimated_relmse();
+    assert!(
+        real < 3.0 * est && real > est / 3.0,
+        "estimated {est}, measured {real}"
+    );
+}

@@ -191,6 +191,32 @@ impl Film {
         }
     }
 
+    /// The relMSE the image is expected to have against the converged one,
+    /// estimated from each pixel's sample variance: the mean over pixels
+    /// and channels of Var[L]/n / (mean² + 0.01) (the `render compare`
+    /// relMSE's form). Box-filter exact; for wider filters, an estimate.
+    pub fn estimated_relmse(&self) -> f64 {
+        let mut acc = 0.0;
+        let mut n = 0usize;
+        for p in &self.pixels {
+            if p.count < 2 {
+                return f64::INFINITY;
+            }
+            let c = p.count as f64;
+            let mean = p.sum / c;
+            let var = (p.sum_sq / c - mean * mean).max(glam::DVec3::ZERO) * (c / (c - 1.0));
+            for k in 0..3 {
+                acc += var[k] / c / (mean[k] * mean[k] + 0.01);
+            }
+            n += 3;
+        }
+        if n == 0 {
+            f64::INFINITY
+        } else {
+            acc / n as f64
+        }
+    }
+
     /// The image: weighted sums over weights, row 0 at the top.
     pub fn develop(&self) -> Vec<Vec3> {
         self.pixels

@@ -77,8 +77,9 @@ pub struct RenderStats {
 /// done), a unit being one tile of one pass.
 pub type Progress<'a> = &'a (dyn Fn(u64, u64, u64) + Sync);
 
-/// Called after every pass with the film and the sample indices it holds.
-pub type AfterPass<'a> = &'a mut dyn FnMut(&Film, Range<u32>);
+/// Called after every pass with the film and the sample indices it holds;
+/// returning true ends the render there (a time budget, an error target).
+pub type AfterPass<'a> = &'a mut dyn FnMut(&Film, Range<u32>) -> bool;
 
 /// Render `req` with no way to stop early.
 pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, RenderStats) {
@@ -183,10 +184,10 @@ pub fn render_request(
             rays.add(counts);
         }
         reached = pass.end;
-        if let Some(f) = after_pass.as_mut() {
-            f(&film, req.samples.start..reached);
-        }
-        if stop.load(Ordering::Relaxed) {
+        let enough = after_pass
+            .as_mut()
+            .is_some_and(|f| f(&film, req.samples.start..reached));
+        if enough || stop.load(Ordering::Relaxed) {
             break;
         }
     }
