@@ -64,16 +64,19 @@ def main():
     ap.add_argument("--scene", required=True, help="the limn scene the XML stands for (recorded in the manifest)")
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--spp", type=int, required=True, help="total samples per pixel")
-    ap.add_argument("--pass-spp", type=int, default=256, help="samples per pixel of one pass (default 256)")
+    ap.add_argument("--pass-spp", type=int, default=256,
+                    help="samples per pixel of one pass (default 256); 0: the largest power of two "
+                         "dividing --spp with at most 2^24 samples a pass")
+    ap.add_argument("--mitsuba-scene", default=None,
+                    help="what the manifest records as the Mitsuba scene (default: the XML's path)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the first pass (default 0)")
     ap.add_argument("--exr", required=True)
     ap.add_argument("--png", default=None)
     ap.add_argument("--manifest", default=None)
     ap.add_argument("--note", default=None, help="free text recorded in the manifest entry")
     args = ap.parse_args()
-    if args.spp % args.pass_spp != 0:
-        ap.error("--spp must be a multiple of --pass-spp")
-    passes = args.spp // args.pass_spp
+    if args.spp < 1 or args.pass_spp < 0:
+        ap.error("--spp must be >= 1 and --pass-spp >= 0")
 
     import numpy as np
     import mitsuba as mi
@@ -82,6 +85,14 @@ def main():
     scene = mi.load_file(args.xml)
     sensor = scene.sensors()[0]
     width, height = (int(v) for v in sensor.film().crop_size())
+    if args.pass_spp == 0:
+        args.pass_spp = 1
+        while (args.spp % (2 * args.pass_spp) == 0
+               and width * height * 2 * args.pass_spp <= 1 << 24):
+            args.pass_spp *= 2
+    if args.spp % args.pass_spp != 0:
+        ap.error("--spp must be a multiple of --pass-spp")
+    passes = args.spp // args.pass_spp
 
     acc = np.zeros((height, width, 3), dtype=np.float64)
     t0 = time.perf_counter()
@@ -106,7 +117,7 @@ def main():
     if args.manifest:
         entry = {
             "scene": args.scene,
-            "mitsuba_scene": args.xml,
+            "mitsuba_scene": args.mitsuba_scene or args.xml,
             "image": os.path.relpath(args.exr, os.path.dirname(os.path.abspath(args.manifest))),
             "mitsuba_version": mi.__version__,
             "variant": args.variant,
