@@ -1,0 +1,588 @@
+//! limn against Mitsuba 3 on every scene in `scenes/` and every convention
+//! scene in `tests/scenes/`: the images agree within the noise, and the
+//! comparison is sharp enough to see a 2% error in the whole image's mean,
+//! a 5% error in any block of a 4×4 grid, a 3% change in emission, a
+//! mirrored or upside-down camera, a swapped `fov_axis` and a swapped pixel
+//! filter.
+//!
+//! The references are `reference_images/NAME.exr` (NAME = the scene file's
+//! stem) with their spp in `reference_images/manifest.toml`, made by
+//! `scripts/mitsuba_reference.sh SCENE SPP` (docs/mitsuba.md). A scene
+//! without a reference FAILS here: that failure is the signal to render one.
+//!
+//! # The statistics
+//!
+//! limn renders at n spp; the film keeps, per pixel q, the sample count n_q
+//! and the sums of L and L² (unfiltered), hence each channel's per-sample
+//! variance σ_q². A filtered pixel p is Σ_s w(s,p) L_s / Σ_s w(s,p) over the
+//! samples of its neighbours q; taking each sample's weight at its mean over
+//! pixel q, w̄_pq (exact for the box filter, where w̄_pq = δ_pq), the sum of
+//! the image over a region S is Σ_q a_q Σ_{s∈q} L_s with
+//! a_q = Σ_{p∈S} w̄_pq / W_p, W_p = Σ_q n_q w̄_pq, so its variance is
+//! Σ_q a_q² n_q σ_q². The reference at M spp is assumed to have the same
+//! per-sample variance: its variance is that times n/M, and the difference's
+//! is (1 + n/M) times ours.
+//!
+//! Three checks, all of which must pass:
+//! - χ² over the per-channel means of small blocks (4×4 px for the
+//!   convention scenes, 8×8 for `scenes/`) must stay below k + 5√(2k), k the
+//!   number of terms (its mean plus five standard deviations). This is what
+//!   sees a local disagreement: a flip, a shifted texture, a wrong edge.
+//! - Whole image: |Δ| / reference ≤ margin = 4σ/reference, on the sum of
+//!   the three channels (σ bounded by the sum of the channels' σ, as the
+//!   film keeps no cross terms), and the margin itself must be ≤ 1%: then an
+//!   image 2% off fails (|Δ| ≥ 2% − 1% ≥ margin), which is also asserted
+//!   directly by scaling limn's image by 0.98 and 1.02.
+//! - Every block of the 4×4 grid (`render compare`'s "worst 4×4 block"):
+//!   |Δ_b| / D_b ≤ 4σ_b / D_b, with D_b = max(reference block, 10% of the
+//!   mean block) so that black blocks are judged in absolute terms, and that
+//!   margin must be ≤ 2.5%: a block 5% off fails, asserted directly by
+//!   scaling each block of limn's image in turn (blocks darker than the
+//!   floor are counted and skipped for that; the χ² still sees them).
+//!
+//! 4σ on 16 blocks is a familywise false alarm of about 0.1% a scene. The
+//! renders are deterministic (fixed seeds), so a pass stays a pass until
+//! the renderer changes.
+
+mod common;
+use common::*;
+use glam::DVec3;
+use limn::render::film::{Film, Filter};
+use limn::scene::description::{FilterKind, FovAxis, SceneDescription};
+use limn::scene::load_scene;
+use std::path::{Path, PathBuf};
+
+const Z: f64 = 4.0;
+const GLOBAL_MAX_MARGIN: f64 = 0.01;
+const BLOCK_MAX_MARGIN: f64 = 0.025;
+const GRID: usize = 4;
+const DARK_BLOCK_FLOOR: f64 = 0.1;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// limn's spp and seed for a scene in the tests (chosen so that the margins
+/// above hold and the whole file stays well under a minute on 2 cores).
+///
+/// For investigating a scene: `LIMN_AGREEMENT_ONLY=NAME[,NAME…]` checks only
+/// those scenes and `LIMN_AGREEMENT_SPP=N` renders them at N spp.
+fn test_spp(name: &str) -> u32 {
+    if let Some(n) = std::env::var("LIMN_AGREEMENT_SPP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        return n;
+    }
+    match name {
+        "cornell-box" => 32,
+        "materials" => 256,
+        "checker" => 16,
+        "mesh-knot" => 64,
+        "gltf-pillars" => 256,
+        "filter-box" | "filter-gaussian" => 512,
+        "one-sided-emission" => 256,
+        "two-sided-diffuse" => 128,
+        _ => 64,
+    }
+}
+
+/// A render's per-pixel estimate and what the statistics need of its film.
+#[derive(Clone)]
+struct Estimate {
+    w: usize,
+    h: usize,
+    spp: f64,
+    /// The developed (filtered) image.
+    mean: Vec<DVec3>,
+    /// Per-sample variance of each channel, per pixel the samples fell in.
+    sample_var: Vec<DVec3>,
+    count: Vec<f64>,
+    /// w̄ in 1D at offsets −m..=m.
+    wbar: Vec<f64>,
+}
+
+impl Estimate {
+    fn from_film(film: &Film, filter: FilterKind, spp: u32) -> Self {
+        let filter = Filter::from(filter);
+        let m = filter.margin() as i64;
+        // w̄(d): the filter's mean over a pixel d pixels away, at 256 points.
+        let wbar = (-m..=m)
+            .map(|d| {
+                (0..256)
+                    .map(|i| filter.eval_1d(d as f32 + (i as f32 + 0.5) / 256.0 - 0.5) as f64)
+                    .sum::<f64>()
+                    / 256.0
+            })
+            .collect();
+        let mut sample_var = Vec::with_capacity(film.pixels.len());
+        let mut count = Vec::with_capacity(film.pixels.len());
+        for s in &film.pixels {
+            let n = s.count as f64;
+            let mean = s.sum / n.max(1.0);
+            let var = (s.sum_sq / n.max(1.0) - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
+            sample_var.push(var);
+            count.push(n);
+        }
+        Estimate {
+            w: film.width as usize,
+            h: film.height as usize,
+            spp: spp as f64,
+            mean: film.develop().iter().map(|v| v.as_dvec3()).collect(),
+            sample_var,
+            count,
+            wbar,
+        }
+    }
+
+    fn m(&self) -> i64 {
+        (self.wbar.len() as i64 - 1) / 2
+    }
+
+    fn wbar2(&self, dx: i64, dy: i64) -> f64 {
+        let m = self.m();
+        self.wbar[(dx + m) as usize] * self.wbar[(dy + m) as usize]
+    }
+
+    /// The image's sum over the rectangle [x0, x1) × [y0, y1), per channel,
+    /// and the variance of that sum per channel.
+    fn region(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> (DVec3, DVec3) {
+        let m = self.m();
+        let (w, h) = (self.w as i64, self.h as i64);
+        let sum = (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .map(|(x, y)| self.mean[y * self.w + x])
+            .fold(DVec3::ZERO, |a, b| a + b);
+        // a_q over the region grown by the filter's margin.
+        let (gx0, gy0) = ((x0 as i64 - m).max(0), (y0 as i64 - m).max(0));
+        let (gx1, gy1) = ((x1 as i64 + m).min(w), (y1 as i64 + m).min(h));
+        let gw = (gx1 - gx0) as usize;
+        let mut a = vec![0.0f64; gw * (gy1 - gy0) as usize];
+        for py in y0 as i64..y1 as i64 {
+            for px in x0 as i64..x1 as i64 {
+                let qs = || {
+                    ((py - m).max(0)..(py + m + 1).min(h))
+                        .flat_map(move |qy| ((px - m).max(0)..(px + m + 1).min(w)).map(move |qx| (qx, qy)))
+                };
+                let wp: f64 = qs()
+                    .map(|(qx, qy)| {
+                        self.count[(qy * w + qx) as usize] * self.wbar2(qx - px, qy - py)
+                    })
+                    .sum();
+                if wp <= 0.0 {
+                    continue;
+                }
+                for (qx, qy) in qs() {
+                    a[((qy - gy0) as usize) * gw + (qx - gx0) as usize] +=
+                        self.wbar2(qx - px, qy - py) / wp;
+                }
+            }
+        }
+        let mut var = DVec3::ZERO;
+        for qy in gy0..gy1 {
+            for qx in gx0..gx1 {
+                let aq = a[((qy - gy0) as usize) * gw + (qx - gx0) as usize];
+                let q = (qy * w + qx) as usize;
+                var += self.sample_var[q] * (aq * aq * self.count[q]);
+            }
+        }
+        (sum, var)
+    }
+
+    fn scaled(&self, f: impl Fn(usize, usize) -> f64) -> Self {
+        let mut e = self.clone();
+        for y in 0..self.h {
+            for x in 0..self.w {
+                let s = f(x, y);
+                e.mean[y * self.w + x] *= s;
+                e.sample_var[y * self.w + x] *= s * s;
+            }
+        }
+        e
+    }
+
+    /// The per-sample variance floored where the reference has local
+    /// contrast: an event of probability p ≤ 3/n (a sliver of an edge in a
+    /// pixel) goes unseen in n samples with probability ≥ 5%, and then the
+    /// film's variance is 0 while the true one is about p·C²/n ≤ 3C²/n², C
+    /// the contrast. Flooring the per-sample variance at 3C²/n, with C the
+    /// reference's range over the pixels the filter reaches plus one,
+    /// keeps such a pixel's χ² term at most about 3.
+    fn floored(&self, r: &Reference) -> Self {
+        let mut e = self.clone();
+        let reach = self.m() + 1;
+        let (w, h) = (self.w as i64, self.h as i64);
+        for y in 0..h {
+            for x in 0..w {
+                let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+                for qy in (y - reach).max(0)..(y + reach + 1).min(h) {
+                    for qx in (x - reach).max(0)..(x + reach + 1).min(w) {
+                        let v = r.pixels[(qy * w + qx) as usize];
+                        lo = lo.min(v);
+                        hi = hi.max(v);
+                    }
+                }
+                let i = (y * w + x) as usize;
+                let n = self.count[i].max(1.0);
+                let c = hi - lo;
+                e.sample_var[i] = e.sample_var[i].max(c * c * (3.0 / n));
+            }
+        }
+        e
+    }
+
+    fn mirrored(&self) -> Self {
+        let mut e = self.clone();
+        for y in 0..self.h {
+            for x in 0..self.w {
+                let (i, j) = (y * self.w + x, y * self.w + self.w - 1 - x);
+                e.mean[i] = self.mean[j];
+                e.sample_var[i] = self.sample_var[j];
+                e.count[i] = self.count[j];
+            }
+        }
+        e
+    }
+}
+
+struct Reference {
+    w: usize,
+    h: usize,
+    spp: f64,
+    pixels: Vec<DVec3>,
+}
+
+impl Reference {
+    fn region(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> DVec3 {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .map(|(x, y)| self.pixels[y * self.w + x])
+            .fold(DVec3::ZERO, |a, b| a + b)
+    }
+}
+
+/// Load the reference of scene `name` with its spp from the manifest;
+/// Err says what is missing and how to make it.
+fn reference(name: &str, scene: &Path) -> Result<Reference, String> {
+    let make = format!(
+        "make it with: scripts/mitsuba_reference.sh {} SPP (docs/mitsuba.md)",
+        scene.strip_prefix(root()).unwrap_or(scene).display()
+    );
+    let text = std::fs::read_to_string(root().join("reference_images/manifest.toml"))
+        .map_err(|e| format!("no reference_images/manifest.toml ({e}); {make}"))?;
+    let manifest: toml::Table = text.parse().map_err(|e| format!("bad manifest: {e}"))?;
+    let entry = manifest
+        .get(name)
+        .and_then(|v| v.as_table())
+        .ok_or_else(|| format!("{name}: no entry in reference_images/manifest.toml; {make}"))?;
+    let spp = entry
+        .get("spp")
+        .and_then(|v| v.as_integer())
+        .ok_or_else(|| format!("{name}: manifest entry without spp"))?;
+    let image = entry
+        .get("image")
+        .and_then(|v| v.as_str())
+        .ok_or_else(|| format!("{name}: manifest entry without image"))?;
+    let path = root().join("reference_images").join(image);
+    if !path.exists() {
+        return Err(format!("{name}: {} is missing; {make}", path.display()));
+    }
+    let (w, h, px) = read_exr(&path);
+    Ok(Reference {
+        w,
+        h,
+        spp: spp as f64,
+        pixels: px
+            .iter()
+            .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            .collect(),
+    })
+}
+
+/// The outcome of one comparison.
+#[derive(Debug)]
+struct Agreement {
+    chi2: f64,
+    terms: usize,
+    chi2_limit: f64,
+    /// Relative difference of the whole image (sum of channels) and its margin.
+    global_bias: f64,
+    global_margin: f64,
+    /// Per grid block: (relative difference, margin, dark).
+    blocks: Vec<(f64, f64, bool)>,
+    /// The χ² terms that weigh most: (term, x0, y0, channel, ours, reference, σ).
+    worst_terms: Vec<(f64, usize, usize, usize, f64, f64, f64)>,
+}
+
+impl Agreement {
+    fn chi2_ok(&self) -> bool {
+        self.chi2 < self.chi2_limit
+    }
+    fn global_ok(&self) -> bool {
+        self.global_bias.abs() <= self.global_margin
+    }
+    fn blocks_ok(&self) -> bool {
+        self.blocks.iter().all(|(b, m, _)| b.abs() <= *m)
+    }
+    fn passes(&self) -> bool {
+        self.chi2_ok() && self.global_ok() && self.blocks_ok()
+    }
+    fn worst_block(&self) -> (f64, f64) {
+        self.blocks
+            .iter()
+            .map(|&(b, m, _)| (b, m))
+            .fold((0.0, 0.0), |acc, (b, m)| if b.abs() > acc.0.abs() { (b, m) } else { acc })
+    }
+    fn largest_block_margin(&self) -> f64 {
+        self.blocks.iter().map(|b| b.1).fold(0.0, f64::max)
+    }
+    fn summary(&self) -> String {
+        let (wb, wm) = self.worst_block();
+        format!(
+            "χ² {:.0}/{} (limit {:.0}); mean {:+.3}% (margin {:.3}%); worst block {:+.3}% (margin {:.3}%, largest block margin {:.3}%)",
+            self.chi2,
+            self.terms,
+            self.chi2_limit,
+            self.global_bias * 100.0,
+            self.global_margin * 100.0,
+            wb * 100.0,
+            wm * 100.0,
+            self.largest_block_margin() * 100.0
+        )
+    }
+}
+
+fn sum3(v: DVec3) -> f64 {
+    v.x + v.y + v.z
+}
+
+/// σ of the channel sum, bounded by the sum of the channels' σ.
+fn sd3(var: DVec3) -> f64 {
+    var.x.sqrt() + var.y.sqrt() + var.z.sqrt()
+}
+
+fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
+    assert_eq!((ours.w, ours.h), (r.w, r.h), "image size differs from the reference");
+    let inflate = 1.0 + ours.spp / r.spp;
+    let ours = &ours.floored(r);
+    let (w, h) = (ours.w, ours.h);
+    // χ² over small blocks, per channel.
+    let (mut chi2, mut terms) = (0.0, 0);
+    let mut worst_terms = Vec::new();
+    for by in 0..h.div_ceil(chi_block) {
+        for bx in 0..w.div_ceil(chi_block) {
+            let (x0, y0) = (bx * chi_block, by * chi_block);
+            let (x1, y1) = ((x0 + chi_block).min(w), (y0 + chi_block).min(h));
+            let (s, var) = ours.region(x0, y0, x1, y1);
+            let t = r.region(x0, y0, x1, y1);
+            for c in 0..3 {
+                // A floor for float rounding where neither image has noise.
+                let v = var[c] * inflate + (1e-5 * t[c].abs()).powi(2) + 1e-12;
+                if var[c] == 0.0 && (s[c] - t[c]).abs() <= 1e-5 * t[c].abs() + 1e-9 {
+                    continue; // both exact (black, or a flat emitter): no term
+                }
+                let term = (s[c] - t[c]).powi(2) / v;
+                chi2 += term;
+                terms += 1;
+                worst_terms.push((term, x0, y0, c, s[c], t[c], v.sqrt()));
+            }
+        }
+    }
+    worst_terms.sort_by(|a, b| b.0.total_cmp(&a.0));
+    worst_terms.truncate(3);
+    let k = terms as f64;
+    let chi2_limit = k + 5.0 * (2.0 * k).sqrt();
+
+    let (s, var) = ours.region(0, 0, w, h);
+    let t = sum3(r.region(0, 0, w, h));
+    let global_bias = (sum3(s) - t) / t;
+    let global_margin = Z * sd3(var * inflate) / t + 1e-5;
+
+    let mean_block = t / (GRID * GRID) as f64;
+    let mut blocks = Vec::new();
+    for by in 0..GRID {
+        for bx in 0..GRID {
+            let (x0, x1) = (bx * w / GRID, (bx + 1) * w / GRID);
+            let (y0, y1) = (by * h / GRID, (by + 1) * h / GRID);
+            let (s, var) = ours.region(x0, y0, x1, y1);
+            let tb = sum3(r.region(x0, y0, x1, y1));
+            let dark = tb < DARK_BLOCK_FLOOR * mean_block;
+            let d = tb.max(DARK_BLOCK_FLOOR * mean_block);
+            blocks.push(((sum3(s) - tb) / d, Z * sd3(var * inflate) / d + 1e-5, dark));
+        }
+    }
+    Agreement {
+        chi2,
+        terms,
+        chi2_limit,
+        global_bias,
+        global_margin,
+        blocks,
+        worst_terms,
+    }
+}
+
+fn render_estimate(desc: &SceneDescription) -> Estimate {
+    let film = render(&build(desc));
+    Estimate::from_film(&film, desc.render.filter, desc.render.spp)
+}
+
+fn scene_files(dir: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem().unwrap().to_string_lossy().into_owned()
+}
+
+/// Render the scene at its test spp and check everything about its
+/// comparison; returns the failures (empty when it agrees and the checks
+/// are sharp enough).
+fn check_scene(path: &Path, chi_block: usize) -> Vec<String> {
+    let name = stem(path);
+    let r = match reference(&name, path) {
+        Ok(r) => r,
+        Err(e) => return vec![e],
+    };
+    let mut desc = load_scene(path).unwrap();
+    desc.render.spp = test_spp(&name);
+    desc.render.seed = 1_000_003;
+    let t0 = std::time::Instant::now();
+    let ours = render_estimate(&desc);
+    let secs = t0.elapsed().as_secs_f64();
+    let a = agreement(&ours, &r, chi_block);
+    eprintln!(
+        "{name:>20}: {} spp vs {} spp, {secs:.1} s: {}",
+        desc.render.spp,
+        r.spp,
+        a.summary()
+    );
+    let mut fails = Vec::new();
+    if !a.passes() {
+        fails.push(format!(
+            "{name}: disagrees with Mitsuba: {}; largest χ² terms (term, block x, y, channel, limn, Mitsuba, σ): {:.3?}",
+            a.summary(),
+            a.worst_terms
+        ));
+    }
+    if a.global_margin > GLOBAL_MAX_MARGIN {
+        fails.push(format!(
+            "{name}: the whole-image margin {:.3}% is too wide to see a 2% error: raise its spp",
+            a.global_margin * 100.0
+        ));
+    }
+    if a.largest_block_margin() > BLOCK_MAX_MARGIN {
+        fails.push(format!(
+            "{name}: a block margin of {:.3}% is too wide to see a 5% error: raise its spp",
+            a.largest_block_margin() * 100.0
+        ));
+    }
+    // The checks see a 2% error in the mean and a 5% error in any block.
+    for s in [0.98, 1.02] {
+        if agreement(&ours.scaled(|_, _| s), &r, chi_block).global_ok() {
+            fails.push(format!("{name}: limn × {s} passes the whole-image check"));
+        }
+    }
+    let (w, h) = (ours.w, ours.h);
+    for (b, &(_, _, dark)) in a.blocks.iter().enumerate() {
+        if dark {
+            continue;
+        }
+        let (bx, by) = (b % GRID, b / GRID);
+        for s in [0.95, 1.05] {
+            let off = ours.scaled(|x, y| {
+                if x * GRID / w == bx && y * GRID / h == by {
+                    s
+                } else {
+                    1.0
+                }
+            });
+            if agreement(&off, &r, chi_block).blocks_ok() {
+                fails.push(format!("{name}: block ({bx}, {by}) × {s} passes the block check"));
+            }
+        }
+    }
+    let dark = a.blocks.iter().filter(|b| b.2).count();
+    if dark > 0 {
+        eprintln!("{name:>20}: {dark} dark block(s) (below 10% of the mean block)");
+    }
+    fails
+}
+
+fn check_all(dir: &str, chi_block: usize) {
+    let mut files = scene_files(dir);
+    assert!(!files.is_empty(), "no scenes in {dir}");
+    if let Ok(only) = std::env::var("LIMN_AGREEMENT_ONLY") {
+        files.retain(|p| only.split(',').any(|n| n == stem(p)));
+    }
+    let fails: Vec<String> = files.iter().flat_map(|p| check_scene(p, chi_block)).collect();
+    assert!(fails.is_empty(), "{} problem(s):\n{}", fails.len(), fails.join("\n"));
+}
+
+#[test]
+fn every_scene_in_scenes_agrees_with_its_mitsuba_reference() {
+    check_all("scenes", 16);
+}
+
+#[test]
+fn every_convention_scene_agrees_with_its_mitsuba_reference() {
+    check_all("tests/scenes", 4);
+}
+
+fn convention(name: &str) -> (SceneDescription, Reference) {
+    let path = root().join("tests/scenes").join(format!("{name}.toml"));
+    let r = reference(name, &path).unwrap_or_else(|e| panic!("{e}"));
+    let mut desc = load_scene(&path).unwrap();
+    desc.render.spp = test_spp(name);
+    desc.render.seed = 1_000_003;
+    (desc, r)
+}
+
+fn assert_rejected(what: &str, ours: &Estimate, r: &Reference) {
+    let a = agreement(ours, r, 4);
+    eprintln!("{what}: {}", a.summary());
+    assert!(!a.passes(), "{what} passed the comparison: {}", a.summary());
+}
+
+#[test]
+fn a_mirrored_or_upside_down_camera_is_rejected() {
+    let (desc, r) = convention("orientation");
+    let ours = render_estimate(&desc);
+    assert!(agreement(&ours, &r, 4).passes());
+    assert_rejected("orientation, image mirrored left-right", &ours.mirrored(), &r);
+    let mut flipped = desc.clone();
+    flipped.camera.up = -flipped.camera.up;
+    assert_rejected("orientation, camera up = -y", &render_estimate(&flipped), &r);
+}
+
+#[test]
+fn emission_three_percent_brighter_is_rejected() {
+    for name in ["one-sided-emission", "filter-box"] {
+        let (mut desc, r) = convention(name);
+        for s in &mut desc.shapes {
+            if let Some(e) = &mut s.emission {
+                *e *= 1.03;
+            }
+        }
+        assert_rejected(&format!("{name}, emission × 1.03"), &render_estimate(&desc), &r);
+    }
+}
+
+#[test]
+fn a_swapped_fov_axis_or_filter_is_rejected() {
+    let (mut desc, r) = convention("fov-x");
+    desc.camera.fov_axis = FovAxis::Diagonal;
+    assert_rejected("fov-x rendered with fov_axis = diagonal", &render_estimate(&desc), &r);
+    let (mut desc, r) = convention("filter-box");
+    desc.render.filter = FilterKind::Gaussian;
+    assert_rejected("filter-box rendered with the gaussian filter", &render_estimate(&desc), &r);
+    let (mut desc, r) = convention("filter-gaussian");
+    desc.render.filter = FilterKind::Box;
+    assert_rejected("filter-gaussian rendered with the box filter", &render_estimate(&desc), &r);
+}
