@@ -120,7 +120,8 @@ impl Estimate {
         for s in &film.pixels {
             let n = s.count as f64;
             let mean = s.sum / n.max(1.0);
-            let var = (s.sum_sq / n.max(1.0) - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
+            let var =
+                (s.sum_sq / n.max(1.0) - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
             sample_var.push(var);
             count.push(n);
         }
@@ -161,8 +162,9 @@ impl Estimate {
         for py in y0 as i64..y1 as i64 {
             for px in x0 as i64..x1 as i64 {
                 let qs = || {
-                    ((py - m).max(0)..(py + m + 1).min(h))
-                        .flat_map(move |qy| ((px - m).max(0)..(px + m + 1).min(w)).map(move |qx| (qx, qy)))
+                    ((py - m).max(0)..(py + m + 1).min(h)).flat_map(move |qy| {
+                        ((px - m).max(0)..(px + m + 1).min(w)).map(move |qx| (qx, qy))
+                    })
                 };
                 let wp: f64 = qs()
                     .map(|(qx, qy)| {
@@ -331,7 +333,10 @@ impl Agreement {
         self.blocks
             .iter()
             .map(|&(b, m, _)| (b, m))
-            .fold((0.0, 0.0), |acc, (b, m)| if b.abs() > acc.0.abs() { (b, m) } else { acc })
+            .fold(
+                (0.0, 0.0),
+                |acc, (b, m)| if b.abs() > acc.0.abs() { (b, m) } else { acc },
+            )
     }
     fn largest_block_margin(&self) -> f64 {
         self.blocks.iter().map(|b| b.1).fold(0.0, f64::max)
@@ -362,7 +367,11 @@ fn sd3(var: DVec3) -> f64 {
 }
 
 fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
-    assert_eq!((ours.w, ours.h), (r.w, r.h), "image size differs from the reference");
+    assert_eq!(
+        (ours.w, ours.h),
+        (r.w, r.h),
+        "image size differs from the reference"
+    );
     let inflate = 1.0 + ours.spp / r.spp;
     let ours = &ours.floored(r);
     let (w, h) = (ours.w, ours.h);
@@ -504,7 +513,9 @@ fn check_scene(path: &Path, chi_block: usize) -> Vec<String> {
                 }
             });
             if agreement(&off, &r, chi_block).blocks_ok() {
-                fails.push(format!("{name}: block ({bx}, {by}) × {s} passes the block check"));
+                fails.push(format!(
+                    "{name}: block ({bx}, {by}) × {s} passes the block check"
+                ));
             }
         }
     }
@@ -521,8 +532,16 @@ fn check_all(dir: &str, chi_block: usize) {
     if let Ok(only) = std::env::var("LIMN_AGREEMENT_ONLY") {
         files.retain(|p| only.split(',').any(|n| n == stem(p)));
     }
-    let fails: Vec<String> = files.iter().flat_map(|p| check_scene(p, chi_block)).collect();
-    assert!(fails.is_empty(), "{} problem(s):\n{}", fails.len(), fails.join("\n"));
+    let fails: Vec<String> = files
+        .iter()
+        .flat_map(|p| check_scene(p, chi_block))
+        .collect();
+    assert!(
+        fails.is_empty(),
+        "{} problem(s):\n{}",
+        fails.len(),
+        fails.join("\n")
+    );
 }
 
 #[test]
@@ -555,10 +574,18 @@ fn a_mirrored_or_upside_down_camera_is_rejected() {
     let (desc, r) = convention("orientation");
     let ours = render_estimate(&desc);
     assert!(agreement(&ours, &r, 4).passes());
-    assert_rejected("orientation, image mirrored left-right", &ours.mirrored(), &r);
+    assert_rejected(
+        "orientation, image mirrored left-right",
+        &ours.mirrored(),
+        &r,
+    );
     let mut flipped = desc.clone();
     flipped.camera.up = -flipped.camera.up;
-    assert_rejected("orientation, camera up = -y", &render_estimate(&flipped), &r);
+    assert_rejected(
+        "orientation, camera up = -y",
+        &render_estimate(&flipped),
+        &r,
+    );
 }
 
 #[test]
@@ -570,7 +597,11 @@ fn emission_three_percent_brighter_is_rejected() {
                 *e *= 1.03;
             }
         }
-        assert_rejected(&format!("{name}, emission × 1.03"), &render_estimate(&desc), &r);
+        assert_rejected(
+            &format!("{name}, emission × 1.03"),
+            &render_estimate(&desc),
+            &r,
+        );
     }
 }
 
@@ -578,11 +609,37 @@ fn emission_three_percent_brighter_is_rejected() {
 fn a_swapped_fov_axis_or_filter_is_rejected() {
     let (mut desc, r) = convention("fov-x");
     desc.camera.fov_axis = FovAxis::Diagonal;
-    assert_rejected("fov-x rendered with fov_axis = diagonal", &render_estimate(&desc), &r);
+    assert_rejected(
+        "fov-x rendered with fov_axis = diagonal",
+        &render_estimate(&desc),
+        &r,
+    );
     let (mut desc, r) = convention("filter-box");
     desc.render.filter = FilterKind::Gaussian;
-    assert_rejected("filter-box rendered with the gaussian filter", &render_estimate(&desc), &r);
+    assert_rejected(
+        "filter-box rendered with the gaussian filter",
+        &render_estimate(&desc),
+        &r,
+    );
     let (mut desc, r) = convention("filter-gaussian");
     desc.render.filter = FilterKind::Box;
-    assert_rejected("filter-gaussian rendered with the box filter", &render_estimate(&desc), &r);
+    assert_rejected(
+        "filter-gaussian rendered with the box filter",
+        &render_estimate(&desc),
+        &r,
+    );
+}
+
+#[test]
+fn a_scene_without_a_reference_fails_and_says_how_to_make_one() {
+    let path = root().join("scenes/no-such-scene.toml");
+    let e = reference("no-such-scene", &path)
+        .err()
+        .expect("no reference is an error");
+    assert!(
+        e.contains("scripts/mitsuba_reference.sh scenes/no-such-scene.toml"),
+        "{e}"
+    );
+    // check_scene turns it into a failure, not a skip.
+    assert_eq!(check_scene(&path, 16), vec![e]);
 }
