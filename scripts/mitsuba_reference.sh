@@ -46,7 +46,15 @@ NAME="$(basename "$SCENE" .toml)"
 SCENE_ABS="$(cd "$(dirname "$SCENE")" && pwd)/$(basename "$SCENE")"
 SCENE_REL="${SCENE_ABS#"$ROOT"/}"
 
-eval "$("$ROOT/scripts/mitsuba_env.sh")"
+if ENV_LINES="$("$ROOT/scripts/mitsuba_env.sh")"; then
+    eval "$ENV_LINES"
+else
+    # mitsuba_env.sh fails when LLVM >= 16 cannot be installed (not root):
+    # scalar_rgb needs no LLVM, so go on with the venv if it is there.
+    export LIMN_MITSUBA_VENV="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}"
+    unset DRJIT_LIBLLVM_PATH
+    [ -x "$LIMN_MITSUBA_VENV/bin/python" ] || { echo "mitsuba_reference.sh: no Mitsuba venv" >&2; exit 1; }
+fi
 PY="$LIMN_MITSUBA_VENV/bin/python"
 
 if [ -z "$VARIANT" ]; then
