@@ -22,6 +22,10 @@ pub struct Metrics {
     pub worst_block_bias: f64,
     /// 10 log10(peak² / MSE), peak = the largest value in b.
     pub psnr: f64,
+    /// Mean LDR ꟻLIP error (NVIDIA's perceptual metric, through the nv-flip
+    /// crate) of the images clamped to [0, 1] and sRGB-encoded, at 67
+    /// pixels per degree: 0 identical, 1 as different as can be.
+    pub flip: f64,
 }
 
 /// A linear RGB image, row 0 at the top.
@@ -80,10 +84,10 @@ pub fn compare(a: &RgbImage, b: &RgbImage) -> Result<Metrics> {
                     bb += (pb.x + pb.y + pb.z) as f64;
                 }
             }
+            // A black reference block has no relative bias; its error shows
+            // in the MSE instead.
             if bb > 0.0 {
                 worst = worst.max(((ba - bb) / bb).abs());
-            } else if ba > 0.0 {
-                worst = f64::INFINITY;
             }
         }
     }
@@ -98,18 +102,37 @@ pub fn compare(a: &RgbImage, b: &RgbImage) -> Result<Metrics> {
         } else {
             f64::INFINITY
         },
+        flip: flip_mean(a, b),
     })
+}
+
+fn to_srgb8(img: &RgbImage) -> Vec<u8> {
+    img.pixels
+        .iter()
+        .flat_map(|p| p.to_array())
+        .map(|c| (crate::io::image::linear_to_srgb(c.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8)
+        .collect()
+}
+
+/// Mean ꟻLIP of `a` against the reference `b` (same size, checked above).
+fn flip_mean(a: &RgbImage, b: &RgbImage) -> f64 {
+    let test = nv_flip::FlipImageRgb8::with_data(a.width, a.height, &to_srgb8(a));
+    let reference = nv_flip::FlipImageRgb8::with_data(b.width, b.height, &to_srgb8(b));
+    let map = nv_flip::flip(reference, test, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let v = map.to_vec();
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
 }
 
 impl Metrics {
     pub fn to_text(&self) -> String {
         format!(
-            "MSE {:.6e}\nrelMSE {:.6e}\nmean bias {:+.4}%\nworst 4x4 block bias {:.4}%\nPSNR {:.2} dB\n",
+            "MSE {:.6e}\nrelMSE {:.6e}\nmean bias {:+.4}%\nworst 4x4 block bias {:.4}%\nPSNR {:.2} dB\nFLIP {:.5}\n",
             self.mse,
             self.relmse,
             self.mean_bias * 100.0,
             self.worst_block_bias * 100.0,
-            self.psnr
+            self.psnr,
+            self.flip
         )
     }
 
@@ -122,12 +145,13 @@ impl Metrics {
             }
         };
         format!(
-            "{{\"mse\": {}, \"relmse\": {}, \"mean_bias\": {}, \"worst_block_bias\": {}, \"psnr\": {}}}",
+            "{{\"mse\": {}, \"relmse\": {}, \"mean_bias\": {}, \"worst_block_bias\": {}, \"psnr\": {}, \"flip\": {}}}",
             f(self.mse),
             f(self.relmse),
             f(self.mean_bias),
             f(self.worst_block_bias),
-            f(self.psnr)
+            f(self.psnr),
+            f(self.flip)
         )
     }
 }
@@ -275,10 +299,14 @@ mod tests {
         assert!((m.mse - 0.01 / 4.0).abs() < 1e-5 * 0.0025);
         assert!((m.relmse - 0.01 / 1.01 / 4.0).abs() < 1e-5 * 0.0025);
         assert!((m.mean_bias - 0.1 / 4.0).abs() < 1e-7);
-        // 4 px wide, 1 tall: four 1×0 blocks in y are empty but for the last row.
         assert!(m.psnr > 30.0 && m.psnr < 40.0);
         let same = compare(&b, &b).unwrap();
         assert_eq!(same.mse, 0.0);
+        assert_eq!(same.flip, 0.0);
+        // 1.1 and 1.0 clamp to the same display value: FLIP sees nothing.
+        assert_eq!(m.flip, 0.0);
+        let m2 = compare(&img(&[0.5, 0.0, 0.6, 0.9]), &img(&[0.3, 0.0, 0.6, 0.9])).unwrap();
+        assert!(m2.flip > 0.0 && m2.flip < 0.5, "{}", m2.flip);
         assert_eq!(same.psnr, f64::INFINITY);
         assert!(compare(&img(&[1.0]), &b).is_err());
     }
