@@ -21,3 +21,4 @@ pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod render;
+pub mod subdivision;

@@ -142,6 +142,17 @@ pub struct SubdivisionDesc {
     pub levels: u32,
     pub beta: BetaRule,
     pub limit: bool,
+    /// limn extension: edges tagged sharp.
+    pub creases: Vec<Crease>,
+}
+
+/// A crease edge (limn extension `subdivision.creases`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Crease {
+    /// Position indices of the mesh as loaded (welded, unused dropped).
+    pub edge: [u32; 2],
+    /// Where the pair is in the scene file, for errors found on loading.
+    pub place: Place,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -3,7 +3,7 @@
 //! the render frame; the Mitsuba exporter writes it out as it is, so both
 //! see exactly the same geometry.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::io::mesh::MeshData;
 use crate::scene::description::*;
 use glam::{DMat3, DMat4, DVec3};
@@ -63,13 +63,6 @@ pub fn shape_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
             subdivision,
             normals,
         } => {
-            if subdivision.is_some() {
-                return Err(Error::input(format!(
-                    "shape '{}': Loop subdivision is not implemented in this version of limn",
-                    sd.name
-                ))
-                .at_key(format!("{}.subdivision", sd.name)));
-            }
             let md = match source {
                 MeshSource::File { path, place } => {
                     crate::io::meshfile::load_mesh(path).map_err(|e| {
@@ -80,10 +73,48 @@ pub fn shape_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
                 }
                 MeshSource::Inline(md) => md.clone(),
             };
-            let md = transform_mesh(md, transform);
+            let mut md = transform_mesh(md, transform);
+            if let Some(sub) = subdivision {
+                md = subdivided(md, sub, sd, source)?;
+            }
             Ok(WorldGeometry::Mesh(with_normals(md, *normals)))
         }
     }
+}
+
+/// Loop-subdivide a mesh in scene coordinates; its normals become the
+/// limit normals (or, without `limit`, the last level's smooth ones).
+fn subdivided(
+    md: MeshData,
+    sub: &SubdivisionDesc,
+    sd: &ShapeDesc,
+    source: &MeshSource,
+) -> Result<MeshData> {
+    let out = crate::subdivision::subdivide(&md, sub).map_err(|mut e| {
+        if e.place.key.is_some() {
+            e.message = format!("shape '{}': {}", sd.name, e.message);
+            return e;
+        }
+        match source {
+            MeshSource::File { path, place } => {
+                e.message = format!(
+                    "shape '{}': cannot subdivide {}: {}",
+                    sd.name,
+                    path.display(),
+                    e.message
+                );
+                e.with_place(place)
+            }
+            MeshSource::Inline(_) => {
+                e.message = format!("shape '{}': cannot subdivide: {}", sd.name, e.message);
+                e.at_key(format!("{}.subdivision", sd.name))
+            }
+        }
+    })?;
+    for w in &out.warnings {
+        eprintln!("warning: shape '{}': {w}", sd.name);
+    }
+    Ok(out.mesh)
 }
 
 /// Resolve a mesh's shading normals: the file's (`auto`, on the triangles

@@ -11,7 +11,7 @@
 //! first appearance of their tables).
 
 use super::description::{
-    BetaRule, CameraDesc, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc,
+    BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc,
     MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb, SceneDescription, ShapeDesc,
     SphereSampling, SubdivisionDesc, TextureDesc,
 };
@@ -1263,11 +1263,67 @@ impl Ctx<'_> {
             Some(n) => self.boolean(n, &p.key("limit"))?,
             None => true,
         };
+        let creases = match &d.creases {
+            Some(n) => self.creases(n, &p.key("creases"))?,
+            None => Vec::new(),
+        };
         Ok(SubdivisionDesc {
             levels,
             beta,
             limit,
+            creases,
         })
+    }
+
+    /// `creases = [[i, j], ...]`: pairs of distinct position indices. Whether
+    /// they are edges of the mesh is checked when the mesh is loaded.
+    fn creases(&self, node: &Node, ck: &KeyPath) -> Result<Vec<Crease>> {
+        let what = "an array of edges [[i, j], ...] of zero-based position indices";
+        let items = self.array(node, ck, what)?;
+        let mut out = Vec::with_capacity(items.len());
+        for (j, item) in items.iter().enumerate() {
+            let ek = ck.index(j);
+            let pair = match &item.value {
+                Value::Array(c) if c.len() == 2 => c,
+                _ => {
+                    return Err(self.error_at(
+                        item,
+                        &ek,
+                        format!(
+                            "expected an edge [i, j] of two zero-based position indices, got {}",
+                            self.show(item)
+                        ),
+                    ))
+                }
+            };
+            let mut edge = [0u32; 2];
+            for (c, (slot, n)) in edge.iter_mut().zip(pair).enumerate() {
+                let ik = ek.index(c);
+                let i = self.integer(n, &ik)?;
+                *slot = u32::try_from(i).map_err(|_| {
+                    self.error_at(
+                        n,
+                        &ik,
+                        format!("must be a zero-based position index, got {}", self.show(n)),
+                    )
+                })?;
+            }
+            if edge[0] == edge[1] {
+                return Err(self.error_at(
+                    item,
+                    &ek,
+                    format!(
+                        "an edge joins two different positions, got {}",
+                        self.show(item)
+                    ),
+                ));
+            }
+            out.push(Crease {
+                edge,
+                place: self.place(&ek, item.span.as_ref()),
+            });
+        }
+        Ok(out)
     }
 
     fn light(&self, l: &schema::Light, i: usize) -> Result<PointLightDesc> {

@@ -67,7 +67,7 @@ expecting! {
     Shape => "a shape table { type = \"sphere\" | \"rectangle\" | \"mesh\", ... }";
     Transform => "a transform table { scale, rotate, translate } or { matrix }";
     Rotate => "a rotation table { axis = [x, y, z], angle = degrees }";
-    Subdivision => "a subdivision table { levels = N, beta = \"loop\" | \"warren\", limit = true | false }";
+    Subdivision => "a subdivision table { levels = N, beta = \"loop\" | \"warren\", limit = true | false, creases = [[i, j], ...] }";
     Light => "a light table { type = \"point\", position, intensity }";
     Environment => "an [environment] table { radiance }";
 }
@@ -260,6 +260,8 @@ pub(crate) struct Subdivision {
     pub levels: Option<Node>,
     pub beta: Option<Node>,
     pub limit: Option<Node>,
+    /// limn extension.
+    pub creases: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]
