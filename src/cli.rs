@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
 use crate::render::RenderStats;
-use crate::scene::description::{IntegratorKind, SceneDescription, SphereSampling};
+use crate::scene::description::{GeometryDesc, IntegratorKind, SceneDescription, SphereSampling};
 use crate::scene::{build_scene, load_scene};
 use std::path::{Path, PathBuf};
 
@@ -18,6 +18,8 @@ pub struct Overrides {
     pub height: Option<u32>,
     pub integrator: Option<IntegratorKind>,
     pub sphere_sampling: Option<SphereSampling>,
+    /// Level for every mesh tagged with `subdivision`.
+    pub subdiv_levels: Option<u32>,
 }
 
 impl Overrides {
@@ -57,6 +59,24 @@ impl Overrides {
         }
         if let Some(v) = self.sphere_sampling {
             r.sphere_sampling = v;
+        }
+        if let Some(v) = self.subdiv_levels {
+            let max = crate::subdivision::MAX_LEVELS;
+            if v > max {
+                return Err(
+                    Error::input(format!("must be a level from 0 to {max}, got {v}"))
+                        .at_key("--subdiv-levels"),
+                );
+            }
+            for s in &mut desc.shapes {
+                if let GeometryDesc::Mesh {
+                    subdivision: Some(sub),
+                    ..
+                } = &mut s.geometry
+                {
+                    sub.levels = v;
+                }
+            }
         }
         Ok(())
     }
@@ -110,10 +130,11 @@ pub fn run_render(job: &RenderJob, progress: crate::render::Progress) -> Result<
     Ok(stats)
 }
 
-/// `render info`: what a scene holds once built.
-pub fn scene_info(path: &Path) -> Result<String> {
+/// `render info`: what a scene holds once built (with `overrides` applied).
+pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
     use std::fmt::Write;
-    let desc = load_scene(path)?;
+    let mut desc = load_scene(path)?;
+    overrides.apply(&mut desc)?;
     let scene = build_scene(&desc)?;
     let mut s = String::new();
     let r = &scene.settings;
@@ -134,7 +155,21 @@ pub fn scene_info(path: &Path) -> Result<String> {
             .map(|m| m.triangles.len())
             .sum();
         let kind = if scene.meshes.iter().any(|m| m.shape == i as u32) {
-            format!("{tris} triangles")
+            match &desc.shapes[i].geometry {
+                GeometryDesc::Mesh {
+                    source,
+                    subdivision: Some(sub),
+                    ..
+                } => {
+                    let before = crate::scene::geometry::source_triangles(source)?;
+                    let s = if sub.levels == 1 { "" } else { "s" };
+                    format!(
+                        "{before} → {tris} triangles (Loop subdivision, {} level{s})",
+                        sub.levels
+                    )
+                }
+                _ => format!("{tris} triangles"),
+            }
         } else {
             "sphere".to_string()
         };
@@ -148,9 +183,10 @@ pub fn scene_info(path: &Path) -> Result<String> {
     let b = scene.bvh.stats();
     let _ = writeln!(
         s,
-        "BVH: {} primitives, {} nodes, {:.2} MiB; {} lights",
+        "BVH: {} primitives, {} nodes, depth {}, {:.2} MiB; {} lights",
         b.primitives,
         b.nodes,
+        b.depth,
         b.bytes as f64 / (1024.0 * 1024.0),
         scene.lights.lights.len()
     );

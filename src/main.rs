@@ -34,6 +34,9 @@ enum Command {
     Info {
         /// The scene file.
         scene: PathBuf,
+        /// Subdivision level for every mesh tagged with `subdivision`.
+        #[arg(long)]
+        subdiv_levels: Option<u32>,
     },
 }
 
@@ -66,6 +69,10 @@ struct RenderArgs {
     /// How sphere lights are sampled (overrides render.sphere_sampling).
     #[arg(long, value_enum)]
     sphere_sampling: Option<SphereSamplingArg>,
+    /// Subdivision level for every mesh tagged with `subdivision`
+    /// (overrides their `levels`; 0 to 8).
+    #[arg(long)]
+    subdiv_levels: Option<u32>,
     /// Worker threads (default: all cores). The image does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -104,8 +111,16 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> ExitCode {
-    if let Some(Command::Info { scene }) = cli.command {
-        return match scene_info(&scene) {
+    if let Some(Command::Info {
+        scene,
+        subdiv_levels,
+    }) = cli.command
+    {
+        let overrides = Overrides {
+            subdiv_levels,
+            ..Default::default()
+        };
+        return match scene_info(&scene, &overrides) {
             Ok(s) => {
                 print!("{s}");
                 ExitCode::SUCCESS
@@ -135,6 +150,7 @@ fn run(cli: Cli) -> ExitCode {
             SphereSamplingArg::SolidAngle => SphereSampling::SolidAngle,
             SphereSamplingArg::Area => SphereSampling::Area,
         }),
+        subdiv_levels: a.subdiv_levels,
     };
     let job = RenderJob {
         scene,

@@ -30,6 +30,8 @@ pub struct Hit {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BvhStats {
     pub nodes: usize,
+    /// Levels of nodes from the root to the deepest (1 for a lone root).
+    pub depth: usize,
     pub primitives: usize,
     pub bytes: usize,
 }
@@ -77,10 +79,34 @@ impl Bvh {
     pub fn stats(&self) -> BvhStats {
         BvhStats {
             nodes: self.cwbvh.nodes.len(),
+            depth: self.depth(),
             primitives: self.primitives.len(),
             bytes: self.cwbvh.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
                 + self.primitives.len() * std::mem::size_of::<Primitive>(),
         }
+    }
+
+    /// Depth of the node tree: a node's inner children are the
+    /// `imask.count_ones()` nodes from `child_base_idx` on.
+    pub fn depth(&self) -> usize {
+        let nodes = &self.cwbvh.nodes;
+        if nodes.is_empty() {
+            return 0;
+        }
+        let mut depth = 0;
+        let mut level = vec![0usize];
+        while !level.is_empty() && depth <= nodes.len() {
+            depth += 1;
+            level = level
+                .iter()
+                .flat_map(|&n| {
+                    let node = &nodes[n];
+                    let base = node.child_base_idx as usize;
+                    (base..base + node.imask.count_ones() as usize).filter(|&c| c < nodes.len())
+                })
+                .collect();
+        }
+        depth
     }
 
     /// The closest hit in (0, ray.t_max).

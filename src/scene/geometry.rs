@@ -82,6 +82,17 @@ pub fn shape_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
     }
 }
 
+/// How many triangles a mesh source has as loaded (for `render info`).
+pub fn source_triangles(source: &MeshSource) -> Result<usize> {
+    Ok(match source {
+        MeshSource::File { path, place } => crate::io::meshfile::load_mesh(path)
+            .map_err(|e| e.with_place(place))?
+            .triangles
+            .len(),
+        MeshSource::Inline(md) => md.triangles.len(),
+    })
+}
+
 /// Loop-subdivide a mesh in scene coordinates; its normals become the
 /// limit normals (or, without `limit`, the last level's smooth ones).
 fn subdivided(

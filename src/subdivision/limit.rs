@@ -128,14 +128,11 @@ pub fn limit_sector_normal(
             t1.cross(t2)
         }
         Kind::Dart => {
+            // Subspace iteration keeps the orientation of its starting
+            // pair, the counter-clockwise cosine and sine modes (the
+            // pair's eigenvalues are positive, or complex conjugates).
             let (_, t1, t2) = dart_limit(r, pos, c, beta);
-            let n = t1.cross(t2);
-            // The eigenvectors' signs are arbitrary: face the fan's side.
-            if n.dot(fan_normal(r, pos, c, s)) < 0.0 {
-                -n
-            } else {
-                n
-            }
+            t1.cross(t2)
         }
         Kind::Crease if s.faces >= 2 => {
             let m = s.faces;
@@ -237,9 +234,16 @@ fn dart_limit(r: &Ring, pos: &[DVec3], c: DVec3, beta: f64) -> (DVec3, DVec3, DV
     let mut b: Vec<f64> = (0..n)
         .map(|i| if i == 0 { 0.0 } else { masks_sin(i - 1, k) })
         .collect();
+    // Rounding leaks a little of eigenvalue 1 back in; take it out.
+    let deflate = |v: &mut Vec<f64>| {
+        let leak: f64 = v.iter().sum();
+        v.iter_mut().zip(&l0).for_each(|(x, l)| *x -= leak * l);
+    };
     for _ in 0..200 {
         a = step(&a);
         b = step(&b);
+        deflate(&mut a);
+        deflate(&mut b);
         let na = a.iter().map(|x| x * x).sum::<f64>().sqrt();
         a.iter_mut().for_each(|x| *x /= na);
         let d: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
@@ -283,7 +287,12 @@ pub fn finish(
     use rayon::prelude::*;
     let nv = topo.vertex_count();
     let trig = Trig::new();
-    let beta_of = |k: usize| betas.get(k).copied().unwrap_or_else(|| masks::beta(k, rule));
+    let beta_of = |k: usize| {
+        betas
+            .get(k)
+            .copied()
+            .unwrap_or_else(|| masks::beta(k, rule))
+    };
     let mut positions = vec![DVec3::ZERO; nv];
     let mut normals = vec![DVec3::ZERO; nv];
     let mut multi = vec![false; nv];

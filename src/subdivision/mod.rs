@@ -245,7 +245,10 @@ fn even(topo: &Topology, pos: &[DVec3], v: u32, betas: &[f64], rule: BetaRule) -
     }
     match limit::kind(boundary, faces, sharp) {
         limit::Kind::Smooth | limit::Kind::Dart => {
-            let b = betas.get(k).copied().unwrap_or_else(|| masks::beta(k, rule));
+            let b = betas
+                .get(k)
+                .copied()
+                .unwrap_or_else(|| masks::beta(k, rule));
             (1.0 - k as f64 * b) * p + b * sum
         }
         limit::Kind::Crease => 0.75 * p + 0.125 * ends,

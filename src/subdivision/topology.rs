@@ -198,7 +198,10 @@ impl Topology {
 
     /// Mark the edge `a`–`b` as a crease; false if it is not an edge.
     pub fn set_crease(&mut self, a: u32, b: u32) -> bool {
-        let Some(h) = self.find_half_edge(a, b).or_else(|| self.find_half_edge(b, a)) else {
+        let Some(h) = self
+            .find_half_edge(a, b)
+            .or_else(|| self.find_half_edge(b, a))
+        else {
             return false;
         };
         if self.crease.is_empty() {
