@@ -2,6 +2,9 @@
 //! subdivision matrix's eigenvalues, limit positions and normals,
 //! boundaries, creases, convergence), bad meshes, and the scene path.
 
+// Index loops read like the formulas they check.
+#![allow(clippy::needless_range_loop)]
+
 use glam::{DMat3, DMat4, DVec3};
 use limn::io::mesh::MeshData;
 use limn::scene::description::{BetaRule, Crease, SubdivisionDesc};

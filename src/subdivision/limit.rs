@@ -65,28 +65,33 @@ pub fn sectors(r: &Ring, out: &mut Vec<Sector>) {
         });
         return;
     }
-    let cuts: Vec<usize> = (0..n).filter(|&i| r.sharp[i]).collect();
-    if cuts.len() < 2 {
+    let cuts = || (0..n).filter(|&i| r.sharp[i]);
+    let (Some(first), Some(last)) = (cuts().next(), cuts().last()) else {
+        out.push(Sector { start: 0, faces: n });
+        return;
+    };
+    if first == last {
         out.push(Sector { start: 0, faces: n });
         return;
     }
     // The sector that wraps past spoke 0 holds triangle 0, unless spoke 0
     // is itself a cut.
-    let last = *cuts.last().unwrap_or(&0);
     let wrap = Sector {
         start: last,
-        faces: n - last + cuts[0],
+        faces: n - last + first,
     };
-    if cuts[0] != 0 {
+    if first != 0 {
         out.push(wrap);
     }
-    for w in cuts.windows(2) {
+    let mut start = first;
+    for i in cuts().skip(1) {
         out.push(Sector {
-            start: w[0],
-            faces: w[1] - w[0],
+            start,
+            faces: i - start,
         });
+        start = i;
     }
-    if cuts[0] == 0 {
+    if first == 0 {
         out.push(wrap);
     }
 }
@@ -274,7 +279,7 @@ fn masks_sin(i: usize, k: usize) -> f64 {
 pub struct VertexNormals {
     pub positions: Vec<DVec3>,
     pub normals: Vec<DVec3>,
-    pub normal_triangles: Vec<[u32; 3]>,
+    pub normal_triangles: Vec<Option<[u32; 3]>>,
 }
 
 pub fn finish(
@@ -296,39 +301,66 @@ pub fn finish(
     let mut positions = vec![DVec3::ZERO; nv];
     let mut normals = vec![DVec3::ZERO; nv];
     let mut multi = vec![false; nv];
+    const CHUNK: usize = 1024;
     positions
-        .par_iter_mut()
-        .zip(normals.par_iter_mut())
-        .zip(multi.par_iter_mut())
+        .par_chunks_mut(CHUNK)
+        .zip(normals.par_chunks_mut(CHUNK))
+        .zip(multi.par_chunks_mut(CHUNK))
         .enumerate()
-        .with_min_len(super::topology::MIN_LEN)
         .for_each_init(
             || (Ring::default(), Vec::new()),
-            |(r, secs), (v, ((p, n), m))| {
-                topo.ring(v as u32, r);
-                sectors(r, secs);
-                let c = pos[v];
-                let kd = kind(r.boundary, r.faces(), r.sharp_count());
-                let beta = beta_of(r.nbrs.len());
-                *m = secs.len() > 1;
-                if limit {
-                    *p = limit_position(r, pos, c, kd, beta);
-                    *n = limit_sector_normal(r, pos, c, kd, secs[0], beta, &trig)
-                        .normalize_or_zero();
-                } else {
-                    *p = c;
-                    *n = fan_normal(r, pos, c, secs[0]).normalize_or_zero();
+            |(r, secs), (chunk, ((ps, ns), ms))| {
+                let first = chunk * CHUNK;
+                for (i, ((p, n), m)) in ps.iter_mut().zip(ns.iter_mut()).zip(ms).enumerate() {
+                    let v = first + i;
+                    // The rings are scattered through the half-edge arrays;
+                    // ask for the next ones early.
+                    if let Some(&h) = topo.vert_he.get(v + 8) {
+                        prefetch(&topo.twin[h as usize]);
+                        prefetch(&topo.tris[h as usize / 3]);
+                    }
+                    let c = pos[v];
+                    if let Some((q, nn)) =
+                        smooth_vertex(topo, v as u32, pos, c, limit, betas, &trig)
+                    {
+                        (*p, *n) = (q, nn.normalize_or_zero());
+                        continue;
+                    }
+                    topo.ring(v as u32, r);
+                    sectors(r, secs);
+                    let kd = kind(r.boundary, r.faces(), r.sharp_count());
+                    let beta = beta_of(r.nbrs.len());
+                    *m = secs.len() > 1;
+                    let (q, nn) = if limit {
+                        (
+                            limit_position(r, pos, c, kd, beta),
+                            limit_sector_normal(r, pos, c, kd, secs[0], beta, &trig),
+                        )
+                    } else {
+                        (c, fan_normal(r, pos, c, secs[0]))
+                    };
+                    (*p, *n) = (q, nn.normalize_or_zero());
                 }
             },
         );
+    let multi: Vec<u32> = multi
+        .par_iter()
+        .enumerate()
+        .filter(|(_, &m)| m)
+        .map(|(v, _)| v as u32)
+        .collect();
 
-    let mut normal_triangles = topo.tris.clone();
+    let mut normal_triangles = Vec::new();
+    topo.tris
+        .par_iter()
+        .map(|t| Some(*t))
+        .collect_into_vec(&mut normal_triangles);
     let mut r = Ring::default();
     let mut secs = Vec::new();
-    for v in (0..nv).filter(|&v| multi[v]) {
-        topo.ring(v as u32, &mut r);
+    for v in multi {
+        topo.ring(v, &mut r);
         sectors(&r, &mut secs);
-        let c = pos[v];
+        let c = pos[v as usize];
         let kd = kind(r.boundary, r.faces(), r.sharp_count());
         let beta = beta_of(r.nbrs.len());
         for s in &secs[1..] {
@@ -341,7 +373,9 @@ pub fn finish(
             normals.push(n.normalize_or_zero());
             for i in s.start..s.start + s.faces {
                 let h = r.hes[i % r.faces()];
-                normal_triangles[(h / 3) as usize][(h % 3) as usize] = idx;
+                if let Some(t) = &mut normal_triangles[(h / 3) as usize] {
+                    t[(h % 3) as usize] = idx;
+                }
             }
         }
     }
@@ -350,4 +384,88 @@ pub fn finish(
         normals,
         normal_triangles,
     }
+}
+
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint; any address is allowed.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            x as *const T as *const i8,
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
+/// A smooth interior vertex of valence at most 16, the common case, in
+/// one pass over its ring, without the general path's bookkeeping: the
+/// limit position and normal, or (without `limit`) the position as it is
+/// and the area-weighted normal. `None` for any other vertex.
+#[inline]
+fn smooth_vertex(
+    topo: &Topology,
+    v: u32,
+    pos: &[DVec3],
+    c: DVec3,
+    limit: bool,
+    betas: &[f64],
+    trig: &Trig,
+) -> Option<(DVec3, DVec3)> {
+    let mut ring = [0u32; 16];
+    let mut k = 0;
+    let s = topo.vert_he[v as usize];
+    let mut h = s;
+    loop {
+        if k == 16 || topo.sharp(h) {
+            return None;
+        }
+        ring[k] = topo.dest(h);
+        k += 1;
+        let t = topo.twin[super::topology::prev(h) as usize];
+        if t == super::topology::NONE {
+            return None;
+        }
+        if t == s {
+            break;
+        }
+        h = t;
+    }
+    let ring = &ring[..k];
+    if !limit {
+        let mut n = DVec3::ZERO;
+        let mut prev = pos[ring[k - 1] as usize] - c;
+        for &i in ring {
+            let q = pos[i as usize] - c;
+            n += prev.cross(q);
+            prev = q;
+        }
+        return Some((c, n));
+    }
+    let (mut sum, mut t1, mut t2) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+    let mut scale: f64 = 0.0;
+    for (i, &j) in ring.iter().enumerate() {
+        let q = pos[j as usize];
+        let d = q - c;
+        let (co, si) = trig.cos_sin(i, k);
+        sum += q;
+        t1 += co * d;
+        t2 += si * d;
+        scale = scale.max(d.length_squared());
+    }
+    let w = masks::limit_omega(k, betas[k]);
+    let p = (1.0 - k as f64 * w) * c + w * sum;
+    let n = t1.cross(t2);
+    if n.length_squared() > 1e-24 * scale * scale && n.is_finite() {
+        return Some((p, n));
+    }
+    let mut fan = DVec3::ZERO;
+    let mut prev = pos[ring[k - 1] as usize] - c;
+    for &i in ring {
+        let q = pos[i as usize] - c;
+        fan += prev.cross(q);
+        prev = q;
+    }
+    Some((p, fan))
 }

@@ -67,31 +67,34 @@ pub fn across(m: usize) -> Across {
 
 /// Cosine and sine of `2πi/k` for i < k, tabulated for small k.
 pub struct Trig {
-    tables: Vec<Vec<(f64, f64)>>,
+    /// Row k starts at k(k − 1)/2.
+    table: Vec<(f64, f64)>,
 }
 
 const TABLED: usize = 33;
 
+impl Default for Trig {
+    fn default() -> Trig {
+        Trig::new()
+    }
+}
+
 impl Trig {
     pub fn new() -> Trig {
-        Trig {
-            tables: (0..TABLED)
-                .map(|k| {
-                    (0..k)
-                        .map(|i| {
-                            let (s, c) = (2.0 * PI * i as f64 / k as f64).sin_cos();
-                            (c, s)
-                        })
-                        .collect()
-                })
-                .collect(),
+        let mut table = Vec::with_capacity(TABLED * TABLED / 2);
+        for k in 0..TABLED {
+            for i in 0..k {
+                let (s, c) = (2.0 * PI * i as f64 / k as f64).sin_cos();
+                table.push((c, s));
+            }
         }
+        Trig { table }
     }
 
     #[inline]
     pub fn cos_sin(&self, i: usize, k: usize) -> (f64, f64) {
         if k < TABLED {
-            self.tables[k][i]
+            self.table[k * (k - 1) / 2 + i]
         } else {
             let (s, c) = (2.0 * PI * i as f64 / k as f64).sin_cos();
             (c, s)

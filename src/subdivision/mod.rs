@@ -118,7 +118,7 @@ pub fn subdivide(mesh: &MeshData, desc: &SubdivisionDesc) -> Result<Subdivided> 
     }
 
     let has_uvs = mesh.uv_triangles.iter().any(|t| t.is_some());
-    let mut uvl = has_uvs.then(|| uv::UvLevel {
+    let uvl = has_uvs.then(|| uv::UvLevel {
         uvs: mesh.uvs.clone(),
         tris: faces
             .iter()
@@ -134,35 +134,43 @@ pub fn subdivide(mesh: &MeshData, desc: &SubdivisionDesc) -> Result<Subdivided> 
 
     let betas: Vec<f64> = (0..64).map(|k| masks::beta(k, desc.beta)).collect();
     let mut pos = positions;
-    for _ in 0..desc.levels {
+    let mut uvl = uvl;
+    let mut last_uvs = None;
+    for level in 0..desc.levels {
+        let last = level + 1 == desc.levels;
         let (next_pos, (next_topo, next_uv)) = rayon::join(
             || smooth(&topo, &pos, &betas, desc.beta),
             || {
                 rayon::join(
-                    || topo.refine(),
-                    || uvl.as_ref().map(|u| uv::refine(&topo, u)),
+                    || topo.refine_with(!last),
+                    || match &uvl {
+                        Some(u) if last => Some(Err(uv::refine_last(&topo, u))),
+                        Some(u) => Some(Ok(uv::refine(&topo, u))),
+                        None => None,
+                    },
                 )
             },
         );
         pos = next_pos;
         topo = next_topo;
-        uvl = next_uv;
+        match next_uv {
+            Some(Ok(u)) => uvl = Some(u),
+            Some(Err(done)) => {
+                uvl = None;
+                last_uvs = Some(done);
+            }
+            None => {}
+        }
     }
 
     let fin = limit::finish(&topo, &pos, desc.limit, &betas, desc.beta);
     drop(pos);
-    let (uvs, uv_triangles) = match uvl {
-        Some(u) => {
-            let t = u
-                .tris
-                .iter()
-                .map(|t| (t[0] != NONE).then_some(*t))
-                .collect();
-            (u.uvs, t)
-        }
-        None => (Vec::new(), Vec::new()),
+    let (uvs, uv_triangles) = match (last_uvs, uvl) {
+        (Some(done), _) => done,
+        (None, Some(u)) => uv::finish(u),
+        (None, None) => (Vec::new(), Vec::new()),
     };
-    let normal_triangles = fin.normal_triangles.into_iter().map(Some).collect();
+    let normal_triangles = fin.normal_triangles;
     Ok(Subdivided {
         mesh: MeshData {
             positions: fin.positions,

@@ -53,7 +53,7 @@ pub fn next(h: u32) -> u32 {
 
 #[inline]
 pub fn prev(h: u32) -> u32 {
-    if h % 3 == 0 {
+    if h.is_multiple_of(3) {
         h + 2
     } else {
         h - 1
@@ -113,7 +113,7 @@ impl Topology {
         let outgoing = |v: u32| &out[start[v as usize] as usize..start[v as usize + 1] as usize];
 
         let mut twin = vec![NONE; nh];
-        for h in 0..nh {
+        for (h, tw) in twin.iter_mut().enumerate() {
             let (a, b) = (origin(h), dest(h));
             let same: Vec<u32> = outgoing(a)
                 .iter()
@@ -142,7 +142,7 @@ impl Topology {
                 });
             }
             if let Some(&g) = opposite.first() {
-                twin[h] = g;
+                *tw = g;
             }
         }
 
@@ -235,6 +235,14 @@ impl Topology {
     /// `vertex_count + e`. Child `4f + c` (c < 3) is the corner triangle at
     /// corner `c` of `f`, child `4f + 3` the middle one.
     pub fn refine(&self) -> Topology {
+        self.refine_with(true)
+    }
+
+    /// [`Topology::refine`], leaving out the child's edges (`edge_of`,
+    /// `edge_he`) unless `edges` or creases need them: the last level
+    /// walks rings, which takes only twins.
+    pub fn refine_with(&self, edges: bool) -> Topology {
+        let edges = edges || !self.crease.is_empty();
         let nv = self.vertex_count() as u32;
         let ne = self.edge_count();
         let nf = self.tris.len();
@@ -262,42 +270,49 @@ impl Topology {
 
         let mut tris = vec![[0u32; 3]; 4 * nf];
         let mut twin = vec![0u32; 12 * nf];
-        let mut edge_of = vec![0u32; 12 * nf];
+        let mut edge_of = vec![0u32; if edges { 12 * nf } else { 0 }];
         let interior_base = 2 * ne as u32;
-        tris.par_chunks_mut(4)
+        let fill = |(f, (ct, ctw)): (usize, (&mut [[u32; 3]], &mut [u32])), ce: &mut [u32]| {
+            let f = f as u32;
+            let t = self.tris[f as usize];
+            let h = [3 * f, 3 * f + 1, 3 * f + 2];
+            let e = h.map(|h| self.edge_of[h as usize]);
+            let m = e.map(|e| nv + e);
+            for c in 0..3usize {
+                let cp = (c + 2) % 3;
+                ct[c] = [t[c], m[c], m[cp]];
+                // v_c → m_c: first half of h[c].
+                ctw[3 * c] = first_half_twin(h[c]);
+                ce[3 * c] = 2 * e[c] + u32::from(!owner(h[c]));
+                // m_c → m_{c-1}: shared with the middle triangle.
+                ctw[3 * c + 1] = 3 * (4 * f + 3) + cp as u32;
+                ce[3 * c + 1] = interior_base + 3 * f + c as u32;
+                // m_{c-1} → v_c: second half of h[c-1].
+                ctw[3 * c + 2] = second_half_twin(h[cp]);
+                ce[3 * c + 2] = 2 * e[cp] + u32::from(owner(h[cp]));
+            }
+            ct[3] = [m[0], m[1], m[2]];
+            for j in 0..3usize {
+                let cn = (j + 1) % 3;
+                ctw[9 + j] = 3 * (4 * f + cn as u32) + 1;
+                ce[9 + j] = interior_base + 3 * f + cn as u32;
+            }
+        };
+        let faces = tris
+            .par_chunks_mut(4)
             .zip(twin.par_chunks_mut(12))
-            .zip(edge_of.par_chunks_mut(12))
             .enumerate()
-            .with_min_len(MIN_LEN / 4)
-            .for_each(|(f, ((ct, ctw), ce))| {
-                let f = f as u32;
-                let t = self.tris[f as usize];
-                let h = [3 * f, 3 * f + 1, 3 * f + 2];
-                let e = h.map(|h| self.edge_of[h as usize]);
-                let m = e.map(|e| nv + e);
-                for c in 0..3usize {
-                    let cp = (c + 2) % 3;
-                    ct[c] = [t[c], m[c], m[cp]];
-                    // v_c → m_c: first half of h[c].
-                    ctw[3 * c] = first_half_twin(h[c]);
-                    ce[3 * c] = 2 * e[c] + u32::from(!owner(h[c]));
-                    // m_c → m_{c-1}: shared with the middle triangle.
-                    ctw[3 * c + 1] = 3 * (4 * f + 3) + cp as u32;
-                    ce[3 * c + 1] = interior_base + 3 * f + c as u32;
-                    // m_{c-1} → v_c: second half of h[c-1].
-                    ctw[3 * c + 2] = second_half_twin(h[cp]);
-                    ce[3 * c + 2] = 2 * e[cp] + u32::from(owner(h[cp]));
-                }
-                ct[3] = [m[0], m[1], m[2]];
-                for j in 0..3usize {
-                    let cn = (j + 1) % 3;
-                    ctw[9 + j] = 3 * (4 * f + cn as u32) + 1;
-                    ce[9 + j] = interior_base + 3 * f + cn as u32;
-                }
-            });
+            .with_min_len(MIN_LEN / 4);
+        if edges {
+            faces
+                .zip(edge_of.par_chunks_mut(12))
+                .for_each(|(face, ce)| fill(face, ce));
+        } else {
+            faces.for_each_init(|| [0u32; 12], |ce, face| fill(face, ce));
+        }
 
-        let mut edge_he = vec![0u32; 2 * ne + 3 * nf];
-        let (split, inner) = edge_he.split_at_mut(2 * ne);
+        let mut edge_he = vec![0u32; if edges { 2 * ne + 3 * nf } else { 0 }];
+        let (split, inner) = edge_he.split_at_mut(if edges { 2 * ne } else { 0 });
         split
             .par_chunks_mut(2)
             .zip(self.edge_he.par_iter())

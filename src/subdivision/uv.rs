@@ -16,31 +16,99 @@ pub struct UvLevel {
 }
 
 pub fn refine(topo: &Topology, uv: &UvLevel) -> UvLevel {
-    let nh = topo.twin.len();
-    let mut slot = vec![NONE; nh];
-    let mut uvs = Vec::with_capacity(uv.uvs.len() + nh / 2 + 1);
-    uvs.extend_from_slice(&uv.uvs);
-    for h in 0..nh {
-        let (f, c) = (h / 3, h % 3);
-        let ut = uv.tris[f];
-        if ut[0] == NONE {
-            continue;
-        }
+    let (uvs, tris) = refine_as(topo, uv, |t| t, [NONE; 3]);
+    UvLevel { uvs, tris }
+}
+
+/// The last level, straight into the mesh's per-triangle options.
+pub fn refine_last(topo: &Topology, uv: &UvLevel) -> (Vec<DVec2>, Vec<Option<[u32; 3]>>) {
+    refine_as(topo, uv, Some, None)
+}
+
+/// A level's uv triangles as the mesh's per-triangle options.
+pub fn finish(uv: UvLevel) -> (Vec<DVec2>, Vec<Option<[u32; 3]>>) {
+    let mut t = Vec::new();
+    uv.tris
+        .par_iter()
+        .map(|t| (t[0] != NONE).then_some(*t))
+        .collect_into_vec(&mut t);
+    (uv.uvs, t)
+}
+
+/// A level's uv triangles as `T`s: `wrap` for one with uvs, `none` else.
+fn refine_as<T: Copy + Send + Sync>(
+    topo: &Topology,
+    uv: &UvLevel,
+    wrap: impl Fn([u32; 3]) -> T + Sync,
+    none: T,
+) -> (Vec<DVec2>, Vec<T>) {
+    let nf = uv.tris.len();
+    // Does half-edge h share the new uv its twin made? Only the smaller of
+    // the two makes it, and only if both sides have the same uvs at both
+    // ends.
+    let shares = |h: usize| -> bool {
         let t = topo.twin[h];
-        // The owner (smaller index) made the slot first.
-        let shared = t != NONE && (t as usize) < h && {
-            let ug = uv.tris[t as usize / 3];
-            let d = t as usize % 3;
-            ug[0] != NONE && ut[c] == ug[(d + 1) % 3] && ut[(c + 1) % 3] == ug[d]
-        };
-        slot[h] = if shared {
-            slot[t as usize]
-        } else {
-            uvs.push(0.5 * (uv.uvs[ut[c] as usize] + uv.uvs[ut[(c + 1) % 3] as usize]));
-            (uvs.len() - 1) as u32
-        };
+        if t == NONE || t as usize > h {
+            return false;
+        }
+        let (ut, ug) = (uv.tris[h / 3], uv.tris[t as usize / 3]);
+        let (c, d) = (h % 3, t as usize % 3);
+        ug[0] != NONE && ut[c] == ug[(d + 1) % 3] && ut[(c + 1) % 3] == ug[d]
+    };
+    // Bit c: half-edge 3f + c makes a new uv.
+    let mut makes = Vec::new();
+    (0..nf)
+        .into_par_iter()
+        .with_min_len(MIN_LEN)
+        .map(|f| {
+            if uv.tris[f][0] == NONE {
+                return 0u8;
+            }
+            (0..3).fold(0u8, |m, c| m | (u8::from(!shares(3 * f + c)) << c))
+        })
+        .collect_into_vec(&mut makes);
+    // Each triangle's new uvs go in one run, in triangle order.
+    let mut base = Vec::with_capacity(nf);
+    let mut total = uv.uvs.len() as u32;
+    for &m in &makes {
+        base.push(total);
+        total += m.count_ones();
     }
-    let mut tris = vec![[NONE; 3]; 4 * uv.tris.len()];
+    let rank = |h: usize| base[h / 3] + (makes[h / 3] & ((1u8 << (h % 3)) - 1)).count_ones();
+    let slot = |h: usize| -> u32 {
+        if makes[h / 3] & (1 << (h % 3)) != 0 {
+            rank(h)
+        } else {
+            rank(topo.twin[h] as usize)
+        }
+    };
+    // New uvs, filled block by block of triangles in parallel.
+    let mut uvs = vec![DVec2::ZERO; total as usize];
+    uvs[..uv.uvs.len()].copy_from_slice(&uv.uvs);
+    const BLOCK: usize = 4096;
+    let mut blocks = Vec::with_capacity(nf / BLOCK + 1);
+    let mut rest = &mut uvs[uv.uvs.len()..];
+    for b in (0..nf).step_by(BLOCK) {
+        let end = (b + BLOCK).min(nf);
+        let len = if end < nf { base[end] } else { total } - base[b];
+        let (head, tail) = rest.split_at_mut(len as usize);
+        blocks.push((b, head));
+        rest = tail;
+    }
+    blocks.into_par_iter().for_each(|(b, out)| {
+        let mut k = 0;
+        for f in b..(b + BLOCK).min(nf) {
+            let ut = uv.tris[f];
+            for c in 0..3 {
+                if makes[f] & (1 << c) != 0 {
+                    out[k] = 0.5 * (uv.uvs[ut[c] as usize] + uv.uvs[ut[(c + 1) % 3] as usize]);
+                    k += 1;
+                }
+            }
+        }
+    });
+
+    let mut tris = vec![none; 4 * nf];
     tris.par_chunks_mut(4)
         .enumerate()
         .with_min_len(MIN_LEN / 4)
@@ -49,11 +117,11 @@ pub fn refine(topo: &Topology, uv: &UvLevel) -> UvLevel {
             if ut[0] == NONE {
                 return;
             }
-            let s = [slot[3 * f], slot[3 * f + 1], slot[3 * f + 2]];
+            let s = [slot(3 * f), slot(3 * f + 1), slot(3 * f + 2)];
             for c in 0..3 {
-                out[c] = [ut[c], s[c], s[(c + 2) % 3]];
+                out[c] = wrap([ut[c], s[c], s[(c + 2) % 3]]);
             }
-            out[3] = s;
+            out[3] = wrap(s);
         });
-    UvLevel { uvs, tris }
+    (uvs, tris)
 }
