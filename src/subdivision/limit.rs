@@ -66,7 +66,7 @@ pub fn sectors(r: &Ring, out: &mut Vec<Sector>) {
         return;
     }
     let cuts = || (0..n).filter(|&i| r.sharp[i]);
-    let (Some(first), Some(last)) = (cuts().next(), cuts().last()) else {
+    let (Some(first), Some(last)) = (cuts().next(), cuts().next_back()) else {
         out.push(Sector { start: 0, faces: n });
         return;
     };
@@ -468,4 +468,63 @@ fn smooth_vertex(
         prev = q;
     }
     Some((p, fan))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(sharp: &[bool], boundary: bool) -> Ring {
+        let n = sharp.len();
+        let faces = if boundary { n - 1 } else { n };
+        Ring {
+            nbrs: (0..n as u32).collect(),
+            sharp: sharp.to_vec(),
+            hes: (0..faces as u32).collect(),
+            boundary,
+        }
+    }
+
+    #[test]
+    fn sectors_split_at_sharp_spokes() {
+        let mut s = Vec::new();
+        sectors(&ring(&[false; 6], false), &mut s);
+        assert_eq!(s, vec![Sector { start: 0, faces: 6 }]);
+        // A dart: one sector.
+        sectors(&ring(&[false, false, true, false, false], false), &mut s);
+        assert_eq!(s, vec![Sector { start: 0, faces: 5 }]);
+        // A crease through spokes 1 and 4: triangle 0 is in the sector
+        // that wraps around.
+        sectors(
+            &ring(&[false, true, false, false, true, false], false),
+            &mut s,
+        );
+        assert_eq!(
+            s,
+            vec![Sector { start: 4, faces: 3 }, Sector { start: 1, faces: 3 }]
+        );
+        // Spoke 0 itself sharp.
+        sectors(&ring(&[true, false, true, false], false), &mut s);
+        assert_eq!(
+            s,
+            vec![Sector { start: 0, faces: 2 }, Sector { start: 2, faces: 2 }]
+        );
+        // A boundary vertex with a crease spoke: two sectors.
+        sectors(&ring(&[true, false, true, false, true], true), &mut s);
+        assert_eq!(
+            s,
+            vec![Sector { start: 0, faces: 2 }, Sector { start: 2, faces: 2 }]
+        );
+    }
+
+    #[test]
+    fn vertex_kinds() {
+        assert_eq!(kind(false, 6, 0), Kind::Smooth);
+        assert_eq!(kind(false, 6, 1), Kind::Dart);
+        assert_eq!(kind(false, 6, 2), Kind::Crease);
+        assert_eq!(kind(false, 6, 3), Kind::Corner);
+        assert_eq!(kind(true, 3, 2), Kind::Crease);
+        assert_eq!(kind(true, 3, 3), Kind::Corner);
+        assert_eq!(kind(true, 1, 2), Kind::Corner);
+    }
 }

@@ -424,3 +424,129 @@ impl Topology {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An octahedron with one face missing: interior and boundary vertices.
+    fn open_octahedron() -> Vec<[u32; 3]> {
+        vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+        ]
+    }
+
+    /// Everything `refine` derives by arithmetic agrees with what `build`
+    /// finds by searching the refined triangles.
+    fn check_against_build(t: &Topology) {
+        let nv = t.vertex_count();
+        let b = Topology::build(nv, t.tris.clone()).expect("refined mesh is manifold");
+        assert_eq!(t.twin, b.twin);
+        for h in 0..t.twin.len() as u32 {
+            let w = t.twin[h as usize];
+            if w != NONE {
+                assert_eq!(t.twin[w as usize], h);
+                assert_eq!(t.origin(h), t.dest(w));
+            }
+            if !t.edge_of.is_empty() {
+                let e = t.edge_of[h as usize];
+                let o = t.edge_he[e as usize];
+                assert!(o == h || o == w, "half-edge {h} is not on edge {e}");
+                assert!(
+                    w == NONE || o == h.min(w),
+                    "edge {e}: owner is not the smaller"
+                );
+            }
+        }
+        let mut a = t.edge_he.clone();
+        a.sort_unstable();
+        if !t.edge_of.is_empty() {
+            assert_eq!(a, b.edge_he);
+        }
+        for v in 0..nv as u32 {
+            let h = t.vert_he[v as usize];
+            assert_eq!(t.origin(h), v);
+            // A boundary vertex starts on the boundary, as `build` does.
+            assert_eq!(
+                t.twin[h as usize] == NONE,
+                b.twin[b.vert_he[v as usize] as usize] == NONE
+            );
+        }
+    }
+
+    #[test]
+    fn refinement_matches_a_fresh_build() {
+        let mut t = Topology::build(6, open_octahedron()).unwrap();
+        for level in 0..4 {
+            let next = t.refine();
+            assert_eq!(next.tris.len(), 4 * t.tris.len());
+            assert_eq!(next.vertex_count(), t.vertex_count() + t.edge_count());
+            assert_eq!(next.edge_count(), 2 * t.edge_count() + 3 * t.tris.len());
+            check_against_build(&next);
+            let last = t.refine_with(false);
+            assert_eq!(last.twin, next.twin);
+            assert_eq!(last.vert_he, next.vert_he);
+            assert!(last.edge_of.is_empty(), "level {level}");
+            t = next;
+        }
+    }
+
+    #[test]
+    fn creases_split_into_both_halves() {
+        let mut t = Topology::build(6, open_octahedron()).unwrap();
+        assert!(t.set_crease(0, 4));
+        assert!(t.set_crease(4, 1) && !t.set_crease(0, 1));
+        let next = t.refine();
+        let sharp_interior = (0..next.twin.len() as u32)
+            .filter(|&h| next.twin[h as usize] != NONE && next.sharp(h))
+            .count();
+        // Two crease edges, each now two edges of two half-edges.
+        assert_eq!(sharp_interior, 8);
+        // Even with creases the last level keeps its edges.
+        assert!(!t.refine_with(false).edge_of.is_empty());
+    }
+
+    #[test]
+    fn bad_topology_is_found() {
+        let flipped = vec![[0, 1, 2], [0, 2, 3], [0, 4, 3]];
+        assert!(matches!(
+            Topology::build(5, flipped),
+            Err(TopologyError::InconsistentWinding { a: 3, b: 0, .. })
+        ));
+        let fin = vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]];
+        assert!(matches!(
+            Topology::build(5, fin),
+            Err(TopologyError::NonManifoldEdge { a: 0, b: 1, .. })
+        ));
+        // Two fans meeting at vertex 0 (a bow tie).
+        let bowtie = vec![[0, 1, 2], [0, 3, 4]];
+        assert_eq!(
+            Topology::build(5, bowtie).unwrap_err(),
+            TopologyError::NonManifoldVertex { v: 0 }
+        );
+    }
+
+    #[test]
+    fn rings_run_counter_clockwise_from_the_boundary() {
+        let t = Topology::build(6, open_octahedron()).unwrap();
+        let mut r = Ring::default();
+        // Vertex 0 is on the hole (the missing face [0, 3, 5]): its ring
+        // starts on the boundary half-edge 0 → 5 and turns through the
+        // triangles [0, 5, 2], [0, 2, 4], [0, 4, 3] as they wind.
+        t.ring(0, &mut r);
+        assert!(r.boundary);
+        assert_eq!(r.faces(), 3);
+        assert_eq!(r.nbrs, vec![5, 2, 4, 3]);
+        assert_eq!(r.sharp, vec![true, false, false, true]);
+        t.ring(4, &mut r);
+        assert!(!r.boundary);
+        assert_eq!(r.nbrs.len(), 4);
+        assert_eq!(r.sharp_count(), 0);
+    }
+}

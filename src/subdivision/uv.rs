@@ -97,10 +97,10 @@ fn refine_as<T: Copy + Send + Sync>(
     }
     blocks.into_par_iter().for_each(|(b, out)| {
         let mut k = 0;
-        for f in b..(b + BLOCK).min(nf) {
-            let ut = uv.tris[f];
+        let end = (b + BLOCK).min(nf);
+        for (ut, &m) in uv.tris[b..end].iter().zip(&makes[b..end]) {
             for c in 0..3 {
-                if makes[f] & (1 << c) != 0 {
+                if m & (1 << c) != 0 {
                     out[k] = 0.5 * (uv.uvs[ut[c] as usize] + uv.uvs[ut[(c + 1) % 3] as usize]);
                     k += 1;
                 }
