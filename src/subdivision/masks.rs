@@ -162,6 +162,44 @@ mod tests {
                 );
             }
             assert!(l.iter().sum::<f64>().abs() < 1e-12);
+
+            // pbrt's `loopsubdiv` (after Hoppe et al.) uses, for the
+            // tangent across, p_1 − v for m = 2, 2p_1 + 2p_2 − p_0 − p_3 − 2v
+            // for m = 3 (both this vector up to scale), and from m = 4 on
+            // sinθ·(p_0 + p_m) + Σ (2cosθ − 2)·sin(iθ)·p_i with no centre
+            // weight, which is not an eigenvector of these rules.
+            let th = PI / m as f64;
+            let mut q = vec![0.0; n];
+            match m {
+                2 => q[..4].copy_from_slice(&[-1.0, 0.0, 1.0, 0.0]),
+                3 => q[..5].copy_from_slice(&[-2.0, -1.0, 2.0, 2.0, -1.0]),
+                _ => {
+                    q[1] = th.sin();
+                    q[m + 1] = th.sin();
+                    for i in 1..m {
+                        q[i + 1] = (2.0 * th.cos() - 2.0) * (i as f64 * th).sin();
+                    }
+                }
+            }
+            let qs: Vec<f64> = (0..n)
+                .map(|j| (0..n).map(|i| q[i] * s[i][j]).sum())
+                .collect();
+            let mu = qs.iter().zip(&q).map(|(a, b)| a * b).sum::<f64>()
+                / q.iter().map(|x| x * x).sum::<f64>();
+            let off = qs
+                .iter()
+                .zip(&q)
+                .map(|(a, b)| (a - mu * b).abs())
+                .fold(0.0, f64::max);
+            let dot = l.iter().zip(&q).map(|(a, b)| a * b).sum::<f64>();
+            let cos = dot.abs()
+                / (l.iter().map(|x| x * x).sum::<f64>() * q.iter().map(|x| x * x).sum::<f64>())
+                    .sqrt();
+            if m <= 3 {
+                assert!(off < 1e-12 && (cos - 1.0).abs() < 1e-12, "m = {m}");
+            } else {
+                assert!(off > 1e-3 && cos < 0.999, "m = {m}: {off} {cos}");
+            }
         }
     }
 }
