@@ -416,9 +416,15 @@ fn smooth_vertex(
     let mut ring = [0u32; 16];
     let mut k = 0;
     let s = topo.vert_he[v as usize];
+    if topo.twin[s as usize] == super::topology::NONE {
+        return None;
+    }
+    let creased = !topo.crease.is_empty();
     let mut h = s;
     loop {
-        if k == 16 || topo.sharp(h) {
+        // Every other spoke was reached through its twin, so only a crease
+        // can make it sharp.
+        if k == 16 || (creased && topo.sharp(h)) {
             return None;
         }
         ring[k] = topo.dest(h);
