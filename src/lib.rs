@@ -23,3 +23,4 @@ pub mod light;
 pub mod material;
 pub mod merge;
 pub mod render;
+pub mod subdivision;

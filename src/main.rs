@@ -41,6 +41,9 @@ enum Command {
     Info {
         /// The scene file.
         scene: PathBuf,
+        /// Subdivision level for every mesh tagged with `subdivision`.
+        #[arg(long)]
+        subdiv_levels: Option<u32>,
     },
     /// Write a Mitsuba 3 scene (scene.xml, PLY meshes, textures) meaning
     /// exactly what SCENE means, with Mitsuba's differing defaults stated.
@@ -134,6 +137,10 @@ struct RenderArgs {
     /// Write statistics (time, samples/s, rays, BVH, peak memory, settings) as JSON.
     #[arg(long, value_name = "FILE.json")]
     stats: Option<PathBuf>,
+    /// Subdivision level for every mesh tagged with `subdivision`
+    /// (overrides their `levels`; 0 to 8).
+    #[arg(long)]
+    subdiv_levels: Option<u32>,
     /// Worker threads (default: all cores). The image does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -207,7 +214,16 @@ fn run(cli: Cli) -> ExitCode {
         Err(e) => fail(&e),
     };
     match cli.command {
-        Some(Command::Info { scene }) => return printed(scene_info(&scene)),
+        Some(Command::Info {
+            scene,
+            subdiv_levels,
+        }) => {
+            let overrides = Overrides {
+                subdiv_levels,
+                ..Default::default()
+            };
+            return printed(scene_info(&scene, &overrides));
+        }
         Some(Command::ExportMitsuba { scene, output }) => {
             return printed(
                 limn::scene::load_scene(&scene)
@@ -267,6 +283,7 @@ fn run(cli: Cli) -> ExitCode {
             SphereSamplingArg::SolidAngle => SphereSampling::SolidAngle,
             SphereSamplingArg::Area => SphereSampling::Area,
         }),
+        subdiv_levels: a.subdiv_levels,
     };
     let ext = if a.format == FormatArg::Png {
         "png"
