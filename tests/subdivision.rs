@@ -1403,7 +1403,7 @@ fn a_subdivided_mesh_builds_and_renders() {
         let mut d = desc.clone();
         d.render = settings;
         let s = limn::scene::build_scene(&d).unwrap();
-        let (film, _) = limn::render::render(&s, 0..1, &|_, _| {});
+        let (film, _) = limn::render::render(&s, 0..1, &|_, _, _| {});
         assert_eq!(film.width, 8);
     }
 }
