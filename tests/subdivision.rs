@@ -1389,6 +1389,12 @@ fn a_subdivided_mesh_builds_and_renders() {
         let scene = limn::scene::build_scene(&desc).unwrap();
         assert_eq!(scene.meshes[0].triangles.len(), 20 << (2 * levels));
         assert_eq!(scene.bvh.primitives.len(), 20 << (2 * levels));
+        // An 8-wide tree with at most 3 primitives a leaf is at least
+        // log₈(n/3) deep.
+        let b = scene.bvh.stats();
+        let n = b.primitives as f64;
+        let least = (n / 3.0).log(8.0).ceil().max(1.0) as usize;
+        assert!(b.depth >= least && b.depth <= b.nodes, "{b:?}");
         assert_eq!(
             scene.meshes[0].normals.len(),
             scene.meshes[0].positions.len()
