@@ -79,6 +79,10 @@ fn test_spp(name: &str) -> u32 {
         "materials" => 256,
         "checker" => 16,
         "mesh-knot" => 64,
+        // The sharp GGX highlight (alpha 0.08) on the limit surface is heavy-tailed:
+        // below ~512 spp the sample variance underestimates it (chi2 427, 576, 544
+        // at 64, 128, 256 spp; 446 at 512, limit 554), as for glass and mirrors.
+        "subdivision" => 512,
         "gltf-pillars" => 256,
         "filter-box" | "filter-gaussian" => 512,
         "one-sided-emission" => 256,
