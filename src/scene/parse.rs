@@ -20,7 +20,6 @@ use super::tree::{self, KeyPath, Node, Value};
 use crate::error::{Error, ErrorKind, Place, Result};
 use crate::io::mesh::MeshData;
 use glam::{DMat4, DQuat, DVec2, DVec3};
-use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -1235,7 +1234,7 @@ impl Ctx<'_> {
             mesh.normals = normals.into_iter().map(DVec3::from_array).collect();
             mesh.normal_triangles = corners;
         }
-        weld_positions(&mut mesh);
+        crate::io::meshfile::weld_positions(&mut mesh);
         Ok(mesh)
     }
 
@@ -1425,46 +1424,4 @@ fn invertible(m: &DMat4) -> bool {
     }
     let det = DMat4::from_cols_array_2d(&cols).determinant();
     det.is_finite() && det.abs() > 1e-12
-}
-
-/// Merge exactly equal positions into one index (`-0.0` equals `0.0`) and
-/// drop positions no triangle uses, as [`MeshData`] documents (the same
-/// rule the mesh file readers follow). Uvs and normals are face-varying
-/// and stay as they are.
-fn weld_positions(mesh: &mut MeshData) {
-    let mut used = vec![false; mesh.positions.len()];
-    for t in &mesh.triangles {
-        for &i in t {
-            if let Some(u) = used.get_mut(i as usize) {
-                *u = true;
-            }
-        }
-    }
-    let mut first: HashMap<[u64; 3], u32> = HashMap::new();
-    let mut remap = vec![0u32; mesh.positions.len()];
-    let mut kept = Vec::new();
-    for (i, p) in mesh.positions.iter().enumerate() {
-        if !used[i] {
-            continue;
-        }
-        // Adding +0.0 turns -0.0 into +0.0, so the two weld.
-        let key = [
-            (p.x + 0.0).to_bits(),
-            (p.y + 0.0).to_bits(),
-            (p.z + 0.0).to_bits(),
-        ];
-        let next = kept.len() as u32;
-        remap[i] = *first.entry(key).or_insert_with(|| {
-            kept.push(*p);
-            next
-        });
-    }
-    for t in &mut mesh.triangles {
-        for i in t.iter_mut() {
-            if let Some(&r) = remap.get(*i as usize) {
-                *i = r;
-            }
-        }
-    }
-    mesh.positions = kept;
 }
