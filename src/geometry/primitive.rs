@@ -31,10 +31,13 @@ impl Primitive {
         match self {
             Primitive::Triangle { p, .. } => (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])),
             Primitive::Sphere { sphere, .. } => {
-                // Widen by a few ulps so the rounded box still contains the sphere.
-                let r = Vec3::splat(sphere.radius) * (1.0 + 4.0 * f32::EPSILON)
-                    + sphere.center.abs() * (4.0 * f32::EPSILON);
-                (sphere.center - r, sphere.center + r)
+                // From the f64 centre and radius, widened by a few ulps so
+                // the rounded box still contains the sphere.
+                let c = sphere.center_f64();
+                let r = sphere.radius_f64();
+                let (lo, hi) = ((c - r).as_vec3(), (c + r).as_vec3());
+                let pad = |v: Vec3| v.abs() * (2.0 * f32::EPSILON) + Vec3::splat(f32::MIN_POSITIVE);
+                (lo - pad(lo), hi + pad(hi))
             }
         }
     }

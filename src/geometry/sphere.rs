@@ -6,10 +6,21 @@ use crate::geometry::ray::{gamma, Ray};
 use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
 
+/// A sphere whose centre and radius are each held as an unevaluated sum of
+/// two f32s (`center + center_lo`, `radius + radius_lo`), so that it keeps
+/// its f64 place wherever it sits in the render frame: a ground sphere of
+/// radius 1e6 under unit spheres would otherwise move by ~0.03 units
+/// relative to them when its centre is rounded to f32.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sphere {
+    /// The f32 nearest the centre.
     pub center: Vec3,
+    /// The f32 nearest the radius.
     pub radius: f32,
+    /// What `center` leaves out of the f64 centre.
+    pub center_lo: Vec3,
+    /// What `radius` leaves out of the f64 radius.
+    pub radius_lo: f32,
 }
 
 /// The local geometry at a point of a sphere.
@@ -28,25 +39,63 @@ pub struct SphereGeometry {
 
 impl Sphere {
     pub fn new(center: Vec3, radius: f32) -> Self {
-        Sphere { center, radius }
+        Sphere {
+            center,
+            radius,
+            center_lo: Vec3::ZERO,
+            radius_lo: 0.0,
+        }
+    }
+
+    /// A sphere that keeps an f64 centre and radius to about 48 bits.
+    pub fn from_f64(center: DVec3, radius: f64) -> Self {
+        let c = center.as_vec3();
+        let r = radius as f32;
+        Sphere {
+            center: c,
+            radius: r,
+            center_lo: (center - c.as_dvec3()).as_vec3(),
+            radius_lo: (radius - r as f64) as f32,
+        }
+    }
+
+    #[inline]
+    pub fn center_f64(&self) -> DVec3 {
+        self.center.as_dvec3() + self.center_lo.as_dvec3()
+    }
+
+    #[inline]
+    pub fn radius_f64(&self) -> f64 {
+        self.radius as f64 + self.radius_lo as f64
+    }
+
+    /// Whether `p` lies inside or on the sphere (in f64).
+    pub fn contains(&self, p: Vec3) -> bool {
+        let r = self.radius_f64();
+        (p.as_dvec3() - self.center_f64()).length_squared() <= r * r
     }
 
     /// Distance to the first hit in (0, ray.t_max), if any.
     ///
     /// The quadratic is solved in f64 with the discriminant in the form of
-    /// Ray Tracing Gems ch. 7 (`r² − |f − (f·d) d|²`, no cancellation
-    /// between b² and 4ac) and the roots by `q = −b' − sign(b')√Δ`,
-    /// `t = c/q, q/a`, so neither root loses digits to cancellation.
+    /// Ray Tracing Gems ch. 7 (`r² − |f − (f·d) d|²`, here factored as
+    /// `(r − |l|)(r + |l|)`, so no cancellation between b² and 4ac nor
+    /// between r² and |l|² for grazing rays) and the roots by
+    /// `q = −b' − sign(b')√Δ`, `t = c/q, q/a`, with `c = (|f| − r)(|f| + r)`,
+    /// so neither root loses digits to cancellation. docs/robustness.md
+    /// measures it against an f32 version with a refinement step.
     pub fn intersect(&self, ray: &Ray) -> Option<f32> {
         let d = ray.direction.as_dvec3();
-        let f = ray.origin.as_dvec3() - self.center.as_dvec3();
-        let r = self.radius as f64;
+        let center = self.center_f64();
+        let f = ray.origin.as_dvec3() - center;
+        let r = self.radius_f64();
         let a = d.length_squared();
         let b = f.dot(d); // half of the usual b
-        let c = f.length_squared() - r * r;
-        let l = f - d * (b / a);
-        let disc = a * (r * r - l.length_squared());
-        if disc < 0.0 {
+        let fl = f.length();
+        let c = (fl - r) * (fl + r);
+        let l = (f - d * (b / a)).length();
+        let disc = a * ((r - l) * (r + l));
+        if !(disc >= 0.0) {
             return None;
         }
         let q = -b - b.signum() * disc.sqrt();
@@ -60,13 +109,17 @@ impl Sphere {
                 (y, x)
             }
         };
-        // An origin on the surface up to the rounding of f32 coordinates (a
-        // ray spawned from this sphere, or a user's ray started on it) has
-        // one root that is zero in exact arithmetic: drop it, keep the other.
-        let scale =
-            ray.origin.abs().max_element() as f64 + self.center.abs().max_element() as f64 + r;
-        let on_surface = (f.length() - r).abs() <= 8.0 * f32::EPSILON as f64 * scale;
-        let (t0, t1) = if on_surface {
+        // An origin on the surface up to its own rounding to f32 (a user's
+        // ray started on the sphere) has one root that is zero in exact
+        // arithmetic: drop it, keep the other. The tolerance is the f32
+        // rounding of the origin only (the centre and radius are exact to
+        // f64), so an origin merely near the sphere (a ray spawned from a
+        // surface touching it) keeps its near root and cannot tunnel
+        // through. Rays spawned from this sphere are offset beyond their
+        // error bound and need no such rule.
+        let tol = f32::EPSILON as f64 * ray.origin.length() as f64
+            + 16.0 * f64::EPSILON * (center.abs().max_element() + r);
+        let (t0, t1) = if (fl - r).abs() <= tol {
             if t0.abs() < t1.abs() {
                 (t1, t1)
             } else {
@@ -93,22 +146,34 @@ impl Sphere {
     /// few ulps of its coordinates (pbrt-v4's argument).
     pub fn geometry_at(&self, ray: &Ray, t: f32) -> SphereGeometry {
         let hit = ray.origin.as_dvec3() + ray.direction.as_dvec3() * t as f64;
-        let local = hit - self.center.as_dvec3();
+        let local = hit - self.center_f64();
         let len = local.length();
         let local = if len > 0.0 {
-            local * (self.radius as f64 / len)
+            local * (self.radius_f64() / len)
         } else {
-            DVec3::new(0.0, 0.0, self.radius as f64)
+            DVec3::new(0.0, 0.0, self.radius_f64())
         };
         self.geometry_from_local(local)
     }
 
-    /// Geometry at a point given relative to the centre (on the sphere).
+    /// Geometry at a point given relative to the centre, projected onto
+    /// the sphere first (a sampled direction is a unit vector only up to
+    /// rounding).
     pub fn geometry_from_local(&self, local: DVec3) -> SphereGeometry {
-        let r = self.radius as f64;
-        let p = (self.center.as_dvec3() + local).as_vec3();
-        let local32 = local.as_vec3();
-        let p_error = gamma(6) * (local32.abs() + self.center.abs());
+        let r = self.radius_f64();
+        let center = self.center_f64();
+        let len = local.length();
+        let local = if len > 0.0 && len.is_finite() {
+            local * (r / len)
+        } else {
+            DVec3::new(0.0, 0.0, r)
+        };
+        let p = (center + local).as_vec3();
+        // `p` is the f64 point rounded once to f32 (half an ulp per axis,
+        // bounded with margin by γ(2)|p|), and the f64 point is on the
+        // sphere to a few f64 ulps of its size.
+        let p_error = gamma(2) * p.abs()
+            + Vec3::splat((16.0 * f64::EPSILON * (center.abs().max_element() + r)) as f32);
         let n = (local / r).as_vec3();
         let rho = (local.x * local.x + local.y * local.y).sqrt();
         let mut phi = local.y.atan2(local.x);
@@ -132,7 +197,7 @@ impl Sphere {
                 (local.z * sin_phi) as f32,
                 -rho as f32,
             );
-        let inv_r = 1.0 / self.radius;
+        let inv_r = (1.0 / r) as f32;
         SphereGeometry {
             p,
             p_error,

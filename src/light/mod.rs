@@ -222,9 +222,8 @@ impl LightSet {
             Light::Sphere {
                 sphere, emission, ..
             } => {
-                let inside = (p - sphere.center).length_squared() <= sphere.radius * sphere.radius;
-                if self.sphere_sampling == SphereSampling::Area || inside {
-                    let local = sample_uniform_sphere(u).as_dvec3() * sphere.radius as f64;
+                if self.sphere_sampling == SphereSampling::Area || sphere.contains(p) {
+                    let local = sample_uniform_sphere(u).as_dvec3() * sphere.radius_f64();
                     let g = sphere.geometry_from_local(local);
                     area_sample(p, g.p, g.n, g.p_error, *emission, 1.0 / sphere.area())
                 } else {
@@ -248,9 +247,7 @@ impl LightSet {
                 area_to_solid_angle(p, q, n, 1.0 / (areas.total() as f32))
             }
             Light::Sphere { sphere, .. } => {
-                let dc2 = (p - sphere.center).length_squared();
-                let r2 = sphere.radius * sphere.radius;
-                if self.sphere_sampling == SphereSampling::Area || dc2 <= r2 {
+                if self.sphere_sampling == SphereSampling::Area || sphere.contains(p) {
                     area_to_solid_angle(p, q, n, 1.0 / sphere.area())
                 } else {
                     1.0 / (2.0 * PI * cone_one_minus_cos_max(sphere, p))
@@ -306,8 +303,8 @@ fn area_sample(
 /// 1 − cos θ_max of the cone a sphere subtends from outside point `p`,
 /// accurate for small cones too.
 fn cone_one_minus_cos_max(sphere: &Sphere, p: Vec3) -> f32 {
-    let dc2 = (p - sphere.center).as_dvec3().length_squared();
-    let r2 = (sphere.radius as f64).powi(2);
+    let dc2 = (p.as_dvec3() - sphere.center_f64()).length_squared();
+    let r2 = sphere.radius_f64().powi(2);
     let sin2 = r2 / dc2;
     // 1 − √(1 − s) = s / (1 + √(1 − s)), no cancellation for small s.
     (sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt())) as f32
@@ -316,10 +313,10 @@ fn cone_one_minus_cos_max(sphere: &Sphere, p: Vec3) -> f32 {
 /// Sample the cone of directions a sphere subtends from outside point `p`
 /// uniformly, and find the point it leaves on the sphere (the visible cap).
 fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Option<LightSample> {
-    let c = sphere.center.as_dvec3();
+    let c = sphere.center_f64();
     let pd = p.as_dvec3();
     let dc = (c - pd).length();
-    let r = sphere.radius as f64;
+    let r = sphere.radius_f64();
     let sin2_max = (r * r) / (dc * dc);
     let sin_max = sin2_max.sqrt();
     let one_minus_cos_max = sin2_max / (1.0 + (1.0 - sin2_max).max(0.0).sqrt());

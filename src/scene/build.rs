@@ -29,7 +29,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         .iter()
         .map(shape_geometry)
         .collect::<Result<Vec<_>>>()?;
-    let frame = render_frame(&geometries);
+    let frame = render_frame(&geometries, desc.camera.eye);
     let s = frame.scale;
 
     let mut images = Vec::new();
@@ -64,7 +64,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         let mut light = None;
         match g {
             WorldGeometry::Sphere { center, radius } => {
-                let sphere = Sphere::new(frame.to_render(*center).as_vec3(), (*radius * s) as f32);
+                let sphere = Sphere::from_f64(frame.to_render(*center), *radius * s);
                 primitives.push(Primitive::Sphere {
                     sphere,
                     shape: shape_id,
@@ -212,8 +212,16 @@ fn texture(
     })
 }
 
-/// Centre of the geometry's bounds and the scale that makes them unit size.
-fn render_frame(geometries: &[WorldGeometry]) -> RenderFrame {
+/// The render frame: the scale that makes the geometry's bounds unit size,
+/// and as origin the point of those bounds nearest the camera (the camera
+/// itself when it is inside them). f32 keeps the same relative precision
+/// anywhere, but absolute precision near the frame's origin: with the
+/// origin at the camera end of the bounds, what the camera sees close by is
+/// resolved finely even when one object is huge (unit spheres on a ground
+/// sphere of radius 1e6 would otherwise sit 1e6 from the origin, where f32
+/// steps are 0.06 units), while a scene far from the camera (a telephoto
+/// view) is still resolved relative to its own size.
+fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> RenderFrame {
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for g in geometries {
@@ -242,10 +250,12 @@ fn render_frame(geometries: &[WorldGeometry]) -> RenderFrame {
     } else {
         1.0
     };
-    RenderFrame {
-        center: 0.5 * (lo + hi),
-        scale,
-    }
+    let center = if eye.is_finite() {
+        eye.clamp(lo, hi)
+    } else {
+        0.5 * (lo + hi)
+    };
+    RenderFrame { center, scale }
 }
 
 fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32) -> Mesh {

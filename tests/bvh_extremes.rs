@@ -1,0 +1,127 @@
+//! The BVH at the extremes: boxes close to a ray's origin in the render
+//! frame (obvhs's node test clamps the near distance to 1e-4), a direction
+//! component of −0.0, tiny direction components.
+
+mod common;
+use common::*;
+use glam::{DVec3, Vec3};
+use limn::accel::Bvh;
+use limn::geometry::primitive::Primitive;
+use limn::geometry::sphere::Sphere;
+use limn::geometry::Ray;
+use limn::scene::Scene;
+
+/// A ray given in scene coordinates, moved into the render frame.
+fn scene_ray(scene: &Scene, o: DVec3, d: DVec3) -> Ray {
+    Ray::new(
+        scene.frame.to_render(o).as_vec3(),
+        d.normalize().as_vec3(),
+        f32::INFINITY,
+    )
+}
+
+fn ground_scene(ground_radius: f64) -> Scene {
+    let mut d = empty_scene(
+        settings(8, 8, 1),
+        camera([0.0, 2.0, 8.0], [0.0, 0.8, 0.0], 45.0),
+    );
+    let m = add_material(&mut d, diffuse(0.5));
+    d.shapes
+        .push(sphere([0.0, -ground_radius, 0.0], ground_radius, m, None));
+    d.shapes.push(sphere([0.0, 1.0, 0.0], 1.0, m, None));
+    d.shapes.push(sphere([2.5, 0.5, 1.0], 0.5, m, None));
+    build(&d)
+}
+
+#[test]
+fn unit_spheres_on_a_huge_ground_are_hit_from_close_by() {
+    // In the render frame of a 1e6 ground the unit spheres are ~1e-6 across:
+    // every box of theirs lies within 1e-4 of the rays below.
+    let scene = ground_scene(1e6);
+    let s = scene.frame.scale;
+    let mut lost = 0;
+    let n = 200;
+    for i in 0..n {
+        let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+        // From 3 units away, toward the unit sphere's centre.
+        let o = DVec3::new(3.0 * a.cos(), 1.0, 3.0 * a.sin());
+        let ray = scene_ray(&scene, o, DVec3::new(0.0, 1.0, 0.0) - o);
+        match scene.intersect(&ray) {
+            Some(si) if si.shape == 1 && ((si.t as f64 / s) - 2.0).abs() < 1e-3 => {}
+            _ => lost += 1,
+        }
+        // From the ground next to the contact, up at the sphere's side.
+        let o = DVec3::new(0.3 * a.cos(), 1e-3, 0.3 * a.sin());
+        let ray = scene_ray(&scene, o, DVec3::new(0.0, 1.0, 0.0) - o);
+        match scene.intersect(&ray) {
+            Some(si) if si.shape == 1 => {}
+            _ => lost += 1,
+        }
+        // And a shadow ray along the same segment is occluded.
+        let mut r = ray;
+        r.t_max = 1.0e-6f32.max((0.5 * s) as f32);
+        if !scene.occluded(&r) {
+            lost += 1;
+        }
+    }
+    assert_eq!(lost, 0, "{lost} of {} hits lost", 3 * n);
+}
+
+#[test]
+fn negative_zero_direction_components_still_hit() {
+    let bvh = Bvh::build(
+        (0..16)
+            .map(|i| Primitive::Sphere {
+                sphere: Sphere::new(Vec3::new(i as f32, 0.0, 0.0), 0.25),
+                shape: i,
+            })
+            .collect(),
+    );
+    for i in 0..16 {
+        for d in [
+            Vec3::new(-0.0, -1.0, 0.0),
+            Vec3::new(0.0, -1.0, -0.0),
+            Vec3::new(-0.0, -1.0, -0.0),
+        ] {
+            let ray = Ray::new(Vec3::new(i as f32 + 0.1, 3.0, 0.1), d, f32::INFINITY);
+            let hit = bvh.intersect(&ray);
+            assert!(hit.is_some(), "direction {d:?} missed sphere {i}");
+            assert!(
+                bvh.occluded(&ray),
+                "direction {d:?}: shadow ray missed sphere {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn tiny_direction_components_keep_far_hits() {
+    // obvhs replaces a direction component below f32::EPSILON by EPSILON
+    // when it inverts it, so a ray that stays inside a slab for a long way
+    // is taken to leave it too early. A sphere of radius 0.01 whose box
+    // spans x in [0, 0.02], 1000 units away; rays starting at x = 1e-6
+    // that drift by −5e-10 per unit stay in that slab all the way, but
+    // with the drift taken as −1.2e-7 they would leave it after 8 units.
+    let mut prims: Vec<Primitive> = (0..64)
+        .map(|i| Primitive::Sphere {
+            sphere: Sphere::new(Vec3::new(1.0, 0.0, -15.0 * i as f32), 0.25),
+            shape: i,
+        })
+        .collect();
+    prims.push(Primitive::Sphere {
+        sphere: Sphere::new(Vec3::new(0.01, 0.0, -1000.0), 0.01),
+        shape: 64,
+    });
+    let bvh = Bvh::build(prims);
+    let mut lost = 0;
+    for i in 0..64 {
+        let drift = -5e-10 * (1.0 + i as f32 / 64.0);
+        let d = Vec3::new(drift, 0.0, -1.0).normalize();
+        let ray = Ray::new(Vec3::new(1e-6, 0.0, 5.0), d, f32::INFINITY);
+        match bvh.intersect(&ray) {
+            Some(h) if (h.local.t - 1005.0).abs() < 0.01 => {}
+            _ => lost += 1,
+        }
+    }
+    assert_eq!(lost, 0, "{lost} of 64 far hits lost");
+}
