@@ -125,3 +125,113 @@ fn tiny_direction_components_keep_far_hits() {
     }
     assert_eq!(lost, 0, "{lost} of 64 far hits lost");
 }
+
+#[test]
+fn quantized_child_boxes_contain_their_contents() {
+    // Awkward coordinates (far from the origin, not on any grid) so that
+    // obvhs's f32 quantization of `child − p` rounds.
+    let mut state = 7u64;
+    let mut next = || {
+        state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let mut prims = Vec::new();
+    for i in 0..5000u32 {
+        let c = Vec3::new(next(), next(), next()) * 3.7 + Vec3::new(1234.567, -89.1, 0.3);
+        let p = [0, 1, 2].map(|_| c + Vec3::new(next(), next(), next()) * 0.01);
+        prims.push(Primitive::Triangle {
+            p,
+            mesh: 0,
+            face: i,
+        });
+    }
+    let bvh = Bvh::build(prims);
+    // Every primitive lies inside every quantized box on its way down.
+    fn check(bvh: &Bvh, node: usize) -> (Vec3, Vec3) {
+        let n = &bvh.cwbvh.nodes[node];
+        let ext = n.compute_extent();
+        let mut all = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for c in 0..8 {
+            if n.is_child_empty(c) {
+                continue;
+            }
+            let (lo, hi) = if n.is_leaf(c) {
+                let (start, count) = n.child_primitives(c);
+                bvh.primitives[start as usize..(start + count) as usize]
+                    .iter()
+                    .map(|p| p.bounds())
+                    .fold(
+                        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                        |a, b| (a.0.min(b.0), a.1.max(b.1)),
+                    )
+            } else {
+                check(bvh, n.child_node_index(c) as usize)
+            };
+            let q_lo = [n.child_min_x[c], n.child_min_y[c], n.child_min_z[c]];
+            let q_hi = [n.child_max_x[c], n.child_max_y[c], n.child_max_z[c]];
+            for a in 0..3 {
+                let plane = |q: u8| n.p[a] as f64 + q as f64 * ext[a] as f64;
+                assert!(
+                    plane(q_lo[a]) <= lo[a] as f64,
+                    "node {node} child {c} axis {a}: lo {} q {} p {} ext {} plane {}",
+                    lo[a],
+                    q_lo[a],
+                    n.p[a],
+                    ext[a],
+                    plane(q_lo[a])
+                );
+                assert!(
+                    plane(q_hi[a]) >= hi[a] as f64,
+                    "node {node} child {c} axis {a}: hi {} q {} p {} ext {} plane {}",
+                    hi[a],
+                    q_hi[a],
+                    n.p[a],
+                    ext[a],
+                    plane(q_hi[a])
+                );
+            }
+            all = (all.0.min(lo), all.1.max(hi));
+        }
+        all
+    }
+    check(&bvh, 0);
+}
+
+#[test]
+fn coincident_primitives_get_a_shallow_tree_and_are_all_found() {
+    // obvhs's builder chains coincident boxes (depth ~n/7, quadratic build
+    // time), deeper than its 32-entry traversal stack, which then silently
+    // drops subtrees. 20000 copies of one triangle, and 20000 copies
+    // jittered by 1e-7, among ordinary geometry.
+    for jitter in [0.0f32, 1e-7] {
+        let mut prims = Vec::new();
+        for i in 0..20000u32 {
+            let j = Vec3::splat(jitter * (i % 97) as f32);
+            prims.push(Primitive::Triangle {
+                p: [j, Vec3::X + j, Vec3::Y + j],
+                mesh: 0,
+                face: i,
+            });
+        }
+        for i in 0..200u32 {
+            prims.push(Primitive::Sphere {
+                sphere: Sphere::new(Vec3::new(3.0 + i as f32, 0.0, 0.0), 0.4),
+                shape: i,
+            });
+        }
+        let start = std::time::Instant::now();
+        let bvh = Bvh::build(prims);
+        assert!(
+            start.elapsed().as_secs_f64() < 5.0,
+            "build took {:?}",
+            start.elapsed()
+        );
+        assert!(bvh.depth() < 30, "depth {}", bvh.depth());
+        let r = Ray::new(Vec3::new(0.2, 0.2, 1.0), -Vec3::Z, f32::INFINITY);
+        assert!(bvh.intersect(&r).is_some());
+        for i in 0..200 {
+            let r = Ray::new(Vec3::new(3.0 + i as f32, 0.0, 2.0), -Vec3::Z, f32::INFINITY);
+            assert!(bvh.intersect(&r).is_some(), "sphere {i} lost");
+        }
+    }
+}

@@ -3,23 +3,30 @@
 //! reports indexes them directly.
 //!
 //! obvhs builds the tree; the traversal is obvhs's `traverse!` loop with
-//! our own node test ([`NodeRay::intersect_node`]). obvhs's test clamps a
-//! box's near distance to an absolute 1e-4 (so boxes wholly within 1e-4
-//! of a ray's origin are never entered), replaces direction components
-//! below `f32::EPSILON` by `EPSILON` when it inverts them (so a ray that
-//! runs nearly parallel to a slab for a long way leaves it too early), and
-//! culls every box for a direction component of −0.0 (it orders the slab
-//! planes by `d < 0` but inverts −0 to a negative number). Ours has no
-//! absolute epsilon, keeps the true inverse (clamped only where it would
-//! overflow), treats −0 as +0, and widens each slab interval by a bound on
-//! the rounding error of the test and of the quantized child boxes, so no
-//! box that the exact ray segment touches is culled. See docs/robustness.md.
+//! our own node test ([`NodeRay::intersect_node`]). obvhs's own test
+//! clamps a box's near distance to an absolute 1e-4 (boxes wholly within
+//! 1e-4 of a ray's origin are never entered), replaces direction
+//! components below `f32::EPSILON` by `EPSILON` when it inverts them (a ray
+//! nearly parallel to a slab leaves it too early), culls every box for a
+//! direction component of −0.0 (it orders the planes by `d < 0` but inverts
+//! −0 to a negative number), and computes each plane's distance as
+//! `q·(e·inv) + (p − o)·inv`, whose rounding is relative to the node's
+//! corner `p`, not to the plane: rays through the edges of axis-aligned
+//! meshes slip past their boxes. Ours has no absolute epsilon, keeps the
+//! true inverse (clamped only where it would overflow), treats −0 as +0,
+//! computes `p − o` exactly as a two-float sum so that each plane's
+//! distance is correct to a few roundings of itself, and widens the far
+//! distance by that bound (pbrt-v4's rule). After the build, every
+//! quantized child box is checked in f64 and widened where obvhs's
+//! quantization left it a rounding short of its contents. So no box that
+//! the exact ray segment meets is culled. docs/robustness.md has the
+//! measurements (`examples/bvh_near.rs`).
 
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
 use crate::geometry::ray::gamma;
 use crate::geometry::triangle::ShearedRay;
 use crate::geometry::Ray;
-use glam::{UVec2, Vec3A, Vec4};
+use glam::{UVec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::cwbvh::node::{extract_byte64, CwBvhNode};
@@ -54,13 +61,6 @@ pub struct BvhStats {
 /// 1e-30 per unit of distance). It keeps every product in the node test
 /// finite for coordinates up to ~1e7, so no NaN can arise from 0 × ∞.
 const INV_MAX: f32 = 1e30;
-
-/// Relative error bound of the node test: the slab distances
-/// `q·(e·inv) + (p − o)·inv` (five roundings with the inverse), the
-/// builder's quantization of the child boxes (one rounding of
-/// `child − p` before the floor/ceil, and the 255-step clamp of an extent
-/// rounded by `log2`), with margin.
-const NODE_GAMMA: f32 = gamma(12);
 
 /// The ray as the node test needs it.
 #[derive(Clone, Copy, Debug)]
@@ -99,75 +99,128 @@ impl NodeRay {
     #[inline(always)]
     pub fn intersect_node(&self, node: &CwBvhNode, t_max: f32, oct_inv4: u32) -> u32 {
         let ext = node.compute_extent();
-        let po = Vec3A::from(node.p) - self.origin;
-        // Slab distance of child plane q on axis i: q·a_i + b_i.
-        let a = ext * self.inv;
-        let b = po * self.inv;
-        // Bound on its error, the same for every plane of the node: the
-        // largest coordinate the computation sees, in t units per axis.
-        let m = (po.abs() + ext * 255.0).max_element();
-        let err = (m * NODE_GAMMA) * self.inv.abs();
-        let b_near = b - err;
-        let b_far = b + err;
-        let t_max = t_max * (1.0 + 2.0 * NODE_GAMMA);
-
+        // p − o exactly, as hi + lo (Knuth's TwoSum): a child plane's
+        // distance from the origin along the axis is then
+        // `(q·ext + hi) + lo`, with q·ext exact, computed to a relative
+        // error of 2 roundings of itself, however far p is from o.
+        let p = Vec3A::from(node.p);
+        let mo = -self.origin;
+        let hi = p + mo;
+        let pp = hi - mo;
+        let op = hi - pp;
+        let lo = (p - pp) + (mo - op);
+        let masks = slab_masks(node, self.neg, ext, hi, lo, self.inv, t_max);
         let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
         let mut hit_mask = 0u32;
-        #[inline(always)]
-        fn q4(v: &[u8; 8], i: usize) -> Vec4 {
-            Vec4::new(
-                v[4 * i] as f32,
-                v[4 * i + 1] as f32,
-                v[4 * i + 2] as f32,
-                v[4 * i + 3] as f32,
-            )
-        }
-        #[inline(always)]
-        fn slab(lo: Vec4, hi: Vec4, neg: bool, a: f32, b_near: f32, b_far: f32) -> (Vec4, Vec4) {
-            let (near, far) = if neg { (hi, lo) } else { (lo, hi) };
-            (
-                near * Vec4::splat(a) + Vec4::splat(b_near),
-                far * Vec4::splat(a) + Vec4::splat(b_far),
-            )
-        }
-        for i in 0..2 {
-            let (nx, fx) = slab(
-                q4(&node.child_min_x, i),
-                q4(&node.child_max_x, i),
-                self.neg[0],
-                a.x,
-                b_near.x,
-                b_far.x,
-            );
-            let (ny, fy) = slab(
-                q4(&node.child_min_y, i),
-                q4(&node.child_max_y, i),
-                self.neg[1],
-                a.y,
-                b_near.y,
-                b_far.y,
-            );
-            let (nz, fz) = slab(
-                q4(&node.child_min_z, i),
-                q4(&node.child_max_z, i),
-                self.neg[2],
-                a.z,
-                b_near.z,
-                b_far.z,
-            );
-            let t0 = nx.max(ny).max(nz).max(Vec4::ZERO);
-            let t1 = fx.min(fy).min(fz).min(Vec4::splat(t_max));
-            let mask = t0.cmple(t1).bitmask();
-            for j in 0..4 {
-                if mask & (1 << j) != 0 {
-                    let child = i * 4 + j;
-                    hit_mask |=
-                        extract_byte64(child_bits8, child) << extract_byte64(bit_index8, child);
-                }
+        for child in 0..8 {
+            if masks & (1 << child) != 0 {
+                hit_mask |= extract_byte64(child_bits8, child) << extract_byte64(bit_index8, child);
             }
         }
         hit_mask
     }
+}
+
+/// `t·(1 + FAR_SCALE)` bounds from above the exact distance of a slab
+/// plane whose computed distance is t > 0 (four roundings: two sums, the
+/// inverse and the product; pbrt-v4's rule for the far distance), and the
+/// comparison with a near distance computed the same way.
+const FAR_SCALE: f32 = 2.0 * gamma(5);
+
+/// Bit c set when child c's slab interval meets [0, t_max]: four children
+/// at a time in SSE registers.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn slab_masks(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    ext: Vec3A,
+    hi: Vec3A,
+    lo: Vec3A,
+    inv: Vec3A,
+    t_max: f32,
+) -> u32 {
+    use std::arch::x86_64::*;
+    #[inline(always)]
+    fn q4(v: &[u8; 8], i: usize) -> __m128 {
+        let q = &v[4 * i..4 * i + 4];
+        // SAFETY: SSE is part of the x86-64 baseline; no memory is touched.
+        unsafe { _mm_set_ps(q[3] as f32, q[2] as f32, q[1] as f32, q[0] as f32) }
+    }
+    // SAFETY: SSE is part of the x86-64 baseline, and these intrinsics only
+    // compute on registers.
+    unsafe {
+        let s = |x: f32| _mm_set1_ps(x);
+        let (ex, ey, ez) = (s(ext.x), s(ext.y), s(ext.z));
+        let (hx, hy, hz) = (s(hi.x), s(hi.y), s(hi.z));
+        let (lx, ly, lz) = (s(lo.x), s(lo.y), s(lo.z));
+        let (ix, iy, iz) = (s(inv.x), s(inv.y), s(inv.z));
+        let t = |q: __m128, e: __m128, h: __m128, l: __m128, i: __m128| {
+            _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(q, e), h), l), i)
+        };
+        let scale = s(1.0 + FAR_SCALE);
+        let tm = s(t_max);
+        let zero = _mm_setzero_ps();
+        let mut masks = 0u32;
+        for i in 0..2 {
+            let (a, b) = (q4(&node.child_min_x, i), q4(&node.child_max_x, i));
+            let (n, f) = if neg[0] { (b, a) } else { (a, b) };
+            let (nx, fx) = (t(n, ex, hx, lx, ix), t(f, ex, hx, lx, ix));
+            let (a, b) = (q4(&node.child_min_y, i), q4(&node.child_max_y, i));
+            let (n, f) = if neg[1] { (b, a) } else { (a, b) };
+            let (ny, fy) = (t(n, ey, hy, ly, iy), t(f, ey, hy, ly, iy));
+            let (a, b) = (q4(&node.child_min_z, i), q4(&node.child_max_z, i));
+            let (n, f) = if neg[2] { (b, a) } else { (a, b) };
+            let (nz, fz) = (t(n, ez, hz, lz, iz), t(f, ez, hz, lz, iz));
+            let t0 = _mm_max_ps(_mm_max_ps(nx, ny), _mm_max_ps(nz, zero));
+            let t1 = _mm_mul_ps(_mm_min_ps(_mm_min_ps(fx, fy), fz), scale);
+            let t1 = _mm_min_ps(t1, _mm_mul_ps(tm, scale));
+            masks |= (_mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32) << (4 * i);
+        }
+        masks
+    }
+}
+
+/// The same test, one child at a time, where SSE is not available.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn slab_masks(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    ext: Vec3A,
+    hi: Vec3A,
+    lo: Vec3A,
+    inv: Vec3A,
+    t_max: f32,
+) -> u32 {
+    let mut masks = 0u32;
+    for c in 0..8 {
+        let qlo = Vec3A::new(
+            node.child_min_x[c] as f32,
+            node.child_min_y[c] as f32,
+            node.child_min_z[c] as f32,
+        );
+        let qhi = Vec3A::new(
+            node.child_max_x[c] as f32,
+            node.child_max_y[c] as f32,
+            node.child_max_z[c] as f32,
+        );
+        let pick = |a: Vec3A, b: Vec3A| {
+            Vec3A::new(
+                if neg[0] { b.x } else { a.x },
+                if neg[1] { b.y } else { a.y },
+                if neg[2] { b.z } else { a.z },
+            )
+        };
+        let t = |q: Vec3A| (((q * ext) + hi) + lo) * inv;
+        let t0 = t(pick(qlo, qhi)).max_element().max(0.0);
+        let t1 =
+            (t(pick(qhi, qlo)).min_element() * (1.0 + FAR_SCALE)).min(t_max * (1.0 + FAR_SCALE));
+        if t0 <= t1 {
+            masks |= 1 << c;
+        }
+    }
+    masks
 }
 
 impl Bvh {
@@ -185,19 +238,42 @@ impl Bvh {
                 Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
             })
             .collect();
-        let cwbvh = build_cwbvh(
-            &aabbs,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
-        let ordered = cwbvh
+        // obvhs's PLOC builder turns a crowd of (nearly) coincident boxes
+        // (duplicated geometry) into a chain: depth ~n/7, quadratic build
+        // time, and more depth than its 32-entry traversal stack holds (its
+        // push then overwrites the top: subtrees are silently skipped). Such
+        // scenes get a balanced median-split tree instead.
+        let mut cwbvh = if crowded(&aabbs) {
+            median_split_cwbvh(&aabbs)
+        } else {
+            build_cwbvh(
+                &aabbs,
+                BvhBuildParams::medium_build(),
+                &mut Duration::default(),
+            )
+        };
+        if cwbvh_depth(&cwbvh) >= MAX_DEPTH {
+            cwbvh = median_split_cwbvh(&aabbs);
+        }
+        let ordered: Vec<Primitive> = cwbvh
             .primitive_indices
             .iter()
             .map(|&i| primitives[i as usize])
             .collect();
+        let bounds: Vec<(Vec3, Vec3)> = ordered.iter().map(|p| p.bounds()).collect();
+        make_conservative(&mut cwbvh, 0, &bounds);
         Bvh {
             cwbvh,
             primitives: ordered,
+        }
+    }
+
+    /// Nodes on the longest path from the root to a leaf.
+    pub fn depth(&self) -> usize {
+        if self.cwbvh.nodes.is_empty() {
+            0
+        } else {
+            cwbvh_depth(&self.cwbvh)
         }
     }
 
@@ -270,4 +346,169 @@ impl Bvh {
         }
         hit
     }
+}
+
+/// Make node `index`'s quantized child boxes contain the exact child boxes
+/// (checked in f64, where `p + q·2^k` is exact), and return the node's exact
+/// box. obvhs quantizes `child − p` after rounding it to f32 and may round
+/// an extent's exponent down through `log2`, so a child plane can lie a
+/// rounding inside its box; the node test then only has to bound its own
+/// arithmetic.
+fn make_conservative(cwbvh: &mut CwBvh, index: usize, prims: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
+    let node = cwbvh.nodes[index];
+    let mut boxes = [None; 8];
+    for (c, slot) in boxes.iter_mut().enumerate() {
+        if node.is_child_empty(c) {
+            continue;
+        }
+        *slot = Some(if node.is_leaf(c) {
+            let (start, count) = node.child_primitives(c);
+            let mut lo = Vec3::splat(f32::INFINITY);
+            let mut hi = Vec3::splat(f32::NEG_INFINITY);
+            for (a, b) in &prims[start as usize..(start + count) as usize] {
+                lo = lo.min(*a);
+                hi = hi.max(*b);
+            }
+            (lo, hi)
+        } else {
+            make_conservative(cwbvh, node.child_node_index(c) as usize, prims)
+        });
+    }
+    let node = &mut cwbvh.nodes[index];
+    let mut lo_all = Vec3::splat(f32::INFINITY);
+    let mut hi_all = Vec3::splat(f32::NEG_INFINITY);
+    for (lo, hi) in boxes.iter().flatten() {
+        lo_all = lo_all.min(*lo);
+        hi_all = hi_all.max(*hi);
+    }
+    for axis in 0..3 {
+        let p = node.p[axis] as f64;
+        let (qlo, qhi) = match axis {
+            0 => (&mut node.child_min_x, &mut node.child_max_x),
+            1 => (&mut node.child_min_y, &mut node.child_max_y),
+            _ => (&mut node.child_min_z, &mut node.child_max_z),
+        };
+        loop {
+            let ext = f32::from_bits((node.e[axis] as u32) << 23) as f64;
+            let mut fits = true;
+            for (c, b) in boxes.iter().enumerate() {
+                let Some((lo, hi)) = b else { continue };
+                let (lo, hi) = (lo[axis] as f64, hi[axis] as f64);
+                while qlo[c] > 0 && p + qlo[c] as f64 * ext > lo {
+                    qlo[c] -= 1;
+                }
+                while qhi[c] < 255 && p + (qhi[c] as f64) * ext < hi {
+                    qhi[c] += 1;
+                }
+                fits &= p + qlo[c] as f64 * ext <= lo && p + qhi[c] as f64 * ext >= hi;
+            }
+            if fits || node.e[axis] >= 254 {
+                break;
+            }
+            // The extent's exponent came out one too small: double it and
+            // quantize this axis again.
+            node.e[axis] += 1;
+            let ext = f32::from_bits((node.e[axis] as u32) << 23) as f64;
+            for (c, b) in boxes.iter().enumerate() {
+                let Some((lo, hi)) = b else { continue };
+                qlo[c] = ((lo[axis] as f64 - p) / ext).floor().clamp(0.0, 255.0) as u8;
+                qhi[c] = ((hi[axis] as f64 - p) / ext).ceil().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+    (lo_all, hi_all)
+}
+
+/// The traversal stack holds one entry per level; obvhs's holds 32.
+const MAX_DEPTH: usize = 30;
+
+fn cwbvh_depth(cwbvh: &CwBvh) -> usize {
+    let mut stack = vec![(0usize, 1usize)];
+    let mut depth = 0;
+    while let Some((n, d)) = stack.pop() {
+        depth = depth.max(d);
+        let node = &cwbvh.nodes[n];
+        for c in 0..8 {
+            if !node.is_child_empty(c) && !node.is_leaf(c) {
+                stack.push((node.child_node_index(c) as usize, d + 1));
+            }
+        }
+    }
+    depth
+}
+
+/// Whether more than 48 box centres share one cell of a 2^16-per-axis grid
+/// over the centres' bounds: the input that makes PLOC build a chain.
+fn crowded(aabbs: &[Aabb]) -> bool {
+    if aabbs.len() <= 48 {
+        return false;
+    }
+    let centre = |a: &Aabb| (a.min + a.max) * 0.5;
+    let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+    for a in aabbs {
+        lo = lo.min(centre(a));
+        hi = hi.max(centre(a));
+    }
+    let scale = Vec3A::splat(65535.0) / (hi - lo).max(Vec3A::splat(f32::MIN_POSITIVE));
+    let mut cells: std::collections::HashMap<[u16; 3], u32> = std::collections::HashMap::new();
+    for a in aabbs {
+        let q = ((centre(a) - lo) * scale).clamp(Vec3A::ZERO, Vec3A::splat(65535.0));
+        let n = cells
+            .entry([q.x as u16, q.y as u16, q.z as u16])
+            .or_insert(0);
+        *n += 1;
+        if *n > 48 {
+            return true;
+        }
+    }
+    false
+}
+
+/// A binary tree by object median along the longest axis of the centres
+/// (ties broken by index, so coincident boxes split evenly), converted by
+/// obvhs to its wide form. Depth ~log2(n), whatever the input.
+fn median_split_cwbvh(aabbs: &[Aabb]) -> CwBvh {
+    use obvhs::bvh2::node::Bvh2Node;
+    use obvhs::bvh2::Bvh2;
+    let centre = |i: u32| (aabbs[i as usize].min + aabbs[i as usize].max) * 0.5;
+    let mut indices: Vec<u32> = (0..aabbs.len() as u32).collect();
+    let mut nodes = vec![Bvh2Node::default(); 1];
+    let mut work = vec![(0usize, 0usize, aabbs.len())];
+    while let Some((node, start, end)) = work.pop() {
+        let mut bounds = Aabb::empty();
+        let (mut clo, mut chi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+        for &i in &indices[start..end] {
+            bounds = bounds.union(&aabbs[i as usize]);
+            clo = clo.min(centre(i));
+            chi = chi.max(centre(i));
+        }
+        if end - start == 1 {
+            nodes[node] = Bvh2Node::new(bounds, 1, start as u32);
+            continue;
+        }
+        let ext = chi - clo;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        let mid = (start + end) / 2;
+        indices[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
+            centre(a)[axis].total_cmp(&centre(b)[axis]).then(a.cmp(&b))
+        });
+        let first = nodes.len();
+        nodes.push(Bvh2Node::default());
+        nodes.push(Bvh2Node::default());
+        nodes[node] = Bvh2Node::new(bounds, 0, first as u32);
+        work.push((first, start, mid));
+        work.push((first + 1, mid, end));
+    }
+    let bvh2 = Bvh2 {
+        nodes,
+        primitive_indices: indices,
+        ..Bvh2::default()
+    };
+    obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, 3, true, false)
 }
