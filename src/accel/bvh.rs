@@ -289,29 +289,6 @@ impl Bvh {
         }
     }
 
-    /// Depth of the node tree: a node's inner children are the
-    /// `imask.count_ones()` nodes from `child_base_idx` on.
-    pub fn depth(&self) -> usize {
-        let nodes = &self.cwbvh.nodes;
-        if nodes.is_empty() {
-            return 0;
-        }
-        let mut depth = 0;
-        let mut level = vec![0usize];
-        while !level.is_empty() && depth <= nodes.len() {
-            depth += 1;
-            level = level
-                .iter()
-                .flat_map(|&n| {
-                    let node = &nodes[n];
-                    let base = node.child_base_idx as usize;
-                    (base..base + node.imask.count_ones() as usize).filter(|&c| c < nodes.len())
-                })
-                .collect();
-        }
-        depth
-    }
-
     /// The closest hit in (0, ray.t_max).
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         if self.cwbvh.nodes.is_empty() {
