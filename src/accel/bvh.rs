@@ -1,20 +1,42 @@
 //! obvhs's compressed wide BVH (CWBVH) over our primitives, which are
 //! reordered once into the BVH's leaf order so that the id a traversal
 //! reports indexes them directly.
+//!
+//! obvhs builds the tree; the traversal is obvhs's `traverse!` loop with
+//! our own node test ([`NodeRay::intersect_node`]). obvhs's own test
+//! clamps a box's near distance to an absolute 1e-4 (boxes wholly within
+//! 1e-4 of a ray's origin are never entered), replaces direction
+//! components below `f32::EPSILON` by `EPSILON` when it inverts them (a ray
+//! nearly parallel to a slab leaves it too early), culls every box for a
+//! direction component of −0.0 (it orders the planes by `d < 0` but inverts
+//! −0 to a negative number), and computes each plane's distance as
+//! `q·(e·inv) + (p − o)·inv`, whose rounding is relative to the node's
+//! corner `p`, not to the plane: rays through the edges of axis-aligned
+//! meshes slip past their boxes. Ours has no absolute epsilon, keeps the
+//! true inverse (clamped only where it would overflow), treats −0 as +0,
+//! computes `p − o` exactly as a two-float sum so that each plane's
+//! distance is correct to a few roundings of itself, and widens the far
+//! distance by that bound (pbrt-v4's rule). After the build, every
+//! quantized child box is checked in f64 and widened where obvhs's
+//! quantization left it a rounding short of its contents. So no box that
+//! the exact ray segment meets is culled. docs/robustness.md has the
+//! measurements (`examples/bvh_near.rs`).
 
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
+use crate::geometry::ray::gamma;
 use crate::geometry::triangle::ShearedRay;
 use crate::geometry::Ray;
-use glam::Vec3A;
+use glam::{UVec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::builder::build_cwbvh;
+use obvhs::cwbvh::node::{extract_byte64, CwBvhNode};
 use obvhs::cwbvh::CwBvh;
-use obvhs::ray::RayHit;
 use obvhs::BvhBuildParams;
 use std::time::Duration;
 
 pub struct Bvh {
-    cwbvh: CwBvh,
+    /// The tree as obvhs built it (read by the measurements in `examples/`).
+    pub cwbvh: CwBvh,
     /// In BVH order.
     pub primitives: Vec<Primitive>,
 }
@@ -36,13 +58,171 @@ pub struct BvhStats {
     pub bytes: usize,
 }
 
-fn to_obvhs(ray: &Ray) -> obvhs::ray::Ray {
-    obvhs::ray::Ray::new(
-        Vec3A::from(ray.origin),
-        Vec3A::from(ray.direction),
-        0.0,
-        ray.t_max,
-    )
+/// Inverse direction components are clamped to this magnitude (reached only
+/// for components below 1e-30, where the clamp moves the ray by less than
+/// 1e-30 per unit of distance). It keeps every product in the node test
+/// finite for coordinates up to ~1e7, so no NaN can arise from 0 × ∞.
+const INV_MAX: f32 = 1e30;
+
+/// The ray as the node test needs it.
+#[derive(Clone, Copy, Debug)]
+pub struct NodeRay {
+    origin: Vec3A,
+    /// Canonical direction (−0 replaced by +0), for the child order.
+    direction: Vec3A,
+    inv: Vec3A,
+    neg: [bool; 3],
+}
+
+impl NodeRay {
+    pub fn new(ray: &Ray) -> Option<Self> {
+        if !ray.origin.is_finite() || !ray.direction.is_finite() {
+            return None;
+        }
+        // −0.0 + 0.0 = +0.0: the sign used to order the slab planes and the
+        // sign of the inverse then agree.
+        let d = Vec3A::from(ray.direction) + Vec3A::ZERO;
+        let inv = Vec3A::ONE / d;
+        let inv = Vec3A::select(
+            inv.abs().cmple(Vec3A::splat(INV_MAX)),
+            inv,
+            Vec3A::splat(INV_MAX).copysign(d),
+        );
+        Some(NodeRay {
+            origin: Vec3A::from(ray.origin),
+            direction: d,
+            inv,
+            neg: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
+        })
+    }
+
+    /// The children of `node` whose boxes the ray meets in [0, t_max], as
+    /// obvhs's hit mask (`CwBvhNode::intersect_ray`'s contract).
+    #[inline(always)]
+    pub fn intersect_node(&self, node: &CwBvhNode, t_max: f32, oct_inv4: u32) -> u32 {
+        let ext = node.compute_extent();
+        // p − o exactly, as hi + lo (Knuth's TwoSum): a child plane's
+        // distance from the origin along the axis is then
+        // `(q·ext + hi) + lo`, with q·ext exact, computed to a relative
+        // error of 2 roundings of itself, however far p is from o.
+        let p = Vec3A::from(node.p);
+        let mo = -self.origin;
+        let hi = p + mo;
+        let pp = hi - mo;
+        let op = hi - pp;
+        let lo = (p - pp) + (mo - op);
+        let masks = slab_masks(node, self.neg, ext, hi, lo, self.inv, t_max);
+        let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+        let mut hit_mask = 0u32;
+        for child in 0..8 {
+            if masks & (1 << child) != 0 {
+                hit_mask |= extract_byte64(child_bits8, child) << extract_byte64(bit_index8, child);
+            }
+        }
+        hit_mask
+    }
+}
+
+/// `t·(1 + FAR_SCALE)` bounds from above the exact distance of a slab
+/// plane whose computed distance is t > 0 (four roundings: two sums, the
+/// inverse and the product; pbrt-v4's rule for the far distance), and the
+/// comparison with a near distance computed the same way.
+const FAR_SCALE: f32 = 2.0 * gamma(5);
+
+/// Bit c set when child c's slab interval meets [0, t_max]: four children
+/// at a time in SSE registers.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn slab_masks(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    ext: Vec3A,
+    hi: Vec3A,
+    lo: Vec3A,
+    inv: Vec3A,
+    t_max: f32,
+) -> u32 {
+    use std::arch::x86_64::*;
+    #[inline(always)]
+    fn q4(v: &[u8; 8], i: usize) -> __m128 {
+        let q = &v[4 * i..4 * i + 4];
+        // SAFETY: SSE is part of the x86-64 baseline; no memory is touched.
+        unsafe { _mm_set_ps(q[3] as f32, q[2] as f32, q[1] as f32, q[0] as f32) }
+    }
+    // SAFETY: SSE is part of the x86-64 baseline, and these intrinsics only
+    // compute on registers.
+    unsafe {
+        let s = |x: f32| _mm_set1_ps(x);
+        let (ex, ey, ez) = (s(ext.x), s(ext.y), s(ext.z));
+        let (hx, hy, hz) = (s(hi.x), s(hi.y), s(hi.z));
+        let (lx, ly, lz) = (s(lo.x), s(lo.y), s(lo.z));
+        let (ix, iy, iz) = (s(inv.x), s(inv.y), s(inv.z));
+        let t = |q: __m128, e: __m128, h: __m128, l: __m128, i: __m128| {
+            _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(q, e), h), l), i)
+        };
+        let scale = s(1.0 + FAR_SCALE);
+        let tm = s(t_max);
+        let zero = _mm_setzero_ps();
+        let mut masks = 0u32;
+        for i in 0..2 {
+            let (a, b) = (q4(&node.child_min_x, i), q4(&node.child_max_x, i));
+            let (n, f) = if neg[0] { (b, a) } else { (a, b) };
+            let (nx, fx) = (t(n, ex, hx, lx, ix), t(f, ex, hx, lx, ix));
+            let (a, b) = (q4(&node.child_min_y, i), q4(&node.child_max_y, i));
+            let (n, f) = if neg[1] { (b, a) } else { (a, b) };
+            let (ny, fy) = (t(n, ey, hy, ly, iy), t(f, ey, hy, ly, iy));
+            let (a, b) = (q4(&node.child_min_z, i), q4(&node.child_max_z, i));
+            let (n, f) = if neg[2] { (b, a) } else { (a, b) };
+            let (nz, fz) = (t(n, ez, hz, lz, iz), t(f, ez, hz, lz, iz));
+            let t0 = _mm_max_ps(_mm_max_ps(nx, ny), _mm_max_ps(nz, zero));
+            let t1 = _mm_mul_ps(_mm_min_ps(_mm_min_ps(fx, fy), fz), scale);
+            let t1 = _mm_min_ps(t1, _mm_mul_ps(tm, scale));
+            masks |= (_mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32) << (4 * i);
+        }
+        masks
+    }
+}
+
+/// The same test, one child at a time, where SSE is not available.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn slab_masks(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    ext: Vec3A,
+    hi: Vec3A,
+    lo: Vec3A,
+    inv: Vec3A,
+    t_max: f32,
+) -> u32 {
+    let mut masks = 0u32;
+    for c in 0..8 {
+        let qlo = Vec3A::new(
+            node.child_min_x[c] as f32,
+            node.child_min_y[c] as f32,
+            node.child_min_z[c] as f32,
+        );
+        let qhi = Vec3A::new(
+            node.child_max_x[c] as f32,
+            node.child_max_y[c] as f32,
+            node.child_max_z[c] as f32,
+        );
+        let pick = |a: Vec3A, b: Vec3A| {
+            Vec3A::new(
+                if neg[0] { b.x } else { a.x },
+                if neg[1] { b.y } else { a.y },
+                if neg[2] { b.z } else { a.z },
+            )
+        };
+        let t = |q: Vec3A| (((q * ext) + hi) + lo) * inv;
+        let t0 = t(pick(qlo, qhi)).max_element().max(0.0);
+        let t1 =
+            (t(pick(qhi, qlo)).min_element() * (1.0 + FAR_SCALE)).min(t_max * (1.0 + FAR_SCALE));
+        if t0 <= t1 {
+            masks |= 1 << c;
+        }
+    }
+    masks
 }
 
 impl Bvh {
@@ -60,19 +240,42 @@ impl Bvh {
                 Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
             })
             .collect();
-        let cwbvh = build_cwbvh(
-            &aabbs,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
-        let ordered = cwbvh
+        // obvhs's PLOC builder turns a crowd of (nearly) coincident boxes
+        // (duplicated geometry) into a chain: depth ~n/7, quadratic build
+        // time, and more depth than its 32-entry traversal stack holds (its
+        // push then overwrites the top: subtrees are silently skipped). Such
+        // scenes get a balanced median-split tree instead.
+        let mut cwbvh = if crowded(&aabbs) {
+            median_split_cwbvh(&aabbs)
+        } else {
+            build_cwbvh(
+                &aabbs,
+                BvhBuildParams::medium_build(),
+                &mut Duration::default(),
+            )
+        };
+        if cwbvh_depth(&cwbvh) >= MAX_DEPTH {
+            cwbvh = median_split_cwbvh(&aabbs);
+        }
+        let ordered: Vec<Primitive> = cwbvh
             .primitive_indices
             .iter()
             .map(|&i| primitives[i as usize])
             .collect();
+        let bounds: Vec<(Vec3, Vec3)> = ordered.iter().map(|p| p.bounds()).collect();
+        make_conservative(&mut cwbvh, 0, &bounds);
         Bvh {
             cwbvh,
             primitives: ordered,
+        }
+    }
+
+    /// Nodes on the longest path from the root to a leaf.
+    pub fn depth(&self) -> usize {
+        if self.cwbvh.nodes.is_empty() {
+            0
+        } else {
+            cwbvh_depth(&self.cwbvh)
         }
     }
 
@@ -81,73 +284,234 @@ impl Bvh {
             nodes: self.cwbvh.nodes.len(),
             depth: self.depth(),
             primitives: self.primitives.len(),
-            bytes: self.cwbvh.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
+            bytes: self.cwbvh.nodes.len() * std::mem::size_of::<CwBvhNode>()
                 + self.primitives.len() * std::mem::size_of::<Primitive>(),
         }
     }
 
-    /// Depth of the node tree: a node's inner children are the
-    /// `imask.count_ones()` nodes from `child_base_idx` on.
-    pub fn depth(&self) -> usize {
-        let nodes = &self.cwbvh.nodes;
-        if nodes.is_empty() {
-            return 0;
-        }
-        let mut depth = 0;
-        let mut level = vec![0usize];
-        while !level.is_empty() && depth <= nodes.len() {
-            depth += 1;
-            level = level
-                .iter()
-                .flat_map(|&n| {
-                    let node = &nodes[n];
-                    let base = node.child_base_idx as usize;
-                    (base..base + node.imask.count_ones() as usize).filter(|&c| c < nodes.len())
-                })
-                .collect();
-        }
-        depth
-    }
-
     /// The closest hit in (0, ray.t_max).
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        if self.primitives.is_empty() {
+        if self.cwbvh.nodes.is_empty() {
             return None;
         }
         let sheared = ShearedRay::new(ray)?;
+        let node_ray = NodeRay::new(ray)?;
         let mut best: Option<Hit> = None;
-        let mut ray_hit = RayHit::none();
         let mut r = *ray;
-        self.cwbvh
-            .ray_traverse(to_obvhs(ray), &mut ray_hit, |_, id| {
-                match self.primitives[id].intersect(&r, &sheared) {
-                    Some(h) => {
-                        r.t_max = h.t;
-                        best = Some(Hit {
-                            primitive: id as u32,
-                            local: h,
-                        });
-                        h.t
-                    }
-                    None => f32::INFINITY,
+        let mut state = self.cwbvh.new_traversal(node_ray.direction);
+        let mut node;
+        obvhs::traverse!(
+            self.cwbvh,
+            node,
+            state,
+            node_ray.intersect_node(node, r.t_max, state.oct_inv4),
+            {
+                let id = state.primitive_id as usize;
+                if let Some(h) = self.primitives[id].intersect(&r, &sheared) {
+                    r.t_max = h.t;
+                    best = Some(Hit {
+                        primitive: id as u32,
+                        local: h,
+                    });
                 }
-            });
+            }
+        );
         best
     }
 
     /// True if anything lies in (0, ray.t_max): stops at the first hit.
     pub fn occluded(&self, ray: &Ray) -> bool {
-        if self.primitives.is_empty() {
+        if self.cwbvh.nodes.is_empty() {
             return false;
         }
-        let Some(sheared) = ShearedRay::new(ray) else {
+        let (Some(sheared), Some(node_ray)) = (ShearedRay::new(ray), NodeRay::new(ray)) else {
             return false;
         };
-        !self.cwbvh.ray_traverse_miss(to_obvhs(ray), |_, id| {
-            match self.primitives[id].intersect(ray, &sheared) {
-                Some(h) => h.t,
-                None => f32::INFINITY,
-            }
-        })
+        let mut state = self.cwbvh.new_traversal(node_ray.direction);
+        let mut node;
+        let mut hit = false;
+        'outer: {
+            obvhs::traverse!(
+                self.cwbvh,
+                node,
+                state,
+                node_ray.intersect_node(node, ray.t_max, state.oct_inv4),
+                {
+                    if self.primitives[state.primitive_id as usize]
+                        .intersect(ray, &sheared)
+                        .is_some()
+                    {
+                        hit = true;
+                        break 'outer;
+                    }
+                }
+            );
+        }
+        hit
     }
+}
+
+/// Make node `index`'s quantized child boxes contain the exact child boxes
+/// (checked in f64, where `p + q·2^k` is exact), and return the node's exact
+/// box. obvhs quantizes `child − p` after rounding it to f32 and may round
+/// an extent's exponent down through `log2`, so a child plane can lie a
+/// rounding inside its box; the node test then only has to bound its own
+/// arithmetic.
+fn make_conservative(cwbvh: &mut CwBvh, index: usize, prims: &[(Vec3, Vec3)]) -> (Vec3, Vec3) {
+    let node = cwbvh.nodes[index];
+    let mut boxes = [None; 8];
+    for (c, slot) in boxes.iter_mut().enumerate() {
+        if node.is_child_empty(c) {
+            continue;
+        }
+        *slot = Some(if node.is_leaf(c) {
+            let (start, count) = node.child_primitives(c);
+            let mut lo = Vec3::splat(f32::INFINITY);
+            let mut hi = Vec3::splat(f32::NEG_INFINITY);
+            for (a, b) in &prims[start as usize..(start + count) as usize] {
+                lo = lo.min(*a);
+                hi = hi.max(*b);
+            }
+            (lo, hi)
+        } else {
+            make_conservative(cwbvh, node.child_node_index(c) as usize, prims)
+        });
+    }
+    let node = &mut cwbvh.nodes[index];
+    let mut lo_all = Vec3::splat(f32::INFINITY);
+    let mut hi_all = Vec3::splat(f32::NEG_INFINITY);
+    for (lo, hi) in boxes.iter().flatten() {
+        lo_all = lo_all.min(*lo);
+        hi_all = hi_all.max(*hi);
+    }
+    for axis in 0..3 {
+        let p = node.p[axis] as f64;
+        let (qlo, qhi) = match axis {
+            0 => (&mut node.child_min_x, &mut node.child_max_x),
+            1 => (&mut node.child_min_y, &mut node.child_max_y),
+            _ => (&mut node.child_min_z, &mut node.child_max_z),
+        };
+        loop {
+            let ext = f32::from_bits((node.e[axis] as u32) << 23) as f64;
+            let mut fits = true;
+            for (c, b) in boxes.iter().enumerate() {
+                let Some((lo, hi)) = b else { continue };
+                let (lo, hi) = (lo[axis] as f64, hi[axis] as f64);
+                while qlo[c] > 0 && p + qlo[c] as f64 * ext > lo {
+                    qlo[c] -= 1;
+                }
+                while qhi[c] < 255 && p + (qhi[c] as f64) * ext < hi {
+                    qhi[c] += 1;
+                }
+                fits &= p + qlo[c] as f64 * ext <= lo && p + qhi[c] as f64 * ext >= hi;
+            }
+            if fits || node.e[axis] >= 254 {
+                break;
+            }
+            // The extent's exponent came out one too small: double it and
+            // quantize this axis again.
+            node.e[axis] += 1;
+            let ext = f32::from_bits((node.e[axis] as u32) << 23) as f64;
+            for (c, b) in boxes.iter().enumerate() {
+                let Some((lo, hi)) = b else { continue };
+                qlo[c] = ((lo[axis] as f64 - p) / ext).floor().clamp(0.0, 255.0) as u8;
+                qhi[c] = ((hi[axis] as f64 - p) / ext).ceil().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+    (lo_all, hi_all)
+}
+
+/// The traversal stack holds one entry per level; obvhs's holds 32.
+const MAX_DEPTH: usize = 30;
+
+fn cwbvh_depth(cwbvh: &CwBvh) -> usize {
+    let mut stack = vec![(0usize, 1usize)];
+    let mut depth = 0;
+    while let Some((n, d)) = stack.pop() {
+        depth = depth.max(d);
+        let node = &cwbvh.nodes[n];
+        for c in 0..8 {
+            if !node.is_child_empty(c) && !node.is_leaf(c) {
+                stack.push((node.child_node_index(c) as usize, d + 1));
+            }
+        }
+    }
+    depth
+}
+
+/// Whether more than 48 box centres share one cell of a 2^16-per-axis grid
+/// over the centres' bounds: the input that makes PLOC build a chain.
+fn crowded(aabbs: &[Aabb]) -> bool {
+    if aabbs.len() <= 48 {
+        return false;
+    }
+    let centre = |a: &Aabb| (a.min + a.max) * 0.5;
+    let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+    for a in aabbs {
+        lo = lo.min(centre(a));
+        hi = hi.max(centre(a));
+    }
+    let scale = Vec3A::splat(65535.0) / (hi - lo).max(Vec3A::splat(f32::MIN_POSITIVE));
+    let mut cells: std::collections::HashMap<[u16; 3], u32> = std::collections::HashMap::new();
+    for a in aabbs {
+        let q = ((centre(a) - lo) * scale).clamp(Vec3A::ZERO, Vec3A::splat(65535.0));
+        let n = cells
+            .entry([q.x as u16, q.y as u16, q.z as u16])
+            .or_insert(0);
+        *n += 1;
+        if *n > 48 {
+            return true;
+        }
+    }
+    false
+}
+
+/// A binary tree by object median along the longest axis of the centres
+/// (ties broken by index, so coincident boxes split evenly), converted by
+/// obvhs to its wide form. Depth ~log2(n), whatever the input.
+fn median_split_cwbvh(aabbs: &[Aabb]) -> CwBvh {
+    use obvhs::bvh2::node::Bvh2Node;
+    use obvhs::bvh2::Bvh2;
+    let centre = |i: u32| (aabbs[i as usize].min + aabbs[i as usize].max) * 0.5;
+    let mut indices: Vec<u32> = (0..aabbs.len() as u32).collect();
+    let mut nodes = vec![Bvh2Node::default(); 1];
+    let mut work = vec![(0usize, 0usize, aabbs.len())];
+    while let Some((node, start, end)) = work.pop() {
+        let mut bounds = Aabb::empty();
+        let (mut clo, mut chi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+        for &i in &indices[start..end] {
+            bounds = bounds.union(&aabbs[i as usize]);
+            clo = clo.min(centre(i));
+            chi = chi.max(centre(i));
+        }
+        if end - start == 1 {
+            nodes[node] = Bvh2Node::new(bounds, 1, start as u32);
+            continue;
+        }
+        let ext = chi - clo;
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
+        let mid = (start + end) / 2;
+        indices[start..end].select_nth_unstable_by(mid - start, |&a, &b| {
+            centre(a)[axis].total_cmp(&centre(b)[axis]).then(a.cmp(&b))
+        });
+        let first = nodes.len();
+        nodes.push(Bvh2Node::default());
+        nodes.push(Bvh2Node::default());
+        nodes[node] = Bvh2Node::new(bounds, 0, first as u32);
+        work.push((first, start, mid));
+        work.push((first + 1, mid, end));
+    }
+    let bvh2 = Bvh2 {
+        nodes,
+        primitive_indices: indices,
+        ..Bvh2::default()
+    };
+    obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, 3, true, false)
 }
