@@ -223,6 +223,9 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     };
     let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
     job.overrides.apply(&mut desc)?;
+    if !job.allow_huge {
+        crate::scene::limits::check_render_budget(&desc)?;
+    }
     let hash = crate::scene::hash::scene_hash(&desc)?;
     let scene = build_scene(&desc)?;
     let (w, h, spp) = (

@@ -459,3 +459,30 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
         "estimated {est}, measured {real}"
     );
 }
+
+#[test]
+fn huge_renders_are_refused_unless_allowed() {
+    let dir = scratch("huge");
+    let sc = scene(&dir, "box");
+    let out = dir.join("out.exr");
+    std::fs::write(&out, b"precious").unwrap();
+    let o = run(&[
+        s(&sc),
+        "-o",
+        s(&out),
+        "--width",
+        "100000",
+        "--height",
+        "100000",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        msg.contains("render.width") && msg.contains("--allow-huge"),
+        "{msg}"
+    );
+    let o = run(&[s(&sc), "-o", s(&out), "--spp", "4000000000"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("render.spp"));
+    assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+}

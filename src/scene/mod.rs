@@ -4,6 +4,7 @@ pub mod build;
 pub mod description;
 pub mod geometry;
 pub mod hash;
+pub mod limits;
 pub mod overrides;
 pub mod parse;
 mod schema;
