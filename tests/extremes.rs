@@ -332,3 +332,33 @@ fn emission_from_1e_minus_30_to_1e30_renders_finitely() {
         );
     }
 }
+
+#[test]
+fn a_telephoto_view_from_1e7_scene_sizes_away_is_sharp() {
+    // The Cornell box seen along the same axis from 1e3 and from 1e7 times
+    // its viewing distance, the field of view narrowed to frame it alike:
+    // both are nearly orthographic views and must agree. (An f32 eye at
+    // 1e7 would put camera rays' origins 0.6 box sizes apart.)
+    let mut d = load_scene(&root().join("scenes/cornell-box.toml")).unwrap();
+    d.render.width = 48;
+    d.render.height = 48;
+    d.render.spp = 8;
+    let from = |k: f64| {
+        let mut v = d.clone();
+        v.camera.eye = v.camera.look_at + (d.camera.eye - d.camera.look_at) * k;
+        let t = (d.camera.fov.to_radians() / 2.0).tan() / k;
+        v.camera.fov = 2.0 * t.atan().to_degrees();
+        v
+    };
+    let (near, d1) = render_counted(&from(1e3));
+    let (far, d2) = render_counted(&from(1e7));
+    assert_eq!((d1, d2), (0, 0));
+    let m = limn::compare::compare(&image(&far), &image(&near)).unwrap();
+    assert!(m.relmse < 1e-3 && m.worst_block_bias < 3e-2, "{m:?}");
+    // Beyond what f64 can place precisely: refused, naming the key.
+    let e = limn::scene::build_scene(&from(1e13))
+        .err()
+        .expect("refused");
+    assert_eq!(e.exit_code(), 2);
+    assert_eq!(e.place.key.as_deref(), Some("camera.eye"), "{e}");
+}

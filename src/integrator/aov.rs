@@ -16,8 +16,12 @@ pub fn value(scene: &Scene, ray: &Ray, kind: IntegratorKind) -> Vec3 {
             let m = scene.shapes[si.shape as usize].material as usize;
             scene.materials[m].albedo(si.uv, &scene.images)
         }
-        // Distances back in scene units.
-        IntegratorKind::Depth => Vec3::splat((si.t as f64 / scene.frame.scale) as f32),
+        // Distances from the eye, back in scene units (camera rays from a
+        // far eye start near the scene, so not their t).
+        IntegratorKind::Depth => {
+            let d = (si.p.as_dvec3() - scene.camera.eye_f64()).length();
+            Vec3::splat((d / scene.frame.scale) as f32)
+        }
         IntegratorKind::Uv => Vec3::new(si.uv.x, si.uv.y, 0.0),
         IntegratorKind::Path => Vec3::ZERO,
     }

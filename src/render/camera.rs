@@ -2,18 +2,28 @@
 
 use crate::geometry::Ray;
 use crate::scene::description::FovAxis;
-use glam::{Vec2, Vec3};
+use glam::{DVec2, DVec3, Vec2, Vec3};
 
+/// Camera rays are made in f64 and, when the eye is far from the scene,
+/// start where they enter the scene's bounding sphere rather than at the
+/// eye: an f32 origin 1e6 scene sizes away would be uncertain by 6% of the
+/// scene, and an f32 direction by 6e-8 radians, which a telephoto view of a
+/// far scene resolves. Nothing lies before that sphere, so the image is the
+/// same.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
+    /// The eye, rounded to f32.
     pub eye: Vec3,
-    forward: Vec3,
-    right: Vec3,
-    up: Vec3,
+    eye64: DVec3,
+    forward: DVec3,
+    right: DVec3,
+    up: DVec3,
     /// Half extents of the image plane at distance 1.
-    tan_half: Vec2,
+    tan_half: DVec2,
     width: u32,
     height: u32,
+    /// The scene's bounding sphere (centre, radius), if rays may start on it.
+    scene: Option<(DVec3, f64)>,
 }
 
 /// Half extents (x, y) of the image plane at unit distance for a full
@@ -53,32 +63,86 @@ impl Camera {
         width: u32,
         height: u32,
     ) -> Self {
+        Self::new_f64(
+            eye.as_dvec3(),
+            forward.as_dvec3(),
+            up.as_dvec3(),
+            half_extents,
+            width,
+            height,
+        )
+    }
+
+    /// As [`Camera::new`], from f64 vectors.
+    pub fn new_f64(
+        eye: DVec3,
+        forward: DVec3,
+        up: DVec3,
+        half_extents: (f64, f64),
+        width: u32,
+        height: u32,
+    ) -> Self {
+        let forward = forward.normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
         Camera {
-            eye,
+            eye: eye.as_vec3(),
+            eye64: eye,
             forward,
             right,
             up,
-            tan_half: Vec2::new(half_extents.0 as f32, half_extents.1 as f32),
+            tan_half: DVec2::new(half_extents.0, half_extents.1),
             width,
             height,
+            scene: None,
         }
+    }
+
+    /// Let rays from an eye outside the sphere (`center`, `radius`), which
+    /// holds all of the scene's geometry, start where they enter it.
+    pub fn with_scene_sphere(mut self, center: DVec3, radius: f64) -> Self {
+        if radius > 0.0 && radius.is_finite() && center.is_finite() {
+            self.scene = Some((center, radius));
+        }
+        self
+    }
+
+    /// The eye in f64.
+    pub fn eye_f64(&self) -> DVec3 {
+        self.eye64
     }
 
     /// The ray through film position `film` in pixels: x to the right from
     /// the left edge, y down from the top edge (row 0 is the top row).
     pub fn generate_ray(&self, film: Vec2) -> Ray {
-        let ndc_x = 2.0 * film.x / self.width as f32 - 1.0;
-        let ndc_y = 1.0 - 2.0 * film.y / self.height as f32;
-        let d = self.forward
+        let ndc_x = 2.0 * film.x as f64 / self.width as f64 - 1.0;
+        let ndc_y = 1.0 - 2.0 * film.y as f64 / self.height as f64;
+        let d = (self.forward
             + self.right * (ndc_x * self.tan_half.x)
-            + self.up * (ndc_y * self.tan_half.y);
-        Ray::new(self.eye, d.normalize(), f32::INFINITY)
+            + self.up * (ndc_y * self.tan_half.y))
+            .normalize();
+        let mut origin = self.eye64;
+        if let Some((c, r)) = self.scene {
+            let f = self.eye64 - c;
+            let dist2 = f.length_squared();
+            // Only for an eye well outside: near the scene, f32 is precise.
+            if dist2 > 16.0 * r * r {
+                let b = f.dot(d);
+                let disc = r * r - (f - d * b).length_squared();
+                if b < 0.0 && disc > 0.0 {
+                    // The entry distance, without cancellation, less a
+                    // margin that stays outside the sphere.
+                    let cc = (dist2.sqrt() - r) * (dist2.sqrt() + r);
+                    let t_in = cc / (-b + disc.sqrt());
+                    origin = self.eye64 + d * (t_in - 0.25 * r).max(0.0);
+                }
+            }
+        }
+        Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY)
     }
 
     pub fn forward(&self) -> Vec3 {
-        self.forward
+        self.forward.as_vec3()
     }
 }
 

@@ -9,7 +9,7 @@
 //! light intensities by the square of the scale.
 
 use crate::accel::Bvh;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::io::mesh::MeshData;
@@ -29,8 +29,21 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         .iter()
         .map(shape_geometry)
         .collect::<Result<Vec<_>>>()?;
-    let frame = render_frame(&geometries, desc.camera.eye);
+    for (sd, g) in desc.shapes.iter().zip(&geometries) {
+        if let WorldGeometry::Mesh(md) = g {
+            if let Some(p) = md.positions.iter().find(|p| !p.is_finite()) {
+                return Err(Error::input(format!(
+                    "shape '{}': its transform takes a vertex out of the range of numbers ({p})",
+                    sd.name
+                ))
+                .in_file(&desc.file)
+                .at_key(format!("{}.transform", sd.name)));
+            }
+        }
+    }
+    let (frame, (lo, hi)) = render_frame(&geometries, desc.camera.eye);
     let s = frame.scale;
+    check_frame(desc, &frame)?;
 
     let mut images = Vec::new();
     let mut image_index: HashMap<PathBuf, u32> = HashMap::new();
@@ -152,14 +165,16 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let up = cam.up.normalize();
     let half =
         image_plane_half_extents(cam.fov, cam.fov_axis, desc.render.width, desc.render.height);
-    let camera = Camera::new(
-        eye.as_vec3(),
-        forward.as_vec3(),
-        up.as_vec3(),
+    let (rlo, rhi) = (frame.to_render(lo), frame.to_render(hi));
+    let camera = Camera::new_f64(
+        eye,
+        forward,
+        up,
         half,
         desc.render.width,
         desc.render.height,
-    );
+    )
+    .with_scene_sphere(0.5 * (rlo + rhi), 0.5 * (rhi - rlo).length() * 1.01 + 1e-9);
     let has_textures = materials.iter().any(|m| m.uses_textures());
     Ok(Scene {
         settings: desc.render.clone(),
@@ -221,7 +236,7 @@ fn texture(
 /// sphere of radius 1e6 would otherwise sit 1e6 from the origin, where f32
 /// steps are 0.06 units), while a scene far from the camera (a telephoto
 /// view) is still resolved relative to its own size.
-fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> RenderFrame {
+fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> (RenderFrame, (DVec3, DVec3)) {
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for g in geometries {
@@ -239,10 +254,13 @@ fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> RenderFrame {
         }
     }
     if !(lo.x <= hi.x) {
-        return RenderFrame {
-            center: DVec3::ZERO,
-            scale: 1.0,
-        };
+        return (
+            RenderFrame {
+                center: DVec3::ZERO,
+                scale: 1.0,
+            },
+            (DVec3::ZERO, DVec3::ZERO),
+        );
     }
     let extent = (hi - lo).max_element();
     let scale = if extent > 0.0 && extent.is_finite() {
@@ -255,7 +273,53 @@ fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> RenderFrame {
     } else {
         0.5 * (lo + hi)
     };
-    RenderFrame { center, scale }
+    (RenderFrame { center, scale }, (lo, hi))
+}
+
+/// How far (in scene sizes) the eye may be from the scene: camera rays are
+/// made in f64 and start near the scene, so f64's 1e-16 then leaves them
+/// within 1e-4 of the scene's size.
+pub const MAX_CAMERA_DISTANCE: f64 = 1e12;
+
+/// What the render frame cannot hold: an eye too far from the scene, point
+/// lights whose position or intensity leave f32's range once the scene is
+/// scaled to unit size.
+fn check_frame(desc: &SceneDescription, frame: &RenderFrame) -> Result<()> {
+    let eye = frame.to_render(desc.camera.eye);
+    if !(eye.length() <= MAX_CAMERA_DISTANCE) {
+        return Err(Error::input(format!(
+            "the eye is {:.3e} times the scene's size away from its geometry; limn renders \
+             views from at most {MAX_CAMERA_DISTANCE:e} times the scene's size",
+            eye.length()
+        ))
+        .in_file(&desc.file)
+        .at_key("camera.eye"));
+    }
+    let s2 = frame.scale * frame.scale;
+    for (i, l) in desc.point_lights.iter().enumerate() {
+        let p = frame.to_render(l.position);
+        if !(p.length() <= MAX_CAMERA_DISTANCE) {
+            return Err(Error::input(format!(
+                "the light is {:.3e} times the scene's size away from its geometry; limn \
+                 renders point lights at most {MAX_CAMERA_DISTANCE:e} times the scene's size away",
+                p.length()
+            ))
+            .in_file(&desc.file)
+            .at_key(format!("lights[{i}].position")));
+        }
+        // Intensity scales with the square of the frame's scale; the light
+        // reaching the scene must stay within f32.
+        if !((l.intensity * s2).max_element() <= f32::MAX as f64 * 1e-8) {
+            return Err(Error::input(format!(
+                "intensity {} is too large for a scene of this size (it exceeds single \
+                 precision once lengths are scaled to the scene)",
+                l.intensity.max_element()
+            ))
+            .in_file(&desc.file)
+            .at_key(format!("lights[{i}].intensity")));
+        }
+    }
+    Ok(())
 }
 
 fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32) -> Mesh {

@@ -3,6 +3,7 @@
 pub mod build;
 pub mod description;
 pub mod geometry;
+pub mod limits;
 pub mod parse;
 mod schema;
 mod tree;

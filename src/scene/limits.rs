@@ -1,0 +1,120 @@
+//! Limits on what a render may ask for: an image whose film would not fit
+//! in memory, or so many samples that the render would run for weeks, is
+//! refused up front with a message that names the keys and the override,
+//! rather than failing hours in (or never finishing).
+
+use crate::error::{Error, Result};
+use crate::scene::description::SceneDescription;
+
+/// Bytes a render holds per pixel: the film's sums (88 bytes), the tile
+/// films kept until they are merged in a fixed order (as many again), and
+/// the developed image and its encoding (about 28).
+pub const BYTES_PER_PIXEL: u64 = 2 * 88 + 28;
+
+/// The largest film a render may need without `--allow-huge`: 16 GiB.
+pub const MAX_FILM_BYTES: u64 = 16 << 30;
+
+/// The most samples (width × height × spp) a render may take without
+/// `--allow-huge`: 2^40 ≈ 1.1e12, more than a week at a few million
+/// samples per second.
+pub const MAX_SAMPLES: u64 = 1 << 40;
+
+/// The film indexes pixels with 32-bit integers: no render, huge or not,
+/// may have more pixels than this.
+pub const MAX_PIXELS: u64 = u32::MAX as u64;
+
+/// Refuse a render whose film would exhaust memory or whose sample count
+/// would take weeks, unless the user allowed it (`--allow-huge`). Call it
+/// after command-line overrides are applied to `desc`.
+pub fn check_render_budget(desc: &SceneDescription) -> Result<()> {
+    check_render_budget_with(desc, false)
+}
+
+/// [`check_render_budget`] with the override: with `allow_huge`, only the
+/// hard limit remains (more pixels than the film can index).
+pub fn check_render_budget_with(desc: &SceneDescription, allow_huge: bool) -> Result<()> {
+    let r = &desc.render;
+    let pixels = r.width as u64 * r.height as u64;
+    let file = &desc.file;
+    if pixels > MAX_PIXELS {
+        return Err(Error::input(format!(
+            "{} × {} = {pixels} pixels is more than this renderer can hold ({MAX_PIXELS}), \
+             even with --allow-huge; lower render.width and render.height (or --width, --height)",
+            r.width, r.height
+        ))
+        .in_file(file)
+        .at_key("render.width"));
+    }
+    if allow_huge {
+        return Ok(());
+    }
+    let bytes = pixels * BYTES_PER_PIXEL;
+    if bytes > MAX_FILM_BYTES {
+        return Err(Error::input(format!(
+            "{} × {} pixels would need about {} of memory for the film, more than the {} limit; \
+             lower render.width and render.height (or --width, --height), or pass --allow-huge \
+             to render it anyway",
+            r.width,
+            r.height,
+            gib(bytes),
+            gib(MAX_FILM_BYTES)
+        ))
+        .in_file(file)
+        .at_key("render.width"));
+    }
+    let samples = pixels.saturating_mul(r.spp as u64);
+    if samples > MAX_SAMPLES {
+        return Err(Error::input(format!(
+            "{} × {} pixels × {} spp = {samples:.3e} samples would run for weeks \
+             (the limit is {MAX_SAMPLES:.3e}); lower render.spp (or --spp) or the image size, \
+             or pass --allow-huge to render it anyway",
+            r.width, r.height, r.spp
+        ))
+        .in_file(file)
+        .at_key("render.spp"));
+    }
+    Ok(())
+}
+
+fn gib(bytes: u64) -> String {
+    format!("{:.1} GiB", bytes as f64 / (1u64 << 30) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn desc(width: u32, height: u32, spp: u32) -> SceneDescription {
+        let text = format!(
+            "[render]\nwidth = {width}\nheight = {height}\nspp = {spp}\n\
+             [camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n"
+        );
+        crate::scene::parse_scene_str(&text, std::path::Path::new("big.toml")).unwrap()
+    }
+
+    #[test]
+    fn ordinary_renders_pass() {
+        check_render_budget(&desc(1920, 1080, 4096)).unwrap();
+        check_render_budget(&desc(8192, 8192, 1024)).unwrap();
+    }
+
+    #[test]
+    fn huge_films_and_endless_renders_are_refused_unless_allowed() {
+        let e = check_render_budget(&desc(60_000, 60_000, 1)).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert_eq!(e.place.key.as_deref(), Some("render.width"));
+        let text = e.to_string();
+        assert!(
+            text.contains("big.toml") && text.contains("--allow-huge"),
+            "{text}"
+        );
+        let e = check_render_budget(&desc(4096, 4096, 1 << 20)).unwrap_err();
+        assert_eq!(e.place.key.as_deref(), Some("render.spp"));
+        assert!(e.to_string().contains("--allow-huge"));
+        check_render_budget_with(&desc(60_000, 60_000, 1), true).unwrap();
+        check_render_budget_with(&desc(4096, 4096, 1 << 20), true).unwrap();
+        // More pixels than the film can index: refused even when allowed.
+        let e = check_render_budget_with(&desc(u32::MAX, 2, 1), true).unwrap_err();
+        assert!(!e.to_string().contains("pass --allow-huge"));
+    }
+}
