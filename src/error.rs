@@ -68,8 +68,20 @@ impl Error {
         self
     }
 
-    /// Attach a place, keeping any parts already set.
+    /// Attach a place, keeping any parts already set. A line and column
+    /// belong to their file: an error that names a file but no line (a
+    /// glTF or image that cannot be read) placed at a line of another file
+    /// (the scene's key that refers to it) takes the scene's place and
+    /// names its own file in the message.
     pub fn with_place(mut self, place: &Place) -> Self {
+        if self.place.line.is_none() && place.line.is_some() && self.place.file != place.file {
+            if let Some(inner) = self.place.file.take() {
+                let name = inner.display().to_string();
+                if !self.message.contains(&name) {
+                    self.message = format!("{name}: {}", self.message);
+                }
+            }
+        }
         if self.place.file.is_none() {
             self.place.file = place.file.clone();
         }

@@ -25,7 +25,8 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 /// Load a texture: 8- and 16-bit PNG and JPEG are sRGB-encoded and are
 /// decoded to linear; EXR is linear. Grey is spread to RGB, alpha ignored.
 pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
-    let fail = |msg: String| Error::input(msg).with_place(place).in_file(path);
+    // The message names the image; the place is the scene's `file` key.
+    let fail = |msg: String| Error::input(msg).in_file(path).with_place(place);
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -236,7 +236,15 @@ fn resolve_index(
             path,
             line,
             col,
-            format!("{what} index {value} is out of range: {count} {what}s are declared before this line"),
+            format!(
+                "{what} index {value} is out of range: {count} {} declared before this line",
+                match (what, count) {
+                    ("vertex", 1) => "vertex is".to_string(),
+                    ("vertex", _) => "vertices are".to_string(),
+                    (w, 1) => format!("{w} is"),
+                    (w, _) => format!("{w}s are"),
+                }
+            ),
         )
     })
 }

@@ -33,7 +33,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         if let WorldGeometry::Mesh(md) = g {
             if let Some(p) = md.positions.iter().find(|p| !p.is_finite()) {
                 return Err(Error::input(format!(
-                    "shape '{}': its transform takes a vertex out of the range of numbers ({p})",
+                    "shape '{}': the transform takes a vertex out of the range of numbers ({p})",
                     sd.name
                 ))
                 .in_file(&desc.file)

@@ -1,0 +1,795 @@
+//! Bad input, class by class, through the `render` binary: every failure
+//! exits 2 with a message naming the file (and the key, line and column
+//! where there is one), never panics, and leaves an existing output file
+//! untouched and no temporary file behind. Plus the replay of every input
+//! the fuzzers found (`tests/inputs/`): each must be an error, never a
+//! panic.
+
+mod common;
+use common::scratch;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_render"))
+        .args(args)
+        .output()
+        .expect("render runs")
+}
+
+const GOOD: &str = r#"[render]
+width = 8
+height = 8
+spp = 1
+
+[camera]
+eye = [0, 0, 5]
+look_at = [0, 0, 0]
+fov = 40
+
+[materials.white]
+type = "diffuse"
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "white"
+emission = 1
+"#;
+
+const SPHERE: &str = "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1";
+
+/// GOOD with its sphere replaced by `shape` (the lines after `type =`).
+fn with_shape(shape: &str) -> String {
+    GOOD.replace(SPHERE, shape)
+}
+
+/// GOOD with a texture on the material.
+fn with_texture(file: &str) -> String {
+    GOOD.replace(
+        "type = \"diffuse\"",
+        &format!("type = \"diffuse\"\nreflectance = {{ texture = \"image\", file = \"{file}\" }}"),
+    )
+}
+
+struct Case {
+    name: &'static str,
+    scene: String,
+    /// Other files beside the scene.
+    files: Vec<(&'static str, Vec<u8>)>,
+    /// What the message must contain.
+    needles: Vec<&'static str>,
+}
+
+fn case(name: &'static str, scene: String, needles: &[&'static str]) -> Case {
+    Case {
+        name,
+        scene,
+        files: vec![],
+        needles: needles.to_vec(),
+    }
+}
+
+fn with_files(mut c: Case, files: Vec<(&'static str, Vec<u8>)>) -> Case {
+    c.files = files;
+    c
+}
+
+/// Each case in its own folder: exit 2, the needles in the message, no
+/// panic, the old output untouched, nothing else left in the folder.
+fn check(group: &str, cases: Vec<Case>) {
+    let mut failures = Vec::new();
+    for c in cases {
+        let dir = scratch(&format!("{group}-{}", c.name));
+        let scene = dir.join(format!("{}.toml", c.name));
+        std::fs::write(&scene, &c.scene).unwrap();
+        for (f, bytes) in &c.files {
+            std::fs::write(dir.join(f), bytes).unwrap();
+        }
+        let out = dir.join("out.exr");
+        std::fs::write(&out, b"precious").unwrap();
+        let before: Vec<_> = listing(&dir);
+        let o = run(&[
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let msg = String::from_utf8_lossy(&o.stderr).into_owned();
+        let mut problems = Vec::new();
+        if o.status.code() != Some(2) {
+            problems.push(format!("exit {:?}", o.status.code()));
+        }
+        for n in &c.needles {
+            if !msg.contains(n) {
+                problems.push(format!("message lacks {n:?}"));
+            }
+        }
+        if msg.contains("panicked") || msg.contains("internal failure") {
+            problems.push("panicked".into());
+        }
+        if std::fs::read(&out).unwrap() != b"precious" {
+            problems.push("output changed".into());
+        }
+        if listing(&dir) != before {
+            problems.push(format!("files left behind: {:?}", listing(&dir)));
+        }
+        if !problems.is_empty() {
+            failures.push(format!(
+                "{}: {} — {}",
+                c.name,
+                problems.join(", "),
+                msg.trim()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
+
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn toml_syntax_errors() {
+    check(
+        "syntax",
+        vec![
+            case(
+                "equals",
+                GOOD.replace("radius = 1", "radius = = 1"),
+                &["equals.toml:17:"],
+            ),
+            case(
+                "duplicate",
+                GOOD.replace("radius = 1", "radius = 1\nradius = 2"),
+                &["duplicate.toml:18:", "radius"],
+            ),
+            case(
+                "string",
+                GOOD.replace("type = \"diffuse\"", "type = \"diffuse"),
+                &["string.toml:12:"],
+            ),
+            case(
+                "header",
+                GOOD.replace("[materials.white]", "[materials.white"),
+                &["header.toml:11:"],
+            ),
+            case(
+                "inline",
+                with_shape("type = \"rectangle\"\ntransform = { scale = 2"),
+                &["inline.toml:16:"],
+            ),
+            case(
+                "truncated",
+                GOOD[..GOOD.len() / 2].to_string() + "[[sha",
+                &["truncated.toml:"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn unknown_keys() {
+    check(
+        "unknown",
+        vec![
+            case(
+                "top",
+                GOOD.replace("[camera]", "[camerra]"),
+                &["top.toml:6:", "camerra"],
+            ),
+            case(
+                "render",
+                GOOD.replace("spp = 1", "spp = 1\nssp = 2"),
+                &["render.toml:5:", "ssp"],
+            ),
+            case(
+                "camera",
+                GOOD.replace("fov = 40", "fov = 40\nfocus = 3"),
+                &["camera.toml:10:", "focus"],
+            ),
+            case(
+                "material",
+                GOOD.replace("type = \"diffuse\"", "type = \"diffuse\"\nroughness = 0.1"),
+                &["material.toml:13:", "roughness"],
+            ),
+            case(
+                "shape",
+                GOOD.replace("radius = 1", "radius = 1\nradiuss = 2"),
+                &["shape.toml:18:", "radiuss"],
+            ),
+            case(
+                "transform",
+                with_shape("type = \"rectangle\"\ntransform = { scale = 2, shear = 1 }"),
+                &["transform.toml:16:", "shear"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn wrong_types() {
+    check(
+        "types",
+        vec![
+            case(
+                "spp",
+                GOOD.replace("spp = 1", "spp = \"many\""),
+                &["spp.toml:4:", "render.spp"],
+            ),
+            case(
+                "float_spp",
+                GOOD.replace("spp = 1", "spp = 1.5"),
+                &["float_spp.toml:4:", "render.spp"],
+            ),
+            case(
+                "center",
+                GOOD.replace("center = [0, 0, 0]", "center = \"origin\""),
+                &["center.toml:16:", "shapes[0].center"],
+            ),
+            case(
+                "vector2",
+                GOOD.replace("center = [0, 0, 0]", "center = [0, 0]"),
+                &["vector2.toml:16:", "shapes[0].center"],
+            ),
+            case(
+                "emission",
+                GOOD.replace("emission = 1", "emission = { r = 1 }"),
+                &["emission.toml:19:", "shapes[0].emission"],
+            ),
+            case(
+                "shapes",
+                GOOD.replace("[[shapes]]", "[shapes]"),
+                &["shapes.toml:", "shapes"],
+            ),
+            case(
+                "bool",
+                GOOD.replace("radius = 1", "radius = true"),
+                &["bool.toml:17:", "shapes[0].radius"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn out_of_range_and_non_finite_values() {
+    check(
+        "range",
+        vec![
+            case("nan", GOOD.replace("fov = 40", "fov = nan"), &["nan.toml:9:", "camera.fov"]),
+            case("inf", GOOD.replace("radius = 1", "radius = inf"), &["inf.toml:17:", "shapes[0].radius"]),
+            case("overflow", GOOD.replace("radius = 1", "radius = 1e999"), &["overflow.toml:17:", "shapes[0].radius"]),
+            case("negative", GOOD.replace("radius = 1", "radius = -1"), &["negative.toml:17:", "shapes[0].radius"]),
+            case("fov", GOOD.replace("fov = 40", "fov = 180"), &["fov.toml:9:", "camera.fov"]),
+            case("width0", GOOD.replace("width = 8", "width = 0"), &["width0.toml:2:", "render.width"]),
+            case(
+                "width_u64",
+                GOOD.replace("width = 8", "width = 99999999999999999999"),
+                &["width_u64.toml:2:", "render.width"],
+            ),
+            case("width_u32", GOOD.replace("width = 8", "width = 5000000000"), &["width_u32.toml:2:", "render.width"]),
+            case("depth", GOOD.replace("spp = 1", "spp = 1\nmax_depth = -2"), &["depth.toml:5:", "render.max_depth"]),
+            case(
+                "reflectance",
+                GOOD.replace("type = \"diffuse\"", "type = \"diffuse\"\nreflectance = 1.5"),
+                &["reflectance.toml:13:", "reflectance"],
+            ),
+            case(
+                "reflectance_nan",
+                GOOD.replace("type = \"diffuse\"", "type = \"diffuse\"\nreflectance = [nan, 0, 0]"),
+                &["reflectance_nan.toml:13:", "reflectance[0]"],
+            ),
+            case("emission", GOOD.replace("emission = 1", "emission = -1"), &["emission.toml:19:", "shapes[0].emission"]),
+            case(
+                "eye",
+                GOOD.replace("eye = [0, 0, 5]", "eye = [0, 0, 0]"),
+                &["eye.toml:", "camera.look_at"],
+            ),
+            case("up", GOOD.replace("fov = 40", "fov = 40\nup = [0, 0, 1]"), &["up.toml:", "camera.up"]),
+            // Finite, but beyond what the render frame can hold.
+            case(
+                "transform_overflow",
+                with_shape(
+                    "type = \"mesh\"\npositions = [[1e300,0,0],[0,1e300,0],[0,0,1e300]]\nindices = [[0,1,2]]\ntransform = { scale = 1e10 }",
+                ),
+                &["transform_overflow.toml", "shapes[0].transform"],
+            ),
+            case(
+                "far_eye",
+                GOOD.replace("eye = [0, 0, 5]", "eye = [0, 0, 1e20]"),
+                &["far_eye.toml", "camera.eye"],
+            ),
+            case(
+                "far_light",
+                GOOD.to_string() + "\n[[lights]]\ntype = \"point\"\nposition = [1e200, 0, 0]\nintensity = 1\n",
+                &["far_light.toml", "lights[0].position"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn unknown_material_names() {
+    check(
+        "material",
+        vec![
+            case(
+                "shape",
+                GOOD.replace("material = \"white\"", "material = \"whit\""),
+                &["shape.toml:18:", "whit"],
+            ),
+            case(
+                "type",
+                GOOD.replace("type = \"diffuse\"", "type = \"difuse\""),
+                &["type.toml:12:", "difuse"],
+            ),
+            case(
+                "missing",
+                GOOD.replace("material = \"white\"\n", ""),
+                &["missing.toml", "material"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn missing_and_unreadable_files() {
+    let dir = scratch("files-scene");
+    let out = dir.join("out.exr");
+    std::fs::write(&out, b"precious").unwrap();
+    // The scene itself: missing, a folder, not UTF-8.
+    for (scene, needle) in [
+        (dir.join("absent.toml"), "absent.toml"),
+        (dir.clone(), "files-scene"),
+        (dir.join("binary.toml"), "binary.toml"),
+    ] {
+        std::fs::write(dir.join("binary.toml"), b"\x00\xff\xfe[render]").unwrap();
+        let o = run(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}: {msg}", scene.display());
+        assert!(msg.contains(needle), "{msg}");
+        assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+    }
+    check(
+        "files",
+        vec![
+            case(
+                "mesh",
+                with_shape("type = \"mesh\"\nfile = \"absent.obj\""),
+                &["mesh.toml:16:", "absent.obj"],
+            ),
+            case(
+                "gltf",
+                with_shape("type = \"mesh\"\nfile = \"absent.gltf\""),
+                &["gltf.toml:16:", "absent.gltf"],
+            ),
+            case(
+                "folder",
+                with_shape("type = \"mesh\"\nfile = \".\""),
+                &["folder.toml:16:", "shapes[0].file"],
+            ),
+            case(
+                "extension",
+                with_shape("type = \"mesh\"\nfile = \"mesh.ply\""),
+                &["extension.toml:16:", "mesh.ply"],
+            ),
+            case(
+                "texture",
+                with_texture("absent.png"),
+                &["texture.toml:13:", "absent.png"],
+            ),
+            with_files(
+                case(
+                    "gltf_buffer",
+                    with_shape("type = \"mesh\"\nfile = \"m.gltf\""),
+                    &["gltf_buffer.toml:16:", "m.gltf", "missing.bin"],
+                ),
+                vec![(
+                    "m.gltf",
+                    gltf_with_buffer_uri("missing.bin", 48).into_bytes(),
+                )],
+            ),
+        ],
+    );
+}
+
+/// A one-triangle glTF whose buffer is at `uri`.
+fn gltf_with_buffer_uri(uri: &str, len: usize) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+"buffers":[{{"uri":"{uri}","byteLength":{len}}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":12}}],
+"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+{{"bufferView":1,"componentType":5125,"count":3,"type":"SCALAR"}}]}}"#
+    )
+}
+
+/// The same with the buffer inline, indices `idx`.
+fn gltf_inline(idx: [u32; 3], positions: [f32; 9]) -> String {
+    let mut bytes: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
+    bytes.extend(idx.iter().flat_map(|v| v.to_le_bytes()));
+    gltf_with_buffer_uri(
+        &format!("data:application/octet-stream;base64,{}", base64(&bytes)),
+        48,
+    )
+}
+
+fn base64(b: &[u8]) -> String {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in b.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for i in 0..4 {
+            if i <= c.len() {
+                s.push(A[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+fn mesh_file(
+    name: &'static str,
+    file: &'static str,
+    bytes: Vec<u8>,
+    needles: &[&'static str],
+) -> Case {
+    with_files(
+        case(
+            name,
+            with_shape(&format!("type = \"mesh\"\nfile = \"{file}\"")),
+            needles,
+        ),
+        vec![(file, bytes)],
+    )
+}
+
+fn texture_file(
+    name: &'static str,
+    file: &'static str,
+    bytes: Vec<u8>,
+    needles: &[&'static str],
+) -> Case {
+    with_files(case(name, with_texture(file), needles), vec![(file, bytes)])
+}
+
+const TRIANGLE_OBJ: &[u8] = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+
+#[test]
+fn corrupt_and_truncated_files() {
+    let png =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/images/cornell-box.png"))
+            .unwrap();
+    let glb = {
+        // A GLB whose declared length exceeds the file.
+        let mut b = b"glTF".to_vec();
+        b.extend(2u32.to_le_bytes());
+        b.extend(4000u32.to_le_bytes());
+        b.extend(b"\x10\x00\x00\x00JSON{\"asset\":");
+        b
+    };
+    check(
+        "corrupt",
+        vec![
+            mesh_file(
+                "obj_truncated",
+                "t.obj",
+                TRIANGLE_OBJ[..20].to_vec(),
+                &["t.obj:3:", "shapes[0].file"],
+            ),
+            mesh_file(
+                "obj_binary",
+                "b.obj",
+                b"\x00\xff\xfe\x89PNG".to_vec(),
+                &["b.obj", "UTF-8"],
+            ),
+            mesh_file("obj_empty", "e.obj", vec![], &["e.obj", "no faces"]),
+            mesh_file(
+                "obj_nan",
+                "n.obj",
+                b"v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec(),
+                &["n.obj:1:", "nan"],
+            ),
+            mesh_file(
+                "obj_face",
+                "f.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n".to_vec(),
+                &["f.obj:4:"],
+            ),
+            mesh_file(
+                "gltf_json",
+                "j.gltf",
+                b"{ not json".to_vec(),
+                &["j.gltf:1:"],
+            ),
+            mesh_file(
+                "gltf_empty",
+                "e.gltf",
+                b"{\"asset\":{\"version\":\"2.0\"}}".to_vec(),
+                &["corrupt-gltf_empty", "e.gltf"],
+            ),
+            mesh_file("glb_truncated", "t.glb", glb, &["t.glb"]),
+            mesh_file(
+                "gltf_base64",
+                "b.gltf",
+                gltf_with_buffer_uri("data:application/octet-stream;base64,@@@@", 48).into_bytes(),
+                &["b.gltf", "buffer 0"],
+            ),
+            mesh_file(
+                "gltf_short",
+                "s.gltf",
+                gltf_with_buffer_uri("data:application/octet-stream;base64,AAAA", 3).into_bytes(),
+                &["s.gltf"],
+            ),
+            mesh_file(
+                "gltf_nan",
+                "n.gltf",
+                gltf_inline(
+                    [0, 1, 2],
+                    [f32::NAN, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+                )
+                .into_bytes(),
+                &["n.gltf", "non-finite"],
+            ),
+            texture_file(
+                "png_truncated",
+                "t.png",
+                png[..png.len() / 3].to_vec(),
+                &["png_truncated.toml:13:", "t.png"],
+            ),
+            texture_file(
+                "png_garbage",
+                "g.png",
+                b"\x89PNG\r\n\x1a\n\0\0\0\0".to_vec(),
+                &["png_garbage.toml:13:", "g.png"],
+            ),
+            texture_file("png_header", "h.png", png[..40].to_vec(), &["h.png"]),
+            texture_file(
+                "jpeg_truncated",
+                "t.jpg",
+                b"\xff\xd8\xff\xe0\x00\x10JFIF".to_vec(),
+                &["t.jpg"],
+            ),
+            texture_file(
+                "exr_truncated",
+                "t.exr",
+                b"\x76\x2f\x31\x01\x02\x00\x00\x00".to_vec(),
+                &["t.exr"],
+            ),
+            texture_file("exr_garbage", "g.exr", b"hello".to_vec(), &["g.exr"]),
+            texture_file("huge_png", "big.png", huge_png(), &["big.png"]),
+        ],
+    );
+}
+
+/// A PNG whose header claims 100000 × 100000 pixels.
+fn huge_png() -> Vec<u8> {
+    fn crc(data: &[u8]) -> u32 {
+        let mut c = 0xffff_ffffu32;
+        for &b in data {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xedb8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let chunk = |t: &[u8], d: &[u8]| {
+        let mut v = (d.len() as u32).to_be_bytes().to_vec();
+        let mut td = t.to_vec();
+        td.extend(d);
+        v.extend(&td);
+        v.extend(crc(&td).to_be_bytes());
+        v
+    };
+    let mut ihdr = 100_000u32.to_be_bytes().to_vec();
+    ihdr.extend(100_000u32.to_be_bytes());
+    ihdr.extend([8, 2, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(chunk(b"IHDR", &ihdr));
+    png.extend(chunk(
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    ));
+    png.extend(chunk(b"IEND", &[]));
+    png
+}
+
+#[test]
+fn indices_out_of_range() {
+    check(
+        "indices",
+        vec![
+            case(
+                "inline",
+                with_shape("type = \"mesh\"\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,3]]"),
+                &["inline.toml:17:", "shapes[0].indices[0][2]"],
+            ),
+            case(
+                "inline_negative",
+                with_shape("type = \"mesh\"\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,-1,2]]"),
+                &["inline_negative.toml:17:", "shapes[0].indices[0][1]"],
+            ),
+            case(
+                "inline_uvs",
+                with_shape(
+                    "type = \"mesh\"\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,2]]\nuvs = [[0,0],[1,0]]",
+                ),
+                &["inline_uvs.toml:", "uvs"],
+            ),
+            mesh_file("obj", "i.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n".to_vec(), &["i.obj:4:"]),
+            mesh_file("obj_negative", "n.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n".to_vec(), &["n.obj:4:"]),
+            mesh_file("obj_zero", "z.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n".to_vec(), &["z.obj:4:"]),
+            mesh_file(
+                "obj_uv",
+                "u.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/5 2/1 3/1\n".to_vec(),
+                &["u.obj:5:"],
+            ),
+            mesh_file(
+                "obj_huge",
+                "h.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n".to_vec(),
+                &["h.obj:4:"],
+            ),
+            mesh_file(
+                "gltf",
+                "i.gltf",
+                gltf_inline([0, 1, 7], [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]).into_bytes(),
+                &["i.gltf", "out of range"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn subdivision_levels_beyond_8() {
+    check(
+        "levels",
+        vec![case(
+            "nine",
+            with_shape(
+                "type = \"mesh\"\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,2]]\nsubdivision = { levels = 9 }",
+            ),
+            &["nine.toml:18:", "shapes[0].subdivision.levels"],
+        )],
+    );
+}
+
+#[test]
+fn singular_transforms() {
+    check(
+        "singular",
+        vec![
+            case(
+                "matrix",
+                with_shape("type = \"rectangle\"\ntransform = { matrix = [1,0,0,0, 0,1,0,0, 0,0,0,0, 0,0,0,1] }"),
+                &["matrix.toml:16:", "shapes[0].transform.matrix"],
+            ),
+            case(
+                "scale",
+                with_shape("type = \"rectangle\"\ntransform = { scale = [1, 0, 1] }"),
+                &["scale.toml:16:", "shapes[0].transform.scale"],
+            ),
+            case(
+                "axis",
+                with_shape("type = \"rectangle\"\ntransform = { rotate = { axis = [0, 0, 0], angle = 10 } }"),
+                &["axis.toml:16:", "shapes[0].transform.rotate.axis"],
+            ),
+            case(
+                "mesh",
+                with_shape(
+                    "type = \"mesh\"\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,2]]\ntransform = { matrix = [1,2,3,0, 2,4,6,0, 0,0,1,0, 0,0,0,1] }",
+                ),
+                &["mesh.toml:", "shapes[0].transform.matrix"],
+            ),
+            mesh_file(
+                "gltf_node",
+                "s.gltf",
+                gltf_inline([0, 1, 2], [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+                    .replace("\"nodes\":[{\"mesh\":0}]", "\"nodes\":[{\"mesh\":0,\"scale\":[1,0,1]}]")
+                    .into_bytes(),
+                &["s.gltf", "singular"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn huge_renders_are_refused_with_the_override_named() {
+    use limn::scene::limits::{check_render_budget, check_render_budget_with};
+    let dir = scratch("huge");
+    for (name, body, key) in [
+        (
+            "film",
+            GOOD.replace("width = 8\nheight = 8", "width = 60000\nheight = 60000"),
+            "render.width",
+        ),
+        (
+            "years",
+            GOOD.replace(
+                "width = 8\nheight = 8\nspp = 1",
+                "width = 8192\nheight = 8192\nspp = 100000",
+            ),
+            "render.spp",
+        ),
+    ] {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, &body).unwrap();
+        let desc = limn::scene::load_scene(&path).unwrap();
+        let e = check_render_budget(&desc).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert_eq!(e.place.key.as_deref(), Some(key));
+        let text = e.to_string();
+        assert!(
+            text.contains(&format!("{name}.toml"))
+                && text.contains(key)
+                && text.contains("--allow-huge"),
+            "{text}"
+        );
+        check_render_budget_with(&desc, true).unwrap();
+    }
+}
+
+/// Every file in tests/inputs/ (crashes and hangs the fuzzers found, and
+/// hand-made cases) must load to an error, never a panic. Scenes are
+/// parsed and built; meshes and images loaded by extension.
+#[test]
+fn replay_fuzz_inputs() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/inputs");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e != "md"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "no inputs in {}", dir.display());
+    let mut failures = Vec::new();
+    for f in &files {
+        let ext = f
+            .extension()
+            .unwrap()
+            .to_string_lossy()
+            .to_ascii_lowercase();
+        let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<(), String> {
+            let r = match ext.as_str() {
+                "toml" => limn::scene::load_scene(f)
+                    .and_then(|d| limn::scene::limits::check_render_budget(&d).map(|_| d))
+                    .and_then(|d| limn::scene::build_scene(&d).map(|_| ())),
+                "obj" | "gltf" | "glb" => limn::io::meshfile::load_mesh(f).map(|_| ()),
+                "png" | "jpg" | "jpeg" | "exr" => {
+                    limn::io::image::load_image_texture(f, &Default::default()).map(|_| ())
+                }
+                other => return Err(format!("unknown kind of input .{other}")),
+            };
+            match r {
+                Err(e) if e.exit_code() == 2 => Ok(()),
+                Err(e) => Err(format!("not an input error: {e}")),
+                Ok(()) => Err("loaded without error".into()),
+            }
+        }));
+        match outcome {
+            Ok(Ok(())) => {}
+            Ok(Err(m)) => failures.push(format!("{}: {m}", f.display())),
+            Err(_) => failures.push(format!("{}: panicked", f.display())),
+        }
+    }
+    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+}
