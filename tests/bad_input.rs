@@ -571,6 +571,29 @@ fn corrupt_and_truncated_files() {
             ),
             texture_file("exr_garbage", "g.exr", b"hello".to_vec(), &["g.exr"]),
             texture_file("huge_png", "big.png", huge_png(), &["big.png"]),
+            texture_file(
+                "huge_exr",
+                "big.exr",
+                std::fs::read(inputs().join("exr-header-claims-1e10-pixels.exr")).unwrap(),
+                &["big.exr", "larger than"],
+            ),
+            case(
+                "texture_device",
+                with_texture("/dev/zero"),
+                &["texture_device.toml:13:", "not a regular file"],
+            ),
+            mesh_file(
+                "gltf_device",
+                "d.gltf",
+                gltf_with_buffer_uri("../../../../../../../../../../dev/zero", 48).into_bytes(),
+                &["d.gltf", "not a regular file"],
+            ),
+            mesh_file(
+                "gltf_file_uri",
+                "f.gltf",
+                gltf_with_buffer_uri("file:///dev/zero", 48).into_bytes(),
+                &["f.gltf", "not supported"],
+            ),
         ],
     );
 }
@@ -748,12 +771,16 @@ fn huge_renders_are_refused_with_the_override_named() {
     }
 }
 
+fn inputs() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/inputs")
+}
+
 /// Every file in tests/inputs/ (crashes and hangs the fuzzers found, and
 /// hand-made cases) must load to an error, never a panic. Scenes are
 /// parsed and built; meshes and images loaded by extension.
 #[test]
 fn replay_fuzz_inputs() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/inputs");
+    let dir = inputs();
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())

@@ -32,6 +32,16 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
+    // A device or FIFO would be read forever.
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => {
+            return Err(fail(format!(
+                "cannot read image {}: not a regular file",
+                path.display()
+            )))
+        }
+        _ => {}
+    }
     if ext == "exr" {
         return load_exr(path)
             .map_err(|e| fail(format!("cannot read EXR image {}: {e}", path.display())));
@@ -76,10 +86,27 @@ fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
     })
 }
 
+/// The largest EXR limn reads, in pixels (2^25, e.g. 8192 × 4096; about
+/// 400 MB once decoded), like the image crate's default limit for PNG and
+/// JPEG.
+pub const MAX_EXR_PIXELS: usize = 1 << 25;
+
 /// The first RGB(A) layer of an EXR file: (width, height, pixels from the
 /// top row down). Alpha is ignored; a missing channel reads as 0.
 pub fn read_exr_rgb(path: &Path) -> std::result::Result<(u32, u32, Vec<Vec3>), String> {
     use exr::prelude::*;
+    // The header's size decides the allocation below: check it first, so
+    // that a (tiny, corrupt) file claiming 1e10 pixels is an error rather
+    // than an allocation failure that aborts the process.
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| e.to_string())?;
+    for header in &meta.headers {
+        let (w, h) = (header.layer_size.width(), header.layer_size.height());
+        if w.checked_mul(h).is_none_or(|n| n > MAX_EXR_PIXELS) {
+            return Err(format!(
+                "{w} × {h} pixels is larger than limn reads ({MAX_EXR_PIXELS} pixels)"
+            ));
+        }
+    }
     let image = read_first_rgba_layer_from_file(
         path,
         |resolution, _| {

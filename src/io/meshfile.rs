@@ -42,8 +42,31 @@ pub fn load_mesh(path: &Path) -> Result<MeshData> {
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path)
+    read_regular_file(path)
         .map_err(|e| Error::input(format!("cannot read mesh file: {e}")).in_file(path))
+}
+
+/// The largest file a mesh or one of its buffers may be: 4 GiB.
+pub const MAX_FILE_BYTES: u64 = 4 << 30;
+
+/// Read a file that must be a regular file of at most `MAX_FILE_BYTES`: a
+/// path to a device (`/dev/zero`) or a FIFO would otherwise read forever.
+pub fn read_regular_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)?;
+    let meta = file.metadata()?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(std::io::Error::other(format!(
+            "{} bytes is larger than limn reads ({MAX_FILE_BYTES})",
+            meta.len()
+        )));
+    }
+    let mut data = Vec::with_capacity(meta.len() as usize);
+    file.take(MAX_FILE_BYTES).read_to_end(&mut data)?;
+    Ok(data)
 }
 
 /// Merge exactly equal positions into one index (`-0.0` equals `0.0`) and
@@ -604,12 +627,23 @@ fn load_buffers(
                     gltf_error(path, format!("{what}: the URI `{uri}` is not valid"))
                 })?;
                 let file = base.join(rel);
-                std::fs::read(&file).map_err(|e| {
+                read_regular_file(&file).map_err(|e| {
                     gltf_error(
                         path,
                         format!("{what}: cannot read `{}`: {e}", file.display()),
                     )
                 })?
+            }
+            // Absolute URIs (file:, http:, ...) are not read: only data:
+            // URIs, the GLB's own chunk and paths relative to the file.
+            gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
+                return Err(gltf_error(
+                    path,
+                    format!(
+                        "{what}: the URI `{}` is not supported (only relative paths and data: URIs)",
+                        uri.chars().take(80).collect::<String>()
+                    ),
+                ));
             }
             source => {
                 gltf::buffer::Data::from_source_and_blob(source, Some(base), &mut blob)
