@@ -34,7 +34,10 @@ fn exercise(desc: &mut SceneDescription) {
         return;
     };
     let (_film, stats) = limn::render::render(&scene, 0..1, &|_, _, _| {});
-    assert_eq!(stats.dropped_samples, 0, "non-finite radiance in a valid scene");
+    assert_eq!(
+        stats.dropped_samples, 0,
+        "non-finite radiance in a valid scene"
+    );
     for (x, y) in [(0.5, 0.5), (1.0, 1.0), (0.0, 2.0), (1.9, 0.1)] {
         let ray = scene.camera.generate_ray(Vec2::new(x, y));
         if let Some(si) = scene.intersect(&ray) {
@@ -125,7 +128,14 @@ pub fn obj(data: &[u8]) {
 
 /// A glTF file: binary (.glb) when it starts with the GLB magic, else JSON.
 pub fn gltf(data: &[u8]) {
-    mesh_file(data, if data.starts_with(b"glTF") { "glb" } else { "gltf" });
+    mesh_file(
+        data,
+        if data.starts_with(b"glTF") {
+            "glb"
+        } else {
+            "gltf"
+        },
+    );
 }
 
 /// An image texture: PNG, JPEG or EXR by its magic number (PNG otherwise).
