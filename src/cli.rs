@@ -223,9 +223,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     };
     let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
     job.overrides.apply(&mut desc)?;
-    if !job.allow_huge {
-        crate::scene::limits::check_render_budget(&desc)?;
-    }
+    crate::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
     let hash = crate::scene::hash::scene_hash(&desc)?;
     let scene = build_scene(&desc)?;
     let (w, h, spp) = (

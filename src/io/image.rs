@@ -25,12 +25,23 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 /// Load a texture: 8- and 16-bit PNG and JPEG are sRGB-encoded and are
 /// decoded to linear; EXR is linear. Grey is spread to RGB, alpha ignored.
 pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
-    let fail = |msg: String| Error::input(msg).with_place(place).in_file(path);
+    // The message names the image; the place is the scene's `file` key.
+    let fail = |msg: String| Error::input(msg).in_file(path).with_place(place);
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
+    // A device or FIFO would be read forever.
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => {
+            return Err(fail(format!(
+                "cannot read image {}: not a regular file",
+                path.display()
+            )))
+        }
+        _ => {}
+    }
     if ext == "exr" {
         return load_exr(path)
             .map_err(|e| fail(format!("cannot read EXR image {}: {e}", path.display())));
@@ -75,10 +86,27 @@ fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
     })
 }
 
+/// The largest EXR limn reads, in pixels (2^25, e.g. 8192 × 4096; about
+/// 400 MB once decoded), like the image crate's default limit for PNG and
+/// JPEG.
+pub const MAX_EXR_PIXELS: usize = 1 << 25;
+
 /// The first RGB(A) layer of an EXR file: (width, height, pixels from the
 /// top row down). Alpha is ignored; a missing channel reads as 0.
 pub fn read_exr_rgb(path: &Path) -> std::result::Result<(u32, u32, Vec<Vec3>), String> {
     use exr::prelude::*;
+    // The header's size decides the allocation below: check it first, so
+    // that a (tiny, corrupt) file claiming 1e10 pixels is an error rather
+    // than an allocation failure that aborts the process.
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| e.to_string())?;
+    for header in &meta.headers {
+        let (w, h) = (header.layer_size.width(), header.layer_size.height());
+        if w.checked_mul(h).is_none_or(|n| n > MAX_EXR_PIXELS) {
+            return Err(format!(
+                "{w} × {h} pixels is larger than limn reads ({MAX_EXR_PIXELS} pixels)"
+            ));
+        }
+    }
     let image = read_first_rgba_layer_from_file(
         path,
         |resolution, _| {
