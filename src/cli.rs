@@ -224,8 +224,10 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
     job.overrides.apply(&mut desc)?;
     crate::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
-    let hash = crate::scene::hash::scene_hash(&desc)?;
+    // Building first: it reports an unreadable mesh or texture at its key,
+    // line and column in the scene; the hash then reads files that exist.
     let scene = build_scene(&desc)?;
+    let hash = crate::scene::hash::scene_hash(&desc)?;
     let (w, h, spp) = (
         scene.settings.width,
         scene.settings.height,

@@ -6,7 +6,7 @@ use glam::{Vec2, Vec3};
 use limn::geometry::sphere::Sphere;
 use limn::light::{Distribution1D, Light, LightSet};
 use limn::render::sampler::Sampler;
-use limn::scene::description::SphereSampling;
+use limn::scene::description::{LightSelection, SphereSampling};
 use std::f64::consts::PI;
 
 /// Monte Carlo irradiance at `p` with normal `n`: (mean, standard error).
@@ -236,4 +236,70 @@ fn several_lights_add_up() {
     let exact = sphere_exact + PI * 0.1;
     check(&set, Vec3::ZERO, Vec3::Z, exact);
     let _ = Vec2::ZERO;
+}
+
+/// A bright sphere and a dim one 100× weaker, and a point between them.
+fn two_spheres(selection: LightSelection) -> (LightSet, f64) {
+    let (c0, c1) = (Vec3::new(0.4, 0.2, 1.5), Vec3::new(-0.6, 0.1, 0.8));
+    let cap = |c: Vec3, r: f64, l: f64| {
+        let d = c.length() as f64;
+        PI * l * (r / d).powi(2) * (c.z as f64 / d)
+    };
+    let set = LightSet::with_selection(
+        vec![
+            Light::Sphere {
+                shape: 0,
+                sphere: Sphere::new(c0, 0.3),
+                emission: Vec3::splat(20.0),
+            },
+            Light::Sphere {
+                shape: 1,
+                sphere: Sphere::new(c1, 0.2),
+                emission: Vec3::splat(0.2),
+            },
+        ],
+        SphereSampling::SolidAngle,
+        selection,
+    );
+    (set, cap(c0, 0.3, 20.0) + cap(c1, 0.2, 0.2))
+}
+
+#[test]
+fn uniform_selection_chooses_every_light_equally_and_stays_unbiased() {
+    let (power, exact) = two_spheres(LightSelection::Power);
+    let (uniform, exact_u) = two_spheres(LightSelection::Uniform);
+    assert_eq!(exact, exact_u);
+    // Power: the bright sphere (power 20·0.09 against 0.2·0.04) nearly always.
+    let p0 = power.selection_pmf(0) as f64;
+    assert!((p0 - 1.8 / (1.8 + 0.008)).abs() < 1e-5, "{p0}");
+    assert_eq!(uniform.selection_pmf(0), 0.5);
+    assert_eq!(uniform.selection_pmf(1), 0.5);
+    // Both estimate the same irradiance (a sphere is sampled only inside
+    // its cone, so each light's share needs its own choices: checks pdf too).
+    check(&power, Vec3::ZERO, Vec3::Z, exact);
+    check(&uniform, Vec3::ZERO, Vec3::Z, exact);
+}
+
+#[test]
+fn uniform_selection_ignores_lights_that_emit_nothing() {
+    let set = LightSet::with_selection(
+        vec![
+            Light::Point {
+                position: Vec3::Z,
+                intensity: Vec3::ZERO,
+            },
+            Light::Point {
+                position: Vec3::Z,
+                intensity: Vec3::ONE,
+            },
+            Light::Environment {
+                radiance: Vec3::splat(0.5),
+            },
+        ],
+        SphereSampling::SolidAngle,
+        LightSelection::Uniform,
+    );
+    assert_eq!(set.selection_pmf(0), 0.0);
+    assert_eq!(set.selection_pmf(1), 0.5);
+    assert_eq!(set.selection_pmf(2), 0.5);
 }

@@ -3,8 +3,8 @@
 use glam::{DMat4, DVec2, DVec3};
 use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
-    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc, MeshSource,
-    NormalsMode, SphereSampling, TextureDesc,
+    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc,
+    MeshSource, NormalsMode, SphereSampling, TextureDesc,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
 use std::path::{Path, PathBuf};
@@ -112,6 +112,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.filter, FilterKind::Box);
     assert_eq!(r.integrator, IntegratorKind::Path);
     assert_eq!(r.sphere_sampling, SphereSampling::SolidAngle);
+    assert_eq!(r.light_selection, LightSelection::Power);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -135,6 +136,7 @@ fn render_and_camera_keys_are_read() {
         "filter = \"gaussian\"",
         "integrator = \"normals\"",
         "sphere_sampling = \"area\"",
+        "light_selection = \"uniform\"",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -149,6 +151,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.filter, FilterKind::Gaussian);
     assert_eq!(r.integrator, IntegratorKind::Normals);
     assert_eq!(r.sphere_sampling, SphereSampling::Area);
+    assert_eq!(r.light_selection, LightSelection::Uniform);
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);
@@ -831,6 +834,14 @@ fn wrong_types_name_what_was_expected_and_given() {
         11,
     );
     message_has(&e, &["expected a number"]);
+
+    let e = fails_at(
+        &doc(&["[render]", "light_selection = \"nearest\""]),
+        "render.light_selection",
+        2,
+        19,
+    );
+    message_has(&e, &["\"power\"", "\"uniform\""]);
 
     let e = fails_at(
         &doc(&["[render]", "filter = \"tent\""]),

@@ -7,7 +7,7 @@ pub use distribution::Distribution1D;
 
 use crate::geometry::sphere::Sphere;
 use crate::geometry::Frame;
-use crate::scene::description::SphereSampling;
+use crate::scene::description::{LightSelection, SphereSampling};
 use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -113,6 +113,18 @@ impl LightSet {
     /// the environment gets a fixed half of the choices, as infinite lights
     /// do in pbrt-v4's light BVH.
     pub fn new(lights: Vec<Light>, sphere_sampling: SphereSampling) -> Self {
+        Self::with_selection(lights, sphere_sampling, LightSelection::Power)
+    }
+
+    /// With `Uniform`, every light that emits anything is chosen equally
+    /// often (Mitsuba 3's rule): worse where powers differ a lot, better
+    /// where a weak light dominates what most points see (a one-sided
+    /// emitter facing the wall it lights, say).
+    pub fn with_selection(
+        lights: Vec<Light>,
+        sphere_sampling: SphereSampling,
+        selection: LightSelection,
+    ) -> Self {
         let finite: f64 = lights
             .iter()
             .filter(|l| !matches!(l, Light::Environment { .. }))
@@ -137,6 +149,11 @@ impl LightSet {
                 }
                 Light::Environment { .. } => 0.0,
                 l => l.power(),
+            })
+            .map(|w| match selection {
+                LightSelection::Power => w,
+                LightSelection::Uniform if w.is_finite() && w > 0.0 => 1.0,
+                LightSelection::Uniform => 0.0,
             })
             .collect();
         let choice = Distribution1D::new(&weights);

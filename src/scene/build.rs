@@ -157,7 +157,11 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     }
 
     let bvh = Bvh::build(primitives);
-    let lights = LightSet::new(lights, desc.render.sphere_sampling);
+    let lights = LightSet::with_selection(
+        lights,
+        desc.render.sphere_sampling,
+        desc.render.light_selection,
+    );
 
     let cam = &desc.camera;
     let eye = frame.to_render(cam.eye);

@@ -48,6 +48,16 @@ pub enum SphereSampling {
     SolidAngle,
 }
 
+/// How emitter sampling picks a light (extension `render.light_selection`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightSelection {
+    /// In proportion to emitted power (an environment, when there are
+    /// finite lights too, gets a fixed half).
+    Power,
+    /// Every light equally often, as Mitsuba 3's path tracer does.
+    Uniform,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     pub width: u32,
@@ -60,6 +70,7 @@ pub struct RenderSettings {
     pub filter: FilterKind,
     pub integrator: IntegratorKind,
     pub sphere_sampling: SphereSampling,
+    pub light_selection: LightSelection,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

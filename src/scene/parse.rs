@@ -11,9 +11,9 @@
 //! first appearance of their tables).
 
 use super::description::{
-    BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc,
-    MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb, SceneDescription, ShapeDesc,
-    SphereSampling, SubdivisionDesc, TextureDesc,
+    BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
+    LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
+    SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -549,6 +549,7 @@ impl Ctx<'_> {
             filter: FilterKind::Box,
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
+            light_selection: LightSelection::Power,
         };
         let Some(r) = r else {
             return Ok(out);
@@ -612,6 +613,15 @@ impl Ctx<'_> {
                 ("area", SphereSampling::Area),
             ],
             out.sphere_sampling,
+        )?;
+        out.light_selection = self.optional_choice(
+            &r.light_selection,
+            &p.key("light_selection"),
+            &[
+                ("power", LightSelection::Power),
+                ("uniform", LightSelection::Uniform),
+            ],
+            out.light_selection,
         )?;
         Ok(out)
     }

@@ -96,6 +96,8 @@ pub(crate) struct Render {
     pub integrator: Option<Node>,
     /// limn extension.
     pub sphere_sampling: Option<Node>,
+    /// limn extension.
+    pub light_selection: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]
