@@ -283,7 +283,7 @@ def study_sphere(args, table, summary, tmp):
     for scene in ["scenes/materials.toml", "scenes/gltf-pillars.toml"]:
         log(f"sphere sampling: {scene}")
         knob_sweep(args, table, "sphere", scene, refs[scene][0], ["solid_angle", "area"],
-                   lambda v: ["--sphere-sampling", v], spp_list(min(args.max_spp, 256)),
+                   lambda v: ["--set", f"render.sphere_sampling={v}"], spp_list(min(args.max_spp, 256)),
                    "sphere_sampling", f"{Path(scene).stem}: sphere light sampling")
     summary.append("## Sphere light sampling\n\n" + knob_table(table, "sphere", "sphere_sampling"))
 
@@ -386,6 +386,7 @@ def main():
     ap.add_argument("--ref-spp", type=int, default=4096, help="spp of limn's own references (depth, rr)")
     ap.add_argument("--mitsuba-python", default=None, help="Python with Mitsuba 3 (none: limn only)")
     ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb")
+    ap.add_argument("--keep", action="store_true", help="keep the rows of studies not run now from --out's CSV")
     ap.add_argument("--out", type=Path, default=ROOT / "out/tradeoff")
     ap.add_argument("--plots", type=Path, default=ROOT / "docs/images")
     args = ap.parse_args()
@@ -397,9 +398,14 @@ def main():
     args.tmp = args.out / "images"
     args.tmp.mkdir(exist_ok=True)
     table = Table(args.out / "tradeoff.csv")
+    studies = args.study or list(STUDIES)
+    if args.keep and table.path.exists():
+        # Keep the other studies' rows from an earlier run (and its summary).
+        with open(table.path) as f:
+            table.rows = [r for r in csv.DictReader(f) if r["study"] not in studies]
     summary = [f"# Trade-off sweep, {time.strftime('%Y-%m-%d %H:%M', time.gmtime())} UTC, "
                f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f} at the start\n"]
-    for name in args.study or list(STUDIES):
+    for name in studies:
         STUDIES[name](args, table, summary, args.tmp)
         (args.out / "summary.md").write_text("\n".join(summary))
     summary[0] = summary[0].rstrip() + f", load {os.getloadavg()[0]:.1f} at the end\n"

@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=()
 if [ "${1:-}" = "--quick" ]; then quick=(--max-spp 64 --ref-spp 1024 --headline-spp 64); shift; fi
-cargo build --release --quiet
+[ -n "${LIMN_RENDER:-}" ] || cargo build --release --quiet
 mpy=()
 if env_lines="$(scripts/mitsuba_env.sh 2>/dev/null)"; then
   eval "$env_lines"

@@ -112,7 +112,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.filter, FilterKind::Box);
     assert_eq!(r.integrator, IntegratorKind::Path);
     assert_eq!(r.sphere_sampling, SphereSampling::SolidAngle);
-    assert_eq!(r.light_selection, LightSelection::Power);
+    assert_eq!(r.light_selection, LightSelection::Uniform);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -136,7 +136,7 @@ fn render_and_camera_keys_are_read() {
         "filter = \"gaussian\"",
         "integrator = \"normals\"",
         "sphere_sampling = \"area\"",
-        "light_selection = \"uniform\"",
+        "light_selection = \"power\"",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -151,7 +151,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.filter, FilterKind::Gaussian);
     assert_eq!(r.integrator, IntegratorKind::Normals);
     assert_eq!(r.sphere_sampling, SphereSampling::Area);
-    assert_eq!(r.light_selection, LightSelection::Uniform);
+    assert_eq!(r.light_selection, LightSelection::Power);
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);

@@ -549,7 +549,7 @@ impl Ctx<'_> {
             filter: FilterKind::Box,
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
-            light_selection: LightSelection::Power,
+            light_selection: LightSelection::Uniform,
         };
         let Some(r) = r else {
             return Ok(out);

@@ -19,7 +19,7 @@ pub fn settings(width: u32, height: u32, spp: u32) -> RenderSettings {
         filter: FilterKind::Box,
         integrator: IntegratorKind::Path,
         sphere_sampling: SphereSampling::SolidAngle,
-        light_selection: LightSelection::Power,
+        light_selection: LightSelection::Uniform,
     }
 }
 
