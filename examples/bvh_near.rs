@@ -165,6 +165,7 @@ fn ground_scene() -> Scene {
             filter: FilterKind::Box,
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
+            texture_filter: DEFAULT_TEXTURE_FILTER,
         },
         camera: CameraDesc {
             eye: DVec3::new(0.0, 3.0, 8.0),

@@ -91,6 +91,7 @@ fn mesh_file(data: &[u8], ext: &str) {
             filter: FilterKind::Box,
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
+            texture_filter: DEFAULT_TEXTURE_FILTER,
         },
         camera: CameraDesc {
             eye: centre + DVec3::new(0.3, 0.2, 2.0) * size,

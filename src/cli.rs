@@ -6,7 +6,9 @@ use crate::io::film_exr::{read_film, write_film, FilmMeta};
 use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
 use crate::render::film::Film;
 use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
-use crate::scene::description::{GeometryDesc, IntegratorKind, SceneDescription, SphereSampling};
+use crate::scene::description::{
+    GeometryDesc, IntegratorKind, SceneDescription, SphereSampling, TextureFilter,
+};
 use crate::scene::overrides::{load_scene_with_sets, SetFlag};
 use crate::scene::{build_scene, load_scene, Scene};
 use std::ops::Range;
@@ -24,6 +26,7 @@ pub struct Overrides {
     pub height: Option<u32>,
     pub integrator: Option<IntegratorKind>,
     pub sphere_sampling: Option<SphereSampling>,
+    pub texture_filter: Option<TextureFilter>,
     /// Level for every mesh tagged with `subdivision`.
     pub subdiv_levels: Option<u32>,
 }
@@ -65,6 +68,9 @@ impl Overrides {
         }
         if let Some(v) = self.sphere_sampling {
             r.sphere_sampling = v;
+        }
+        if let Some(v) = self.texture_filter {
+            r.texture_filter = v;
         }
         if let Some(v) = self.subdiv_levels {
             let max = crate::subdivision::MAX_LEVELS;

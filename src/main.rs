@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use limn::cli::{
     compare_images, parse_crop, parse_samples, run_render, scene_info, Overrides, RenderJob,
 };
-use limn::scene::description::{IntegratorKind, SphereSampling};
+use limn::scene::description::{IntegratorKind, SphereSampling, TextureFilter};
 use limn::scene::overrides::SetFlag;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -112,6 +112,10 @@ struct RenderArgs {
     /// How sphere lights are sampled (overrides render.sphere_sampling).
     #[arg(long, value_enum)]
     sphere_sampling: Option<SphereSamplingArg>,
+    /// How textures are filtered over each sample's footprint (overrides
+    /// render.texture_filter; see docs/textures.md).
+    #[arg(long, value_enum)]
+    texture_filter: Option<TextureFilterArg>,
     /// Override any scene key, validated like the file, e.g.
     /// --set render.spp=256 --set camera.fov=40 --set 'shapes[0].radius=2'.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -184,6 +188,15 @@ enum IntegratorArg {
     Albedo,
     Depth,
     Uv,
+    Footprint,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum TextureFilterArg {
+    None,
+    Bilinear,
+    Trilinear,
+    Ewa,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -278,10 +291,17 @@ fn run(cli: Cli) -> ExitCode {
             IntegratorArg::Albedo => IntegratorKind::Albedo,
             IntegratorArg::Depth => IntegratorKind::Depth,
             IntegratorArg::Uv => IntegratorKind::Uv,
+            IntegratorArg::Footprint => IntegratorKind::Footprint,
         }),
         sphere_sampling: a.sphere_sampling.map(|s| match s {
             SphereSamplingArg::SolidAngle => SphereSampling::SolidAngle,
             SphereSamplingArg::Area => SphereSampling::Area,
+        }),
+        texture_filter: a.texture_filter.map(|f| match f {
+            TextureFilterArg::None => TextureFilter::None,
+            TextureFilterArg::Bilinear => TextureFilter::Bilinear,
+            TextureFilterArg::Trilinear => TextureFilter::Trilinear,
+            TextureFilterArg::Ewa => TextureFilter::Ewa,
         }),
         subdiv_levels: a.subdiv_levels,
     };

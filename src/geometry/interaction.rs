@@ -15,6 +15,12 @@ pub struct SurfaceInteraction {
     pub uv: Vec2,
     pub dpdu: Vec3,
     pub dpdv: Vec3,
+    /// Derivatives of the shading normal `ns` along u and v: analytic on
+    /// spheres; on smooth triangles from the vertex normals' interpolant,
+    /// computed only when the scene uses differentials (zero otherwise
+    /// and on flat triangles).
+    pub dndu: Vec3,
+    pub dndv: Vec3,
     /// Distance along the ray.
     pub t: f32,
     /// Index of the shape in the render scene.

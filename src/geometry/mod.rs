@@ -1,5 +1,6 @@
 //! Rays, shapes and their intersection, surface interactions.
 
+pub mod differentials;
 pub mod frame;
 pub mod interaction;
 pub mod primitive;
@@ -7,6 +8,7 @@ pub mod ray;
 pub mod sphere;
 pub mod triangle;
 
+pub use differentials::{RayDifferential, SurfaceDifferentials};
 pub use frame::Frame;
 pub use interaction::SurfaceInteraction;
 pub use ray::{offset_ray_origin, Ray};

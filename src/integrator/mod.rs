@@ -3,7 +3,7 @@
 pub mod aov;
 pub mod path;
 
-use crate::geometry::Ray;
+use crate::geometry::{Ray, RayDifferential};
 use crate::render::sampler::Sampler;
 use crate::scene::description::IntegratorKind;
 use crate::scene::Scene;
@@ -29,11 +29,18 @@ impl RayCounts {
     }
 }
 
-/// The radiance (or AOV value) carried back along a camera ray.
-pub fn estimate(scene: &Scene, ray: &Ray, sampler: &mut Sampler, counts: &mut RayCounts) -> Vec3 {
+/// The radiance (or AOV value) carried back along a camera ray, with its
+/// differentials when the scene uses them.
+pub fn estimate(
+    scene: &Scene,
+    ray: &Ray,
+    rd: Option<&RayDifferential>,
+    sampler: &mut Sampler,
+    counts: &mut RayCounts,
+) -> Vec3 {
     counts.camera += 1;
     match scene.settings.integrator {
-        IntegratorKind::Path => path::li(scene, *ray, sampler, counts),
-        kind => aov::value(scene, ray, kind),
+        IntegratorKind::Path => path::li(scene, *ray, rd.copied(), sampler, counts),
+        kind => aov::value(scene, ray, rd, kind),
     }
 }

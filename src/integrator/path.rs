@@ -4,7 +4,11 @@
 //! after the camera, so 1 sees emitters only and 2 is direct lighting.
 
 use super::RayCounts;
-use crate::geometry::{offset_ray_origin, Frame, Ray, SurfaceInteraction};
+use crate::geometry::differentials::SpecularVertex;
+use crate::geometry::{
+    offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
+};
+use crate::material::{BsdfSample, Material, TexCoord};
 use crate::light::LightSample;
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
@@ -57,7 +61,50 @@ pub fn shadow_ray(si: &SurfaceInteraction, ls: &LightSample) -> Ray {
     }
 }
 
-pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counts: &mut RayCounts) -> Vec3 {
+/// The offset rays after a specular bounce into `wi` (world) at `si`, off
+/// a material whose BSDF sampled `bs`; `wo` is the local outgoing direction.
+fn specular_differential(
+    si: &SurfaceInteraction,
+    material: &Material,
+    ray: &Ray,
+    rd: &RayDifferential,
+    sd: &SurfaceDifferentials,
+    wo: Vec3,
+    bs: &BsdfSample,
+    next: &Ray,
+) -> RayDifferential {
+    let v = SpecularVertex {
+        origin: next.origin,
+        d: ray.direction,
+        ns: si.ns,
+        dndu: si.dndu,
+        dndv: si.dndv,
+    };
+    if bs.wi.z * wo.z > 0.0 {
+        return v.reflect(rd, sd, next.direction);
+    }
+    // Transmission: the ratio of indices, incident over transmitted.
+    let eta = match material {
+        Material::Dielectric { eta } if wo.z > 0.0 => 1.0 / *eta,
+        Material::Dielectric { eta } => *eta,
+        _ => 1.0,
+    };
+    v.refract(rd, sd, next.direction, eta)
+}
+
+/// The radiance along `ray`. With differentials `rd` (a camera ray in a
+/// scene that filters textures), textures at the first hit, and after each
+/// specular bounce, are filtered over the footprint; a diffuse or rough
+/// bounce spreads the path over far more than the footprint, so the
+/// differentials are dropped there and later hits are point-sampled
+/// (docs/textures.md).
+pub fn li(
+    scene: &Scene,
+    mut ray: Ray,
+    mut rd: Option<RayDifferential>,
+    sampler: &mut Sampler,
+    counts: &mut RayCounts,
+) -> Vec3 {
     let settings = &scene.settings;
     let lights = &scene.lights;
     let mut result = Vec3::ZERO;
@@ -100,7 +147,14 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counts: &mut RayCo
         }
 
         let material = &scene.materials[shape.material as usize];
-        let bsdf = material.bsdf(si.uv, &scene.images);
+        let sd = rd
+            .as_ref()
+            .map(|rd| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv));
+        let tc = TexCoord {
+            uv: si.uv,
+            footprint: sd.map(|sd| (sd.duvdx, sd.duvdy)),
+        };
+        let bsdf = material.bsdf(&tc, &scene.images, settings.texture_filter);
         // Every BSDF here is isotropic, so the frame's rotation about the
         // normal does not matter: skip aligning it with dpdu.
         let frame = Frame::from_normal(si.ns);
@@ -139,7 +193,14 @@ pub fn li(scene: &Scene, mut ray: Ray, sampler: &mut Sampler, counts: &mut RayCo
         let wi = frame.to_world(bs.wi);
         throughput *= bs.weight;
         eta *= bs.eta;
-        ray = spawn_ray(&si, wi);
+        let next = spawn_ray(&si, wi);
+        rd = match (&rd, &sd) {
+            (Some(rd), Some(sd)) if bs.delta => Some(specular_differential(
+                &si, material, &ray, rd, sd, wo, &bs, &next,
+            )),
+            _ => None,
+        };
+        ray = next;
         prev = Some(PrevVertex {
             p: si.p,
             bsdf_pdf: bs.pdf,

@@ -9,7 +9,11 @@
 //! v-flip) and `face_normals` where we shade flat (Mitsuba would otherwise
 //! compute smooth normals); image textures get a `to_uv` that flips v,
 //! because Mitsuba addresses bitmaps from the top row; the checkerboard's
-//! `to_uv` maps our `scale` onto Mitsuba's half-period squares.
+//! `to_uv` maps our `scale` onto Mitsuba's half-period squares. Mitsuba has
+//! no ray differentials: our `texture_filter` becomes the bitmap's
+//! `filter_type` (`nearest` for `none`, else `bilinear`) and the checkerboard
+//! is point-sampled there; filtered and unfiltered renders converge to the
+//! same image, so the references stay valid.
 //!
 //! The geometry is what limn renders: shapes come from
 //! [`crate::scene::geometry::shape_geometry`], in scene coordinates.
@@ -75,6 +79,12 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
                 xml,
                 "    <integrator type=\"aov\"><string name=\"aovs\" value=\"uv:uv\"/></integrator>"
             );
+        }
+        IntegratorKind::Footprint => {
+            return Err(Error::input(
+                "Mitsuba 3 has no ray differentials, so no `footprint` AOV",
+            )
+            .at_key("render.integrator"));
         }
         IntegratorKind::Albedo => {
             return Err(Error::input(
@@ -161,7 +171,7 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
 
     let mut textures: HashMap<PathBuf, String> = HashMap::new();
     for (i, m) in desc.materials.iter().enumerate() {
-        let _ = writeln!(xml, "{}", material_xml(i, m, dir, &mut textures)?);
+        let _ = writeln!(xml, "{}", material_xml(i, m, desc.render.texture_filter, dir, &mut textures)?);
     }
 
     for (i, sd) in desc.shapes.iter().enumerate() {
@@ -232,6 +242,7 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
 fn material_xml(
     i: usize,
     m: &MaterialDesc,
+    filter: TextureFilter,
     dir: &Path,
     textures: &mut HashMap<PathBuf, String>,
 ) -> Result<String> {
@@ -262,11 +273,19 @@ fn material_xml(
                 }
                 TextureDesc::Image { file, scale, .. } => {
                     let name = copy_texture(file, dir, textures)?;
+                    // Mitsuba's bitmap has no mip-maps: `none` (our nearest
+                    // texel) is its `nearest`; every other filter of ours is
+                    // exported as `bilinear`, its best, which converges to
+                    // the same pixel integral (docs/mitsuba.md).
+                    let ft = match filter {
+                        TextureFilter::None => "nearest",
+                        _ => "bilinear",
+                    };
                     // v' = 1 − sv·v: Mitsuba's v = 0 is the image's top row.
                     format!(
                         "<texture type=\"bitmap\" name=\"reflectance\">\
                          <string name=\"filename\" value=\"{name}\"/>\
-                         <string name=\"filter_type\" value=\"bilinear\"/>\
+                         <string name=\"filter_type\" value=\"{ft}\"/>\
                          <string name=\"wrap_mode\" value=\"repeat\"/>\
                          <transform name=\"to_uv\"><scale x=\"{}\" y=\"{}\"/><translate x=\"0\" y=\"1\"/></transform></texture>",
                         scale.x, -scale.y

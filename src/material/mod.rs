@@ -1,14 +1,18 @@
 //! Materials: BSDFs, microfacets, Fresnel terms and textures.
 
 pub mod bsdf;
+pub mod checker;
 pub mod fresnel;
 pub mod microfacet;
+pub mod mipmap;
 pub mod texture;
 
 pub use bsdf::{Bsdf, BsdfSample};
-pub use texture::{ImageTexture, Texture};
+pub use mipmap::MipMap;
+pub use texture::{ImageTexture, TexCoord, Texture};
 
-use glam::{Vec2, Vec3};
+use crate::scene::description::TextureFilter;
+use glam::Vec3;
 
 /// A material as the render scene keeps it; [`Material::bsdf`] makes the
 /// BSDF at a hit (evaluating textures there).
@@ -20,10 +24,10 @@ pub enum Material {
 }
 
 impl Material {
-    pub fn bsdf(&self, uv: Vec2, images: &[ImageTexture]) -> Bsdf {
+    pub fn bsdf(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Bsdf {
         match self {
             Material::Diffuse { reflectance } => Bsdf::Diffuse {
-                reflectance: reflectance.eval(uv, images),
+                reflectance: reflectance.eval_filtered(tc, images, filter),
             },
             Material::Conductor { eta, k, alpha } => {
                 if *alpha == 0.0 {
@@ -41,10 +45,18 @@ impl Material {
     }
 
     /// The `albedo` AOV: a diffuse surface's reflectance, white otherwise.
-    pub fn albedo(&self, uv: Vec2, images: &[ImageTexture]) -> Vec3 {
+    pub fn albedo(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Vec3 {
         match self {
-            Material::Diffuse { reflectance } => reflectance.eval(uv, images),
+            Material::Diffuse { reflectance } => reflectance.eval_filtered(tc, images, filter),
             _ => Vec3::ONE,
+        }
+    }
+
+    /// The texture the material reads, if any.
+    pub fn texture(&self) -> Option<&Texture> {
+        match self {
+            Material::Diffuse { reflectance } => Some(reflectance),
+            _ => None,
         }
     }
 

@@ -1,6 +1,27 @@
 //! Textures: functions of the surface coordinates (u, v).
 
+use crate::material::checker::checker_box_average;
+use crate::material::mipmap::MipMap;
+use crate::scene::description::TextureFilter;
 use glam::{Vec2, Vec3};
+
+/// Where a texture is looked up: the surface coordinates and, when the ray
+/// carried differentials, the footprint's two sides in uv
+/// (`geometry::differentials::SurfaceDifferentials`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexCoord {
+    pub uv: Vec2,
+    pub footprint: Option<(Vec2, Vec2)>,
+}
+
+impl TexCoord {
+    pub fn point(uv: Vec2) -> Self {
+        TexCoord {
+            uv,
+            footprint: None,
+        }
+    }
+}
 
 /// An image in linear RGB, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
@@ -11,7 +32,7 @@ pub struct ImageTexture {
 }
 
 impl ImageTexture {
-    fn texel(&self, x: i64, y: i64) -> Vec3 {
+    pub(crate) fn texel(&self, x: i64, y: i64) -> Vec3 {
         let x = x.rem_euclid(self.width as i64) as usize;
         let y = y.rem_euclid(self.height as i64) as usize;
         self.texels[y * self.width as usize + x]
@@ -50,7 +71,61 @@ pub enum Texture {
 }
 
 impl Texture {
-    pub fn eval(&self, uv: Vec2, images: &[ImageTexture]) -> Vec3 {
+    /// The texture at `tc` as `filter` reads it. `none` is the nearest
+    /// texel, `bilinear` the four nearest at full resolution (both point
+    /// samples, the checker too); `trilinear` and `ewa` filter over the
+    /// footprint when there is one (a ray after a diffuse or rough bounce
+    /// has none and is point-sampled bilinearly).
+    pub fn eval_filtered(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Vec3 {
+        match (self, filter, tc.footprint) {
+            (Texture::Constant(c), _, _) => *c,
+            (Texture::Image { image, scale }, TextureFilter::None, _) => {
+                images[*image as usize].nearest(tc.uv * *scale)
+            }
+            (Texture::Image { image, scale }, TextureFilter::Trilinear, Some((dx, dy))) => {
+                images[*image as usize].trilinear(tc.uv * *scale, dx * *scale, dy * *scale)
+            }
+            (Texture::Image { image, scale }, TextureFilter::Ewa, Some((dx, dy))) => {
+                images[*image as usize].ewa(tc.uv * *scale, dx * *scale, dy * *scale)
+            }
+            (
+                Texture::Checkerboard {
+                    color0,
+                    color1,
+                    scale,
+                },
+                TextureFilter::Trilinear | TextureFilter::Ewa,
+                Some((dx, dy)),
+            ) => {
+                // The box is the bounding box of the footprint's
+                // parallelogram (±½ of each side about the hit), in squares.
+                let s = (tc.uv * *scale).as_dvec2();
+                let half = ((dx * *scale).abs() + (dy * *scale).abs()).as_dvec2() * 0.5;
+                let w1 = checker_box_average(s.x - half.x, s.x + half.x, s.y - half.y, s.y + half.y);
+                color0.lerp(*color1, w1 as f32)
+            }
+            _ => self.eval(tc.uv, images),
+        }
+    }
+
+    /// The footprint's longer side in the texture's own units: texels of
+    /// the full-resolution image, squares of a checkerboard, uv units for
+    /// a constant (the `footprint` AOV is its log₂).
+    pub fn footprint_size(&self, duvdx: Vec2, duvdy: Vec2, images: &[MipMap]) -> f32 {
+        match self {
+            Texture::Constant(_) => duvdx.length().max(duvdy.length()),
+            Texture::Checkerboard { scale, .. } => {
+                (duvdx * *scale).length().max((duvdy * *scale).length())
+            }
+            Texture::Image { image, scale } => {
+                images[*image as usize].footprint_texels(duvdx * *scale, duvdy * *scale)
+            }
+        }
+    }
+
+    /// The texture at `uv`, point-sampled: bilinear for images (limn's
+    /// lookup before filtering existed, kept bit for bit).
+    pub fn eval(&self, uv: Vec2, images: &[MipMap]) -> Vec3 {
         match self {
             Texture::Constant(c) => *c,
             Texture::Checkerboard {
@@ -66,7 +141,7 @@ impl Texture {
                     *color1
                 }
             }
-            Texture::Image { image, scale } => images[*image as usize].lookup(uv * *scale),
+            Texture::Image { image, scale } => images[*image as usize].base().lookup(uv * *scale),
         }
     }
 }

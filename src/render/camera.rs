@@ -1,6 +1,6 @@
 //! The perspective (pinhole) camera.
 
-use crate::geometry::Ray;
+use crate::geometry::{Ray, RayDifferential};
 use crate::scene::description::FovAxis;
 use glam::{DVec2, DVec3, Vec2, Vec3};
 
@@ -115,12 +115,43 @@ impl Camera {
     /// The ray through film position `film` in pixels: x to the right from
     /// the left edge, y down from the top edge (row 0 is the top row).
     pub fn generate_ray(&self, film: Vec2) -> Ray {
+        let (origin, d, _) = self.ray_f64(film);
+        Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY)
+    }
+
+    /// The unit direction through film position `film`, in f64.
+    fn direction(&self, film: Vec2) -> DVec3 {
         let ndc_x = 2.0 * film.x as f64 / self.width as f64 - 1.0;
         let ndc_y = 1.0 - 2.0 * film.y as f64 / self.height as f64;
-        let d = (self.forward
-            + self.right * (ndc_x * self.tan_half.x)
-            + self.up * (ndc_y * self.tan_half.y))
-            .normalize();
+        (self.forward + self.right * (ndc_x * self.tan_half.x) + self.up * (ndc_y * self.tan_half.y))
+            .normalize()
+    }
+
+    /// The ray through `film` and, for its two offset rays, the rays
+    /// through `film + (step, 0)` and `film + (0, step)` (one step right
+    /// and one down). The offset rays start as far from the eye along
+    /// their directions as the main ray does, so all three come from the
+    /// eye.
+    pub fn generate_ray_differential(&self, film: Vec2, step: f32) -> (Ray, RayDifferential) {
+        let (origin, d, shift) = self.ray_f64(film);
+        let dx = self.direction(film + Vec2::new(step, 0.0));
+        let dy = self.direction(film + Vec2::new(0.0, step));
+        let from_eye = |d: DVec3| (self.eye64 + d * shift).as_vec3();
+        (
+            Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY),
+            RayDifferential {
+                rx_origin: from_eye(dx),
+                rx_direction: dx.as_vec3(),
+                ry_origin: from_eye(dy),
+                ry_direction: dy.as_vec3(),
+            },
+        )
+    }
+
+    /// Origin, direction and the distance from the eye to the origin.
+    fn ray_f64(&self, film: Vec2) -> (DVec3, DVec3, f64) {
+        let d = self.direction(film);
+        let mut shift = 0.0;
         let mut origin = self.eye64;
         if let Some((c, r)) = self.scene {
             let f = self.eye64 - c;
@@ -134,11 +165,12 @@ impl Camera {
                     // margin that stays outside the sphere.
                     let cc = (dist2.sqrt() - r) * (dist2.sqrt() + r);
                     let t_in = cc / (-b + disc.sqrt());
-                    origin = self.eye64 + d * (t_in - 0.25 * r).max(0.0);
+                    shift = (t_in - 0.25 * r).max(0.0);
+                    origin = self.eye64 + d * shift;
                 }
             }
         }
-        Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY)
+        (origin, d, shift)
     }
 
     pub fn forward(&self) -> Vec3 {

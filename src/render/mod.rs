@@ -158,8 +158,15 @@ pub fn render_request(
                         for s in pass.clone() {
                             let mut sampler = Sampler::new(scene.settings.seed, qx, qy, s);
                             let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
-                            let ray = scene.camera.generate_ray(pos);
-                            let l = estimate(scene, &ray, &mut sampler, &mut counts);
+                            let l = if scene.differentials {
+                                let (ray, rd) = scene
+                                    .camera
+                                    .generate_ray_differential(pos, scene.differential_step);
+                                estimate(scene, &ray, Some(&rd), &mut sampler, &mut counts)
+                            } else {
+                                let ray = scene.camera.generate_ray(pos);
+                                estimate(scene, &ray, None, &mut sampler, &mut counts)
+                            };
                             if !l.is_finite() {
                                 // Count each dropped sample once, in its own tile.
                                 if own {

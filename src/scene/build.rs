@@ -14,7 +14,7 @@ use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::io::mesh::MeshData;
 use crate::light::{Distribution1D, Light, LightSet};
-use crate::material::{ImageTexture, Material, Texture};
+use crate::material::{ImageTexture, Material, MipMap, Texture};
 use crate::render::camera::{image_plane_half_extents, Camera};
 use crate::scene::description::*;
 use crate::scene::geometry::{shape_geometry, WorldGeometry};
@@ -176,6 +176,20 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     )
     .with_scene_sphere(0.5 * (rlo + rhi), 0.5 * (rhi - rlo).length() * 1.01 + 1e-9);
     let has_textures = materials.iter().any(|m| m.uses_textures());
+    // Differentials only where something reads them: a filter over a
+    // footprint with a texture to filter, or the footprint AOV.
+    let differentials = (has_textures && desc.render.texture_filter.uses_footprint())
+        || desc.render.integrator == IntegratorKind::Footprint;
+    let images = images
+        .into_iter()
+        .map(|img| {
+            if desc.render.texture_filter.uses_footprint() {
+                MipMap::new(img)
+            } else {
+                MipMap::single(img)
+            }
+        })
+        .collect();
     Ok(Scene {
         settings: desc.render.clone(),
         frame,
@@ -189,7 +203,18 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         environment,
         environment_radiance,
         has_textures,
+        differentials,
+        differential_step: differential_step(desc.render.spp),
     })
+}
+
+/// The film step of the offset rays, in pixels: one pixel shared among the
+/// spp samples a pixel gets, `1/√spp`, so that a filtered render tends to
+/// the unfiltered pixel integral as spp grows (the footprint shrinks with
+/// the samples' spacing). It follows `render.spp`, not the piece rendered,
+/// so pieces of one render agree.
+pub fn differential_step(spp: u32) -> f32 {
+    1.0 / (spp.max(1) as f32).sqrt()
 }
 
 fn texture(

@@ -37,6 +37,37 @@ pub enum IntegratorKind {
     Albedo,
     Depth,
     Uv,
+    /// log₂ of the texel footprint at the first hit (limn extension).
+    Footprint,
+}
+
+/// How textures are filtered over a sample's footprint (extension
+/// `render.texture_filter`). docs/textures.md defines each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TextureFilter {
+    /// The nearest texel; checkerboards point-sampled.
+    None,
+    /// Bilinear between the four nearest texels of the full-resolution
+    /// image (limn's lookup before filtering existed); checkerboards
+    /// point-sampled. No ray differentials.
+    Bilinear,
+    /// Bilinear in the two mip-map levels bracketing the footprint's
+    /// width, blended; checkerboards box-filtered analytically.
+    Trilinear,
+    /// An elliptical Gaussian over the footprint's ellipse at the level of
+    /// its minor axis; checkerboards box-filtered analytically.
+    Ewa,
+}
+
+/// The filter a scene gets when it names none (docs/textures.md has the
+/// measurements that chose it).
+pub const DEFAULT_TEXTURE_FILTER: TextureFilter = TextureFilter::Ewa;
+
+impl TextureFilter {
+    /// Whether the filter reads a footprint, so rays carry differentials.
+    pub fn uses_footprint(self) -> bool {
+        matches!(self, TextureFilter::Trilinear | TextureFilter::Ewa)
+    }
 }
 
 /// How a sphere area light is sampled (extension `render.sphere_sampling`).
@@ -60,6 +91,8 @@ pub struct RenderSettings {
     pub filter: FilterKind,
     pub integrator: IntegratorKind,
     pub sphere_sampling: SphereSampling,
+    /// limn extension `render.texture_filter`.
+    pub texture_filter: TextureFilter,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -13,7 +13,8 @@
 use super::description::{
     BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc,
     MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb, SceneDescription, ShapeDesc,
-    SphereSampling, SubdivisionDesc, TextureDesc,
+    SphereSampling, SubdivisionDesc, TextureDesc, TextureFilter,
+    DEFAULT_TEXTURE_FILTER,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -549,6 +550,7 @@ impl Ctx<'_> {
             filter: FilterKind::Box,
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
+            texture_filter: DEFAULT_TEXTURE_FILTER,
         };
         let Some(r) = r else {
             return Ok(out);
@@ -601,6 +603,7 @@ impl Ctx<'_> {
                 ("albedo", IntegratorKind::Albedo),
                 ("depth", IntegratorKind::Depth),
                 ("uv", IntegratorKind::Uv),
+                ("footprint", IntegratorKind::Footprint),
             ],
             out.integrator,
         )?;
@@ -612,6 +615,17 @@ impl Ctx<'_> {
                 ("area", SphereSampling::Area),
             ],
             out.sphere_sampling,
+        )?;
+        out.texture_filter = self.optional_choice(
+            &r.texture_filter,
+            &p.key("texture_filter"),
+            &[
+                ("none", TextureFilter::None),
+                ("bilinear", TextureFilter::Bilinear),
+                ("trilinear", TextureFilter::Trilinear),
+                ("ewa", TextureFilter::Ewa),
+            ],
+            out.texture_filter,
         )?;
         Ok(out)
     }

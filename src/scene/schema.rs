@@ -96,6 +96,8 @@ pub(crate) struct Render {
     pub integrator: Option<Node>,
     /// limn extension.
     pub sphere_sampling: Option<Node>,
+    /// limn extension.
+    pub texture_filter: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]

@@ -7,7 +7,8 @@ use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::triangle_geometry;
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::LightSet;
-use crate::material::{ImageTexture, Material};
+use crate::geometry::differentials::shading_normal_partials;
+use crate::material::{Material, MipMap};
 use crate::render::camera::Camera;
 use crate::scene::description::RenderSettings;
 use glam::{DVec3, Vec2, Vec3};
@@ -54,7 +55,7 @@ pub struct Scene {
     pub frame: RenderFrame,
     pub camera: Camera,
     pub materials: Vec<Material>,
-    pub images: Vec<ImageTexture>,
+    pub images: Vec<MipMap>,
     pub shapes: Vec<Shape>,
     pub meshes: Vec<Mesh>,
     pub bvh: Bvh,
@@ -64,6 +65,12 @@ pub struct Scene {
     pub environment_radiance: Vec3,
     /// Whether any material evaluates a texture (then uv is needed).
     pub has_textures: bool,
+    /// Whether camera rays carry differentials (a footprint filter with a
+    /// texture to filter, or the footprint AOV); then triangle hits also
+    /// compute their shading normal's derivatives.
+    pub differentials: bool,
+    /// The film step of the offset rays, in pixels.
+    pub differential_step: f32,
 }
 
 impl Scene {
@@ -94,6 +101,8 @@ impl Scene {
                     uv: g.uv,
                     dpdu: g.dpdu,
                     dpdv: g.dpdv,
+                    dndu: g.dndu,
+                    dndv: g.dndv,
                     t,
                     shape,
                 }
@@ -112,15 +121,24 @@ impl Scene {
                     None => [Vec2::ZERO, Vec2::X, Vec2::Y],
                 };
                 let g = triangle_geometry(p, uv, b);
+                let (mut dndu, mut dndv) = (Vec3::ZERO, Vec3::ZERO);
                 let ns = match m.normal_triangles.get(f).copied().flatten() {
                     Some(t) => {
-                        let n = m.normals[t[0] as usize] * b[0]
-                            + m.normals[t[1] as usize] * b[1]
-                            + m.normals[t[2] as usize] * b[2];
+                        let nv = [
+                            m.normals[t[0] as usize],
+                            m.normals[t[1] as usize],
+                            m.normals[t[2] as usize],
+                        ];
+                        let n = nv[0] * b[0] + nv[1] * b[1] + nv[2] * b[2];
                         let n = n.normalize_or_zero();
+                        let flip = n.dot(g.n) < 0.0;
+                        if self.differentials && n != Vec3::ZERO {
+                            let (du, dv) = shading_normal_partials(nv, uv, b);
+                            (dndu, dndv) = if flip { (-du, -dv) } else { (du, dv) };
+                        }
                         if n == Vec3::ZERO {
                             g.n
-                        } else if n.dot(g.n) < 0.0 {
+                        } else if flip {
                             -n
                         } else {
                             n
@@ -136,6 +154,8 @@ impl Scene {
                     uv: g.uv,
                     dpdu: g.dpdu,
                     dpdv: g.dpdv,
+                    dndu,
+                    dndv,
                     t,
                     shape: m.shape,
                 }

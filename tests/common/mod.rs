@@ -19,6 +19,7 @@ pub fn settings(width: u32, height: u32, spp: u32) -> RenderSettings {
         filter: FilterKind::Box,
         integrator: IntegratorKind::Path,
         sphere_sampling: SphereSampling::SolidAngle,
+        texture_filter: DEFAULT_TEXTURE_FILTER,
     }
 }
 

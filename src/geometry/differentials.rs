@@ -1,0 +1,206 @@
+//! Ray differentials: the lecture notes' `(π∘τ)⁻¹` linearization, how the
+//! surface coordinates change as the sample moves on the film.
+//!
+//! A ray carries two offset rays, the rays through film positions a small
+//! step right and a small step down. At a hit they are intersected with the
+//! tangent plane, which gives `∂p/∂x` and `∂p/∂y`; writing those in the
+//! basis of `∂p/∂u`, `∂p/∂v` (least squares, as the 3×2 system is
+//! overdetermined) gives `∂(u,v)/∂x` and `∂(u,v)/∂y`. Through a specular
+//! reflection or refraction the offset rays are moved to the new direction
+//! to first order, which needs how the shading normal changes across the
+//! surface (`∂n/∂u`, `∂n/∂v`).
+//!
+//! Differentials are finite steps, not infinitesimals: every quantity here
+//! is "per step", and the step is chosen by the camera (one pixel scaled by
+//! `1/√spp`, see `Camera::generate_ray_differential`). The ratios are
+//! frame-independent, so the render frame's scaling does not change them.
+
+use glam::{DVec3, Vec2, Vec3};
+
+/// The two offset rays of a ray: through the film position one step right
+/// (`rx_…`) and one step down (`ry_…`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayDifferential {
+    pub rx_origin: Vec3,
+    pub rx_direction: Vec3,
+    pub ry_origin: Vec3,
+    pub ry_direction: Vec3,
+}
+
+/// How the hit point and its surface coordinates change per film step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SurfaceDifferentials {
+    pub dpdx: Vec3,
+    pub dpdy: Vec3,
+    /// (∂u/∂x, ∂v/∂x).
+    pub duvdx: Vec2,
+    /// (∂u/∂y, ∂v/∂y).
+    pub duvdy: Vec2,
+}
+
+/// Where the ray (origin `o`, direction `d`) meets the plane through `p`
+/// with normal `n`, in f64 (the offset from `p` is small against `p`).
+fn plane_hit(o: Vec3, d: Vec3, p: DVec3, n: DVec3) -> Option<DVec3> {
+    let (o, d) = (o.as_dvec3(), d.as_dvec3());
+    let denom = n.dot(d);
+    if denom == 0.0 || !denom.is_finite() {
+        return None;
+    }
+    let t = n.dot(p - o) / denom;
+    let hit = o + d * t;
+    hit.is_finite().then_some(hit)
+}
+
+/// The least-squares coordinates (a, b) of `w` in the basis (`e0`, `e1`):
+/// the normal equations of `a e0 + b e1 ≈ w`. Zero when the basis is
+/// degenerate.
+fn least_squares(e0: DVec3, e1: DVec3, w: DVec3) -> Vec2 {
+    let (a00, a01, a11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+    let det = a00 * a11 - a01 * a01;
+    if !(det > 1e-30 * a00 * a11) {
+        return Vec2::ZERO;
+    }
+    let (b0, b1) = (e0.dot(w), e1.dot(w));
+    let r = Vec2::new(
+        ((a11 * b0 - a01 * b1) / det) as f32,
+        ((a00 * b1 - a01 * b0) / det) as f32,
+    );
+    if r.is_finite() {
+        r
+    } else {
+        Vec2::ZERO
+    }
+}
+
+impl SurfaceDifferentials {
+    /// The differentials at a hit at `p` with normal `n` (any side) and
+    /// partials `dpdu`, `dpdv`, for a ray with offset rays `rd`. Zero (a
+    /// point footprint) when an offset ray runs parallel to the tangent
+    /// plane.
+    pub fn at_hit(rd: &RayDifferential, p: Vec3, n: Vec3, dpdu: Vec3, dpdv: Vec3) -> Self {
+        let (p64, n64) = (p.as_dvec3(), n.as_dvec3());
+        let (Some(px), Some(py)) = (
+            plane_hit(rd.rx_origin, rd.rx_direction, p64, n64),
+            plane_hit(rd.ry_origin, rd.ry_direction, p64, n64),
+        ) else {
+            return SurfaceDifferentials::default();
+        };
+        let (dpdx, dpdy) = (px - p64, py - p64);
+        let (e0, e1) = (dpdu.as_dvec3(), dpdv.as_dvec3());
+        SurfaceDifferentials {
+            dpdx: dpdx.as_vec3(),
+            dpdy: dpdy.as_vec3(),
+            duvdx: least_squares(e0, e1, dpdx),
+            duvdy: least_squares(e0, e1, dpdy),
+        }
+    }
+
+    /// ∂n/∂x and ∂n/∂y by the chain rule.
+    pub fn normal_derivatives(&self, dndu: Vec3, dndv: Vec3) -> (Vec3, Vec3) {
+        (
+            dndu * self.duvdx.x + dndv * self.duvdx.y,
+            dndu * self.duvdy.x + dndv * self.duvdy.y,
+        )
+    }
+}
+
+/// The local surface a specular bounce happens at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpecularVertex {
+    /// Origin of the continuing ray (the hit point, offset off the surface).
+    pub origin: Vec3,
+    /// Direction of the ray that arrived (unit).
+    pub d: Vec3,
+    /// Unit shading normal and its derivatives along u and v.
+    pub ns: Vec3,
+    pub dndu: Vec3,
+    pub dndv: Vec3,
+}
+
+impl SpecularVertex {
+    /// The offset rays after a mirror reflection into `wi`, to first order:
+    /// `wi = −wo + 2(wo·n)n`, differentiated along each film step.
+    pub fn reflect(&self, rd: &RayDifferential, sd: &SurfaceDifferentials, wi: Vec3) -> RayDifferential {
+        let wo = -self.d;
+        let n = self.ns;
+        let (dndx, dndy) = sd.normal_derivatives(self.dndu, self.dndv);
+        let step = |d_offset: Vec3, dndx: Vec3| {
+            // d(wo) is minus the change of the arriving direction.
+            let dwo = -(d_offset - self.d);
+            let dcos = dwo.dot(n) + wo.dot(dndx);
+            wi - dwo + 2.0 * (wo.dot(n) * dndx + dcos * n)
+        };
+        RayDifferential {
+            rx_origin: self.origin + sd.dpdx,
+            rx_direction: step(rd.rx_direction, dndx),
+            ry_origin: self.origin + sd.dpdy,
+            ry_direction: step(rd.ry_direction, dndy),
+        }
+    }
+
+    /// The offset rays after a refraction into `wi`, where `eta` is the
+    /// ratio of the indices of refraction, incident side over transmitted
+    /// side. With n on wo's side, c = wo·n and cos θt = −wi·n,
+    /// `wi = −η wo + μ n` with `μ = η c − cos θt`; since
+    /// cos²θt = 1 − η²(1 − c²), `dμ = (η − η² c / cos θt) dc`,
+    /// `dc = dwo·n + wo·dn`, and `dwi = −η dwo + μ dn + dμ n`.
+    pub fn refract(
+        &self,
+        rd: &RayDifferential,
+        sd: &SurfaceDifferentials,
+        wi: Vec3,
+        eta: f32,
+    ) -> RayDifferential {
+        let wo = -self.d;
+        let (dndx, dndy) = sd.normal_derivatives(self.dndu, self.dndv);
+        // The formulas want n on wo's side; flipping n flips its derivatives.
+        let sign = if wo.dot(self.ns) < 0.0 { -1.0 } else { 1.0 };
+        let n = self.ns * sign;
+        let c = wo.dot(n);
+        let cos_t = (-wi.dot(n)).max(1e-6);
+        let mu = eta * c - cos_t;
+        let step = |d_offset: Vec3, dn: Vec3| {
+            let dn = dn * sign;
+            let dwo = -(d_offset - self.d);
+            let dc = dwo.dot(n) + wo.dot(dn);
+            let dmu = (eta - eta * eta * c / cos_t) * dc;
+            wi - eta * dwo + mu * dn + dmu * n
+        };
+        RayDifferential {
+            rx_origin: self.origin + sd.dpdx,
+            rx_direction: step(rd.rx_direction, dndx),
+            ry_origin: self.origin + sd.dpdy,
+            ry_direction: step(rd.ry_direction, dndy),
+        }
+    }
+}
+
+/// ∂n/∂u and ∂n/∂v of a triangle's shading normal, the normalized linear
+/// interpolant of its vertex normals `nv` (as the notes say: fit the linear
+/// interpolant, take its derivative). The interpolant's derivatives solve
+/// the same 2×2 system as the position partials,
+/// `(n_i − n_2) = (u_i − u_2) ∂n/∂u + (v_i − v_2) ∂n/∂v`; normalizing
+/// removes their component along the normal and divides by its length.
+/// `b` are the hit's barycentrics. Zero when the uvs are degenerate.
+pub fn shading_normal_partials(nv: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> (Vec3, Vec3) {
+    let duv02 = (uv[0] - uv[2]).as_dvec2();
+    let duv12 = (uv[1] - uv[2]).as_dvec2();
+    let det = duv02.x * duv12.y - duv02.y * duv12.x;
+    let scale = duv02.abs().max_element().max(duv12.abs().max_element());
+    if !(det.abs() > 1e-12 * scale * scale) || !det.is_finite() {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    let dn02 = (nv[0] - nv[2]).as_dvec3();
+    let dn12 = (nv[1] - nv[2]).as_dvec3();
+    let inv = 1.0 / det;
+    let dndu = (dn02 * duv12.y - dn12 * duv02.y) * inv;
+    let dndv = (dn12 * duv02.x - dn02 * duv12.x) * inv;
+    let n = (nv[0] * b[0] + nv[1] * b[1] + nv[2] * b[2]).as_dvec3();
+    let len = n.length();
+    if !(len > 0.0) {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    let ns = n / len;
+    let project = |d: DVec3| ((d - ns * ns.dot(d)) / len).as_vec3();
+    (project(dndu), project(dndv))
+}
