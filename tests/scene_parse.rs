@@ -4,7 +4,7 @@ use glam::{DMat4, DVec2, DVec3};
 use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
     BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc, MeshSource,
-    NormalsMode, SphereSampling, TextureDesc,
+    NormalsMode, SphereSampling, TextureDesc, TextureFilter, DEFAULT_TEXTURE_FILTER,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
 use std::path::{Path, PathBuf};
@@ -112,6 +112,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.filter, FilterKind::Box);
     assert_eq!(r.integrator, IntegratorKind::Path);
     assert_eq!(r.sphere_sampling, SphereSampling::SolidAngle);
+    assert_eq!(r.texture_filter, DEFAULT_TEXTURE_FILTER);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -135,6 +136,7 @@ fn render_and_camera_keys_are_read() {
         "filter = \"gaussian\"",
         "integrator = \"normals\"",
         "sphere_sampling = \"area\"",
+        "texture_filter = \"trilinear\"",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -149,6 +151,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.filter, FilterKind::Gaussian);
     assert_eq!(r.integrator, IntegratorKind::Normals);
     assert_eq!(r.sphere_sampling, SphereSampling::Area);
+    assert_eq!(r.texture_filter, TextureFilter::Trilinear);
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);
@@ -650,6 +653,30 @@ fn error_display_has_file_line_column_key_and_message() {
         "scenes/test.toml:2:9: render.width: must be >= 1, got 0"
     );
     assert_eq!(e.exit_code(), 2);
+}
+
+#[test]
+fn a_bad_texture_filter_names_its_key_line_and_column() {
+    let e = fails_at(
+        &with_camera(&["[render]", "texture_filter = \"mipmap\""]),
+        "render.texture_filter",
+        6,
+        18,
+    );
+    message_has(
+        &e,
+        &[
+            "one of \"none\", \"bilinear\", \"trilinear\", \"ewa\"",
+            "mipmap",
+        ],
+    );
+    assert_eq!(e.exit_code(), 2);
+    fails_at(
+        &with_camera(&["[render]", "texture_filter = 2"]),
+        "render.texture_filter",
+        6,
+        18,
+    );
 }
 
 #[test]

@@ -120,7 +120,12 @@ pub struct SpecularVertex {
 impl SpecularVertex {
     /// The offset rays after a mirror reflection into `wi`, to first order:
     /// `wi = −wo + 2(wo·n)n`, differentiated along each film step.
-    pub fn reflect(&self, rd: &RayDifferential, sd: &SurfaceDifferentials, wi: Vec3) -> RayDifferential {
+    pub fn reflect(
+        &self,
+        rd: &RayDifferential,
+        sd: &SurfaceDifferentials,
+        wi: Vec3,
+    ) -> RayDifferential {
         let wo = -self.d;
         let n = self.ns;
         let (dndx, dndy) = sd.normal_derivatives(self.dndu, self.dndv);

@@ -8,8 +8,8 @@ use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
-use crate::material::{BsdfSample, Material, TexCoord};
 use crate::light::LightSample;
+use crate::material::{BsdfSample, Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
 use glam::Vec3;

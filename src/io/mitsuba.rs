@@ -81,10 +81,10 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
             );
         }
         IntegratorKind::Footprint => {
-            return Err(Error::input(
-                "Mitsuba 3 has no ray differentials, so no `footprint` AOV",
-            )
-            .at_key("render.integrator"));
+            return Err(
+                Error::input("Mitsuba 3 has no ray differentials, so no `footprint` AOV")
+                    .at_key("render.integrator"),
+            );
         }
         IntegratorKind::Albedo => {
             return Err(Error::input(
@@ -171,7 +171,11 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
 
     let mut textures: HashMap<PathBuf, String> = HashMap::new();
     for (i, m) in desc.materials.iter().enumerate() {
-        let _ = writeln!(xml, "{}", material_xml(i, m, desc.render.texture_filter, dir, &mut textures)?);
+        let _ = writeln!(
+            xml,
+            "{}",
+            material_xml(i, m, desc.render.texture_filter, dir, &mut textures)?
+        );
     }
 
     for (i, sd) in desc.shapes.iter().enumerate() {

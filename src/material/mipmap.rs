@@ -61,9 +61,25 @@ fn half(img: &ImageTexture) -> ImageTexture {
     let (w, h) = (img.width as usize, img.height as usize);
     let (w2, h2) = (w.div_ceil(2).max(1), h.div_ceil(2).max(1));
     let mut tmp = vec![Vec3::ZERO; w2 * h];
-    downsample_axis(&img.texels, w, w2, h, |i, y| y * w + i, |j, y| y * w2 + j, &mut tmp);
+    downsample_axis(
+        &img.texels,
+        w,
+        w2,
+        h,
+        |i, y| y * w + i,
+        |j, y| y * w2 + j,
+        &mut tmp,
+    );
     let mut texels = vec![Vec3::ZERO; w2 * h2];
-    downsample_axis(&tmp, h, h2, w2, |i, x| i * w2 + x, |j, x| j * w2 + x, &mut texels);
+    downsample_axis(
+        &tmp,
+        h,
+        h2,
+        w2,
+        |i, x| i * w2 + x,
+        |j, x| j * w2 + x,
+        &mut texels,
+    );
     ImageTexture {
         width: w2 as u32,
         height: h2 as u32,
@@ -220,9 +236,18 @@ impl MipMap {
             return img.lookup(uv);
         }
         let (ea, eb, ec) = (ea / f2, eb / f2, ec / f2);
-        let (hx, hy) = ((a.x * a.x + b.x * b.x).sqrt(), (a.y * a.y + b.y * b.y).sqrt());
-        let (x0, x1) = ((cx - 0.5 - hx as f64).ceil(), (cx - 0.5 + hx as f64).floor());
-        let (y0, y1) = ((cy - 0.5 - hy as f64).ceil(), (cy - 0.5 + hy as f64).floor());
+        let (hx, hy) = (
+            (a.x * a.x + b.x * b.x).sqrt(),
+            (a.y * a.y + b.y * b.y).sqrt(),
+        );
+        let (x0, x1) = (
+            (cx - 0.5 - hx as f64).ceil(),
+            (cx - 0.5 + hx as f64).floor(),
+        );
+        let (y0, y1) = (
+            (cy - 0.5 - hy as f64).ceil(),
+            (cy - 0.5 + hy as f64).floor(),
+        );
         let floor_w = (-EWA_ALPHA).exp();
         let mut sum = Vec3::ZERO;
         let mut wsum = 0.0f32;

@@ -101,7 +101,8 @@ impl Texture {
                 // parallelogram (±½ of each side about the hit), in squares.
                 let s = (tc.uv * *scale).as_dvec2();
                 let half = ((dx * *scale).abs() + (dy * *scale).abs()).as_dvec2() * 0.5;
-                let w1 = checker_box_average(s.x - half.x, s.x + half.x, s.y - half.y, s.y + half.y);
+                let w1 =
+                    checker_box_average(s.x - half.x, s.x + half.x, s.y - half.y, s.y + half.y);
                 color0.lerp(*color1, w1 as f32)
             }
             _ => self.eval(tc.uv, images),

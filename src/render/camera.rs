@@ -123,7 +123,9 @@ impl Camera {
     fn direction(&self, film: Vec2) -> DVec3 {
         let ndc_x = 2.0 * film.x as f64 / self.width as f64 - 1.0;
         let ndc_y = 1.0 - 2.0 * film.y as f64 / self.height as f64;
-        (self.forward + self.right * (ndc_x * self.tan_half.x) + self.up * (ndc_y * self.tan_half.y))
+        (self.forward
+            + self.right * (ndc_x * self.tan_half.x)
+            + self.up * (ndc_y * self.tan_half.y))
             .normalize()
     }
 

@@ -13,8 +13,7 @@
 use super::description::{
     BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind, MaterialDesc,
     MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb, SceneDescription, ShapeDesc,
-    SphereSampling, SubdivisionDesc, TextureDesc, TextureFilter,
-    DEFAULT_TEXTURE_FILTER,
+    SphereSampling, SubdivisionDesc, TextureDesc, TextureFilter, DEFAULT_TEXTURE_FILTER,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};

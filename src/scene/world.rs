@@ -3,11 +3,11 @@
 //! integrators.
 
 use crate::accel::Bvh;
+use crate::geometry::differentials::shading_normal_partials;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::triangle_geometry;
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::LightSet;
-use crate::geometry::differentials::shading_normal_partials;
 use crate::material::{Material, MipMap};
 use crate::render::camera::Camera;
 use crate::scene::description::RenderSettings;

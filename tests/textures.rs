@@ -1,0 +1,588 @@
+//! Ray differentials and texture filtering (docs/textures.md).
+//!
+//! The differentials are checked against reality: the offset rays are
+//! traced for real (their own hits, normals, reflections, refractions) and
+//! the change in (u, v) they see is compared with the prediction from the
+//! main ray's tangent plane. The prediction is first-order, so its relative
+//! error must shrink in proportion to the offset.
+
+mod common;
+
+use glam::{DVec3, Vec2, Vec3};
+use limn::geometry::differentials::{shading_normal_partials, SpecularVertex};
+use limn::geometry::sphere::Sphere;
+use limn::geometry::triangle::{intersect_triangle, triangle_geometry};
+use limn::geometry::{Ray, RayDifferential, SurfaceDifferentials};
+use limn::material::checker::checker_box_average;
+use limn::material::{ImageTexture, MipMap, TexCoord, Texture};
+use limn::scene::description::*;
+
+/// A small deterministic generator (the tests' fixed seeds).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The main ray and the two offset rays a camera at `eye` looking along
+/// `d` makes with an angular step `h` (radians) right and down.
+fn camera_rays(eye: Vec3, d: Vec3, h: f32) -> (Ray, RayDifferential) {
+    let d = d.normalize();
+    let right = d.cross(Vec3::Y).normalize();
+    let down = d.cross(right).normalize();
+    let dx = (d + right * h).normalize();
+    let dy = (d + down * h).normalize();
+    (
+        Ray::new(eye, d, f32::INFINITY),
+        RayDifferential {
+            rx_origin: eye,
+            rx_direction: dx,
+            ry_origin: eye,
+            ry_direction: dy,
+        },
+    )
+}
+
+fn offset_rays(rd: &RayDifferential) -> [Ray; 2] {
+    [
+        Ray::new(rd.rx_origin, rd.rx_direction, f32::INFINITY),
+        Ray::new(rd.ry_origin, rd.ry_direction, f32::INFINITY),
+    ]
+}
+
+/// |actual − predicted| / |predicted| for both offsets, the worse one.
+fn relative_error(predicted: [Vec2; 2], actual: [Vec2; 2]) -> f32 {
+    (0..2)
+        .map(|i| (actual[i] - predicted[i]).length() / predicted[i].length())
+        .fold(0.0, f32::max)
+}
+
+/// Errors at steps h, h/4, h/16: each must be at most `bound(h)` and the
+/// sequence must fall like h (first order: each ≤ 0.35 of the last, where
+/// exact proportionality gives 0.25).
+fn assert_first_order(what: &str, err: impl Fn(f32) -> f32, h: f32, bound: f32) {
+    let e: Vec<f32> = [h, h / 4.0, h / 16.0].iter().map(|&s| err(s)).collect();
+    eprintln!("{what}: errors {e:?}");
+    assert!(e[0] < bound, "{what}: error {} at step {h}", e[0]);
+    assert!(
+        e[0] > 0.0,
+        "{what}: an exact zero means nothing was compared"
+    );
+    for k in 1..e.len() {
+        assert!(
+            e[k] < 0.35 * e[k - 1],
+            "{what}: errors {e:?} at steps {h}, {}, {} do not shrink like the step",
+            h / 4.0,
+            h / 16.0
+        );
+    }
+}
+
+fn sphere_uv(s: &Sphere, ray: &Ray) -> (Vec2, limn::geometry::sphere::SphereGeometry) {
+    let t = s.intersect(ray).expect("ray hits the sphere");
+    let g = s.geometry_at(ray, t);
+    (g.uv, g)
+}
+
+#[test]
+fn sphere_uv_differentials_match_the_offset_rays_hits() {
+    let s = Sphere::new(Vec3::new(0.2, -0.1, -4.0), 1.3);
+    // Oblique to the surface, away from the u seam and the poles.
+    let eye = Vec3::new(0.0, 0.0, 0.0);
+    let d = Vec3::new(0.75, 0.45, -4.0);
+    let err = |h: f32| {
+        let (ray, rd) = camera_rays(eye, d, h);
+        let (uv, g) = sphere_uv(&s, &ray);
+        let sd = SurfaceDifferentials::at_hit(&rd, g.p, g.n, g.dpdu, g.dpdv);
+        let [rx, ry] = offset_rays(&rd);
+        let actual = [sphere_uv(&s, &rx).0 - uv, sphere_uv(&s, &ry).0 - uv];
+        relative_error([sd.duvdx, sd.duvdy], actual)
+    };
+    assert_first_order("sphere", err, 0.005, 0.05);
+}
+
+#[test]
+fn tilted_triangle_uv_differentials_are_exact() {
+    // A plane is its own tangent plane: the prediction is exact up to
+    // rounding, for large steps too.
+    let p = [
+        Vec3::new(-2.0, -1.0, -5.0),
+        Vec3::new(2.5, -1.5, -3.0),
+        Vec3::new(0.5, 2.0, -6.5),
+    ];
+    let uv = [
+        Vec2::new(0.1, 0.2),
+        Vec2::new(0.9, 0.35),
+        Vec2::new(0.3, 1.1),
+    ];
+    let hit = |ray: &Ray| {
+        let h = intersect_triangle(ray, p[0], p[1], p[2]).expect("ray hits the triangle");
+        triangle_geometry(p, uv, h.b)
+    };
+    for h in [0.05f32, 0.01, 0.002] {
+        let (ray, rd) = camera_rays(Vec3::ZERO, Vec3::new(0.1, 0.05, -1.0), h);
+        let g = hit(&ray);
+        let sd = SurfaceDifferentials::at_hit(&rd, g.p, g.n, g.dpdu, g.dpdv);
+        let [rx, ry] = offset_rays(&rd);
+        let actual = [hit(&rx).uv - g.uv, hit(&ry).uv - g.uv];
+        let e = relative_error([sd.duvdx, sd.duvdy], actual);
+        // f32 uv near 1 over changes of ~h/10: rounding of ~1e-7/(h/10).
+        assert!(e < 2e-5 / h, "step {h}: relative error {e}");
+    }
+}
+
+#[test]
+fn triangle_shading_normal_derivatives_match_the_interpolated_normals() {
+    let uv = [
+        Vec2::new(0.0, 0.0),
+        Vec2::new(1.0, 0.2),
+        Vec2::new(0.3, 0.9),
+    ];
+    let nv = [
+        Vec3::new(0.0, 0.3, 1.0).normalize(),
+        Vec3::new(0.5, -0.2, 1.0).normalize(),
+        Vec3::new(-0.4, 0.1, 0.8).normalize(),
+    ];
+    let b = [0.3f32, 0.45, 0.25];
+    // The shading normal as a function of (u, v): barycentrics from uv.
+    let normal_at = |u: f64, v: f64| {
+        let (a, c) = ((uv[1] - uv[0]).as_dvec2(), (uv[2] - uv[0]).as_dvec2());
+        let det = a.x * c.y - a.y * c.x;
+        let (du, dv) = (u - uv[0].x as f64, v - uv[0].y as f64);
+        let b1 = (du * c.y - dv * c.x) / det;
+        let b2 = (a.x * dv - a.y * du) / det;
+        let n = nv[0].as_dvec3() * (1.0 - b1 - b2) + nv[1].as_dvec3() * b1 + nv[2].as_dvec3() * b2;
+        n.normalize()
+    };
+    let uv_hit = (uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]).as_dvec2();
+    let (dndu, dndv) = shading_normal_partials(nv, uv, b);
+    for (axis, predicted) in [(0, dndu), (1, dndv)] {
+        let err = |h: f32| {
+            let h = h as f64;
+            let (du, dv) = if axis == 0 { (h, 0.0) } else { (0.0, h) };
+            let actual =
+                (normal_at(uv_hit.x + du, uv_hit.y + dv) - normal_at(uv_hit.x, uv_hit.y)) / h;
+            ((actual - predicted.as_dvec3()).length() / predicted.as_dvec3().length()) as f32
+        };
+        assert_first_order("triangle normal", err, 0.05, 0.1);
+    }
+}
+
+/// A large tilted rectangle (two triangles) as a receiver, uv over it.
+struct Plane {
+    p: [Vec3; 4],
+    uv: [Vec2; 4],
+}
+
+impl Plane {
+    fn hit(&self, ray: &Ray) -> limn::geometry::triangle::TriangleGeometry {
+        for tri in [[0, 1, 2], [0, 2, 3]] {
+            let p = tri.map(|i| self.p[i]);
+            let uv = tri.map(|i| self.uv[i]);
+            if let Some(h) = intersect_triangle(ray, p[0], p[1], p[2]) {
+                return triangle_geometry(p, uv, h.b);
+            }
+        }
+        panic!("ray misses the plane: {ray:?}");
+    }
+}
+
+fn reflect(d: Vec3, n: Vec3) -> Vec3 {
+    d - 2.0 * d.dot(n) * n
+}
+
+#[test]
+fn differentials_after_a_mirror_reflection_off_a_sphere_match() {
+    let s = Sphere::new(Vec3::new(0.0, 0.0, -4.0), 1.0);
+    // The floor below, seen in the sphere's lower half.
+    let floor = Plane {
+        p: [
+            Vec3::new(-20.0, -2.0, 10.0),
+            Vec3::new(20.0, -2.0, 10.0),
+            Vec3::new(20.0, -2.5, -30.0),
+            Vec3::new(-20.0, -2.5, -30.0),
+        ],
+        uv: [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+        ],
+    };
+    let bounce = |ray: &Ray| {
+        let (_, g) = sphere_uv(&s, ray);
+        let wi = reflect(ray.direction, g.n);
+        (g, Ray::new(g.p, wi, f32::INFINITY))
+    };
+    let err = |h: f32| {
+        let (ray, rd) = camera_rays(Vec3::ZERO, Vec3::new(0.15, -0.3, -4.0), h);
+        let (g, next) = bounce(&ray);
+        let sd = SurfaceDifferentials::at_hit(&rd, g.p, g.n, g.dpdu, g.dpdv);
+        let v = SpecularVertex {
+            origin: g.p,
+            d: ray.direction,
+            ns: g.n,
+            dndu: g.dndu,
+            dndv: g.dndv,
+        };
+        let rd2 = v.reflect(&rd, &sd, next.direction);
+        let f = floor.hit(&next);
+        let sd2 = SurfaceDifferentials::at_hit(&rd2, f.p, f.n, f.dpdu, f.dpdv);
+        let [rx, ry] = offset_rays(&rd);
+        let actual = [
+            floor.hit(&bounce(&rx).1).uv - f.uv,
+            floor.hit(&bounce(&ry).1).uv - f.uv,
+        ];
+        relative_error([sd2.duvdx, sd2.duvdy], actual)
+    };
+    assert_first_order("mirror sphere", err, 0.01, 0.2);
+}
+
+/// The refraction of direction `d` at normal `n` (any side), `eta` the
+/// ratio of indices incident over transmitted (Snell's law as vectors).
+fn refract(d: Vec3, n: Vec3, eta: f32) -> Vec3 {
+    let wo = -d;
+    let n = if wo.dot(n) < 0.0 { -n } else { n };
+    let c = wo.dot(n);
+    let cos_t = (1.0 - eta * eta * (1.0 - c * c)).sqrt();
+    (-eta * wo + (eta * c - cos_t) * n).normalize()
+}
+
+/// The far hit of a ray on the sphere, from inside (f64).
+fn far_hit(s: &Sphere, ray: &Ray) -> limn::geometry::sphere::SphereGeometry {
+    let (o, d) = (
+        ray.origin.as_dvec3() - s.center_f64(),
+        ray.direction.as_dvec3(),
+    );
+    let r = s.radius_f64();
+    let (a, b, c) = (d.dot(d), o.dot(d), o.dot(o) - r * r);
+    let t = (-b + (b * b - a * c).sqrt()) / a;
+    s.geometry_from_local(o + d * t)
+}
+
+#[test]
+fn differentials_through_one_refraction_match() {
+    let s = Sphere::new(Vec3::new(0.0, 0.0, -4.0), 1.0);
+    let eta = 1.0 / 1.5;
+    let into = |ray: &Ray| {
+        let (_, g) = sphere_uv(&s, ray);
+        let wi = refract(ray.direction, g.n, eta);
+        (g, Ray::new(g.p, wi, f32::INFINITY))
+    };
+    let err = |h: f32| {
+        let (ray, rd) = camera_rays(Vec3::ZERO, Vec3::new(0.2, 0.1, -4.0), h);
+        let (g, next) = into(&ray);
+        let sd = SurfaceDifferentials::at_hit(&rd, g.p, g.n, g.dpdu, g.dpdv);
+        let v = SpecularVertex {
+            origin: g.p,
+            d: ray.direction,
+            ns: g.n,
+            dndu: g.dndu,
+            dndv: g.dndv,
+        };
+        let rd2 = v.refract(&rd, &sd, next.direction, eta);
+        let back = far_hit(&s, &next);
+        let sd2 = SurfaceDifferentials::at_hit(&rd2, back.p, back.n, back.dpdu, back.dpdv);
+        let [rx, ry] = offset_rays(&rd);
+        let actual = [
+            far_hit(&s, &into(&rx).1).uv - back.uv,
+            far_hit(&s, &into(&ry).1).uv - back.uv,
+        ];
+        relative_error([sd2.duvdx, sd2.duvdy], actual)
+    };
+    assert_first_order("glass sphere", err, 0.01, 0.2);
+}
+
+// ------------------------------------------------------------ mip-maps ----
+
+fn random_image(w: u32, h: u32, seed: u64) -> ImageTexture {
+    let mut rng = Lcg(seed);
+    let texels = (0..w * h)
+        .map(|_| Vec3::new(rng.next() as f32, rng.next() as f32, rng.next() as f32))
+        .collect();
+    ImageTexture {
+        width: w,
+        height: h,
+        texels,
+    }
+}
+
+fn mean(img: &ImageTexture) -> DVec3 {
+    img.texels.iter().map(|t| t.as_dvec3()).sum::<DVec3>() / img.texels.len() as f64
+}
+
+#[test]
+fn every_mip_level_keeps_the_mean_also_for_odd_sizes() {
+    for (w, h) in [(37, 23), (64, 64), (1, 9), (100, 3)] {
+        let m = MipMap::new(random_image(w, h, 7));
+        let m0 = mean(m.base());
+        let last = m.levels.last().unwrap();
+        assert_eq!((last.width, last.height), (1, 1), "{w}×{h}");
+        for (l, level) in m.levels.iter().enumerate() {
+            let e = (mean(level) - m0).abs().max_element();
+            // f32 texels: a few ulps of the values.
+            assert!(e < 1e-6, "{w}×{h} level {l}: mean off by {e}");
+        }
+    }
+}
+
+/// uv of the centre of texel (x, y) (row 0 at the top).
+fn texel_centre(img: &ImageTexture, x: u32, y: u32) -> Vec2 {
+    Vec2::new(
+        (x as f32 + 0.5) / img.width as f32,
+        1.0 - (y as f32 + 0.5) / img.height as f32,
+    )
+}
+
+#[test]
+fn trilinear_and_ewa_give_the_texel_for_a_tiny_footprint() {
+    let m = MipMap::new(random_image(37, 23, 3));
+    let img = m.base().clone();
+    for (x, y) in [(0, 0), (5, 7), (36, 22), (20, 11)] {
+        let uv = texel_centre(&img, x, y);
+        let texel = img.texels[(y * img.width + x) as usize];
+        let (dx, dy) = (Vec2::new(1e-4, 2e-5), Vec2::new(-3e-5, 1e-4));
+        for (name, v) in [
+            ("trilinear", m.trilinear(uv, dx, dy)),
+            ("ewa", m.ewa(uv, dx, dy)),
+        ] {
+            assert!(
+                (v - texel).abs().max_element() < 1e-5,
+                "{name} at ({x}, {y}): {v} vs {texel}"
+            );
+        }
+    }
+}
+
+/// The exact area average of the full-resolution image over the square of
+/// side `w` texels centred at texel coordinates (cx, cy), repeating.
+fn box_average(img: &ImageTexture, cx: f64, cy: f64, w: f64) -> DVec3 {
+    let axis = |c: f64| {
+        let (a, b) = (c - w / 2.0, c + w / 2.0);
+        (a.floor() as i64..b.ceil() as i64)
+            .map(move |i| (i, (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0)))
+    };
+    let mut sum = DVec3::ZERO;
+    for (y, wy) in axis(cy) {
+        for (x, wx) in axis(cx) {
+            let xi = x.rem_euclid(img.width as i64) as u32;
+            let yi = y.rem_euclid(img.height as i64) as u32;
+            sum += img.texels[(yi * img.width + xi) as usize].as_dvec3() * (wx * wy);
+        }
+    }
+    sum / (w * w)
+}
+
+#[test]
+fn ewa_over_a_large_footprint_approaches_the_box_average() {
+    // Independent random texels: both averages are means of ~w² texels
+    // with different weights, so they agree to ~σ/w, and the agreement
+    // must improve as the footprint grows.
+    let m = MipMap::new(random_image(256, 256, 11));
+    let img = m.base().clone();
+    let mut rng = Lcg(5);
+    let mut rms = Vec::new();
+    for w in [4.0f64, 16.0, 64.0] {
+        let mut sum2 = 0.0;
+        let trials = 24;
+        for _ in 0..trials {
+            let (cx, cy) = (rng.next() * 256.0, rng.next() * 256.0);
+            let uv = Vec2::new((cx / 256.0) as f32, (1.0 - cy / 256.0) as f32);
+            // A square footprint of side w texels: sides (w, 0) and (0, w).
+            let side = (w / 256.0) as f32;
+            let e = m.ewa(uv, Vec2::new(side, 0.0), Vec2::new(0.0, side));
+            let b = box_average(&img, cx, cy, w);
+            sum2 += (e.as_dvec3() - b).length_squared() / 3.0;
+        }
+        rms.push((sum2 / trials as f64).sqrt());
+    }
+    // σ of a uniform texel is 0.29: at w = 64 the averages of ~4000 texels
+    // agree to well under a hundredth.
+    assert!(
+        rms[2] < 0.01,
+        "rms differences {rms:?} for footprints 4, 16, 64"
+    );
+    assert!(
+        rms[1] < 0.5 * rms[0] && rms[2] < 0.5 * rms[1],
+        "rms differences {rms:?} do not shrink"
+    );
+}
+
+// ------------------------------------------------------------- checker ----
+
+#[test]
+fn the_analytic_checker_filter_equals_a_numerical_integral() {
+    let mut rng = Lcg(42);
+    let n = 800;
+    for _ in 0..200 {
+        let s0 = (rng.next() - 0.5) * 200.0;
+        let t0 = (rng.next() - 0.5) * 200.0;
+        // Boxes from a hundredth of a square to five squares a side.
+        let ws = 0.01 * 500f64.powf(rng.next());
+        let wt = 0.01 * 500f64.powf(rng.next());
+        let analytic = checker_box_average(s0, s0 + ws, t0, t0 + wt);
+        // Midpoint rule on an n × n grid: only the cells a square's edge
+        // crosses can be wrong, each by at most its own area.
+        let mut odd = 0usize;
+        for j in 0..n {
+            let t = t0 + wt * (j as f64 + 0.5) / n as f64;
+            for i in 0..n {
+                let s = s0 + ws * (i as f64 + 0.5) / n as f64;
+                if (s.floor() as i64 + t.floor() as i64).rem_euclid(2) == 1 {
+                    odd += 1;
+                }
+            }
+        }
+        let numeric = odd as f64 / (n * n) as f64;
+        let edges = ((s0 + ws).floor() - s0.floor()) + ((t0 + wt).floor() - t0.floor());
+        let tol = edges / n as f64 + 1e-9;
+        assert!(
+            (analytic - numeric).abs() <= tol,
+            "box [{s0}, {}] × [{t0}, {}]: analytic {analytic}, numeric {numeric}, tolerance {tol}",
+            s0 + ws,
+            t0 + wt
+        );
+    }
+}
+
+#[test]
+fn the_filtered_checkerboard_texture_averages_its_footprints_box() {
+    let tex = Texture::Checkerboard {
+        color0: Vec3::new(1.0, 0.0, 0.0),
+        color1: Vec3::new(0.0, 0.0, 1.0),
+        scale: Vec2::new(10.0, 4.0),
+    };
+    let mut rng = Lcg(9);
+    for filter in [TextureFilter::Trilinear, TextureFilter::Ewa] {
+        for _ in 0..50 {
+            let uv = Vec2::new(rng.next() as f32, rng.next() as f32);
+            let dx = Vec2::new(
+                (rng.next() - 0.5) as f32 * 0.3,
+                (rng.next() - 0.5) as f32 * 0.3,
+            );
+            let dy = Vec2::new(
+                (rng.next() - 0.5) as f32 * 0.3,
+                (rng.next() - 0.5) as f32 * 0.3,
+            );
+            let tc = TexCoord {
+                uv,
+                footprint: Some((dx, dy)),
+            };
+            let v = tex.eval_filtered(&tc, &[], filter);
+            // The box: the bounding box of the parallelogram ±½ dx ± ½ dy,
+            // in squares; numerically on a grid.
+            let half = (dx.abs() + dy.abs()) * 0.5;
+            let (lo, hi) = (
+                (uv - half) * Vec2::new(10.0, 4.0),
+                (uv + half) * Vec2::new(10.0, 4.0),
+            );
+            let n = 400;
+            let mut odd = 0;
+            for j in 0..n {
+                let t = lo.y as f64 + (hi.y - lo.y) as f64 * (j as f64 + 0.5) / n as f64;
+                for i in 0..n {
+                    let s = lo.x as f64 + (hi.x - lo.x) as f64 * (i as f64 + 0.5) / n as f64;
+                    odd += ((s.floor() as i64 + t.floor() as i64).rem_euclid(2) == 1) as usize;
+                }
+            }
+            let w1 = odd as f32 / (n * n) as f32;
+            let edges = ((hi.x.floor() - lo.x.floor()) + (hi.y.floor() - lo.y.floor())) as f32;
+            assert!(
+                (v.z - w1).abs() <= edges / n as f32 + 1e-5,
+                "{filter:?} at {uv}: {} vs {w1}",
+                v.z
+            );
+            assert!((v.x + v.z - 1.0).abs() < 1e-5);
+        }
+        // No footprint (a path after a diffuse bounce): the point value.
+        let p = Vec2::new(0.33, 0.71);
+        assert_eq!(
+            tex.eval_filtered(&TexCoord::point(p), &[], filter),
+            tex.eval(p, &[])
+        );
+    }
+}
+
+// --------------------------------------------------------- zero cost ----
+
+fn textureless_scene(filter: TextureFilter) -> SceneDescription {
+    let mut d = common::empty_scene(
+        common::settings(24, 16, 8),
+        common::camera([0.0, 1.0, 5.0], [0.0, 0.0, 0.0], 40.0),
+    );
+    d.render.texture_filter = filter;
+    let white = common::add_material(&mut d, common::diffuse(0.7));
+    let mirror = common::add_material(
+        &mut d,
+        MaterialDesc::Conductor {
+            eta: DVec3::splat(0.2),
+            k: DVec3::splat(3.0),
+            roughness: 0.0,
+        },
+    );
+    d.shapes
+        .push(common::sphere([0.0, 0.0, 0.0], 1.0, mirror, None));
+    d.shapes
+        .push(common::sphere([1.5, 0.0, -1.0], 0.5, white, None));
+    d.shapes
+        .push(common::sphere([0.0, 4.0, 0.0], 0.5, white, Some(5.0)));
+    d.environment = Some(DVec3::splat(0.2));
+    d
+}
+
+#[test]
+fn a_scene_without_textures_renders_the_same_bits_with_every_filter() {
+    let base = common::build(&textureless_scene(TextureFilter::None));
+    assert!(!base.differentials, "no texture: no differentials");
+    let want = common::render(&base);
+    for filter in [
+        TextureFilter::Bilinear,
+        TextureFilter::Trilinear,
+        TextureFilter::Ewa,
+    ] {
+        let scene = common::build(&textureless_scene(filter));
+        assert!(
+            !scene.differentials,
+            "{filter:?}: no texture, no differentials"
+        );
+        let film = common::render(&scene);
+        for (a, b) in want.pixels.iter().zip(&film.pixels) {
+            assert_eq!(
+                a.sum.to_array().map(f64::to_bits),
+                b.sum.to_array().map(f64::to_bits),
+                "{filter:?}"
+            );
+            assert_eq!(a.count, b.count);
+        }
+    }
+}
+
+#[test]
+fn differentials_are_made_only_for_filters_that_read_them() {
+    let mut d = textureless_scene(TextureFilter::Ewa);
+    d.materials[0] = MaterialDesc::Diffuse {
+        reflectance: TextureDesc::Checkerboard {
+            color0: DVec3::ZERO,
+            color1: DVec3::ONE,
+            scale: glam::DVec2::splat(8.0),
+        },
+    };
+    for (filter, on) in [
+        (TextureFilter::None, false),
+        (TextureFilter::Bilinear, false),
+        (TextureFilter::Trilinear, true),
+        (TextureFilter::Ewa, true),
+    ] {
+        d.render.texture_filter = filter;
+        assert_eq!(common::build(&d).differentials, on, "{filter:?}");
+    }
+    // The footprint AOV needs them whatever the filter.
+    d.render.texture_filter = TextureFilter::None;
+    d.render.integrator = IntegratorKind::Footprint;
+    assert!(common::build(&d).differentials);
+}
