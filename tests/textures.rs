@@ -491,7 +491,7 @@ fn the_filtered_checkerboard_texture_averages_its_footprints_box() {
                 }
             }
             let w1 = odd as f32 / (n * n) as f32;
-            let edges = ((hi.x.floor() - lo.x.floor()) + (hi.y.floor() - lo.y.floor())) as f32;
+            let edges = (hi.x.floor() - lo.x.floor()) + (hi.y.floor() - lo.y.floor());
             assert!(
                 (v.z - w1).abs() <= edges / n as f32 + 1e-5,
                 "{filter:?} at {uv}: {} vs {w1}",

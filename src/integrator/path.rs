@@ -9,7 +9,7 @@ use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
 use crate::light::LightSample;
-use crate::material::{BsdfSample, Material, TexCoord};
+use crate::material::{Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
 use glam::Vec3;
@@ -61,16 +61,14 @@ pub fn shadow_ray(si: &SurfaceInteraction, ls: &LightSample) -> Ray {
     }
 }
 
-/// The offset rays after a specular bounce into `wi` (world) at `si`, off
-/// a material whose BSDF sampled `bs`; `wo` is the local outgoing direction.
+/// The offset rays after a specular bounce at `si` (off `material`) of
+/// `ray` into the spawned ray `next`.
 fn specular_differential(
     si: &SurfaceInteraction,
     material: &Material,
     ray: &Ray,
     rd: &RayDifferential,
     sd: &SurfaceDifferentials,
-    wo: Vec3,
-    bs: &BsdfSample,
     next: &Ray,
 ) -> RayDifferential {
     let v = SpecularVertex {
@@ -80,12 +78,14 @@ fn specular_differential(
         dndu: si.dndu,
         dndv: si.dndv,
     };
-    if bs.wi.z * wo.z > 0.0 {
+    let (cos_in, cos_out) = (ray.direction.dot(si.ns), next.direction.dot(si.ns));
+    if cos_in * cos_out < 0.0 {
         return v.reflect(rd, sd, next.direction);
     }
-    // Transmission: the ratio of indices, incident over transmitted.
+    // Transmission: the ratio of indices, incident over transmitted
+    // (`eta` is inside over outside, outside being where ns points).
     let eta = match material {
-        Material::Dielectric { eta } if wo.z > 0.0 => 1.0 / *eta,
+        Material::Dielectric { eta } if cos_in < 0.0 => 1.0 / *eta,
         Material::Dielectric { eta } => *eta,
         _ => 1.0,
     };
@@ -195,9 +195,9 @@ pub fn li(
         eta *= bs.eta;
         let next = spawn_ray(&si, wi);
         rd = match (&rd, &sd) {
-            (Some(rd), Some(sd)) if bs.delta => Some(specular_differential(
-                &si, material, &ray, rd, sd, wo, &bs, &next,
-            )),
+            (Some(rd), Some(sd)) if bs.delta => {
+                Some(specular_differential(&si, material, &ray, rd, sd, &next))
+            }
             _ => None,
         };
         ray = next;
