@@ -396,7 +396,7 @@ fn write_stats(
          \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
          \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \
          \"settings\": {{\"width\": {}, \"height\": {}, \"spp\": {}, \"samples\": [{}, {}], \"seed\": {}, \"max_depth\": {}, \
-         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"threads\": {}}}\n}}\n",
+         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"differentials\": {}, \"threads\": {}}}\n}}\n",
         job.scene.display().to_string(),
         job.output.display().to_string(),
         stats.seconds,
@@ -421,6 +421,8 @@ fn write_stats(
         r.rr_depth,
         r.filter,
         r.integrator,
+        r.texture_filter,
+        scene.differentials,
         job.threads.unwrap_or_else(rayon::current_num_threads),
     );
     crate::io::output::write_atomically(path, |w| {

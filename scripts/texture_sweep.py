@@ -1,0 +1,165 @@
+#!/usr/bin/env python3
+"""Texture filtering: error against time, per filter (docs/textures.md).
+
+For each scene in scripts/texture-sweep/ (a grazing checkerboard plane, a
+mirror sphere reflecting it, a glass sphere refracting it, an image-textured
+mesh), render at spp 1, 4, 16, 64, 256 with each texture filter and record
+the render seconds (the render loop, from --stats) and the error against a
+high-spp reference rendered with texture_filter = "none" (point sampling:
+the true pixel integral). The sweep uses seed 1, the reference seed 0, so
+their noise is independent.
+
+Writes OUT/sweep.csv, OUT/sweep.png (log-log error against time, one panel
+per scene) and OUT/table.md (the table for docs/textures.md), and a timing
+table of the cost of differentials: each filter at a fixed spp, the median
+of --repeats runs, as a ratio to "bilinear" (no differentials) measured in
+the same run.
+
+usage: texture_sweep.py [--out DIR] [--ref-spp N] [--repeats N] [--bin PATH]
+Needs numpy and matplotlib (e.g. /work/mitsuba-scratch/venv/bin/python).
+"""
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENES = ["grazing-plane", "mirror-sphere", "glass-sphere", "image-mesh"]
+FILTERS = ["none", "bilinear", "trilinear", "ewa"]
+SPPS = [1, 4, 16, 64, 256]
+
+
+def render(binary, scene, out, spp, filt, seed, stats):
+    cmd = [binary, scene, "-o", out, "--spp", str(spp), "--seed", str(seed),
+           "--texture-filter", filt, "-q", "--stats", stats]
+    subprocess.run(cmd, check=True)
+    with open(stats) as f:
+        return json.load(f)["seconds"]
+
+
+def compare(binary, a, b):
+    r = subprocess.run([binary, "compare", a, b, "--json"], check=True,
+                       capture_output=True, text=True)
+    return json.loads(r.stdout)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=os.path.join(ROOT, "target", "texture-sweep"))
+    ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--timing-spp", type=int, default=64)
+    ap.add_argument("--bin", default=os.path.join(ROOT, "target", "release", "render"))
+    ap.add_argument("--scenes", default=",".join(SCENES))
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    scenes = args.scenes.split(",")
+    rows = []
+    for name in scenes:
+        scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
+        ref = os.path.join(args.out, f"ref-{name}-{args.ref_spp}.exr")
+        if not os.path.exists(ref):
+            s = render(args.bin, scene, ref, args.ref_spp, "none", 0,
+                       os.path.join(args.out, "ref-stats.json"))
+            print(f"{name}: reference {args.ref_spp} spp in {s:.1f} s", flush=True)
+        for filt in FILTERS:
+            for spp in SPPS:
+                out = os.path.join(args.out, f"{name}-{filt}-{spp}.exr")
+                secs = render(args.bin, scene, out, spp, filt, 1,
+                              os.path.join(args.out, "stats.json"))
+                c = compare(args.bin, out, ref)
+                rows.append(dict(scene=name, filter=filt, spp=spp, seconds=secs,
+                                 mse=c["mse"], relmse=c["relmse"],
+                                 mean_bias=c["mean_bias"]))
+                print(f"{name:14s} {filt:9s} {spp:4d} spp {secs:7.3f} s "
+                      f"relMSE {c['relmse']:.3e} MSE {c['mse']:.3e}", flush=True)
+    # The cost of differentials: each filter at one spp, medians of repeats,
+    # interleaved so that load on the machine hits every filter alike.
+    timing = {}
+    for name in scenes:
+        scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
+        times = {f: [] for f in FILTERS}
+        for _ in range(args.repeats):
+            for filt in FILTERS:
+                times[filt].append(render(
+                    args.bin, scene, os.path.join(args.out, "timing.exr"),
+                    args.timing_spp, filt, 1, os.path.join(args.out, "stats.json")))
+        timing[name] = {f: statistics.median(t) for f, t in times.items()}
+        print(name, {f: round(v, 3) for f, v in timing[name].items()}, flush=True)
+
+    with open(os.path.join(args.out, "sweep.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+    with open(os.path.join(args.out, "timing.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["scene", "spp"] + [f"{x}_seconds" for x in FILTERS])
+        for name in scenes:
+            w.writerow([name, args.timing_spp] + [timing[name][x] for x in FILTERS])
+
+    # Markdown: relMSE per scene, filter and spp; then the goal check.
+    def get(name, filt, spp):
+        return next(r for r in rows if r["scene"] == name and r["filter"] == filt
+                    and r["spp"] == spp)
+    lines = []
+    for name in scenes:
+        lines.append(f"**{name}** (relMSE against {args.ref_spp} spp unfiltered; "
+                     "render seconds in brackets)\n")
+        lines.append("| filter | " + " | ".join(f"{s} spp" for s in SPPS) + " |")
+        lines.append("|---|" + "---|" * len(SPPS))
+        for filt in FILTERS:
+            cells = [f"{get(name, filt, s)['relmse']:.2e} ({get(name, filt, s)['seconds']:.2f})"
+                     for s in SPPS]
+            lines.append(f"| {filt} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines.append(f"Cost at {args.timing_spp} spp (median of {args.repeats} runs, ratio to "
+                 "`bilinear`, which computes no differentials):\n")
+    lines.append("| scene | " + " | ".join(FILTERS) + " |")
+    lines.append("|---|" + "---|" * len(FILTERS))
+    for name in scenes:
+        t = timing[name]
+        lines.append(f"| {name} | " + " | ".join(
+            f"{t[f]:.3f} s ({t[f] / t['bilinear']:.3f})" for f in FILTERS) + " |")
+    lines.append("")
+    lines.append("Goal: the filter at 4 spp reaches an error no higher than `none` at 64 spp:\n")
+    lines.append("| scene | none 64 spp | trilinear 4 spp | ewa 4 spp | met by |")
+    lines.append("|---|---|---|---|---|")
+    for name in scenes:
+        n64 = get(name, "none", 64)["relmse"]
+        t4 = get(name, "trilinear", 4)["relmse"]
+        e4 = get(name, "ewa", 4)["relmse"]
+        met = [f for f, v in (("trilinear", t4), ("ewa", e4)) if v <= n64]
+        lines.append(f"| {name} | {n64:.2e} | {t4:.2e} | {e4:.2e} | "
+                     f"{', '.join(met) if met else 'no'} |")
+    table = "\n".join(lines) + "\n"
+    with open(os.path.join(args.out, "table.md"), "w") as f:
+        f.write(table)
+    print(table)
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(scenes), figsize=(4.2 * len(scenes), 3.8))
+    if len(scenes) == 1:
+        axes = [axes]
+    for ax, name in zip(axes, scenes):
+        for filt in FILTERS:
+            pts = [get(name, filt, s) for s in SPPS]
+            ax.loglog([p["seconds"] for p in pts], [p["relmse"] for p in pts],
+                      marker="o", label=filt)
+        ax.set_title(name)
+        ax.set_xlabel("render seconds")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("relMSE vs unfiltered reference")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(args.out, "sweep.png"), dpi=110)
+    print("wrote", os.path.join(args.out, "sweep.csv"), "sweep.png, table.md")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
