@@ -5,9 +5,13 @@ For each scene in scripts/texture-sweep/ (a grazing checkerboard plane, a
 mirror sphere reflecting it, a glass sphere refracting it, an image-textured
 mesh), render at spp 1, 4, 16, 64, 256 with each texture filter and record
 the render seconds (the render loop, from --stats) and the error against a
-high-spp reference rendered with texture_filter = "none" (point sampling:
-the true pixel integral). The sweep uses seed 1, the reference seed 0, so
-their noise is independent.
+high-spp reference rendered without filtering: texture_filter = "bilinear"
+by default (point samples of the bilinearly reconstructed texture, the
+reconstruction trilinear and EWA also use under a texel, so its high-spp
+render is the pixel integral they converge to; "none" point-samples the
+nearest texel, a different reconstruction of an image, and the same
+checkerboard). The sweep uses seed 1, the reference seed 0, so their noise
+is independent.
 
 Writes OUT/sweep.csv, OUT/sweep.png (log-log error against time, one panel
 per scene) and OUT/table.md (the table for docs/textures.md), and a timing
@@ -23,6 +27,7 @@ import argparse
 import csv
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -33,12 +38,23 @@ FILTERS = ["none", "bilinear", "trilinear", "ewa"]
 SPPS = [1, 4, 16, 64, 256]
 
 
-def render(binary, scene, out, spp, filt, seed, stats):
+def cpu_of_children():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def render(binary, scene, out, spp, filt, seed, stats, cpu=False):
+    """Render seconds (wall, the render loop); with cpu, also the process's
+    CPU seconds (user + system, all threads: less sensitive than wall time
+    to other jobs on a shared machine)."""
     cmd = [binary, scene, "-o", out, "--spp", str(spp), "--seed", str(seed),
            "--texture-filter", filt, "-q", "--stats", stats]
+    c0 = cpu_of_children()
     subprocess.run(cmd, check=True)
+    c1 = cpu_of_children()
     with open(stats) as f:
-        return json.load(f)["seconds"]
+        secs = json.load(f)["seconds"]
+    return (secs, c1 - c0) if cpu else secs
 
 
 def compare(binary, a, b):
@@ -51,6 +67,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=os.path.join(ROOT, "target", "texture-sweep"))
     ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--ref-filter", default="bilinear", choices=FILTERS)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--timing-spp", type=int, default=64)
     ap.add_argument("--bin", default=os.path.join(ROOT, "target", "release", "render"))
@@ -61,9 +78,9 @@ def main():
     rows = []
     for name in scenes:
         scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
-        ref = os.path.join(args.out, f"ref-{name}-{args.ref_spp}.exr")
+        ref = os.path.join(args.out, f"ref-{name}-{args.ref_filter}-{args.ref_spp}.exr")
         if not os.path.exists(ref):
-            s = render(args.bin, scene, ref, args.ref_spp, "none", 0,
+            s = render(args.bin, scene, ref, args.ref_spp, args.ref_filter, 0,
                        os.path.join(args.out, "ref-stats.json"))
             print(f"{name}: reference {args.ref_spp} spp in {s:.1f} s", flush=True)
         for filt in FILTERS:
@@ -83,12 +100,16 @@ def main():
     for name in scenes:
         scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
         times = {f: [] for f in FILTERS}
+        cpus = {f: [] for f in FILTERS}
         for _ in range(args.repeats):
             for filt in FILTERS:
-                times[filt].append(render(
+                wall, cpu = render(
                     args.bin, scene, os.path.join(args.out, "timing.exr"),
-                    args.timing_spp, filt, 1, os.path.join(args.out, "stats.json")))
+                    args.timing_spp, filt, 1, os.path.join(args.out, "stats.json"), cpu=True)
+                times[filt].append(wall)
+                cpus[filt].append(cpu)
         timing[name] = {f: statistics.median(t) for f, t in times.items()}
+        timing[name].update({f + "_cpu": statistics.median(t) for f, t in cpus.items()})
         print(name, {f: round(v, 3) for f, v in timing[name].items()}, flush=True)
 
     with open(os.path.join(args.out, "sweep.csv"), "w", newline="") as f:
@@ -97,9 +118,11 @@ def main():
         w.writerows(rows)
     with open(os.path.join(args.out, "timing.csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["scene", "spp"] + [f"{x}_seconds" for x in FILTERS])
+        w.writerow(["scene", "spp"] + [f"{x}_seconds" for x in FILTERS]
+                   + [f"{x}_cpu_seconds" for x in FILTERS])
         for name in scenes:
-            w.writerow([name, args.timing_spp] + [timing[name][x] for x in FILTERS])
+            w.writerow([name, args.timing_spp] + [timing[name][x] for x in FILTERS]
+                       + [timing[name][x + "_cpu"] for x in FILTERS])
 
     # Markdown: relMSE per scene, filter and spp; then the goal check.
     def get(name, filt, spp):
@@ -107,7 +130,7 @@ def main():
                     and r["spp"] == spp)
     lines = []
     for name in scenes:
-        lines.append(f"**{name}** (relMSE against {args.ref_spp} spp unfiltered; "
+        lines.append(f"**{name}** (relMSE against {args.ref_spp} spp `{args.ref_filter}`; "
                      "render seconds in brackets)\n")
         lines.append("| filter | " + " | ".join(f"{s} spp" for s in SPPS) + " |")
         lines.append("|---|" + "---|" * len(SPPS))
@@ -116,20 +139,23 @@ def main():
                      for s in SPPS]
             lines.append(f"| {filt} | " + " | ".join(cells) + " |")
         lines.append("")
-    lines.append(f"Cost at {args.timing_spp} spp (median of {args.repeats} runs, ratio to "
-                 "`bilinear`, which computes no differentials):\n")
-    lines.append("| scene | " + " | ".join(FILTERS) + " |")
-    lines.append("|---|" + "---|" * len(FILTERS))
+    lines.append(f"Cost at {args.timing_spp} spp: CPU seconds of the whole process (median of "
+                 f"{args.repeats} interleaved runs; in brackets the ratio to `bilinear`, which "
+                 "computes no differentials; then the same for the render loop's wall time):\n")
+    lines.append("| scene | " + " | ".join(FILTERS) + " | wall: " + " | ".join(FILTERS) + " |")
+    lines.append("|---|" + "---|" * (2 * len(FILTERS)))
     for name in scenes:
         t = timing[name]
-        lines.append(f"| {name} | " + " | ".join(
-            f"{t[f]:.3f} s ({t[f] / t['bilinear']:.3f})" for f in FILTERS) + " |")
+        cpu = [f"{t[f + '_cpu']:.2f} ({t[f + '_cpu'] / t['bilinear_cpu']:.3f})" for f in FILTERS]
+        wall = [f"{t[f]:.2f} ({t[f] / t['bilinear']:.3f})" for f in FILTERS]
+        lines.append(f"| {name} | " + " | ".join(cpu) + " | " + " | ".join(wall) + " |")
     lines.append("")
-    lines.append("Goal: the filter at 4 spp reaches an error no higher than `none` at 64 spp:\n")
-    lines.append("| scene | none 64 spp | trilinear 4 spp | ewa 4 spp | met by |")
+    lines.append(f"Goal: a filter at 4 spp reaches an error no higher than unfiltered "
+                 f"(`{args.ref_filter}`) at 64 spp:\n")
+    lines.append(f"| scene | {args.ref_filter} 64 spp | trilinear 4 spp | ewa 4 spp | met by |")
     lines.append("|---|---|---|---|---|")
     for name in scenes:
-        n64 = get(name, "none", 64)["relmse"]
+        n64 = get(name, args.ref_filter, 64)["relmse"]
         t4 = get(name, "trilinear", 4)["relmse"]
         e4 = get(name, "ewa", 4)["relmse"]
         met = [f for f, v in (("trilinear", t4), ("ewa", e4)) if v <= n64]

@@ -90,7 +90,7 @@ fn png_output_and_aov_integrators() {
     );
     let bytes = std::fs::read(&out).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
-    for aov in ["normals", "albedo", "depth", "uv"] {
+    for aov in ["normals", "albedo", "depth", "uv", "footprint"] {
         let out = dir.join(format!("{aov}.exr"));
         let o = run(&[
             scene.to_str().unwrap(),

@@ -192,6 +192,17 @@ impl Plane {
     }
 }
 
+/// The bounce at sphere point `g` of `ray`, leaving from the hit itself.
+fn specular_vertex(g: &limn::geometry::sphere::SphereGeometry, ray: &Ray) -> SpecularVertex {
+    SpecularVertex {
+        origin: g.p,
+        d: ray.direction,
+        ns: g.n,
+        dndu: g.dndu,
+        dndv: g.dndv,
+    }
+}
+
 fn reflect(d: Vec3, n: Vec3) -> Vec3 {
     d - 2.0 * d.dot(n) * n
 }
@@ -223,13 +234,7 @@ fn differentials_after_a_mirror_reflection_off_a_sphere_match() {
         let (ray, rd) = camera_rays(Vec3::ZERO, Vec3::new(0.15, -0.3, -4.0), h);
         let (g, next) = bounce(&ray);
         let sd = SurfaceDifferentials::at_hit(&rd, g.p, g.n, g.dpdu, g.dpdv);
-        let v = SpecularVertex {
-            origin: g.p,
-            d: ray.direction,
-            ns: g.n,
-            dndu: g.dndu,
-            dndv: g.dndv,
-        };
+        let v = specular_vertex(&g, &ray);
         let rd2 = v.reflect(&rd, &sd, next.direction);
         let f = floor.hit(&next);
         let sd2 = SurfaceDifferentials::at_hit(&rd2, f.p, f.n, f.dpdu, f.dpdv);
@@ -278,13 +283,7 @@ fn differentials_through_one_refraction_match() {
         let (ray, rd) = camera_rays(Vec3::ZERO, Vec3::new(0.2, 0.1, -4.0), h);
         let (g, next) = into(&ray);
         let sd = SurfaceDifferentials::at_hit(&rd, g.p, g.n, g.dpdu, g.dpdv);
-        let v = SpecularVertex {
-            origin: g.p,
-            d: ray.direction,
-            ns: g.n,
-            dndu: g.dndu,
-            dndv: g.dndv,
-        };
+        let v = specular_vertex(&g, &ray);
         let rd2 = v.refract(&rd, &sd, next.direction, eta);
         let back = far_hit(&s, &next);
         let sd2 = SurfaceDifferentials::at_hit(&rd2, back.p, back.n, back.dpdu, back.dpdv);
@@ -585,4 +584,51 @@ fn differentials_are_made_only_for_filters_that_read_them() {
     d.render.texture_filter = TextureFilter::None;
     d.render.integrator = IntegratorKind::Footprint;
     assert!(common::build(&d).differentials);
+}
+
+// ------------------------------------------------------- footprint AOV ----
+
+/// A checkerboard rectangle facing a camera straight on, all lengths times
+/// `k` and moved by `offset` (the render frame must undo both).
+fn facing_checker(k: f64, offset: DVec3, spp: u32) -> SceneDescription {
+    let eye = offset + DVec3::new(0.0, 0.0, 4.0 * k);
+    let mut d = common::empty_scene(
+        common::settings(33, 33, spp),
+        common::camera(eye.to_array(), offset.to_array(), 40.0),
+    );
+    d.render.integrator = IntegratorKind::Footprint;
+    let m = common::add_material(
+        &mut d,
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Checkerboard {
+                color0: DVec3::ZERO,
+                color1: DVec3::ONE,
+                scale: glam::DVec2::new(40.0, 40.0),
+            },
+        },
+    );
+    let t = glam::DMat4::from_translation(offset)
+        * glam::DMat4::from_scale(DVec3::new(1.5 * k, 1.5 * k, 1.0));
+    d.shapes.push(common::rectangle(t, m, None));
+    d
+}
+
+#[test]
+fn the_footprint_aov_is_the_predicted_size_in_any_frame() {
+    for spp in [1u32, 16] {
+        // At the centre the plane is square to the ray: a pixel spans
+        // 2·4·tan 20° / 33 units, the step 1/√spp of it, and the rectangle
+        // (3 units wide) holds 40 squares.
+        let pixel = 2.0 * 4.0 * 20f64.to_radians().tan() / 33.0;
+        let want = (pixel / (spp as f64).sqrt() * 40.0 / 3.0).log2();
+        for (k, offset) in [(1.0, DVec3::ZERO), (1000.0, DVec3::new(1e4, -3e3, 5e3))] {
+            let film = common::render(&common::build(&facing_checker(k, offset, spp)));
+            let p = film.pixels[16 * 33 + 16];
+            let got = p.sum.x / p.count as f64;
+            assert!(
+                (got - want).abs() < 0.01,
+                "spp {spp}, scale {k}: footprint log2 {got}, predicted {want}"
+            );
+        }
+    }
 }
