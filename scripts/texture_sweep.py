@@ -63,6 +63,21 @@ def compare(binary, a, b):
     return json.loads(r.stdout)
 
 
+def timing_table(args, scenes, timing):
+    lines = []
+    lines.append(f"Cost at {args.timing_spp} spp: CPU seconds of the whole process (median of "
+                 f"{args.repeats} interleaved runs; in brackets the ratio to `bilinear`, which "
+                 "computes no differentials; then the same for the render loop's wall time):\n")
+    lines.append("| scene | " + " | ".join(FILTERS) + " | wall: " + " | ".join(FILTERS) + " |")
+    lines.append("|---|" + "---|" * (2 * len(FILTERS)))
+    for name in scenes:
+        t = timing[name]
+        cpu = [f"{t[f + '_cpu']:.2f} ({t[f + '_cpu'] / t['bilinear_cpu']:.3f})" for f in FILTERS]
+        wall = [f"{t[f]:.2f} ({t[f] / t['bilinear']:.3f})" for f in FILTERS]
+        lines.append(f"| {name} | " + " | ".join(cpu) + " | " + " | ".join(wall) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=os.path.join(ROOT, "target", "texture-sweep"))
@@ -72,11 +87,13 @@ def main():
     ap.add_argument("--timing-spp", type=int, default=64)
     ap.add_argument("--bin", default=os.path.join(ROOT, "target", "release", "render"))
     ap.add_argument("--scenes", default=",".join(SCENES))
+    ap.add_argument("--timing-only", action="store_true",
+                    help="only the cost table (OUT/timing.md), no error sweep")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     scenes = args.scenes.split(",")
     rows = []
-    for name in scenes:
+    for name in [] if args.timing_only else scenes:
         scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
         ref = os.path.join(args.out, f"ref-{name}-{args.ref_filter}-{args.ref_spp}.exr")
         if not os.path.exists(ref):
@@ -112,6 +129,11 @@ def main():
         timing[name].update({f + "_cpu": statistics.median(t) for f, t in cpus.items()})
         print(name, {f: round(v, 3) for f, v in timing[name].items()}, flush=True)
 
+    if args.timing_only:
+        with open(os.path.join(args.out, "timing.md"), "w") as f:
+            f.write(timing_table(args, scenes, timing))
+        print(timing_table(args, scenes, timing))
+        return 0
     with open(os.path.join(args.out, "sweep.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
         w.writeheader()
@@ -139,16 +161,7 @@ def main():
                      for s in SPPS]
             lines.append(f"| {filt} | " + " | ".join(cells) + " |")
         lines.append("")
-    lines.append(f"Cost at {args.timing_spp} spp: CPU seconds of the whole process (median of "
-                 f"{args.repeats} interleaved runs; in brackets the ratio to `bilinear`, which "
-                 "computes no differentials; then the same for the render loop's wall time):\n")
-    lines.append("| scene | " + " | ".join(FILTERS) + " | wall: " + " | ".join(FILTERS) + " |")
-    lines.append("|---|" + "---|" * (2 * len(FILTERS)))
-    for name in scenes:
-        t = timing[name]
-        cpu = [f"{t[f + '_cpu']:.2f} ({t[f + '_cpu'] / t['bilinear_cpu']:.3f})" for f in FILTERS]
-        wall = [f"{t[f]:.2f} ({t[f] / t['bilinear']:.3f})" for f in FILTERS]
-        lines.append(f"| {name} | " + " | ".join(cpu) + " | " + " | ".join(wall) + " |")
+    lines.append(timing_table(args, scenes, timing))
     lines.append("")
     lines.append(f"Goal: a filter at 4 spp reaches an error no higher than unfiltered "
                  f"(`{args.ref_filter}`) at 64 spp:\n")

@@ -51,24 +51,41 @@ fn plane_hit(o: Vec3, d: Vec3, p: DVec3, n: DVec3) -> Option<DVec3> {
     hit.is_finite().then_some(hit)
 }
 
-/// The least-squares coordinates (a, b) of `w` in the basis (`e0`, `e1`):
-/// the normal equations of `a e0 + b e1 ≈ w`. Zero when the basis is
-/// degenerate.
-fn least_squares(e0: DVec3, e1: DVec3, w: DVec3) -> Vec2 {
-    let (a00, a01, a11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
-    let det = a00 * a11 - a01 * a01;
-    if !(det > 1e-30 * a00 * a11) {
-        return Vec2::ZERO;
+/// Least-squares coordinates in the basis (`e0`, `e1`): the normal
+/// equations of `a e0 + b e1 ≈ w`, their inverse computed once for both
+/// film steps. f32 suffices here: the partials are f32 and the 2×2 system
+/// of a non-degenerate basis is well conditioned.
+struct LeastSquares {
+    e0: Vec3,
+    e1: Vec3,
+    /// Rows of the inverse of [[e0·e0, e0·e1], [e0·e1, e1·e1]].
+    inv: [Vec2; 2],
+}
+
+impl LeastSquares {
+    /// None when the basis is degenerate.
+    fn new(e0: Vec3, e1: Vec3) -> Option<Self> {
+        let (a00, a01, a11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+        let det = a00 * a11 - a01 * a01;
+        if !(det > 1e-12 * a00 * a11) || !det.is_finite() {
+            return None;
+        }
+        let k = 1.0 / det;
+        Some(LeastSquares {
+            e0,
+            e1,
+            inv: [Vec2::new(a11 * k, -a01 * k), Vec2::new(-a01 * k, a00 * k)],
+        })
     }
-    let (b0, b1) = (e0.dot(w), e1.dot(w));
-    let r = Vec2::new(
-        ((a11 * b0 - a01 * b1) / det) as f32,
-        ((a00 * b1 - a01 * b0) / det) as f32,
-    );
-    if r.is_finite() {
-        r
-    } else {
-        Vec2::ZERO
+
+    fn solve(&self, w: Vec3) -> Vec2 {
+        let b = Vec2::new(self.e0.dot(w), self.e1.dot(w));
+        let r = Vec2::new(self.inv[0].dot(b), self.inv[1].dot(b));
+        if r.is_finite() {
+            r
+        } else {
+            Vec2::ZERO
+        }
     }
 }
 
@@ -85,13 +102,16 @@ impl SurfaceDifferentials {
         ) else {
             return SurfaceDifferentials::default();
         };
-        let (dpdx, dpdy) = (px - p64, py - p64);
-        let (e0, e1) = (dpdu.as_dvec3(), dpdv.as_dvec3());
+        let (dpdx, dpdy) = ((px - p64).as_vec3(), (py - p64).as_vec3());
+        let (duvdx, duvdy) = match LeastSquares::new(dpdu, dpdv) {
+            Some(ls) => (ls.solve(dpdx), ls.solve(dpdy)),
+            None => (Vec2::ZERO, Vec2::ZERO),
+        };
         SurfaceDifferentials {
-            dpdx: dpdx.as_vec3(),
-            dpdy: dpdy.as_vec3(),
-            duvdx: least_squares(e0, e1, dpdx),
-            duvdy: least_squares(e0, e1, dpdy),
+            dpdx,
+            dpdy,
+            duvdx,
+            duvdy,
         }
     }
 

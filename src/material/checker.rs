@@ -8,9 +8,15 @@
 //! `G(x) = 1 − |x mod 2 − 1|`, so the box average of the weight is exact:
 //! `(1 − ḡ_s ḡ_t) / 2` with `ḡ = (G(x1) − G(x0)) / (x1 − x0)`.
 
+/// `x mod 2` in [0, 2), by floor: `rem_euclid` is a call to fmod, several
+/// times slower, and this runs at every filtered hit.
+fn mod2(x: f64) -> f64 {
+    x - 2.0 * (0.5 * x).floor()
+}
+
 /// ∫₀ˣ (−1)^⌊ξ⌋ dξ.
 fn triangle_wave(x: f64) -> f64 {
-    1.0 - (x.rem_euclid(2.0) - 1.0).abs()
+    1.0 - (mod2(x) - 1.0).abs()
 }
 
 /// The average of the square wave over [a, b]; its value at the midpoint
@@ -19,7 +25,7 @@ fn square_wave_average(a: f64, b: f64) -> f64 {
     let w = b - a;
     if w > 1e-9 * (1.0 + a.abs().max(b.abs())) {
         (triangle_wave(b) - triangle_wave(a)) / w
-    } else if ((a + b) * 0.5).floor().rem_euclid(2.0) == 0.0 {
+    } else if mod2((a + b) * 0.5) < 1.0 {
         1.0
     } else {
         -1.0
