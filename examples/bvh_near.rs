@@ -166,6 +166,7 @@ fn ground_scene() -> Scene {
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
             light_selection: LightSelection::Power,
+            texture_filter: DEFAULT_TEXTURE_FILTER,
         },
         camera: CameraDesc {
             eye: DVec3::new(0.0, 3.0, 8.0),

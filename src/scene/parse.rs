@@ -13,7 +13,8 @@
 use super::description::{
     BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
     LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
-    SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc,
+    SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc, TextureFilter,
+    DEFAULT_TEXTURE_FILTER,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -550,6 +551,7 @@ impl Ctx<'_> {
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
             light_selection: LightSelection::Uniform,
+            texture_filter: DEFAULT_TEXTURE_FILTER,
         };
         let Some(r) = r else {
             return Ok(out);
@@ -602,6 +604,7 @@ impl Ctx<'_> {
                 ("albedo", IntegratorKind::Albedo),
                 ("depth", IntegratorKind::Depth),
                 ("uv", IntegratorKind::Uv),
+                ("footprint", IntegratorKind::Footprint),
             ],
             out.integrator,
         )?;
@@ -622,6 +625,17 @@ impl Ctx<'_> {
                 ("uniform", LightSelection::Uniform),
             ],
             out.light_selection,
+        )?;
+        out.texture_filter = self.optional_choice(
+            &r.texture_filter,
+            &p.key("texture_filter"),
+            &[
+                ("none", TextureFilter::None),
+                ("bilinear", TextureFilter::Bilinear),
+                ("trilinear", TextureFilter::Trilinear),
+                ("ewa", TextureFilter::Ewa),
+            ],
+            out.texture_filter,
         )?;
         Ok(out)
     }

@@ -98,6 +98,7 @@ pub(crate) struct Render {
     pub sphere_sampling: Option<Node>,
     /// limn extension.
     pub light_selection: Option<Node>,
+    pub texture_filter: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]

@@ -20,6 +20,7 @@ pub fn settings(width: u32, height: u32, spp: u32) -> RenderSettings {
         integrator: IntegratorKind::Path,
         sphere_sampling: SphereSampling::SolidAngle,
         light_selection: LightSelection::Uniform,
+        texture_filter: DEFAULT_TEXTURE_FILTER,
     }
 }
 
