@@ -39,6 +39,8 @@ pub struct Bvh {
     pub cwbvh: CwBvh,
     /// In BVH order.
     pub primitives: Vec<Primitive>,
+    /// Only ever a test this CPU can run (the AVX2 traversal relies on it).
+    node_test: NodeTest,
 }
 
 /// The closest hit: the primitive's index in `Bvh::primitives` and its
@@ -64,6 +66,54 @@ pub struct BvhStats {
 /// finite for coordinates up to ~1e7, so no NaN can arise from 0 × ∞.
 const INV_MAX: f32 = 1e30;
 
+/// Which node test the traversal runs. Both compute the same operations in
+/// the same order on each child, so they give the same bits
+/// (`tests/node_test.rs`); only the width differs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeTest {
+    /// SSE2, four children at a time (x86-64's baseline, so any x86-64 runs
+    /// it); one child at a time on other architectures.
+    Baseline,
+    /// AVX2, all eight children at once, including the hit mask.
+    Avx2,
+}
+
+impl NodeTest {
+    /// Whether this CPU can run it.
+    pub fn available(self) -> bool {
+        match self {
+            NodeTest::Baseline => true,
+            NodeTest::Avx2 => avx2_detected(),
+        }
+    }
+
+    /// AVX2 where the CPU has it, unless the environment variable
+    /// `LIMN_NODE_TEST` is `baseline` (for measurements and for checking
+    /// that a render does not change with the node test).
+    pub fn best() -> Self {
+        static BEST: std::sync::OnceLock<NodeTest> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| {
+            let forced = std::env::var("LIMN_NODE_TEST").is_ok_and(|v| v == "baseline");
+            if !forced && NodeTest::Avx2.available() {
+                NodeTest::Avx2
+            } else {
+                NodeTest::Baseline
+            }
+        })
+    }
+}
+
+fn avx2_detected() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// The ray as the node test needs it.
 #[derive(Clone, Copy, Debug)]
 pub struct NodeRay {
@@ -72,6 +122,15 @@ pub struct NodeRay {
     direction: Vec3A,
     inv: Vec3A,
     neg: [bool; 3],
+}
+
+/// The node-relative part of the ray: the node's extent and `p − o` as an
+/// exact two-float sum.
+#[derive(Clone, Copy)]
+struct NodeFrame {
+    ext: Vec3A,
+    hi: Vec3A,
+    lo: Vec3A,
 }
 
 impl NodeRay {
@@ -96,11 +155,8 @@ impl NodeRay {
         })
     }
 
-    /// The children of `node` whose boxes the ray meets in [0, t_max], as
-    /// obvhs's hit mask (`CwBvhNode::intersect_ray`'s contract).
     #[inline(always)]
-    pub fn intersect_node(&self, node: &CwBvhNode, t_max: f32, oct_inv4: u32) -> u32 {
-        let ext = node.compute_extent();
+    fn frame(&self, node: &CwBvhNode) -> NodeFrame {
         // p − o exactly, as hi + lo (Knuth's TwoSum): a child plane's
         // distance from the origin along the axis is then
         // `(q·ext + hi) + lo`, with q·ext exact, computed to a relative
@@ -111,15 +167,87 @@ impl NodeRay {
         let pp = hi - mo;
         let op = hi - pp;
         let lo = (p - pp) + (mo - op);
-        let masks = slab_masks(node, self.neg, ext, hi, lo, self.inv, t_max);
+        NodeFrame {
+            ext: node.compute_extent(),
+            hi,
+            lo,
+        }
+    }
+
+    /// The children of `node` whose boxes the ray meets in [0, t_max], as
+    /// obvhs's hit mask (`CwBvhNode::intersect_ray`'s contract), by the
+    /// baseline test.
+    #[inline(always)]
+    pub fn intersect_node(&self, node: &CwBvhNode, t_max: f32, oct_inv4: u32) -> u32 {
+        let masks = slab_masks(node, self.neg, self.frame(node), self.inv, t_max);
         let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
         let mut hit_mask = 0u32;
-        for child in 0..8 {
-            if masks & (1 << child) != 0 {
-                hit_mask |= extract_byte64(child_bits8, child) << extract_byte64(bit_index8, child);
-            }
+        let mut m = masks;
+        while m != 0 {
+            let child = m.trailing_zeros() as usize;
+            m &= m - 1;
+            hit_mask |= extract_byte64(child_bits8, child) << extract_byte64(bit_index8, child);
         }
         hit_mask
+    }
+
+    /// The same hit mask by the AVX2 test.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub fn intersect_node_avx2(&self, node: &CwBvhNode, t_max: f32, oct_inv4: u32) -> u32 {
+        use std::arch::x86_64::*;
+        let (t0, t1) = avx2_intervals(node, self.neg, self.frame(node), self.inv, t_max);
+        let hit = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1));
+        let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+        let bits = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(child_bits8 as i64));
+        let index = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(bit_index8 as i64));
+        // Each lane's `child_bits << bit_index` (bit_index < 32), kept
+        // where the child is hit, then OR-ed across the lanes.
+        let v = _mm256_and_si256(_mm256_sllv_epi32(bits, index), hit);
+        let x = _mm_or_si128(_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v));
+        let x = _mm_or_si128(x, _mm_shuffle_epi32::<0b01_00_11_10>(x));
+        let x = _mm_or_si128(x, _mm_shuffle_epi32::<0b10_11_00_01>(x));
+        _mm_cvtsi128_si32(x) as u32
+    }
+
+    /// Each child's slab interval `(t0, t1)`, as `test` computes it before
+    /// comparing (`t0 <= t1` is a hit); None if `test` is not available.
+    /// For checking that the node tests agree bit for bit.
+    pub fn child_intervals(
+        &self,
+        node: &CwBvhNode,
+        t_max: f32,
+        test: NodeTest,
+    ) -> Option<([f32; 8], [f32; 8])> {
+        if !test.available() {
+            return None;
+        }
+        let f = self.frame(node);
+        match test {
+            NodeTest::Baseline => Some(baseline_intervals(node, self.neg, f, self.inv, t_max)),
+            #[cfg(target_arch = "x86_64")]
+            NodeTest::Avx2 => {
+                // SAFETY: `test.available()` checked above that this CPU
+                // has AVX2.
+                Some(unsafe { avx2_interval_arrays(node, self.neg, f, self.inv, t_max) })
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            NodeTest::Avx2 => None,
+        }
+    }
+
+    /// `intersect_node` (AVX2 false) or `intersect_node_avx2` (true).
+    #[inline(always)]
+    fn hits<const AVX2: bool>(&self, node: &CwBvhNode, t_max: f32, oct_inv4: u32) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: the traversals instantiated with AVX2 = true are only
+            // called when `Bvh::node_test` is `Avx2`, which `Bvh::build` and
+            // `Bvh::set_node_test` allow only where `avx2_detected()`.
+            return unsafe { self.intersect_node_avx2(node, t_max, oct_inv4) };
+        }
+        self.intersect_node(node, t_max, oct_inv4)
     }
 }
 
@@ -129,19 +257,20 @@ impl NodeRay {
 /// comparison with a near distance computed the same way.
 const FAR_SCALE: f32 = 2.0 * gamma(5);
 
-/// Bit c set when child c's slab interval meets [0, t_max]: four children
-/// at a time in SSE registers.
+/// Children 4i..4i+4's slab intervals in SSE registers. Per child and
+/// axis: `t = ((q·ext + hi) + lo)·inv`; `t0 = max(max(tx, ty), max(tz,
+/// 0))`, `t1 = min(min(min(tx, ty), tz)·s, t_max·s)` with s = 1 +
+/// FAR_SCALE. The AVX2 test repeats exactly these operations.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn slab_masks(
+fn sse_intervals(
     node: &CwBvhNode,
+    i: usize,
     neg: [bool; 3],
-    ext: Vec3A,
-    hi: Vec3A,
-    lo: Vec3A,
+    f: NodeFrame,
     inv: Vec3A,
     t_max: f32,
-) -> u32 {
+) -> (std::arch::x86_64::__m128, std::arch::x86_64::__m128) {
     use std::arch::x86_64::*;
     #[inline(always)]
     fn q4(v: &[u8; 8], i: usize) -> __m128 {
@@ -153,9 +282,9 @@ fn slab_masks(
     // compute on registers.
     unsafe {
         let s = |x: f32| _mm_set1_ps(x);
-        let (ex, ey, ez) = (s(ext.x), s(ext.y), s(ext.z));
-        let (hx, hy, hz) = (s(hi.x), s(hi.y), s(hi.z));
-        let (lx, ly, lz) = (s(lo.x), s(lo.y), s(lo.z));
+        let (ex, ey, ez) = (s(f.ext.x), s(f.ext.y), s(f.ext.z));
+        let (hx, hy, hz) = (s(f.hi.x), s(f.hi.y), s(f.hi.z));
+        let (lx, ly, lz) = (s(f.lo.x), s(f.lo.y), s(f.lo.z));
         let (ix, iy, iz) = (s(inv.x), s(inv.y), s(inv.z));
         let t = |q: __m128, e: __m128, h: __m128, l: __m128, i: __m128| {
             _mm_mul_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(q, e), h), l), i)
@@ -163,39 +292,150 @@ fn slab_masks(
         let scale = s(1.0 + FAR_SCALE);
         let tm = s(t_max);
         let zero = _mm_setzero_ps();
-        let mut masks = 0u32;
-        for i in 0..2 {
-            let (a, b) = (q4(&node.child_min_x, i), q4(&node.child_max_x, i));
-            let (n, f) = if neg[0] { (b, a) } else { (a, b) };
-            let (nx, fx) = (t(n, ex, hx, lx, ix), t(f, ex, hx, lx, ix));
-            let (a, b) = (q4(&node.child_min_y, i), q4(&node.child_max_y, i));
-            let (n, f) = if neg[1] { (b, a) } else { (a, b) };
-            let (ny, fy) = (t(n, ey, hy, ly, iy), t(f, ey, hy, ly, iy));
-            let (a, b) = (q4(&node.child_min_z, i), q4(&node.child_max_z, i));
-            let (n, f) = if neg[2] { (b, a) } else { (a, b) };
-            let (nz, fz) = (t(n, ez, hz, lz, iz), t(f, ez, hz, lz, iz));
-            let t0 = _mm_max_ps(_mm_max_ps(nx, ny), _mm_max_ps(nz, zero));
-            let t1 = _mm_mul_ps(_mm_min_ps(_mm_min_ps(fx, fy), fz), scale);
-            let t1 = _mm_min_ps(t1, _mm_mul_ps(tm, scale));
-            masks |= (_mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32) << (4 * i);
-        }
-        masks
+        let (a, b) = (q4(&node.child_min_x, i), q4(&node.child_max_x, i));
+        let (n, f) = if neg[0] { (b, a) } else { (a, b) };
+        let (nx, fx) = (t(n, ex, hx, lx, ix), t(f, ex, hx, lx, ix));
+        let (a, b) = (q4(&node.child_min_y, i), q4(&node.child_max_y, i));
+        let (n, f) = if neg[1] { (b, a) } else { (a, b) };
+        let (ny, fy) = (t(n, ey, hy, ly, iy), t(f, ey, hy, ly, iy));
+        let (a, b) = (q4(&node.child_min_z, i), q4(&node.child_max_z, i));
+        let (n, f) = if neg[2] { (b, a) } else { (a, b) };
+        let (nz, fz) = (t(n, ez, hz, lz, iz), t(f, ez, hz, lz, iz));
+        let t0 = _mm_max_ps(_mm_max_ps(nx, ny), _mm_max_ps(nz, zero));
+        let t1 = _mm_mul_ps(_mm_min_ps(_mm_min_ps(fx, fy), fz), scale);
+        let t1 = _mm_min_ps(t1, _mm_mul_ps(tm, scale));
+        (t0, t1)
     }
+}
+
+/// Bit c set when child c's slab interval meets [0, t_max].
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn slab_masks(node: &CwBvhNode, neg: [bool; 3], f: NodeFrame, inv: Vec3A, t_max: f32) -> u32 {
+    use std::arch::x86_64::*;
+    let mut masks = 0u32;
+    for i in 0..2 {
+        let (t0, t1) = sse_intervals(node, i, neg, f, inv, t_max);
+        // SAFETY: SSE is part of the x86-64 baseline; registers only.
+        masks |= unsafe { _mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32 } << (4 * i);
+    }
+    masks
+}
+
+#[cfg(target_arch = "x86_64")]
+fn baseline_intervals(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    f: NodeFrame,
+    inv: Vec3A,
+    t_max: f32,
+) -> ([f32; 8], [f32; 8]) {
+    use std::arch::x86_64::*;
+    let (mut t0, mut t1) = ([0.0f32; 8], [0.0f32; 8]);
+    for i in 0..2 {
+        let (a, b) = sse_intervals(node, i, neg, f, inv, t_max);
+        // SAFETY: each destination is 4 writable f32s (a subslice of
+        // length 4 of an [f32; 8]); _mm_storeu_ps needs no alignment.
+        unsafe {
+            _mm_storeu_ps(t0[4 * i..4 * i + 4].as_mut_ptr(), a);
+            _mm_storeu_ps(t1[4 * i..4 * i + 4].as_mut_ptr(), b);
+        }
+    }
+    (t0, t1)
+}
+
+/// All eight children's slab intervals: `sse_intervals`'s operations, in
+/// its order, eight lanes wide. No FMA: the `avx2` target feature does not
+/// enable it, and Rust never contracts a multiply and an add.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn avx2_intervals(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    f: NodeFrame,
+    inv: Vec3A,
+    t_max: f32,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    // Eight u8 planes to eight exact f32s, from a register (no memory
+    // access).
+    let q8 = |v: &[u8; 8]| {
+        _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_cvtsi64_si128(
+            u64::from_le_bytes(*v) as i64,
+        )))
+    };
+    let s = _mm256_set1_ps;
+    let t = |q: __m256, e: f32, h: f32, l: f32, i: f32| {
+        _mm256_mul_ps(
+            _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(q, s(e)), s(h)), s(l)),
+            s(i),
+        )
+    };
+    let pick = |neg: bool, lo: &[u8; 8], hi: &[u8; 8]| {
+        let (a, b) = (q8(lo), q8(hi));
+        if neg {
+            (b, a)
+        } else {
+            (a, b)
+        }
+    };
+    let (n, fa) = pick(neg[0], &node.child_min_x, &node.child_max_x);
+    let (nx, fx) = (
+        t(n, f.ext.x, f.hi.x, f.lo.x, inv.x),
+        t(fa, f.ext.x, f.hi.x, f.lo.x, inv.x),
+    );
+    let (n, fa) = pick(neg[1], &node.child_min_y, &node.child_max_y);
+    let (ny, fy) = (
+        t(n, f.ext.y, f.hi.y, f.lo.y, inv.y),
+        t(fa, f.ext.y, f.hi.y, f.lo.y, inv.y),
+    );
+    let (n, fa) = pick(neg[2], &node.child_min_z, &node.child_max_z);
+    let (nz, fz) = (
+        t(n, f.ext.z, f.hi.z, f.lo.z, inv.z),
+        t(fa, f.ext.z, f.hi.z, f.lo.z, inv.z),
+    );
+    let scale = s(1.0 + FAR_SCALE);
+    let t0 = _mm256_max_ps(
+        _mm256_max_ps(nx, ny),
+        _mm256_max_ps(nz, _mm256_setzero_ps()),
+    );
+    let t1 = _mm256_mul_ps(_mm256_min_ps(_mm256_min_ps(fx, fy), fz), scale);
+    let t1 = _mm256_min_ps(t1, _mm256_mul_ps(s(t_max), scale));
+    (t0, t1)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn avx2_interval_arrays(
+    node: &CwBvhNode,
+    neg: [bool; 3],
+    f: NodeFrame,
+    inv: Vec3A,
+    t_max: f32,
+) -> ([f32; 8], [f32; 8]) {
+    use std::arch::x86_64::*;
+    let (a, b) = avx2_intervals(node, neg, f, inv, t_max);
+    let (mut t0, mut t1) = ([0.0f32; 8], [0.0f32; 8]);
+    // SAFETY: each destination is an [f32; 8], 32 writable bytes;
+    // _mm256_storeu_ps needs no alignment.
+    unsafe {
+        _mm256_storeu_ps(t0.as_mut_ptr(), a);
+        _mm256_storeu_ps(t1.as_mut_ptr(), b);
+    }
+    (t0, t1)
 }
 
 /// The same test, one child at a time, where SSE is not available.
 #[cfg(not(target_arch = "x86_64"))]
-#[inline(always)]
-fn slab_masks(
+fn baseline_intervals(
     node: &CwBvhNode,
     neg: [bool; 3],
-    ext: Vec3A,
-    hi: Vec3A,
-    lo: Vec3A,
+    f: NodeFrame,
     inv: Vec3A,
     t_max: f32,
-) -> u32 {
-    let mut masks = 0u32;
+) -> ([f32; 8], [f32; 8]) {
+    let (mut t0, mut t1) = ([0.0f32; 8], [0.0f32; 8]);
     for c in 0..8 {
         let qlo = Vec3A::new(
             node.child_min_x[c] as f32,
@@ -214,15 +454,21 @@ fn slab_masks(
                 if neg[2] { b.z } else { a.z },
             )
         };
-        let t = |q: Vec3A| (((q * ext) + hi) + lo) * inv;
-        let t0 = t(pick(qlo, qhi)).max_element().max(0.0);
-        let t1 =
+        let t = |q: Vec3A| (((q * f.ext) + f.hi) + f.lo) * inv;
+        t0[c] = t(pick(qlo, qhi)).max_element().max(0.0);
+        t1[c] =
             (t(pick(qhi, qlo)).min_element() * (1.0 + FAR_SCALE)).min(t_max * (1.0 + FAR_SCALE));
-        if t0 <= t1 {
-            masks |= 1 << c;
-        }
     }
-    masks
+    (t0, t1)
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn slab_masks(node: &CwBvhNode, neg: [bool; 3], f: NodeFrame, inv: Vec3A, t_max: f32) -> u32 {
+    let (t0, t1) = baseline_intervals(node, neg, f, inv, t_max);
+    (0..8)
+        .filter(|&c| t0[c] <= t1[c])
+        .fold(0, |m, c| m | 1 << c)
 }
 
 impl Bvh {
@@ -231,6 +477,7 @@ impl Bvh {
             return Bvh {
                 cwbvh: CwBvh::default(),
                 primitives,
+                node_test: NodeTest::best(),
             };
         }
         let aabbs: Vec<Aabb> = primitives
@@ -267,6 +514,7 @@ impl Bvh {
         Bvh {
             cwbvh,
             primitives: ordered,
+            node_test: NodeTest::best(),
         }
     }
 
@@ -289,11 +537,62 @@ impl Bvh {
         }
     }
 
+    pub fn node_test(&self) -> NodeTest {
+        self.node_test
+    }
+
+    /// Run `test` from now on; false (and no change) if this CPU cannot.
+    pub fn set_node_test(&mut self, test: NodeTest) -> bool {
+        if test.available() {
+            self.node_test = test;
+        }
+        test.available()
+    }
+
     /// The closest hit in (0, ray.t_max).
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         if self.cwbvh.nodes.is_empty() {
             return None;
         }
+        match self.node_test {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `node_test` is Avx2 only where the CPU has AVX2
+            // (`Bvh::build`, `Bvh::set_node_test`).
+            NodeTest::Avx2 => unsafe { self.closest_avx2(ray) },
+            _ => self.closest::<false>(ray),
+        }
+    }
+
+    /// True if anything lies in (0, ray.t_max): stops at the first hit.
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        if self.cwbvh.nodes.is_empty() {
+            return false;
+        }
+        match self.node_test {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as in `intersect`.
+            NodeTest::Avx2 => unsafe { self.any_hit_avx2(ray) },
+            _ => self.any_hit::<false>(ray),
+        }
+    }
+
+    /// The whole traversal compiled for AVX2 (the triangle and sphere
+    /// tests too, inlined: AVX2 does not include FMA, so they round as in
+    /// the baseline build).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
+        self.closest::<true>(ray)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn any_hit_avx2(&self, ray: &Ray) -> bool {
+        self.any_hit::<true>(ray)
+    }
+
+    #[inline(always)]
+    fn closest<const AVX2: bool>(&self, ray: &Ray) -> Option<Hit> {
         let sheared = ShearedRay::new(ray)?;
         let node_ray = NodeRay::new(ray)?;
         let mut best: Option<Hit> = None;
@@ -304,7 +603,7 @@ impl Bvh {
             self.cwbvh,
             node,
             state,
-            node_ray.intersect_node(node, r.t_max, state.oct_inv4),
+            node_ray.hits::<AVX2>(node, r.t_max, state.oct_inv4),
             {
                 let id = state.primitive_id as usize;
                 if let Some(h) = self.primitives[id].intersect(&r, &sheared) {
@@ -319,11 +618,8 @@ impl Bvh {
         best
     }
 
-    /// True if anything lies in (0, ray.t_max): stops at the first hit.
-    pub fn occluded(&self, ray: &Ray) -> bool {
-        if self.cwbvh.nodes.is_empty() {
-            return false;
-        }
+    #[inline(always)]
+    fn any_hit<const AVX2: bool>(&self, ray: &Ray) -> bool {
         let (Some(sheared), Some(node_ray)) = (ShearedRay::new(ray), NodeRay::new(ray)) else {
             return false;
         };
@@ -335,7 +631,7 @@ impl Bvh {
                 self.cwbvh,
                 node,
                 state,
-                node_ray.intersect_node(node, ray.t_max, state.oct_inv4),
+                node_ray.hits::<AVX2>(node, ray.t_max, state.oct_inv4),
                 {
                     if self.primitives[state.primitive_id as usize]
                         .intersect(ray, &sheared)

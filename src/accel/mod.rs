@@ -2,4 +2,4 @@
 
 pub mod bvh;
 
-pub use bvh::{Bvh, BvhStats, Hit};
+pub use bvh::{Bvh, BvhStats, Hit, NodeTest};
