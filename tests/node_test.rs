@@ -1,0 +1,266 @@
+//! The AVX2 node test computes what the baseline (SSE2) test computes, bit
+//! for bit: the same slab intervals and hit masks for random nodes and
+//! rays, the same hits through whole traversals, the same render. On a CPU
+//! without AVX2 there is nothing to compare and the tests say so.
+
+mod common;
+use common::*;
+use glam::{DMat4, DVec3, Vec3};
+use limn::accel::{Bvh, NodeTest};
+use limn::geometry::primitive::Primitive;
+use limn::geometry::sphere::Sphere;
+use limn::geometry::Ray;
+use obvhs::cwbvh::node::CwBvhNode;
+
+/// SplitMix64: a fixed, seedable stream for the random cases.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn unit(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.unit()
+    }
+    fn bytes(&mut self) -> [u8; 8] {
+        self.next().to_le_bytes()
+    }
+    /// A direction component: ordinary, tiny, zero of either sign.
+    fn component(&mut self) -> f32 {
+        match self.next() % 8 {
+            0 => 0.0,
+            1 => -0.0,
+            2 => self.range(-1.0, 1.0) * 1e-32,
+            3 => self.range(-1.0, 1.0) * 1e-7,
+            _ => self.range(-1.0, 1.0),
+        }
+    }
+    fn ray(&mut self, scale: f32) -> Ray {
+        let o = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+        let d = Vec3::new(self.component(), self.component(), self.component());
+        let t_max = match self.next() % 3 {
+            0 => f32::INFINITY,
+            1 => self.range(0.0, 4.0 * scale),
+            _ => f32::MAX,
+        };
+        Ray::new(o * scale, d, t_max)
+    }
+}
+
+fn avx2_or_skip() -> bool {
+    if NodeTest::Avx2.available() {
+        true
+    } else {
+        eprintln!("no AVX2 on this CPU: only the baseline node test exists here");
+        false
+    }
+}
+
+/// A random node about 2^k across near the origin: planes anywhere in
+/// 0..=255 (min above max included on y).
+fn random_node(rng: &mut Rng, k: i32) -> CwBvhNode {
+    let scale = 2f32.powi(k);
+    let p = Vec3::new(rng.range(-2.0, 1.0), rng.range(-2.0, 1.0), rng.range(-2.0, 1.0)) * scale;
+    // 255 planes of 2^(k − 7 ± 2) each.
+    let e = |rng: &mut Rng| (127 + k - 7 + (rng.next() % 5) as i32 - 2) as u8;
+    CwBvhNode {
+        p,
+        e: [e(rng), e(rng), e(rng)],
+        imask: rng.next() as u8,
+        child_base_idx: 0,
+        primitive_base_idx: 0,
+        child_meta: rng.bytes(),
+        child_min_x: rng.bytes().map(|b| b / 2),
+        child_max_x: rng.bytes().map(|b| b / 2 + 127),
+        child_min_y: rng.bytes(),
+        child_max_y: rng.bytes(),
+        child_min_z: rng.bytes().map(|b| b / 2),
+        child_max_z: rng.bytes().map(|b| b / 2 + 127),
+    }
+}
+
+fn bits(v: [f32; 8]) -> [u32; 8] {
+    v.map(f32::to_bits)
+}
+
+#[test]
+fn avx2_intervals_and_hit_masks_equal_the_baseline_bit_for_bit() {
+    if !avx2_or_skip() {
+        return;
+    }
+    let mut rng = Rng(7);
+    let (mut hits, mut misses) = (0u64, 0u64);
+    for case in 0..200_000 {
+        let k = (case % 50) - 30;
+        let node = random_node(&mut rng, k);
+        let ray = rng.ray(2f32.powi(k));
+        let Some(nr) = limn::accel::bvh::NodeRay::new(&ray) else {
+            continue;
+        };
+        let base = nr.child_intervals(&node, ray.t_max, NodeTest::Baseline).unwrap();
+        let avx = nr.child_intervals(&node, ray.t_max, NodeTest::Avx2).unwrap();
+        assert_eq!(
+            (bits(base.0), bits(base.1)),
+            (bits(avx.0), bits(avx.1)),
+            "case {case}: {node:?} {ray:?}"
+        );
+        let oct_inv4 = (rng.next() % 8) as u32 * 0x0101_0101;
+        let m_base = nr.intersect_node(&node, ray.t_max, oct_inv4);
+        // SAFETY: avx2_or_skip() checked that the CPU has AVX2.
+        let m_avx = unsafe { nr.intersect_node_avx2(&node, ray.t_max, oct_inv4) };
+        assert_eq!(m_base, m_avx, "case {case}: {node:?} {ray:?}");
+        let n = (0..8).filter(|&c| base.0[c] <= base.1[c]).count() as u64;
+        hits += n;
+        misses += 8 - n;
+    }
+    // Both outcomes occur often enough for the mask comparison to mean
+    // something (the intervals are compared on every lane).
+    assert!(hits > 10_000 && misses > 10_000, "{hits} hits, {misses} misses");
+}
+
+/// Triangles and spheres at mixed scales, some touching, some far apart.
+fn random_primitives(rng: &mut Rng, n: usize) -> Vec<Primitive> {
+    (0..n)
+        .map(|i| {
+            let c = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let size = 2f32.powi(-((rng.next() % 16) as i32) - 2);
+            if i % 10 == 0 {
+                Primitive::Sphere {
+                    sphere: Sphere::new(c, size),
+                    shape: 0,
+                }
+            } else {
+                let v = |rng: &mut Rng| {
+                    c + Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0))
+                        * size
+                };
+                Primitive::Triangle {
+                    p: [v(rng), v(rng), v(rng)],
+                    mesh: 0,
+                    face: i as u32,
+                }
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn whole_traversals_find_the_same_hits_with_either_node_test() {
+    if !avx2_or_skip() {
+        return;
+    }
+    let mut rng = Rng(11);
+    let mut bvh = Bvh::build(random_primitives(&mut rng, 20_000));
+    let rays: Vec<Ray> = (0..100_000).map(|_| rng.ray(1.5)).collect();
+    let run = |bvh: &Bvh| -> Vec<(Option<(u32, [u32; 4])>, bool)> {
+        rays.iter()
+            .map(|r| {
+                let h = bvh.intersect(r).map(|h| {
+                    let b = h.local.b.map(f32::to_bits);
+                    (h.primitive, [h.local.t.to_bits(), b[0], b[1], b[2]])
+                });
+                (h, bvh.occluded(r))
+            })
+            .collect()
+    };
+    assert!(bvh.set_node_test(NodeTest::Baseline));
+    let base = run(&bvh);
+    assert!(bvh.set_node_test(NodeTest::Avx2));
+    let avx = run(&bvh);
+    let hit = base.iter().filter(|(h, _)| h.is_some()).count();
+    assert!(hit > 10_000 && hit < 90_000, "{hit} of 100000 rays hit");
+    for (i, (b, a)) in base.iter().zip(&avx).enumerate() {
+        assert_eq!(b, a, "ray {i}: {:?}", rays[i]);
+        assert_eq!(b.0.is_some(), b.1, "ray {i}: closest and any hit disagree");
+    }
+}
+
+#[test]
+fn a_render_does_not_change_with_the_node_test() {
+    if !avx2_or_skip() {
+        return;
+    }
+    // A closed mesh (an octahedron, whose edges the rays meet head on), a
+    // sphere and a floor, with glass so paths pass through the mesh.
+    let mut d = empty_scene(settings(48, 32, 8), camera([0.3, 1.2, 3.5], [0.0, 0.5, 0.0], 45.0));
+    let white = add_material(&mut d, diffuse(0.7));
+    let glass = add_material(
+        &mut d,
+        limn::scene::description::MaterialDesc::Dielectric {
+            ior: 1.5,
+            ext_ior: 1.0,
+        },
+    );
+    d.shapes.push(rectangle(
+        DMat4::from_scale(DVec3::splat(3.0)) * DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2),
+        white,
+        None,
+    ));
+    let o = |x: f64, y: f64, z: f64| DVec3::new(x, y + 0.6, z) * 0.6;
+    let positions = vec![
+        o(1.0, 0.0, 0.0),
+        o(-1.0, 0.0, 0.0),
+        o(0.0, 1.0, 0.0),
+        o(0.0, -1.0, 0.0),
+        o(0.0, 0.0, 1.0),
+        o(0.0, 0.0, -1.0),
+    ];
+    let faces = vec![
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    d.shapes.push(inline_mesh(positions, faces, None, glass));
+    d.shapes.push(sphere([0.9, 0.3, -0.4], 0.3, white, None));
+    d.shapes.push(sphere([0.0, 2.5, 1.0], 0.3, white, Some(10.0)));
+    d.environment = Some(DVec3::splat(0.1));
+    let mut scene = build(&d);
+    let film_bits = |scene: &limn::scene::Scene| -> Vec<u64> {
+        render(scene)
+            .pixels
+            .iter()
+            .flat_map(|p| {
+                [
+                    p.weighted.x.to_bits(),
+                    p.weighted.y.to_bits(),
+                    p.weighted.z.to_bits(),
+                    p.weight.to_bits(),
+                ]
+            })
+            .collect()
+    };
+    assert!(scene.bvh.set_node_test(NodeTest::Baseline));
+    let base = film_bits(&scene);
+    assert!(scene.bvh.set_node_test(NodeTest::Avx2));
+    let avx = film_bits(&scene);
+    assert!(base.iter().any(|&b| b != 0));
+    assert!(base == avx, "the image changed with the node test");
+}
+
+#[test]
+fn the_baseline_is_always_available_and_avx2_only_where_detected() {
+    assert!(NodeTest::Baseline.available());
+    let mut bvh = Bvh::build(random_primitives(&mut Rng(3), 10));
+    assert!(bvh.set_node_test(NodeTest::Baseline));
+    assert_eq!(bvh.node_test(), NodeTest::Baseline);
+    let avx2 = NodeTest::Avx2.available();
+    assert_eq!(bvh.set_node_test(NodeTest::Avx2), avx2);
+    let expect = if avx2 {
+        NodeTest::Avx2
+    } else {
+        NodeTest::Baseline
+    };
+    assert_eq!(bvh.node_test(), expect);
+}
