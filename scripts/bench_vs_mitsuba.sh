@@ -1,39 +1,73 @@
 #!/usr/bin/env bash
-# limn beside Mitsuba 3 on the Cornell box, in one run on one machine:
-# 256x256, 256 spp, max_depth 8, box filter, all cores. Prints the median
-# render seconds of each (render call only: no scene loading or JIT set-up
-# for Mitsuba, no scene building for limn) and the ratios to limn.
+# limn beside Mitsuba 3 (scalar_rgb and llvm_ad_rgb), in one run on one
+# machine, scene by scene: the same scene, spp, max_depth, box filter and
+# path tracer with MIS, all cores. Prints the median render seconds of
+# each (render call only: no scene loading or JIT set-up for Mitsuba, no
+# scene building for limn) and the ratios to limn.
 #
-#   scripts/bench_vs_mitsuba.sh [--runs N]
+#   scripts/bench_vs_mitsuba.sh [--runs N] [--spp N] [scene.toml ...]
 #
+# Without scenes: the Cornell box (scripts/mitsuba/cornell-box.xml, 256x256,
+# 256 spp). Other scenes are exported with `render export-mitsuba`. --spp
+# sets both renderers' spp (default: the scene's). limn runs twice per
+# round, with its AVX2 node test and with LIMN_NODE_TEST=baseline (the
+# SSE2 test, as before the AVX2 one), interleaved.
 # Needs scripts/mitsuba_env.sh (a venv with Mitsuba 3.9 and, for
 # llvm_ad_rgb, libllvm19). Not a test: report medians from the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-runs=3
-[ "${1:-}" = "--runs" ] && runs="$2"
+runs=3 spp="" scenes=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --runs) runs="$2"; shift 2 ;;
+    --spp) spp="$2"; shift 2 ;;
+    *) scenes+=("$1"); shift ;;
+  esac
+done
+[ ${#scenes[@]} -eq 0 ] && scenes=(scenes/cornell-box.toml)
 eval "$(scripts/mitsuba_env.sh)"
 py="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}/bin/python"
 cargo build --release --quiet
+bin=./target/release/render
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 
-limn_secs=()
-for _ in $(seq "$runs"); do
-  line=$(./target/release/render scenes/cornell-box.toml -o "$tmp/limn.exr" 2>&1 >/dev/null | grep Msamples)
-  limn_secs+=("$(sed -E 's/.* in ([0-9.]+) s \(.*/\1/' <<<"$line")")
+printf '%-16s %-26s %10s %12s %11s %14s\n' scene renderer seconds Msamples/s Mrays/s "time / limn"
+for scene in "${scenes[@]}"; do
+  name=$(basename "$scene" .toml)
+  if [ "$name" = cornell-box ]; then
+    xml=scripts/mitsuba/cornell-box.xml
+  else
+    $bin export-mitsuba "$scene" -o "$tmp/$name/" >/dev/null
+    xml="$tmp/$name/scene.xml"
+  fi
+  spp_flag=() mi_spp=()
+  [ -n "$spp" ] && spp_flag=(--spp "$spp") mi_spp=(--spp "$spp")
+  # Interleaved: limn with its best node test, then with the baseline one.
+  secs=() mrays=() base_secs=() base_mrays=() samples=0
+  for _ in $(seq "$runs"); do
+    for test in best baseline; do
+      line=$(LIMN_NODE_TEST=$test $bin "$scene" -o "$tmp/limn.exr" "${spp_flag[@]}" 2>&1 >/dev/null | grep Msamples)
+      s=$(sed -E 's/.* in ([0-9.]+) s \(.*/\1/' <<<"$line")
+      r=$(sed -E 's/.*, ([0-9.]+) Mrays\/s.*/\1/' <<<"$line")
+      if [ $test = best ]; then secs+=("$s") mrays+=("$r"); else base_secs+=("$s") base_mrays+=("$r"); fi
+      samples=$(sed -E 's/.*: ([0-9]+) samples in.*/\1/' <<<"$line")
+    done
+  done
+  limn=$(printf '%s\n' "${secs[@]}" | median)
+  limn_mrays=$(printf '%s\n' "${mrays[@]}" | median)
+  base=$(printf '%s\n' "${base_secs[@]}" | median)
+  base_mrays=$(printf '%s\n' "${base_mrays[@]}" | median)
+  mitsuba() { # variant -> median seconds over the runs after the first
+    "$py" scripts/bench_mitsuba.py "$xml" --variant "$1" --runs "$((runs + 1))" "${mi_spp[@]}" --json \
+      | grep '^{' | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["median_rest_s"])'
+  }
+  scalar=$(mitsuba scalar_rgb)
+  llvm=$(mitsuba llvm_ad_rgb)
+  for row in "limn:$limn:$limn_mrays" "limn, baseline node test:$base:$base_mrays" "mitsuba scalar_rgb:$scalar:-" "mitsuba llvm_ad_rgb:$llvm:-"; do
+    IFS=: read -r who s r <<<"$row"
+    awk -v sc="$name" -v n="$who" -v s="$s" -v r="$r" -v l="$limn" -v m="$samples" \
+      'BEGIN { printf "%-16s %-26s %10.2f %12.2f %11s %14.2f\n", sc, n, s, m / s / 1e6, r, s / l }'
+  done
 done
-limn=$(printf '%s\n' "${limn_secs[@]}" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}')
-
-mitsuba() { # variant -> median seconds over the runs after the first
-  "$py" scripts/bench_mitsuba.py scripts/mitsuba/cornell-box.xml --variant "$1" --runs "$((runs + 1))" --json \
-    | grep '^{' | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["median_rest_s"])'
-}
-scalar=$(mitsuba scalar_rgb)
-llvm=$(mitsuba llvm_ad_rgb)
-samples=$((256 * 256 * 256))
-printf '%-22s %10s %12s %14s\n' renderer seconds Msamples/s "time / limn"
-for row in "limn:$limn" "mitsuba scalar_rgb:$scalar" "mitsuba llvm_ad_rgb:$llvm"; do
-  name=${row%%:*}; s=${row##*:}
-  awk -v n="$name" -v s="$s" -v l="$limn" -v m="$samples" 'BEGIN { printf "%-22s %10.2f %12.2f %14.2f\n", n, s, m / s / 1e6, s / l }'
-done
-echo "(median of $runs runs; $(nproc) cores; $(date -u +%Y-%m-%d))"
+echo "(median of $runs runs; $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $(date -u +%Y-%m-%d))"

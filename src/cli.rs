@@ -500,11 +500,13 @@ pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
     let b = scene.bvh.stats();
     let _ = writeln!(
         s,
-        "BVH: {} primitives, {} nodes, depth {}, {:.2} MiB; {} lights",
+        "BVH: {} primitives, {} nodes, depth {}, {:.2} MiB, built in {:.1} ms ({:?} node test); {} lights",
         b.primitives,
         b.nodes,
         b.depth,
         b.bytes as f64 / (1024.0 * 1024.0),
+        b.build_seconds * 1e3,
+        scene.bvh.node_test(),
         scene.lights.lights.len()
     );
     Ok(s)

@@ -43,7 +43,11 @@ impl Rng {
         }
     }
     fn ray(&mut self, scale: f32) -> Ray {
-        let o = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+        let o = Vec3::new(
+            self.range(-1.0, 1.0),
+            self.range(-1.0, 1.0),
+            self.range(-1.0, 1.0),
+        );
         let d = Vec3::new(self.component(), self.component(), self.component());
         let t_max = match self.next() % 3 {
             0 => f32::INFINITY,
@@ -67,7 +71,11 @@ fn avx2_or_skip() -> bool {
 /// 0..=255 (min above max included on y).
 fn random_node(rng: &mut Rng, k: i32) -> CwBvhNode {
     let scale = 2f32.powi(k);
-    let p = Vec3::new(rng.range(-2.0, 1.0), rng.range(-2.0, 1.0), rng.range(-2.0, 1.0)) * scale;
+    let p = Vec3::new(
+        rng.range(-2.0, 1.0),
+        rng.range(-2.0, 1.0),
+        rng.range(-2.0, 1.0),
+    ) * scale;
     // 255 planes of 2^(k − 7 ± 2) each.
     let e = |rng: &mut Rng| (127 + k - 7 + (rng.next() % 5) as i32 - 2) as u8;
     CwBvhNode {
@@ -104,8 +112,12 @@ fn avx2_intervals_and_hit_masks_equal_the_baseline_bit_for_bit() {
         let Some(nr) = limn::accel::bvh::NodeRay::new(&ray) else {
             continue;
         };
-        let base = nr.child_intervals(&node, ray.t_max, NodeTest::Baseline).unwrap();
-        let avx = nr.child_intervals(&node, ray.t_max, NodeTest::Avx2).unwrap();
+        let base = nr
+            .child_intervals(&node, ray.t_max, NodeTest::Baseline)
+            .unwrap();
+        let avx = nr
+            .child_intervals(&node, ray.t_max, NodeTest::Avx2)
+            .unwrap();
         assert_eq!(
             (bits(base.0), bits(base.1)),
             (bits(avx.0), bits(avx.1)),
@@ -122,14 +134,21 @@ fn avx2_intervals_and_hit_masks_equal_the_baseline_bit_for_bit() {
     }
     // Both outcomes occur often enough for the mask comparison to mean
     // something (the intervals are compared on every lane).
-    assert!(hits > 10_000 && misses > 10_000, "{hits} hits, {misses} misses");
+    assert!(
+        hits > 10_000 && misses > 10_000,
+        "{hits} hits, {misses} misses"
+    );
 }
 
 /// Triangles and spheres at mixed scales, some touching, some far apart.
 fn random_primitives(rng: &mut Rng, n: usize) -> Vec<Primitive> {
     (0..n)
         .map(|i| {
-            let c = Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let c = Vec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            );
             let size = 2f32.powi(-((rng.next() % 16) as i32) - 2);
             if i % 10 == 0 {
                 Primitive::Sphere {
@@ -138,8 +157,11 @@ fn random_primitives(rng: &mut Rng, n: usize) -> Vec<Primitive> {
                 }
             } else {
                 let v = |rng: &mut Rng| {
-                    c + Vec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0))
-                        * size
+                    c + Vec3::new(
+                        rng.range(-1.0, 1.0),
+                        rng.range(-1.0, 1.0),
+                        rng.range(-1.0, 1.0),
+                    ) * size
                 };
                 Primitive::Triangle {
                     p: [v(rng), v(rng), v(rng)],
@@ -189,7 +211,10 @@ fn a_render_does_not_change_with_the_node_test() {
     }
     // A closed mesh (an octahedron, whose edges the rays meet head on), a
     // sphere and a floor, with glass so paths pass through the mesh.
-    let mut d = empty_scene(settings(48, 32, 8), camera([0.3, 1.2, 3.5], [0.0, 0.5, 0.0], 45.0));
+    let mut d = empty_scene(
+        settings(48, 32, 8),
+        camera([0.3, 1.2, 3.5], [0.0, 0.5, 0.0], 45.0),
+    );
     let white = add_material(&mut d, diffuse(0.7));
     let glass = add_material(
         &mut d,
@@ -224,7 +249,8 @@ fn a_render_does_not_change_with_the_node_test() {
     ];
     d.shapes.push(inline_mesh(positions, faces, None, glass));
     d.shapes.push(sphere([0.9, 0.3, -0.4], 0.3, white, None));
-    d.shapes.push(sphere([0.0, 2.5, 1.0], 0.3, white, Some(10.0)));
+    d.shapes
+        .push(sphere([0.0, 2.5, 1.0], 0.3, white, Some(10.0)));
     d.environment = Some(DVec3::splat(0.1));
     let mut scene = build(&d);
     let film_bits = |scene: &limn::scene::Scene| -> Vec<u64> {

@@ -3,7 +3,9 @@
 //! reports indexes them directly.
 //!
 //! obvhs builds the tree; the traversal is obvhs's `traverse!` loop with
-//! our own node test ([`NodeRay::intersect_node`]). obvhs's own test
+//! our own node test ([`NodeRay::intersect_node`]; all eight children at
+//! once with AVX2 where the CPU has it, [`NodeTest`], bit for bit the same
+//! as the SSE2 baseline). obvhs's own test
 //! clamps a box's near distance to an absolute 1e-4 (boxes wholly within
 //! 1e-4 of a ray's origin are never entered), replaces direction
 //! components below `f32::EPSILON` by `EPSILON` when it inverts them (a ray
@@ -41,6 +43,8 @@ pub struct Bvh {
     pub primitives: Vec<Primitive>,
     /// Only ever a test this CPU can run (the AVX2 traversal relies on it).
     node_test: NodeTest,
+    /// Wall time of `Bvh::build`: the tree, the reordering, the f64 checks.
+    pub build_seconds: f64,
 }
 
 /// The closest hit: the primitive's index in `Bvh::primitives` and its
@@ -58,6 +62,7 @@ pub struct BvhStats {
     pub depth: usize,
     pub primitives: usize,
     pub bytes: usize,
+    pub build_seconds: f64,
 }
 
 /// Inverse direction components are clamped to this magnitude (reached only
@@ -473,11 +478,13 @@ fn slab_masks(node: &CwBvhNode, neg: [bool; 3], f: NodeFrame, inv: Vec3A, t_max:
 
 impl Bvh {
     pub fn build(primitives: Vec<Primitive>) -> Self {
+        let start = std::time::Instant::now();
         if primitives.is_empty() {
             return Bvh {
                 cwbvh: CwBvh::default(),
                 primitives,
                 node_test: NodeTest::best(),
+                build_seconds: 0.0,
             };
         }
         let aabbs: Vec<Aabb> = primitives
@@ -515,6 +522,7 @@ impl Bvh {
             cwbvh,
             primitives: ordered,
             node_test: NodeTest::best(),
+            build_seconds: start.elapsed().as_secs_f64(),
         }
     }
 
@@ -534,6 +542,7 @@ impl Bvh {
             primitives: self.primitives.len(),
             bytes: self.cwbvh.nodes.len() * std::mem::size_of::<CwBvhNode>()
                 + self.primitives.len() * std::mem::size_of::<Primitive>(),
+            build_seconds: self.build_seconds,
         }
     }
 
