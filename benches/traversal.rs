@@ -101,17 +101,19 @@ fn trace(scene: &Scene, rays: &[Ray], any_hit: bool) -> (f64, u64) {
         .par_chunks(1024)
         .enumerate()
         .map(|(c, chunk)| {
-            chunk.iter().fold(0u64, |acc, r| {
-                let v = if any_hit {
-                    scene.bvh.occluded(r) as u64
-                } else {
-                    scene.bvh.intersect(r).map_or(0, |h| {
-                        ((h.primitive as u64) << 32) | h.local.t.to_bits() as u64
-                    })
-                };
-                acc.wrapping_mul(31).wrapping_add(v)
-            })
-            .wrapping_add(hash(c as u64))
+            chunk
+                .iter()
+                .fold(0u64, |acc, r| {
+                    let v = if any_hit {
+                        scene.bvh.occluded(r) as u64
+                    } else {
+                        scene.bvh.intersect(r).map_or(0, |h| {
+                            ((h.primitive as u64) << 32) | h.local.t.to_bits() as u64
+                        })
+                    };
+                    acc.wrapping_mul(31).wrapping_add(v)
+                })
+                .wrapping_add(hash(c as u64))
         })
         // A sum: the same whatever order rayon combines the chunks in.
         .reduce(|| 0, u64::wrapping_add);

@@ -173,6 +173,10 @@ fn random_primitives(rng: &mut Rng, n: usize) -> Vec<Primitive> {
         .collect()
 }
 
+/// The closest hit (primitive, bits of t and the barycentrics) and the
+/// any-hit answer for one ray.
+type Traced = (Option<(u32, [u32; 4])>, bool);
+
 #[test]
 fn whole_traversals_find_the_same_hits_with_either_node_test() {
     if !avx2_or_skip() {
@@ -181,7 +185,7 @@ fn whole_traversals_find_the_same_hits_with_either_node_test() {
     let mut rng = Rng(11);
     let mut bvh = Bvh::build(random_primitives(&mut rng, 20_000));
     let rays: Vec<Ray> = (0..100_000).map(|_| rng.ray(1.5)).collect();
-    let run = |bvh: &Bvh| -> Vec<(Option<(u32, [u32; 4])>, bool)> {
+    let run = |bvh: &Bvh| -> Vec<Traced> {
         rays.iter()
             .map(|r| {
                 let h = bvh.intersect(r).map(|h| {

@@ -197,6 +197,10 @@ impl NodeRay {
     }
 
     /// The same hit mask by the AVX2 test.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 (`NodeTest::Avx2.available()`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     #[inline]
