@@ -47,7 +47,7 @@ for scene in "${scenes[@]}"; do
   secs=() mrays=() base_secs=() base_mrays=() samples=0
   for _ in $(seq "$runs"); do
     for test in best baseline; do
-      line=$(LIMN_NODE_TEST=$test $bin "$scene" -o "$tmp/limn.exr" "${spp_flag[@]}" 2>&1 >/dev/null | grep Msamples)
+      line=$(LIMN_NODE_TEST=$test $bin "$scene" -o "$tmp/limn.exr" "${spp_flag[@]}" 2>&1 >/dev/null | grep ' samples in ')
       s=$(sed -E 's/.* in ([0-9.]+) s \(.*/\1/' <<<"$line")
       r=$(sed -E 's/.*, ([0-9.]+) Mrays\/s.*/\1/' <<<"$line")
       if [ $test = best ]; then secs+=("$s") mrays+=("$r"); else base_secs+=("$s") base_mrays+=("$r"); fi

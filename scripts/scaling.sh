@@ -39,7 +39,7 @@ for level in $(seq 0 "$max_level"); do
     tris=$(sed -nE 's/^BVH: ([0-9]+) primitives.*/\1/p' <<<"$info")
     builds+=("$(sed -nE 's/.*built in ([0-9.]+) ms.*/\1/p' <<<"$info")")
     read -r s r < <($bin "$scene" -o "$tmp/s.exr" --spp "$spp" --subdiv-levels "$level" 2>&1 >/dev/null \
-      | grep Msamples | render_secs_mrays)
+      | grep ' samples in ' | render_secs_mrays)
     secs+=("$s") mrays+=("$r")
   done
   row="$level,$tris,$(printf '%s\n' "${builds[@]}" | median),$(printf '%s\n' "${secs[@]}" | median),$(printf '%s\n' "${mrays[@]}" | median)"
@@ -53,7 +53,7 @@ for threads in $(seq 1 "$max_threads"); do
   secs=() mrays=()
   for _ in $(seq "$runs"); do
     read -r s r < <($bin "$scene" -o "$tmp/b.exr" --spp "$spp" --threads "$threads" 2>&1 >/dev/null \
-      | grep Msamples | render_secs_mrays)
+      | grep ' samples in ' | render_secs_mrays)
     secs+=("$s") mrays+=("$r")
   done
   echo "$threads,$(printf '%s\n' "${secs[@]}" | median),$(printf '%s\n' "${mrays[@]}" | median)" | tee -a "$csv"
