@@ -5,7 +5,7 @@
 # each (render call only: no scene loading or JIT set-up for Mitsuba, no
 # scene building for limn) and the ratios to limn.
 #
-#   scripts/bench_vs_mitsuba.sh [--runs N] [--spp N] [scene.toml ...]
+#   scripts/bench_vs_mitsuba.sh [--runs N] [--spp N] [--no-build] [scene.toml ...]
 #
 # Without scenes: the Cornell box (scripts/mitsuba/cornell-box.xml, 256x256,
 # 256 spp). Other scenes are exported with `render export-mitsuba`. --spp
@@ -16,18 +16,19 @@
 # llvm_ad_rgb, libllvm19). Not a test: report medians from the same run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-runs=3 spp="" scenes=()
+runs=3 spp="" build=1 scenes=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --runs) runs="$2"; shift 2 ;;
     --spp) spp="$2"; shift 2 ;;
+    --no-build) build=0; shift ;;
     *) scenes+=("$1"); shift ;;
   esac
 done
 [ ${#scenes[@]} -eq 0 ] && scenes=(scenes/cornell-box.toml)
 eval "$(scripts/mitsuba_env.sh)"
 py="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}/bin/python"
-cargo build --release --quiet
+[ $build = 1 ] && cargo build --release --quiet
 bin=./target/release/render
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
@@ -59,8 +60,10 @@ for scene in "${scenes[@]}"; do
   base=$(printf '%s\n' "${base_secs[@]}" | median)
   base_mrays=$(printf '%s\n' "${base_mrays[@]}" | median)
   mitsuba() { # variant -> median seconds over the runs after the first
-    "$py" scripts/bench_mitsuba.py "$xml" --variant "$1" --runs "$((runs + 1))" "${mi_spp[@]}" --json \
-      | grep '^{' | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["median_rest_s"])'
+    local out
+    out=$("$py" scripts/bench_mitsuba.py "$xml" --variant "$1" --runs "$((runs + 1))" "${mi_spp[@]}" --json 2>&1) \
+      || { printf 'bench_mitsuba.py failed (%s):\n%s\n' "$1" "$out" >&2; echo nan; return; }
+    grep '^{' <<<"$out" | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["median_rest_s"])'
   }
   scalar=$(mitsuba scalar_rgb)
   llvm=$(mitsuba llvm_ad_rgb)

@@ -44,18 +44,7 @@ fn render_with(threads: usize, filter: FilterKind) -> Vec<u64> {
         .num_threads(threads)
         .build()
         .unwrap();
-    let film = pool.install(|| render(&sc));
-    film.pixels
-        .iter()
-        .flat_map(|p| {
-            [
-                p.weighted.x.to_bits(),
-                p.weighted.y.to_bits(),
-                p.weighted.z.to_bits(),
-                p.weight.to_bits(),
-            ]
-        })
-        .collect()
+    film_bits(&pool.install(|| render(&sc)))
 }
 
 #[test]

@@ -257,24 +257,10 @@ fn a_render_does_not_change_with_the_node_test() {
         .push(sphere([0.0, 2.5, 1.0], 0.3, white, Some(10.0)));
     d.environment = Some(DVec3::splat(0.1));
     let mut scene = build(&d);
-    let film_bits = |scene: &limn::scene::Scene| -> Vec<u64> {
-        render(scene)
-            .pixels
-            .iter()
-            .flat_map(|p| {
-                [
-                    p.weighted.x.to_bits(),
-                    p.weighted.y.to_bits(),
-                    p.weighted.z.to_bits(),
-                    p.weight.to_bits(),
-                ]
-            })
-            .collect()
-    };
     assert!(scene.bvh.set_node_test(NodeTest::Baseline));
-    let base = film_bits(&scene);
+    let base = film_bits(&render(&scene));
     assert!(scene.bvh.set_node_test(NodeTest::Avx2));
-    let avx = film_bits(&scene);
+    let avx = film_bits(&render(&scene));
     assert!(base.iter().any(|&b| b != 0));
     assert!(base == avx, "the image changed with the node test");
 }

@@ -117,6 +117,22 @@ pub fn render(scene: &Scene) -> Film {
     limn::render::render(scene, 0..scene.settings.spp, &|_, _, _| {}).0
 }
 
+/// The bits of every pixel's weighted sum and weight, for comparing films
+/// exactly.
+pub fn film_bits(film: &Film) -> Vec<u64> {
+    film.pixels
+        .iter()
+        .flat_map(|p| {
+            [
+                p.weighted.x.to_bits(),
+                p.weighted.y.to_bits(),
+                p.weighted.z.to_bits(),
+                p.weight.to_bits(),
+            ]
+        })
+        .collect()
+}
+
 /// Per-pixel mean and the standard error of that mean, from the film's sums.
 pub fn pixel_mean_and_se(film: &Film, i: usize) -> (DVec3, DVec3) {
     let s = film.pixels[i];
