@@ -64,18 +64,5 @@ fn another_seed_gives_other_pixels() {
     let a = render_with(2, FilterKind::Box);
     let mut s = scene(FilterKind::Box);
     s.settings.seed = 1;
-    let film = render(&s);
-    let b: Vec<u64> = film
-        .pixels
-        .iter()
-        .flat_map(|p| {
-            [
-                p.weighted.x.to_bits(),
-                p.weighted.y.to_bits(),
-                p.weighted.z.to_bits(),
-                p.weight.to_bits(),
-            ]
-        })
-        .collect();
-    assert_ne!(a, b);
+    assert_ne!(a, film_bits(&render(&s)));
 }

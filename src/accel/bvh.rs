@@ -589,9 +589,8 @@ impl Bvh {
         }
     }
 
-    /// The whole traversal compiled for AVX2 (the triangle and sphere
-    /// tests too, inlined: AVX2 does not include FMA, so they round as in
-    /// the baseline build).
+    /// The whole traversal loop compiled for AVX2. Whatever LLVM inlines
+    /// into it rounds as in the baseline build: AVX2 does not include FMA.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
