@@ -89,6 +89,15 @@ pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, 
 }
 
 fn tile_size(filter: Filter) -> u32 {
+    // For benchmarks only (scripts/tile_sizes.sh): every tile computes its
+    // own pixels' complete sums, so the image does not depend on it.
+    if let Some(n) = std::env::var("LIMN_TILE_SIZE")
+        .ok()
+        .and_then(|v| v.parse::<u32>().ok())
+        .filter(|n| (4..=256).contains(n))
+    {
+        return n;
+    }
     // A wider filter recomputes a margin around each tile: larger tiles
     // keep that overhead small ((32+4)²/32² ≈ 1.27).
     match filter {
