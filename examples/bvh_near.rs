@@ -159,14 +159,7 @@ fn ground_scene() -> Scene {
             width: 256,
             height: 256,
             spp: 1,
-            max_depth: 8,
-            rr_depth: 5,
-            seed: 0,
-            filter: FilterKind::Box,
-            integrator: IntegratorKind::Path,
-            sphere_sampling: SphereSampling::SolidAngle,
-            light_selection: LightSelection::Power,
-            texture_filter: DEFAULT_TEXTURE_FILTER,
+            ..RenderSettings::default()
         },
         camera: CameraDesc {
             eye: DVec3::new(0.0, 3.0, 8.0),

@@ -86,13 +86,7 @@ fn mesh_file(data: &[u8], ext: &str) {
             height: 2,
             spp: 1,
             max_depth: 4,
-            rr_depth: 5,
-            seed: 0,
-            filter: FilterKind::Box,
-            integrator: IntegratorKind::Path,
-            sphere_sampling: SphereSampling::SolidAngle,
-            light_selection: LightSelection::Power,
-            texture_filter: DEFAULT_TEXTURE_FILTER,
+            ..RenderSettings::default()
         },
         camera: CameraDesc {
             eye: centre + DVec3::new(0.3, 0.2, 2.0) * size,

@@ -362,8 +362,7 @@ def study_texture(args, table, summary, tmp):
         return
     refs = manifest()
     scene = "scenes/checker.toml"
-    filters = re.findall(r"\b(none|bilinear|trilinear|ewa)\b", help_text)
-    filters = list(dict.fromkeys(filters)) or ["none", "bilinear", "trilinear", "ewa"]
+    filters = ["none", "bilinear", "trilinear", "ewa"]
     log("texture filter")
     knob_sweep(args, table, "texture", scene, refs[scene][0], filters,
                lambda v: ["--texture-filter", v], spp_list(min(args.max_spp, 256)),

@@ -106,6 +106,25 @@ pub struct RenderSettings {
     pub texture_filter: TextureFilter,
 }
 
+/// The `[render]` defaults of docs/scene-format.md (and limn's extensions).
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 512,
+            height: 512,
+            spp: 64,
+            max_depth: 8,
+            rr_depth: 5,
+            seed: 0,
+            filter: FilterKind::Box,
+            integrator: IntegratorKind::Path,
+            sphere_sampling: SphereSampling::SolidAngle,
+            light_selection: LightSelection::Uniform,
+            texture_filter: DEFAULT_TEXTURE_FILTER,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FovAxis {
     X,

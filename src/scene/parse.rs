@@ -14,7 +14,6 @@ use super::description::{
     BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
     LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
     SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc, TextureFilter,
-    DEFAULT_TEXTURE_FILTER,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -540,19 +539,7 @@ impl Ctx<'_> {
     }
 
     fn render(&self, r: Option<&schema::Render>) -> Result<RenderSettings> {
-        let mut out = RenderSettings {
-            width: 512,
-            height: 512,
-            spp: 64,
-            max_depth: 8,
-            rr_depth: 5,
-            seed: 0,
-            filter: FilterKind::Box,
-            integrator: IntegratorKind::Path,
-            sphere_sampling: SphereSampling::SolidAngle,
-            light_selection: LightSelection::Uniform,
-            texture_filter: DEFAULT_TEXTURE_FILTER,
-        };
+        let mut out = RenderSettings::default();
         let Some(r) = r else {
             return Ok(out);
         };

@@ -13,14 +13,7 @@ pub fn settings(width: u32, height: u32, spp: u32) -> RenderSettings {
         width,
         height,
         spp,
-        max_depth: 8,
-        rr_depth: 5,
-        seed: 0,
-        filter: FilterKind::Box,
-        integrator: IntegratorKind::Path,
-        sphere_sampling: SphereSampling::SolidAngle,
-        light_selection: LightSelection::Uniform,
-        texture_filter: DEFAULT_TEXTURE_FILTER,
+        ..RenderSettings::default()
     }
 }
 
