@@ -1,7 +1,9 @@
 //! The AVX2 node test computes what the baseline (SSE2) test computes, bit
 //! for bit: the same slab intervals and hit masks for random nodes and
-//! rays, the same hits through whole traversals, the same render. On a CPU
-//! without AVX2 there is nothing to compare and the tests say so.
+//! rays; the AVX2 leaf test (eight triangles of a block at once) accepts
+//! the lanes the scalar watertight test accepts, with the same t and
+//! barycentrics; the same hits through whole traversals, the same render.
+//! On a CPU without AVX2 there is nothing to compare and the tests say so.
 
 mod common;
 use common::*;
@@ -91,6 +93,123 @@ fn random_node(rng: &mut Rng, k: i32) -> CwBvhNode {
         child_max_y: rng.bytes(),
         child_min_z: rng.bytes().map(|b| b / 2),
         child_max_z: rng.bytes().map(|b| b / 2 + 127),
+    }
+}
+
+/// Eight triangles around random rays, of every kind the scalar test must
+/// get right: ordinary, hit through an edge or a corner (the ray aims at a
+/// corner or an edge's midpoint), degenerate (repeated or collinear
+/// corners), tiny and huge, behind the origin, with the origin in their
+/// plane (t near 0, where the error bound decides), and lanes of NaN.
+#[cfg(target_arch = "x86_64")]
+fn random_block(rng: &mut Rng, ray: &Ray) -> limn::accel::leaf::TriangleBlock {
+    let mut block = limn::accel::leaf::TriangleBlock {
+        v: [[[f32::NAN; 8]; 3]; 3],
+    };
+    for lane in 0..8usize {
+        let scale = 2f32.powi((rng.next() % 40) as i32 - 20);
+        let t = match rng.next() % 4 {
+            0 => rng.range(-1.0, 1.0) * scale * 1e-5,
+            1 => -rng.range(0.0, 2.0) * scale,
+            _ => rng.range(0.0, 4.0) * scale,
+        };
+        let d = ray.direction;
+        let target = ray.origin + d * t;
+        let mut r = |s: f32| {
+            target
+                + Vec3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                ) * s
+        };
+        let mut p = [r(scale), r(scale), r(scale)];
+        match rng.next() % 8 {
+            0 => p[0] = target,                      // through a corner
+            1 => p[1] = 2.0 * target - p[0],         // through an edge's midpoint
+            2 => p[2] = p[1],                        // degenerate: repeated corner
+            3 => p[2] = p[0] + (p[1] - p[0]) * 0.5,  // degenerate: collinear
+            4 if lane.is_multiple_of(3) => continue, // an empty (NaN) lane
+            _ => {}
+        }
+        for (c, v) in p.iter().enumerate() {
+            for axis in 0..3 {
+                block.v[c][axis][lane] = v[axis];
+            }
+        }
+    }
+    block
+}
+
+#[test]
+fn the_avx2_leaf_test_accepts_what_the_scalar_test_accepts_bit_for_bit() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use limn::accel::leaf::{intersect_block_avx2, BlockHits};
+        use limn::geometry::triangle::{intersect_triangle_sheared, ShearedRay};
+        if !avx2_or_skip() {
+            return;
+        }
+        let mut rng = Rng(5);
+        let (mut accepted, mut rechecked, mut lanes_tested) = (0, 0, 0);
+        for _ in 0..60_000 {
+            let scale = 2f32.powi((rng.next() % 30) as i32 - 15);
+            let mut ray = rng.ray(scale);
+            if rng.next().is_multiple_of(4) {
+                // Far from the origin: rounding of p − o dominates.
+                ray.origin += Vec3::splat(1e5);
+            }
+            let Some(sr) = ShearedRay::new(&ray) else {
+                continue;
+            };
+            let block = random_block(&mut rng, &ray);
+            let lanes = (rng.next() as u32 & 0xff) | 1;
+            let mut out = BlockHits::default();
+            // SAFETY: AVX2 was detected above.
+            let got = unsafe { intersect_block_avx2(&block, &sr, ray.t_max, lanes, &mut out) };
+            // A smaller t_max, as after an earlier hit in the same node.
+            let t_max2 = ray.t_max * rng.unit();
+            for lane in 0..8 {
+                let [p0, p1, p2] = block.triangle(lane);
+                lanes_tested += 1;
+                let want = intersect_triangle_sheared(&sr, ray.t_max, p0, p1, p2);
+                let bit = got >> lane & 1 == 1;
+                if lanes >> lane & 1 == 0 {
+                    assert!(!bit, "lane {lane} accepted outside the lanes asked for");
+                    continue;
+                }
+                assert_eq!(
+                    bit,
+                    want.is_some(),
+                    "lane {lane}: {:?} {:?}",
+                    ray,
+                    block.triangle(lane)
+                );
+                let Some(want) = want else { continue };
+                accepted += 1;
+                let h = out.lane(lane);
+                assert_eq!(h.t.to_bits(), want.t.to_bits(), "t, lane {lane}");
+                assert_eq!(
+                    h.b.map(f32::to_bits),
+                    want.b.map(f32::to_bits),
+                    "b, lane {lane}"
+                );
+                // The re-check against the smaller t_max is the scalar test
+                // run with it.
+                let want2 = intersect_triangle_sheared(&sr, t_max2, p0, p1, p2);
+                assert_eq!(
+                    h.within(t_max2),
+                    want2.is_some(),
+                    "t_max {t_max2}, lane {lane}"
+                );
+                rechecked += want2.is_some() as usize;
+            }
+        }
+        // The cases must exercise both answers often.
+        assert!(
+            accepted > 20_000 && rechecked > 5_000,
+            "{accepted} accepted, {rechecked} within a smaller t_max, of {lanes_tested}"
+        );
     }
 }
 

@@ -2,10 +2,12 @@
 //! reordered once into the BVH's leaf order so that the id a traversal
 //! reports indexes them directly.
 //!
-//! obvhs builds the tree; the traversal is obvhs's `traverse!` loop with
-//! our own node test ([`NodeRay::intersect_node`]; all eight children at
-//! once with AVX2 where the CPU has it, [`NodeTest`], bit for bit the same
-//! as the SSE2 baseline). obvhs's own test
+//! obvhs builds the tree; the traversal visits nodes in the order of
+//! obvhs's `traverse!` loop, with our own node test
+//! ([`NodeRay::intersect_node`]; all eight children at once with AVX2 where
+//! the CPU has it, [`NodeTest`], bit for bit the same as the SSE2 baseline)
+//! and, with AVX2, a node's leaf triangles eight at a time
+//! ([`crate::accel::leaf`], the same hits as one at a time). obvhs's own test
 //! clamps a box's near distance to an absolute 1e-4 (boxes wholly within
 //! 1e-4 of a ray's origin are never entered), replaces direction
 //! components below `f32::EPSILON` by `EPSILON` when it inverts them (a ray
@@ -24,6 +26,9 @@
 //! the exact ray segment meets is culled. docs/robustness.md has the
 //! measurements (`examples/bvh_near.rs`).
 
+#[cfg(target_arch = "x86_64")]
+use crate::accel::leaf::intersect_block_avx2;
+use crate::accel::leaf::{BlockHits, LaneHit, LeafBlocks};
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
 use crate::geometry::ray::gamma;
 use crate::geometry::triangle::ShearedRay;
@@ -43,6 +48,9 @@ pub struct Bvh {
     pub primitives: Vec<Primitive>,
     /// Only ever a test this CPU can run (the AVX2 traversal relies on it).
     node_test: NodeTest,
+    /// The leaf triangles in blocks of eight, for the AVX2 traversal
+    /// (empty without AVX2).
+    leaves: LeafBlocks,
     /// Wall time of `Bvh::build`: the tree, the reordering, the f64 checks.
     pub build_seconds: f64,
 }
@@ -79,7 +87,8 @@ pub enum NodeTest {
     /// SSE2, four children at a time (x86-64's baseline, so any x86-64 runs
     /// it); one child at a time on other architectures.
     Baseline,
-    /// AVX2, all eight children at once, including the hit mask.
+    /// AVX2, all eight children at once, including the hit mask; a node's
+    /// leaf triangles in blocks of eight.
     Avx2,
 }
 
@@ -111,7 +120,8 @@ impl NodeTest {
 fn avx2_detected() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        use std::arch::is_x86_feature_detected as has;
+        has!("avx2") && has!("popcnt") && has!("lzcnt") && has!("bmi1") && has!("bmi2")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -488,6 +498,7 @@ impl Bvh {
                 cwbvh: CwBvh::default(),
                 primitives,
                 node_test: NodeTest::best(),
+                leaves: LeafBlocks::default(),
                 build_seconds: 0.0,
             };
         }
@@ -522,10 +533,17 @@ impl Bvh {
             .collect();
         let bounds: Vec<(Vec3, Vec3)> = ordered.iter().map(|p| p.bounds()).collect();
         make_conservative(&mut cwbvh, 0, &bounds);
+        // Only the AVX2 traversal reads the blocks.
+        let leaves = if avx2_detected() {
+            LeafBlocks::build(&cwbvh, &ordered)
+        } else {
+            LeafBlocks::default()
+        };
         Bvh {
             cwbvh,
             primitives: ordered,
             node_test: NodeTest::best(),
+            leaves,
             build_seconds: start.elapsed().as_secs_f64(),
         }
     }
@@ -545,7 +563,8 @@ impl Bvh {
             depth: self.depth(),
             primitives: self.primitives.len(),
             bytes: self.cwbvh.nodes.len() * std::mem::size_of::<CwBvhNode>()
-                + self.primitives.len() * std::mem::size_of::<Primitive>(),
+                + self.primitives.len() * std::mem::size_of::<Primitive>()
+                + self.leaves.bytes(),
             build_seconds: self.build_seconds,
         }
     }
@@ -589,18 +608,132 @@ impl Bvh {
         }
     }
 
-    /// The whole traversal loop compiled for AVX2. Whatever LLVM inlines
-    /// into it rounds as in the baseline build: AVX2 does not include FMA.
+    /// The whole traversal loop compiled for AVX2, with the bit-counting
+    /// instructions every AVX2 CPU also has (POPCNT, LZCNT, BMI1/2: the
+    /// baseline target emulates `count_ones` with multiplies). Whatever
+    /// LLVM inlines into it rounds as in the baseline build: none of these
+    /// includes FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
     fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
         self.closest::<true>(ray)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
     fn any_hit_avx2(&self, ray: &Ray) -> bool {
         self.any_hit::<true>(ray)
+    }
+
+    /// obvhs's CWBVH traversal (Ylitie et al. 2017: children in the order
+    /// of the ray's octant, a stack of node groups), in the order of its
+    /// `traverse!` loop, with our node test. `leaf` gets a node's index and
+    /// the bits of its hit leaf primitives (relative to its
+    /// `primitive_base_idx`) right after the node's test, and may lower
+    /// `t_max`; returning true ends the walk.
+    #[inline(always)]
+    fn walk<const AVX2: bool>(
+        &self,
+        node_ray: &NodeRay,
+        t_max: &mut f32,
+        mut leaf: impl FnMut(usize, u32, &mut f32) -> bool,
+    ) {
+        let d = node_ray.direction;
+        let oct_inv4 = if d.x < 0.0 { 0 } else { 0x0404_0404 }
+            | if d.y < 0.0 { 0 } else { 0x0202_0202 }
+            | if d.z < 0.0 { 0 } else { 0x0101_0101 };
+        let nodes = &self.cwbvh.nodes;
+        // (first child's index, hit children << 24 | internal children):
+        // one entry per level at most, and the depth is below MAX_DEPTH.
+        let mut stack = [UVec2::ZERO; MAX_DEPTH + 2];
+        let mut sp = 0;
+        let mut group = UVec2::new(0, 0x8000_0000);
+        loop {
+            if group.y & 0xff00_0000 != 0 {
+                let hits = group.y;
+                let bit = 31 - hits.leading_zeros();
+                group.y &= !(1 << bit);
+                if group.y & 0xff00_0000 != 0 {
+                    stack[sp] = group;
+                    sp += 1;
+                }
+                let slot = (bit - 24) ^ (oct_inv4 & 0xff);
+                // Internal children are stored contiguously: the index is
+                // the count of internal children before this slot.
+                let index = (group.x + (hits & !(u32::MAX << slot)).count_ones()) as usize;
+                let node = &nodes[index];
+                let mask = node_ray.hits::<AVX2>(node, *t_max, oct_inv4);
+                group = UVec2::new(
+                    node.child_base_idx,
+                    (mask & 0xff00_0000) | node.imask as u32,
+                );
+                let prims = mask & 0x00ff_ffff;
+                if prims != 0 && leaf(index, prims, t_max) {
+                    return;
+                }
+            }
+            if group.y & 0xff00_0000 == 0 {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                group = stack[sp];
+            }
+        }
+    }
+
+    /// With AVX2: node `index`'s hit leaf primitives `prims`, eight
+    /// triangles per block test, handed to `hit` one by one in the order
+    /// the scalar loop tests them (highest bit first), each as its
+    /// primitive index and, for a triangle, its lane's values (spheres:
+    /// None, to be tested by the caller). `hit` returns true to stop.
+    #[inline(always)]
+    fn leaf_blocks<const AVX2: bool>(
+        &self,
+        index: usize,
+        prims: u32,
+        t_max: &mut f32,
+        sheared: &ShearedRay,
+        mut hit: impl FnMut(u32, Option<LaneHit>, &mut f32) -> bool,
+    ) -> bool {
+        let base = self.cwbvh.nodes[index].primitive_base_idx;
+        let first = self.leaves.first_block[index] as usize;
+        let spheres = self.leaves.sphere_bits.get(index).map_or(0, |s| s & prims);
+        let mut out = BlockHits::default();
+        for k in (0..3).rev() {
+            let lanes = (prims >> (8 * k)) & 0xff;
+            if lanes == 0 {
+                continue;
+            }
+            let sphere_lanes = (spheres >> (8 * k)) & 0xff;
+            let triangle_lanes = lanes & !sphere_lanes;
+            let block = &self.leaves.blocks[first + k];
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: only instantiated with AVX2 = true for traversals
+            // that run when `Bvh::node_test` is `Avx2`, which `Bvh::build`
+            // and `Bvh::set_node_test` allow only where `avx2_detected()`.
+            let triangles = if triangle_lanes == 0 {
+                0
+            } else {
+                unsafe { intersect_block_avx2(block, sheared, *t_max, triangle_lanes, &mut out) }
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let triangles = {
+                let _ = (block, sheared, &mut out);
+                unreachable!("leaf blocks are only used with AVX2")
+            };
+            let mut m = triangles | sphere_lanes;
+            while m != 0 {
+                let lane = 31 - m.leading_zeros();
+                m &= !(1 << lane);
+                let id = base + 8 * k as u32 + lane;
+                let lane_hit = (sphere_lanes >> lane & 1 == 0).then(|| out.lane(lane as usize));
+                if hit(id, lane_hit, t_max) {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     #[inline(always)]
@@ -608,25 +741,57 @@ impl Bvh {
         let sheared = ShearedRay::new(ray)?;
         let node_ray = NodeRay::new(ray)?;
         let mut best: Option<Hit> = None;
-        let mut r = *ray;
-        let mut state = self.cwbvh.new_traversal(node_ray.direction);
-        let mut node;
-        obvhs::traverse!(
-            self.cwbvh,
-            node,
-            state,
-            node_ray.hits::<AVX2>(node, r.t_max, state.oct_inv4),
-            {
-                let id = state.primitive_id as usize;
-                if let Some(h) = self.primitives[id].intersect(&r, &sheared) {
-                    r.t_max = h.t;
+        let mut t_max = ray.t_max;
+        let blocks = AVX2 && !self.leaves.first_block.is_empty();
+        self.walk::<AVX2>(&node_ray, &mut t_max, |index, prims, t_max| {
+            if blocks {
+                return self.leaf_blocks::<AVX2>(
+                    index,
+                    prims,
+                    t_max,
+                    &sheared,
+                    |id, lane, t_max| {
+                        let h = match lane {
+                            Some(l) => l.within(*t_max).then_some(PrimitiveHit { t: l.t, b: l.b }),
+                            None => self.primitives[id as usize].intersect(
+                                &Ray {
+                                    t_max: *t_max,
+                                    ..*ray
+                                },
+                                &sheared,
+                            ),
+                        };
+                        if let Some(h) = h {
+                            *t_max = h.t;
+                            best = Some(Hit {
+                                primitive: id,
+                                local: h,
+                            });
+                        }
+                        false
+                    },
+                );
+            }
+            let base = self.cwbvh.nodes[index].primitive_base_idx;
+            let mut m = prims;
+            while m != 0 {
+                let bit = 31 - m.leading_zeros();
+                m &= !(1 << bit);
+                let id = base + bit;
+                let r = Ray {
+                    t_max: *t_max,
+                    ..*ray
+                };
+                if let Some(h) = self.primitives[id as usize].intersect(&r, &sheared) {
+                    *t_max = h.t;
                     best = Some(Hit {
-                        primitive: id as u32,
+                        primitive: id,
                         local: h,
                     });
                 }
             }
-        );
+            false
+        });
         best
     }
 
@@ -635,26 +800,34 @@ impl Bvh {
         let (Some(sheared), Some(node_ray)) = (ShearedRay::new(ray), NodeRay::new(ray)) else {
             return false;
         };
-        let mut state = self.cwbvh.new_traversal(node_ray.direction);
-        let mut node;
+        let mut t_max = ray.t_max;
         let mut hit = false;
-        'outer: {
-            obvhs::traverse!(
-                self.cwbvh,
-                node,
-                state,
-                node_ray.hits::<AVX2>(node, ray.t_max, state.oct_inv4),
+        let blocks = AVX2 && !self.leaves.first_block.is_empty();
+        self.walk::<AVX2>(&node_ray, &mut t_max, |index, prims, t_max| {
+            if blocks {
+                hit = self.leaf_blocks::<AVX2>(index, prims, t_max, &sheared, |id, lane, _| {
+                    lane.is_some()
+                        || self.primitives[id as usize]
+                            .intersect(ray, &sheared)
+                            .is_some()
+                });
+                return hit;
+            }
+            let base = self.cwbvh.nodes[index].primitive_base_idx;
+            let mut m = prims;
+            while m != 0 {
+                let bit = 31 - m.leading_zeros();
+                m &= !(1 << bit);
+                if self.primitives[(base + bit) as usize]
+                    .intersect(ray, &sheared)
+                    .is_some()
                 {
-                    if self.primitives[state.primitive_id as usize]
-                        .intersect(ray, &sheared)
-                        .is_some()
-                    {
-                        hit = true;
-                        break 'outer;
-                    }
+                    hit = true;
+                    return true;
                 }
-            );
-        }
+            }
+            false
+        });
         hit
     }
 }

@@ -1,5 +1,6 @@
 //! The BVH over all primitives, spheres and triangles together.
 
 pub mod bvh;
+pub mod leaf;
 
 pub use bvh::{Bvh, BvhStats, Hit, NodeTest};

@@ -48,6 +48,24 @@ impl ShearedRay {
         })
     }
 
+    /// The ray's origin (unpermuted).
+    #[inline]
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
+
+    /// The axes that become x, y and z (z: the direction's largest).
+    #[inline]
+    pub fn axes(&self) -> [usize; 3] {
+        self.k
+    }
+
+    /// `(−d_x/d_z, −d_y/d_z, 1/d_z)` in the permuted axes.
+    #[inline]
+    pub fn shear(&self) -> Vec3 {
+        self.shear
+    }
+
     #[inline]
     fn permute(&self, v: Vec3) -> Vec3 {
         let a = v.to_array();
