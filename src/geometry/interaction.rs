@@ -13,6 +13,8 @@ pub struct SurfaceInteraction {
     /// Unit shading normal, on the same side as `n`.
     pub ns: Vec3,
     pub uv: Vec2,
+    /// ∂p/∂u and ∂p/∂v: on triangles computed only when the scene uses
+    /// differentials (their only reader), zero otherwise.
     pub dpdu: Vec3,
     pub dpdv: Vec3,
     /// Derivatives of the shading normal `ns` along u and v: analytic on

@@ -173,6 +173,15 @@ pub struct TriangleGeometry {
 /// When the uv determinant vanishes (degenerate or missing uvs), the
 /// partials are any orthogonal pair spanning the triangle's plane.
 pub fn triangle_geometry(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGeometry {
+    let mut g = triangle_point(p, uv, b);
+    (g.dpdu, g.dpdv) = triangle_partials(p, uv, g.n);
+    g
+}
+
+/// [`triangle_geometry`] without the partials (left zero): for hits whose
+/// scene has no use for them (no ray differentials; every BSDF here is
+/// isotropic, so the shading frame needs only the normal).
+pub fn triangle_point(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGeometry {
     let pos = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
     let p_error = gamma(7) * ((p[0] * b[0]).abs() + (p[1] * b[1]).abs() + (p[2] * b[2]).abs());
     let cross = (p[1] - p[0]).cross(p[2] - p[0]);
@@ -189,14 +198,13 @@ pub fn triangle_geometry(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGe
         }
     };
     let uv_hit = uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2];
-    let (dpdu, dpdv) = triangle_partials(p, uv, n);
     TriangleGeometry {
         p: pos,
         p_error,
         n,
         uv: uv_hit,
-        dpdu,
-        dpdv,
+        dpdu: Vec3::ZERO,
+        dpdv: Vec3::ZERO,
     }
 }
 

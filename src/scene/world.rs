@@ -5,7 +5,7 @@
 use crate::accel::Bvh;
 use crate::geometry::differentials::shading_normal_partials;
 use crate::geometry::primitive::Primitive;
-use crate::geometry::triangle::triangle_geometry;
+use crate::geometry::triangle::{triangle_geometry, triangle_point};
 use crate::geometry::{Ray, SurfaceInteraction};
 use crate::light::LightSet;
 use crate::material::{Material, MipMap};
@@ -120,7 +120,11 @@ impl Scene {
                     ],
                     None => [Vec2::ZERO, Vec2::X, Vec2::Y],
                 };
-                let g = triangle_geometry(p, uv, b);
+                let g = if self.differentials {
+                    triangle_geometry(p, uv, b)
+                } else {
+                    triangle_point(p, uv, b)
+                };
                 let (mut dndu, mut dndv) = (Vec3::ZERO, Vec3::ZERO);
                 let ns = match m.normal_triangles.get(f).copied().flatten() {
                     Some(t) => {
