@@ -6,40 +6,10 @@
 //! panic.
 
 mod common;
+use common::cli::{run, stderr, GOOD, SPHERE};
 use common::scratch;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_render"))
-        .args(args)
-        .output()
-        .expect("render runs")
-}
-
-const GOOD: &str = r#"[render]
-width = 8
-height = 8
-spp = 1
-
-[camera]
-eye = [0, 0, 5]
-look_at = [0, 0, 0]
-fov = 40
-
-[materials.white]
-type = "diffuse"
-
-[[shapes]]
-type = "sphere"
-center = [0, 0, 0]
-radius = 1
-material = "white"
-emission = 1
-"#;
-
-const SPHERE: &str = "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1";
 
 /// GOOD with its sphere replaced by `shape` (the lines after `type =`).
 fn with_shape(shape: &str) -> String {
@@ -97,7 +67,7 @@ fn check(group: &str, cases: Vec<Case>) {
             out.to_str().unwrap(),
             "--quiet",
         ]);
-        let msg = String::from_utf8_lossy(&o.stderr).into_owned();
+        let msg = stderr(&o);
         let mut problems = Vec::new();
         if o.status.code() != Some(2) {
             problems.push(format!("exit {:?}", o.status.code()));
@@ -353,7 +323,7 @@ fn missing_and_unreadable_files() {
     ] {
         std::fs::write(dir.join("binary.toml"), b"\x00\xff\xfe[render]").unwrap();
         let o = run(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-        let msg = String::from_utf8_lossy(&o.stderr);
+        let msg = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{}: {msg}", scene.display());
         assert!(msg.contains(needle), "{msg}");
         assert_eq!(std::fs::read(&out).unwrap(), b"precious");

@@ -2,16 +2,10 @@
 //! the `render` binary.
 
 mod common;
+use common::cli::{render_bin, run};
 use common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_render"))
-        .args(args)
-        .output()
-        .expect("render runs")
-}
 
 fn ok(args: &[&str]) -> Output {
     let o = run(args);
@@ -222,7 +216,7 @@ fn interrupted_render_resumes_to_the_uninterrupted_result() {
     let part = dir.join("part.exr");
     std::fs::write(&part, b"old").unwrap();
     // Ask for far more than will be rendered, and interrupt.
-    let child = Command::new(env!("CARGO_BIN_EXE_render"))
+    let child = render_bin()
         .args([
             s(&sc),
             "-o",

@@ -3,24 +3,12 @@
 //! leaves an existing output file untouched.
 
 mod common;
+use common::cli::{run, stderr, GOOD, SPHERE};
 use common::*;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn render_bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_render"))
-}
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn run(args: &[&str]) -> Output {
-    render_bin().args(args).output().expect("render runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]
@@ -120,27 +108,10 @@ fn scene_file(dir: &Path, name: &str, body: &str) -> PathBuf {
     p
 }
 
-const GOOD: &str = r#"
-[render]
-width = 8
-height = 8
-spp = 1
-
-[camera]
-eye = [0, 0, 5]
-look_at = [0, 0, 0]
-fov = 40
-
-[materials.white]
-type = "diffuse"
-
-[[shapes]]
-type = "sphere"
-center = [0, 0, 0]
-radius = 1
-material = "white"
-emission = 1
-"#;
+/// GOOD with a blank line first: the line numbers below count it.
+fn good() -> String {
+    format!("\n{GOOD}")
+}
 
 /// Run with bad input: exit 2, the message names `needles`, and the
 /// existing output file is untouched.
@@ -168,45 +139,42 @@ fn bad_scenes_exit_2_naming_the_place() {
     let cases: Vec<(&str, String, Vec<&str>)> = vec![
         (
             "syntax.toml",
-            GOOD.replace("radius = 1", "radius = = 1"),
+            good().replace("radius = 1", "radius = = 1"),
             vec!["syntax.toml:18"],
         ),
         (
             "unknown-key.toml",
-            GOOD.replace("radius = 1", "radius = 1\nradiuss = 2"),
+            good().replace("radius = 1", "radius = 1\nradiuss = 2"),
             vec!["unknown-key.toml:19", "radiuss"],
         ),
         (
             "radius.toml",
-            GOOD.replace("radius = 1", "radius = -1"),
+            good().replace("radius = 1", "radius = -1"),
             vec!["radius.toml:18", "shapes[0].radius"],
         ),
         (
             "material.toml",
-            GOOD.replace("material = \"white\"", "material = \"whit\""),
+            good().replace("material = \"white\"", "material = \"whit\""),
             vec!["material.toml:19", "whit"],
         ),
         (
             "nan.toml",
-            GOOD.replace("fov = 40", "fov = nan"),
+            good().replace("fov = 40", "fov = nan"),
             vec!["nan.toml:10", "camera.fov"],
         ),
         (
             "fov.toml",
-            GOOD.replace("fov = 40", "fov = 180"),
+            good().replace("fov = 40", "fov = 180"),
             vec!["fov.toml:10", "camera.fov"],
         ),
         (
             "mesh.toml",
-            GOOD.replace(
-                "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1",
-                "type = \"mesh\"\nfile = \"missing.obj\"",
-            ),
+            good().replace(SPHERE, "type = \"mesh\"\nfile = \"missing.obj\""),
             vec!["missing.obj"],
         ),
         (
             "type.toml",
-            GOOD.replace("spp = 1", "spp = \"many\""),
+            good().replace("spp = 1", "spp = \"many\""),
             vec!["type.toml:5", "render.spp"],
         ),
     ];
@@ -219,10 +187,7 @@ fn bad_scenes_exit_2_naming_the_place() {
     let s = scene_file(
         &dir,
         "badobj.toml",
-        &GOOD.replace(
-            "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1",
-            "type = \"mesh\"\nfile = \"bad.obj\"",
-        ),
+        &good().replace(SPHERE, "type = \"mesh\"\nfile = \"bad.obj\""),
     );
     assert_bad_input(&[s.to_str().unwrap(), "-o", o], &out, &["bad.obj:4"]);
     // An unreadable image texture names the image.
@@ -230,7 +195,7 @@ fn bad_scenes_exit_2_naming_the_place() {
     let s = scene_file(
         &dir,
         "tex.toml",
-        &GOOD.replace(
+        &good().replace(
             "type = \"diffuse\"",
             "type = \"diffuse\"\nreflectance = { texture = \"image\", file = \"tex.png\" }",
         ),
@@ -248,7 +213,7 @@ fn bad_scenes_exit_2_naming_the_place() {
 fn bad_flags_exit_2() {
     let dir = scratch("flags");
     let out = dir.join("out.exr");
-    let s = scene_file(&dir, "good.toml", GOOD);
+    let s = scene_file(&dir, "good.toml", &good());
     let s = s.to_str().unwrap();
     let o = out.to_str().unwrap();
     assert_bad_input(&[s, "-o", o, "--spp", "0"], &out, &["--spp"]);
@@ -269,7 +234,7 @@ fn bad_flags_exit_2() {
 #[test]
 fn good_run_replaces_output_and_unwritable_output_exits_1() {
     let dir = scratch("write");
-    let s = scene_file(&dir, "good.toml", GOOD);
+    let s = scene_file(&dir, "good.toml", &good());
     let out = dir.join("out.exr");
     std::fs::write(&out, b"old").unwrap();
     let o = run(&[s.to_str().unwrap(), "-o", out.to_str().unwrap()]);

@@ -5,19 +5,13 @@
 //! heatmap PNG.
 
 mod common;
+use common::cli::run;
 use common::*;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_render"))
-        .args(args)
-        .output()
-        .expect("render runs")
 }
 
 fn text(o: &Output) -> String {

@@ -1,6 +1,8 @@
 //! Scene descriptions built in code, so tests can enter the pipeline after
-//! parsing.
+//! parsing; `cli` for the tests that run the `render` binary.
 #![allow(dead_code)]
+
+pub mod cli;
 
 use glam::{DMat4, DVec2, DVec3};
 use limn::render::film::Film;
