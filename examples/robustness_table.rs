@@ -234,7 +234,7 @@ fn offsets_table() {
                         let Some(t) = sphere.intersect(&ray) else {
                             continue;
                         };
-                        let g = sphere.geometry_at(&ray, t);
+                        let g = sphere.geometry_at(&ray, t, true);
                         (g.p, g.p_error, g.n)
                     } else {
                         let target = (rot

@@ -89,7 +89,7 @@ proptest! {
                 prop_assert!(rel < 4.0 * f32::EPSILON as f64, "t {t} vs {t_ref}: {rel:e}");
                 // The reported point lies on the sphere to a few f32 ulps of
                 // its coordinates.
-                let g = sphere.geometry_at(&ray, t);
+                let g = sphere.geometry_at(&ray, t, true);
                 let off = ((g.p.as_dvec3() - c).length() - r).abs();
                 let scale = g.p.abs().max_element() as f64;
                 prop_assert!(off <= 2.0 * f32::EPSILON as f64 * scale.max(r), "{off:e} off the surface");
@@ -116,7 +116,7 @@ proptest! {
     #[test]
     fn spawned_rays_leave_the_sphere((sphere, _c, _r, ray) in sphere_case(), u in 0.0..1.0f64, v in 0.0..1.0f64) {
         if let Some(t) = sphere.intersect(&ray) {
-            let g = sphere.geometry_at(&ray, t);
+            let g = sphere.geometry_at(&ray, t, true);
             // Any direction on the outside: no hit on the sphere itself.
             let mut w = unit(u, v).as_vec3();
             if w.dot(g.n) < 0.0 {

@@ -85,7 +85,7 @@ fn assert_first_order(what: &str, err: impl Fn(f32) -> f32, h: f32, bound: f32) 
 
 fn sphere_uv(s: &Sphere, ray: &Ray) -> (Vec2, limn::geometry::sphere::SphereGeometry) {
     let t = s.intersect(ray).expect("ray hits the sphere");
-    let g = s.geometry_at(ray, t);
+    let g = s.geometry_at(ray, t, true);
     (g.uv, g)
 }
 

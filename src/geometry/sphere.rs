@@ -144,7 +144,10 @@ impl Sphere {
     /// Surface geometry at the hit point of `ray` at distance `t`. The
     /// point is reprojected onto the sphere, which bounds its error by a
     /// few ulps of its coordinates (pbrt-v4's argument).
-    pub fn geometry_at(&self, ray: &Ray, t: f32) -> SphereGeometry {
+    /// With `parametric` false, uv and the partials are left zero (hits
+    /// whose scene reads neither: no textures, no differentials, no uv
+    /// AOV), which saves an atan2 and an acos.
+    pub fn geometry_at(&self, ray: &Ray, t: f32, parametric: bool) -> SphereGeometry {
         let hit = ray.origin.as_dvec3() + ray.direction.as_dvec3() * t as f64;
         let local = hit - self.center_f64();
         let len = local.length();
@@ -153,13 +156,23 @@ impl Sphere {
         } else {
             DVec3::new(0.0, 0.0, self.radius_f64())
         };
-        self.geometry_from_local(local)
+        self.geometry_from_local_with(local, parametric)
     }
 
     /// Geometry at a point given relative to the centre, projected onto
     /// the sphere first (a sampled direction is a unit vector only up to
     /// rounding).
     pub fn geometry_from_local(&self, local: DVec3) -> SphereGeometry {
+        self.geometry_from_local_with(local, true)
+    }
+
+    /// Position, error bound and normal only (uv and partials zero), as
+    /// light sampling needs them.
+    pub fn point_from_local(&self, local: DVec3) -> SphereGeometry {
+        self.geometry_from_local_with(local, false)
+    }
+
+    fn geometry_from_local_with(&self, local: DVec3, parametric: bool) -> SphereGeometry {
         let r = self.radius_f64();
         let center = self.center_f64();
         let len = local.length();
@@ -175,6 +188,18 @@ impl Sphere {
         let p_error = gamma(2) * p.abs()
             + Vec3::splat((16.0 * f64::EPSILON * (center.abs().max_element() + r)) as f32);
         let n = (local / r).as_vec3();
+        if !parametric {
+            return SphereGeometry {
+                p,
+                p_error,
+                n,
+                uv: Vec2::ZERO,
+                dpdu: Vec3::ZERO,
+                dpdv: Vec3::ZERO,
+                dndu: Vec3::ZERO,
+                dndv: Vec3::ZERO,
+            };
+        }
         let rho = (local.x * local.x + local.y * local.y).sqrt();
         let mut phi = local.y.atan2(local.x);
         if phi < 0.0 {

@@ -241,7 +241,7 @@ impl LightSet {
             } => {
                 if self.sphere_sampling == SphereSampling::Area || sphere.contains(p) {
                     let local = sample_uniform_sphere(u).as_dvec3() * sphere.radius_f64();
-                    let g = sphere.geometry_from_local(local);
+                    let g = sphere.point_from_local(local);
                     area_sample(p, g.p, g.n, g.p_error, *emission, 1.0 / sphere.area())
                 } else {
                     sample_sphere_cone(sphere, p, u, *emission)
@@ -352,7 +352,7 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
     let local = DVec3::new(sin_alpha * phi.cos(), sin_alpha * phi.sin(), cos_alpha);
     let n =
         (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z).normalize();
-    let g = sphere.geometry_from_local(n * r);
+    let g = sphere.point_from_local(n * r);
     let d = g.p - p;
     let dist = d.length();
     if !(dist > 0.0) {

@@ -71,6 +71,9 @@ pub struct Scene {
     pub differentials: bool,
     /// The film step of the offset rays, in pixels.
     pub differential_step: f32,
+    /// Whether hits need uv and ∂p/∂u, ∂p/∂v (textures, differentials, the
+    /// uv AOV); without, sphere hits skip their parametrization.
+    pub parametric: bool,
 }
 
 impl Scene {
@@ -92,7 +95,7 @@ impl Scene {
     fn interaction(&self, ray: &Ray, prim: &Primitive, t: f32, b: [f32; 3]) -> SurfaceInteraction {
         match *prim {
             Primitive::Sphere { sphere, shape } => {
-                let g = sphere.geometry_at(ray, t);
+                let g = sphere.geometry_at(ray, t, self.parametric);
                 SurfaceInteraction {
                     p: g.p,
                     p_error: g.p_error,
