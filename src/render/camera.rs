@@ -22,8 +22,22 @@ pub struct Camera {
     tan_half: DVec2,
     width: u32,
     height: u32,
-    /// The scene's bounding sphere (centre, radius), if rays may start on it.
-    scene: Option<(DVec3, f64)>,
+    /// The scene's bounding sphere, if the eye is far enough outside it
+    /// for rays to start on it.
+    entry: Option<SceneEntry>,
+}
+
+/// What the entry distance needs of the scene's bounding sphere (centre
+/// c, radius r), computed once per camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SceneEntry {
+    /// eye − c.
+    f: DVec3,
+    r2: f64,
+    /// (|f| − r)(|f| + r): |f|² − r² without cancellation.
+    cc: f64,
+    /// A quarter radius: rays start that far before the sphere.
+    margin: f64,
 }
 
 /// Half extents (x, y) of the image plane at unit distance for a full
@@ -94,7 +108,7 @@ impl Camera {
             tan_half: DVec2::new(half_extents.0, half_extents.1),
             width,
             height,
-            scene: None,
+            entry: None,
         }
     }
 
@@ -102,7 +116,17 @@ impl Camera {
     /// holds all of the scene's geometry, start where they enter it.
     pub fn with_scene_sphere(mut self, center: DVec3, radius: f64) -> Self {
         if radius > 0.0 && radius.is_finite() && center.is_finite() {
-            self.scene = Some((center, radius));
+            let (r, f) = (radius, self.eye64 - center);
+            let dist2 = f.length_squared();
+            // Only for an eye well outside: near the scene, f32 is precise.
+            if dist2 > 16.0 * r * r {
+                self.entry = Some(SceneEntry {
+                    f,
+                    r2: r * r,
+                    cc: (dist2.sqrt() - r) * (dist2.sqrt() + r),
+                    margin: 0.25 * r,
+                });
+            }
         }
         self
     }
@@ -155,21 +179,15 @@ impl Camera {
         let d = self.direction(film);
         let mut shift = 0.0;
         let mut origin = self.eye64;
-        if let Some((c, r)) = self.scene {
-            let f = self.eye64 - c;
-            let dist2 = f.length_squared();
-            // Only for an eye well outside: near the scene, f32 is precise.
-            if dist2 > 16.0 * r * r {
-                let b = f.dot(d);
-                let disc = r * r - (f - d * b).length_squared();
-                if b < 0.0 && disc > 0.0 {
-                    // The entry distance, without cancellation, less a
-                    // margin that stays outside the sphere.
-                    let cc = (dist2.sqrt() - r) * (dist2.sqrt() + r);
-                    let t_in = cc / (-b + disc.sqrt());
-                    shift = (t_in - 0.25 * r).max(0.0);
-                    origin = self.eye64 + d * shift;
-                }
+        if let Some(e) = &self.entry {
+            let b = e.f.dot(d);
+            let disc = e.r2 - (e.f - d * b).length_squared();
+            if b < 0.0 && disc > 0.0 {
+                // The entry distance, without cancellation, less a margin
+                // that stays outside the sphere.
+                let t_in = e.cc / (-b + disc.sqrt());
+                shift = (t_in - e.margin).max(0.0);
+                origin = self.eye64 + d * shift;
             }
         }
         (origin, d, shift)

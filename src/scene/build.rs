@@ -209,9 +209,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         has_textures,
         differentials,
         differential_step: differential_step(desc.render.spp),
-        parametric: has_textures
-            || differentials
-            || desc.render.integrator == IntegratorKind::Uv,
+        parametric: has_textures || differentials || desc.render.integrator == IntegratorKind::Uv,
     })
 }
 
