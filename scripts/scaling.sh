@@ -31,18 +31,27 @@ render_secs_mrays() { sed -E 's/.* in ([0-9.]+) s \([0-9.]+ Msamples\/s, ([0-9.]
 
 scene=benches/scenes/spot-subdivision.toml
 csv=docs/data/scaling-triangles.csv
-echo "level,triangles,bvh_build_ms,render_s,mrays_per_s" >"$csv"
+echo "level,triangles,bvh_build_ms,render_s,mrays_per_s,tree_ms,reorder_ms,box_checks_ms,leaf_blocks_ms,bvh_mib,leaf_blocks_mib" >"$csv"
 for level in $(seq 0 "$max_level"); do
-  builds=() secs=() mrays=() tris=0
+  builds=() secs=() mrays=() tris=0 phases=() mib=""
   for _ in $(seq "$runs"); do
     info=$($bin info "$scene" --subdiv-levels "$level")
     tris=$(sed -nE 's/^BVH: ([0-9]+) primitives.*/\1/p' <<<"$info")
     builds+=("$(sed -nE 's/.*built in ([0-9.]+) ms.*/\1/p' <<<"$info")")
+    # "BVH build: tree (obvhs) A ms, reorder B ms, f64 box checks C ms, leaf blocks D ms (E MiB)"
+    phases+=("$(sed -nE 's/^BVH build: tree \(obvhs\) ([0-9.]+) ms, reorder ([0-9.]+) ms, f64 box checks ([0-9.]+) ms, leaf blocks ([0-9.]+) ms \(([0-9.]+) MiB\).*/\1 \2 \3 \4 \5/p' <<<"$info")")
+    mib=$(sed -nE 's/^BVH: .*, ([0-9.]+) MiB, built.*/\1/p' <<<"$info")
     read -r s r < <($bin "$scene" -o "$tmp/s.exr" --spp "$spp" --subdiv-levels "$level" 2>&1 >/dev/null \
       | grep ' samples in ' | render_secs_mrays)
     secs+=("$s") mrays+=("$r")
   done
-  row="$level,$tris,$(printf '%s\n' "${builds[@]}" | median),$(printf '%s\n' "${secs[@]}" | median),$(printf '%s\n' "${mrays[@]}" | median)"
+  # Each phase's median over the runs, and the (fixed) leaf-block size.
+  ph=""
+  for col in 1 2 3 4; do
+    ph="$ph,$(printf '%s\n' "${phases[@]}" | awk -v c=$col '{print $c}' | median)"
+  done
+  lb=$(printf '%s\n' "${phases[0]}" | awk '{print $5}')
+  row="$level,$tris,$(printf '%s\n' "${builds[@]}" | median),$(printf '%s\n' "${secs[@]}" | median),$(printf '%s\n' "${mrays[@]}" | median)$ph,$mib,$lb"
   echo "$row" | tee -a "$csv"
 done
 

@@ -519,5 +519,15 @@ pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
         scene.bvh.node_test(),
         scene.lights.lights.len()
     );
+    let ph = b.build_phases;
+    let _ = writeln!(
+        s,
+        "BVH build: tree (obvhs) {:.1} ms, reorder {:.1} ms, f64 box checks {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB)",
+        ph.tree * 1e3,
+        ph.reorder * 1e3,
+        ph.conservative * 1e3,
+        ph.leaf_blocks * 1e3,
+        b.leaf_block_bytes as f64 / (1024.0 * 1024.0),
+    );
     Ok(s)
 }

@@ -51,8 +51,10 @@ pub struct Bvh {
     /// The leaf triangles in blocks of eight, for the AVX2 traversal
     /// (empty without AVX2).
     leaves: LeafBlocks,
-    /// Wall time of `Bvh::build`: the tree, the reordering, the f64 checks.
+    /// Wall time of `Bvh::build`: the tree, the reordering, the f64 checks,
+    /// the leaf blocks.
     pub build_seconds: f64,
+    pub build_phases: BuildPhases,
 }
 
 /// The closest hit: the primitive's index in `Bvh::primitives` and its
@@ -70,7 +72,24 @@ pub struct BvhStats {
     pub depth: usize,
     pub primitives: usize,
     pub bytes: usize,
+    /// Of which the leaf blocks (AVX2 only).
+    pub leaf_block_bytes: usize,
     pub build_seconds: f64,
+    pub build_phases: BuildPhases,
+}
+
+/// Where `Bvh::build`'s time goes, in seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BuildPhases {
+    /// obvhs: the primitives' boxes, PLOC and the CWBVH conversion (or
+    /// the median-split fallback).
+    pub tree: f64,
+    /// The primitives copied into BVH order.
+    pub reorder: f64,
+    /// Every quantized child box checked in f64 and widened where short.
+    pub conservative: f64,
+    /// The leaf triangles copied into blocks of eight.
+    pub leaf_blocks: f64,
 }
 
 /// Inverse direction components are clamped to this magnitude (reached only
@@ -500,6 +519,7 @@ impl Bvh {
                 node_test: NodeTest::best(),
                 leaves: LeafBlocks::default(),
                 build_seconds: 0.0,
+                build_phases: BuildPhases::default(),
             };
         }
         let aabbs: Vec<Aabb> = primitives
@@ -526,25 +546,38 @@ impl Bvh {
         if cwbvh_depth(&cwbvh) >= MAX_DEPTH {
             cwbvh = median_split_cwbvh(&aabbs);
         }
+        let mut phases = BuildPhases::default();
+        let mut lap = start;
+        let mut split = || {
+            let now = std::time::Instant::now();
+            let s = (now - lap).as_secs_f64();
+            lap = now;
+            s
+        };
+        phases.tree = split();
         let ordered: Vec<Primitive> = cwbvh
             .primitive_indices
             .iter()
             .map(|&i| primitives[i as usize])
             .collect();
+        phases.reorder = split();
         let bounds: Vec<(Vec3, Vec3)> = ordered.iter().map(|p| p.bounds()).collect();
         make_conservative(&mut cwbvh, 0, &bounds);
+        phases.conservative = split();
         // Only the AVX2 traversal reads the blocks.
         let leaves = if avx2_detected() {
             LeafBlocks::build(&cwbvh, &ordered)
         } else {
             LeafBlocks::default()
         };
+        phases.leaf_blocks = split();
         Bvh {
             cwbvh,
             primitives: ordered,
             node_test: NodeTest::best(),
             leaves,
             build_seconds: start.elapsed().as_secs_f64(),
+            build_phases: phases,
         }
     }
 
@@ -565,7 +598,9 @@ impl Bvh {
             bytes: self.cwbvh.nodes.len() * std::mem::size_of::<CwBvhNode>()
                 + self.primitives.len() * std::mem::size_of::<Primitive>()
                 + self.leaves.bytes(),
+            leaf_block_bytes: self.leaves.bytes(),
             build_seconds: self.build_seconds,
+            build_phases: self.build_phases,
         }
     }
 

@@ -3,4 +3,4 @@
 pub mod bvh;
 pub mod leaf;
 
-pub use bvh::{Bvh, BvhStats, Hit, NodeTest};
+pub use bvh::{BuildPhases, Bvh, BvhStats, Hit, NodeTest};
