@@ -49,7 +49,7 @@ pub struct Bvh {
     /// Only ever a test this CPU can run (the AVX2 traversal relies on it).
     node_test: NodeTest,
     /// The leaf triangles in blocks of eight, for the AVX2 traversal
-    /// (empty without AVX2).
+    /// (empty without AVX2 or with `LIMN_NODE_TEST=baseline`).
     leaves: LeafBlocks,
     /// Wall time of `Bvh::build`: the tree, the reordering, the f64 checks,
     /// the leaf blocks.
@@ -564,8 +564,10 @@ impl Bvh {
         let bounds: Vec<(Vec3, Vec3)> = ordered.iter().map(|p| p.bounds()).collect();
         make_conservative(&mut cwbvh, 0, &bounds);
         phases.conservative = split();
-        // Only the AVX2 traversal reads the blocks.
-        let leaves = if avx2_detected() {
+        // Only the AVX2 traversal reads the blocks (and without them it
+        // tests one triangle at a time): `LIMN_NODE_TEST=baseline` saves
+        // their memory.
+        let leaves = if NodeTest::best() == NodeTest::Avx2 {
             LeafBlocks::build(&cwbvh, &ordered)
         } else {
             LeafBlocks::default()
