@@ -272,3 +272,71 @@ fn help_explains() {
         assert!(text.contains(word), "--help lacks {word}");
     }
 }
+
+/// `render info`'s BVH lines, which `scripts/scaling.sh` parses: the
+/// build by phase and the leaf blocks' memory, which only an AVX2
+/// traversal builds (`LIMN_NODE_TEST=baseline` does without them).
+#[test]
+fn info_reports_the_bvh_build_by_phase_and_leaf_blocks_only_where_used() {
+    // Enough primitives (2424) for the blocks to show in MiB.
+    let scene = root().join("scenes/mesh-knot.toml");
+    let info = |baseline: bool| {
+        let mut cmd = common::cli::render_bin();
+        cmd.args(["info", scene.to_str().unwrap()]);
+        if baseline {
+            cmd.env("LIMN_NODE_TEST", "baseline");
+        } else {
+            cmd.env_remove("LIMN_NODE_TEST");
+        }
+        let o = cmd.output().expect("render runs");
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    // (BVH MiB, leaf-block MiB, node test) from the two lines.
+    let parse = |text: &str| {
+        let bvh = text
+            .lines()
+            .find(|l| l.starts_with("BVH: "))
+            .expect("a BVH line");
+        let build = text
+            .lines()
+            .find(|l| l.starts_with("BVH build: tree (obvhs) "))
+            .expect("a BVH build line");
+        for phase in ["reorder ", "f64 box checks ", "leaf blocks "] {
+            assert!(build.contains(phase), "{build}");
+        }
+        let number_before = |line: &str, unit: &str| -> f64 {
+            let end = line
+                .find(unit)
+                .unwrap_or_else(|| panic!("{unit} in {line}"));
+            let start = line[..end].rfind([' ', '(']).unwrap() + 1;
+            line[start..end].trim().parse().unwrap()
+        };
+        let test = if bvh.contains("(Avx2 node test)") {
+            "avx2"
+        } else {
+            "baseline"
+        };
+        (
+            number_before(bvh, " MiB"),
+            number_before(build, " MiB)"),
+            test,
+        )
+    };
+    let (base_mib, base_blocks, base_test) = parse(&info(true));
+    assert_eq!(base_test, "baseline");
+    assert_eq!(
+        base_blocks, 0.0,
+        "leaf blocks built for a baseline traversal"
+    );
+    let (mib, blocks, test) = parse(&info(false));
+    if limn::accel::NodeTest::Avx2.available() {
+        assert_eq!(test, "avx2");
+        assert!(
+            blocks > 0.0 && mib > base_mib,
+            "{mib} MiB with {blocks} MiB of blocks against {base_mib}"
+        );
+    } else {
+        assert_eq!((test, blocks), ("baseline", 0.0));
+    }
+}
