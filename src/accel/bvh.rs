@@ -719,13 +719,15 @@ impl Bvh {
         }
     }
 
-    /// With AVX2: node `index`'s hit leaf primitives `prims`, eight
-    /// triangles per block test, handed to `hit` one by one in the order
-    /// the scalar loop tests them (highest bit first), each as its
-    /// primitive index and, for a triangle, its lane's values (spheres:
-    /// None, to be tested by the caller). `hit` returns true to stop.
+    /// Node `index`'s hit leaf primitives `prims`, handed to `hit` one by
+    /// one in the scalar loop's order (highest bit first) as their index
+    /// and, where the AVX2 block test has already tested a triangle and
+    /// accepted it against the block's starting `t_max`, its lane's values
+    /// (None: `hit` tests the primitive itself). Triangles the block test
+    /// rejects are skipped: they would fail the scalar test too. `hit`
+    /// may lower `t_max`, and returns true to stop.
     #[inline(always)]
-    fn leaf_blocks<const AVX2: bool>(
+    fn leaf_primitives<const AVX2: bool>(
         &self,
         index: usize,
         prims: u32,
@@ -734,6 +736,17 @@ impl Bvh {
         mut hit: impl FnMut(u32, Option<LaneHit>, &mut f32) -> bool,
     ) -> bool {
         let base = self.cwbvh.nodes[index].primitive_base_idx;
+        if !AVX2 || self.leaves.first_block.is_empty() {
+            let mut m = prims;
+            while m != 0 {
+                let bit = 31 - m.leading_zeros();
+                m &= !(1 << bit);
+                if hit(base + bit, None, t_max) {
+                    return true;
+                }
+            }
+            return false;
+        }
         let first = self.leaves.first_block[index] as usize;
         let spheres = self.leaves.sphere_bits.get(index).map_or(0, |s| s & prims);
         let mut out = BlockHits::default();
@@ -746,9 +759,9 @@ impl Bvh {
             let triangle_lanes = lanes & !sphere_lanes;
             let block = &self.leaves.blocks[first + k];
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: only instantiated with AVX2 = true for traversals
-            // that run when `Bvh::node_test` is `Avx2`, which `Bvh::build`
-            // and `Bvh::set_node_test` allow only where `avx2_detected()`.
+            // SAFETY: AVX2 = true only in the traversals that run when
+            // `Bvh::node_test` is `Avx2`, which `Bvh::build` and
+            // `Bvh::set_node_test` allow only where `avx2_detected()`.
             let triangles = if triangle_lanes == 0 {
                 0
             } else {
@@ -756,8 +769,8 @@ impl Bvh {
             };
             #[cfg(not(target_arch = "x86_64"))]
             let triangles = {
-                let _ = (block, sheared, &mut out);
-                unreachable!("leaf blocks are only used with AVX2")
+                let _ = (block, triangle_lanes, &mut out);
+                unreachable!("AVX2 traversals exist only on x86-64")
             };
             let mut m = triangles | sphere_lanes;
             while m != 0 {
@@ -779,55 +792,27 @@ impl Bvh {
         let node_ray = NodeRay::new(ray)?;
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
-        let blocks = AVX2 && !self.leaves.first_block.is_empty();
         self.walk::<AVX2>(&node_ray, &mut t_max, |index, prims, t_max| {
-            if blocks {
-                return self.leaf_blocks::<AVX2>(
-                    index,
-                    prims,
-                    t_max,
-                    &sheared,
-                    |id, lane, t_max| {
-                        let h = match lane {
-                            Some(l) => l.within(*t_max).then_some(PrimitiveHit { t: l.t, b: l.b }),
-                            None => self.primitives[id as usize].intersect(
-                                &Ray {
-                                    t_max: *t_max,
-                                    ..*ray
-                                },
-                                &sheared,
-                            ),
+            self.leaf_primitives::<AVX2>(index, prims, t_max, &sheared, |id, lane, t_max| {
+                let h = match lane {
+                    Some(l) => l.within(*t_max).then_some(PrimitiveHit { t: l.t, b: l.b }),
+                    None => {
+                        let r = Ray {
+                            t_max: *t_max,
+                            ..*ray
                         };
-                        if let Some(h) = h {
-                            *t_max = h.t;
-                            best = Some(Hit {
-                                primitive: id,
-                                local: h,
-                            });
-                        }
-                        false
-                    },
-                );
-            }
-            let base = self.cwbvh.nodes[index].primitive_base_idx;
-            let mut m = prims;
-            while m != 0 {
-                let bit = 31 - m.leading_zeros();
-                m &= !(1 << bit);
-                let id = base + bit;
-                let r = Ray {
-                    t_max: *t_max,
-                    ..*ray
+                        self.primitives[id as usize].intersect(&r, &sheared)
+                    }
                 };
-                if let Some(h) = self.primitives[id as usize].intersect(&r, &sheared) {
+                if let Some(h) = h {
                     *t_max = h.t;
                     best = Some(Hit {
                         primitive: id,
                         local: h,
                     });
                 }
-            }
-            false
+                false
+            })
         });
         best
     }
@@ -837,33 +822,17 @@ impl Bvh {
         let (Some(sheared), Some(node_ray)) = (ShearedRay::new(ray), NodeRay::new(ray)) else {
             return false;
         };
+        // t_max never shrinks here: the first hit ends the walk.
         let mut t_max = ray.t_max;
         let mut hit = false;
-        let blocks = AVX2 && !self.leaves.first_block.is_empty();
         self.walk::<AVX2>(&node_ray, &mut t_max, |index, prims, t_max| {
-            if blocks {
-                hit = self.leaf_blocks::<AVX2>(index, prims, t_max, &sheared, |id, lane, _| {
-                    lane.is_some()
-                        || self.primitives[id as usize]
-                            .intersect(ray, &sheared)
-                            .is_some()
-                });
-                return hit;
-            }
-            let base = self.cwbvh.nodes[index].primitive_base_idx;
-            let mut m = prims;
-            while m != 0 {
-                let bit = 31 - m.leading_zeros();
-                m &= !(1 << bit);
-                if self.primitives[(base + bit) as usize]
-                    .intersect(ray, &sheared)
-                    .is_some()
-                {
-                    hit = true;
-                    return true;
-                }
-            }
-            false
+            hit = self.leaf_primitives::<AVX2>(index, prims, t_max, &sheared, |id, lane, _| {
+                lane.is_some()
+                    || self.primitives[id as usize]
+                        .intersect(ray, &sheared)
+                        .is_some()
+            });
+            hit
         });
         hit
     }

@@ -149,14 +149,8 @@ impl Sphere {
     /// AOV), which saves an atan2 and an acos.
     pub fn geometry_at(&self, ray: &Ray, t: f32, parametric: bool) -> SphereGeometry {
         let hit = ray.origin.as_dvec3() + ray.direction.as_dvec3() * t as f64;
-        let local = hit - self.center_f64();
-        let len = local.length();
-        let local = if len > 0.0 {
-            local * (self.radius_f64() / len)
-        } else {
-            DVec3::new(0.0, 0.0, self.radius_f64())
-        };
-        self.geometry_from_local_with(local, parametric)
+        // Projected onto the sphere there.
+        self.geometry_from_local_with(hit - self.center_f64(), parametric)
     }
 
     /// Geometry at a point given relative to the centre, projected onto
