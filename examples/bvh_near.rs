@@ -25,16 +25,42 @@ use std::time::Instant;
 
 type Closest = Option<(u32, f32)>;
 
-fn ours(bvh: &Bvh, ray: &Ray) -> Closest {
-    bvh.intersect(ray).map(|h| (h.primitive, h.local.t))
+/// limn's BVH, and obvhs's own tree over the same primitives (limn keeps
+/// only its own nodes, with f32 boxes), built as limn builds it.
+struct Subject<'a> {
+    bvh: &'a Bvh,
+    obvhs: obvhs::cwbvh::CwBvh,
 }
 
-fn obvhs_plain(bvh: &Bvh, ray: &Ray) -> Closest {
+impl<'a> Subject<'a> {
+    fn new(bvh: &'a Bvh) -> Self {
+        let aabbs: Vec<obvhs::aabb::Aabb> = bvh
+            .primitives
+            .iter()
+            .map(|p| {
+                let (lo, hi) = p.bounds();
+                obvhs::aabb::Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
+            })
+            .collect();
+        let obvhs = obvhs::cwbvh::builder::build_cwbvh(
+            &aabbs,
+            obvhs::BvhBuildParams::medium_build(),
+            &mut std::time::Duration::default(),
+        );
+        Subject { bvh, obvhs }
+    }
+}
+
+fn ours(s: &Subject, ray: &Ray) -> Closest {
+    s.bvh.intersect(ray).map(|h| (h.primitive, h.local.t))
+}
+
+fn obvhs_plain(s: &Subject, ray: &Ray) -> Closest {
     let sheared = ShearedRay::new(ray)?;
     let mut best = None;
     let mut r = *ray;
     let mut hit = obvhs::ray::RayHit::none();
-    bvh.cwbvh.ray_traverse(
+    s.obvhs.ray_traverse(
         obvhs::ray::Ray::new(
             Vec3A::from(ray.origin),
             Vec3A::from(ray.direction),
@@ -42,13 +68,16 @@ fn obvhs_plain(bvh: &Bvh, ray: &Ray) -> Closest {
             ray.t_max,
         ),
         &mut hit,
-        |_, id| match bvh.primitives[id].intersect(&r, &sheared) {
-            Some(h) => {
-                r.t_max = h.t;
-                best = Some((id as u32, h.t));
-                h.t
+        |_, slot| {
+            let id = s.obvhs.primitive_indices[slot] as usize;
+            match s.bvh.primitives[id].intersect(&r, &sheared) {
+                Some(h) => {
+                    r.t_max = h.t;
+                    best = Some((id as u32, h.t));
+                    h.t
+                }
+                None => f32::INFINITY,
             }
-            None => f32::INFINITY,
         },
     );
     best
@@ -56,7 +85,7 @@ fn obvhs_plain(bvh: &Bvh, ray: &Ray) -> Closest {
 
 const K: f32 = 1.0 / (1u64 << 40) as f32;
 
-fn obvhs_scaled(bvh: &Bvh, ray: &Ray) -> Closest {
+fn obvhs_scaled(s: &Subject, ray: &Ray) -> Closest {
     let sheared = ShearedRay::new(ray)?;
     let d = Vec3A::from(ray.direction) + Vec3A::ZERO;
     let inv = (Vec3A::ONE / d) / K;
@@ -75,8 +104,9 @@ fn obvhs_scaled(bvh: &Bvh, ray: &Ray) -> Closest {
     let mut best = None;
     let mut r = *ray;
     let mut hit = obvhs::ray::RayHit::none();
-    bvh.cwbvh.ray_traverse(oray, &mut hit, |_, id| {
-        match bvh.primitives[id].intersect(&r, &sheared) {
+    s.obvhs.ray_traverse(oray, &mut hit, |_, slot| {
+        let id = s.obvhs.primitive_indices[slot] as usize;
+        match s.bvh.primitives[id].intersect(&r, &sheared) {
             Some(h) => {
                 r.t_max = h.t;
                 best = Some((id as u32, h.t));
@@ -88,7 +118,8 @@ fn obvhs_scaled(bvh: &Bvh, ray: &Ray) -> Closest {
     best
 }
 
-fn brute(bvh: &Bvh, ray: &Ray) -> Closest {
+fn brute(s: &Subject, ray: &Ray) -> Closest {
+    let bvh = s.bvh;
     let sheared = ShearedRay::new(ray)?;
     let mut r = *ray;
     let mut best = None;
@@ -180,7 +211,7 @@ fn ground_scene() -> Scene {
 
 /// Rays from inside the cube [-1,1]³ (16×16 quads a face) through points
 /// on its edges and vertices: each must hit it. Returns the misses.
-fn cube_leaks(f: fn(&Bvh, &Ray) -> Closest, n: usize) -> (usize, usize) {
+fn cube_leaks(f: fn(&Subject, &Ray) -> Closest, n: usize) -> (usize, usize) {
     let m = 16;
     let mut prims = Vec::new();
     let grid = |i: u32| -1.0 + 2.0 * i as f32 / m as f32;
@@ -208,6 +239,7 @@ fn cube_leaks(f: fn(&Bvh, &Ray) -> Closest, n: usize) -> (usize, usize) {
         }
     }
     let bvh = Bvh::build(prims);
+    let bvh = Subject::new(&bvh);
     let mut state = 1u64;
     let mut next = || {
         state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
@@ -252,7 +284,7 @@ fn main() {
         ),
         ("unit balls on a 1e6 ground".into(), ground_scene()),
     ];
-    type Variant = (&'static str, fn(&Bvh, &Ray) -> Closest);
+    type Variant = (&'static str, fn(&Subject, &Ray) -> Closest);
     let variants: [Variant; 3] = [
         ("ours", ours),
         ("obvhs", obvhs_plain),
@@ -269,8 +301,9 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     for (name, scene) in &scenes {
         let rays = rays(scene, 400, 400);
+        let subject = Subject::new(&scene.bvh);
         let sample: Vec<&Ray> = rays.iter().step_by(16).collect();
-        let reference: Vec<Closest> = sample.iter().map(|r| brute(&scene.bvh, r)).collect();
+        let reference: Vec<Closest> = sample.iter().map(|r| brute(&subject, r)).collect();
         // Timing rounds interleave the variants, so a noisy neighbour on a
         // shared machine slows them alike; medians over the rounds.
         let mut speeds = vec![Vec::new(); variants.len()];
@@ -279,7 +312,7 @@ fn main() {
                 let start = Instant::now();
                 let mut n = 0usize;
                 for r in &rays {
-                    n += f(&scene.bvh, r).is_some() as usize;
+                    n += f(&subject, r).is_some() as usize;
                 }
                 std::hint::black_box(n);
                 speeds[k].push(rays.len() as f64 / start.elapsed().as_secs_f64() / 1e6);
@@ -288,7 +321,7 @@ fn main() {
         for ((vname, f), sp) in variants.iter().zip(speeds) {
             let (mut lost, mut wrong) = (0, 0);
             for (r, want) in sample.iter().zip(&reference) {
-                let got = f(&scene.bvh, r);
+                let got = f(&subject, r);
                 match (want, got) {
                     (Some(_), None) => lost += 1,
                     (Some((_, a)), Some((_, b))) if (a - b).abs() > 1e-6 * a.abs() => wrong += 1,

@@ -38,8 +38,8 @@ for level in $(seq 0 "$max_level"); do
     info=$($bin info "$scene" --subdiv-levels "$level")
     tris=$(sed -nE 's/^BVH: ([0-9]+) primitives.*/\1/p' <<<"$info")
     builds+=("$(sed -nE 's/.*built in ([0-9.]+) ms.*/\1/p' <<<"$info")")
-    # "BVH build: tree (obvhs) A ms, reorder B ms, f64 box checks C ms, leaf blocks D ms (E MiB)"
-    phases+=("$(sed -nE 's/^BVH build: tree \(obvhs\) ([0-9.]+) ms, reorder ([0-9.]+) ms, f64 box checks ([0-9.]+) ms, leaf blocks ([0-9.]+) ms \(([0-9.]+) MiB\).*/\1 \2 \3 \4 \5/p' <<<"$info")")
+    # "BVH build: tree (obvhs) A ms, reorder B ms, f32 node boxes C ms, leaf blocks D ms (E MiB)"
+    phases+=("$(sed -nE 's/^BVH build: tree \(obvhs\) ([0-9.]+) ms, reorder ([0-9.]+) ms, f32 node boxes ([0-9.]+) ms, leaf blocks ([0-9.]+) ms \(([0-9.]+) MiB\).*/\1 \2 \3 \4 \5/p' <<<"$info")")
     mib=$(sed -nE 's/^BVH: .*, ([0-9.]+) MiB, built.*/\1/p' <<<"$info")
     read -r s r < <($bin "$scene" -o "$tmp/s.exr" --spp "$spp" --subdiv-levels "$level" 2>&1 >/dev/null \
       | grep ' samples in ' | render_secs_mrays)

@@ -522,10 +522,10 @@ pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
     let ph = b.build_phases;
     let _ = writeln!(
         s,
-        "BVH build: tree (obvhs) {:.1} ms, reorder {:.1} ms, f64 box checks {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB)",
+        "BVH build: tree (obvhs) {:.1} ms, reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB)",
         ph.tree * 1e3,
         ph.reorder * 1e3,
-        ph.conservative * 1e3,
+        ph.nodes * 1e3,
         ph.leaf_blocks * 1e3,
         b.leaf_block_bytes as f64 / (1024.0 * 1024.0),
     );

@@ -127,9 +127,8 @@ fn tiny_direction_components_keep_far_hits() {
 }
 
 #[test]
-fn quantized_child_boxes_contain_their_contents() {
-    // Awkward coordinates (far from the origin, not on any grid) so that
-    // obvhs's f32 quantization of `child − p` rounds.
+fn node_child_boxes_contain_their_contents() {
+    // Awkward coordinates, far from the origin and on no grid.
     let mut state = 7u64;
     let mut next = || {
         state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
@@ -146,55 +145,50 @@ fn quantized_child_boxes_contain_their_contents() {
         });
     }
     let bvh = Bvh::build(prims);
-    // Every primitive lies inside every quantized box on its way down.
-    fn check(bvh: &Bvh, node: usize) -> (Vec3, Vec3) {
-        let n = &bvh.cwbvh.nodes[node];
-        let ext = n.compute_extent();
-        let mut all = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    // Every primitive lies inside every box on its way down, and every
+    // primitive is under exactly one leaf.
+    fn check(bvh: &Bvh, node: usize, seen: &mut [u32]) -> (Vec3, Vec3) {
+        let n = &bvh.nodes()[node];
+        let mut all = (Vec3::INFINITY, Vec3::NEG_INFINITY);
         for c in 0..8 {
-            if n.is_child_empty(c) {
+            if n.is_empty(c) {
                 continue;
             }
             let (lo, hi) = if n.is_leaf(c) {
                 let (start, count) = n.child_primitives(c);
-                bvh.primitives[start as usize..(start + count) as usize]
+                let range = start as usize..(start + count) as usize;
+                for s in &mut seen[range.clone()] {
+                    *s += 1;
+                }
+                bvh.primitives[range]
                     .iter()
                     .map(|p| p.bounds())
-                    .fold(
-                        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                        |a, b| (a.0.min(b.0), a.1.max(b.1)),
-                    )
+                    .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |a, b| {
+                        (a.0.min(b.0), a.1.max(b.1))
+                    })
             } else {
-                check(bvh, n.child_node_index(c) as usize)
+                check(bvh, n.child_node(c) as usize, seen)
             };
-            let q_lo = [n.child_min_x[c], n.child_min_y[c], n.child_min_z[c]];
-            let q_hi = [n.child_max_x[c], n.child_max_y[c], n.child_max_z[c]];
             for a in 0..3 {
-                let plane = |q: u8| n.p[a] as f64 + q as f64 * ext[a] as f64;
                 assert!(
-                    plane(q_lo[a]) <= lo[a] as f64,
-                    "node {node} child {c} axis {a}: lo {} q {} p {} ext {} plane {}",
+                    n.lo[a][c] <= lo[a] && n.hi[a][c] >= hi[a],
+                    "node {node} child {c} axis {a}: box [{}, {}], contents [{}, {}]",
+                    n.lo[a][c],
+                    n.hi[a][c],
                     lo[a],
-                    q_lo[a],
-                    n.p[a],
-                    ext[a],
-                    plane(q_lo[a])
-                );
-                assert!(
-                    plane(q_hi[a]) >= hi[a] as f64,
-                    "node {node} child {c} axis {a}: hi {} q {} p {} ext {} plane {}",
-                    hi[a],
-                    q_hi[a],
-                    n.p[a],
-                    ext[a],
-                    plane(q_hi[a])
+                    hi[a]
                 );
             }
             all = (all.0.min(lo), all.1.max(hi));
         }
         all
     }
-    check(&bvh, 0);
+    let mut seen = vec![0; bvh.primitives.len()];
+    check(&bvh, 0, &mut seen);
+    assert!(
+        seen.iter().all(|&s| s == 1),
+        "a primitive is under no leaf or two"
+    );
 }
 
 #[test]
@@ -234,4 +228,122 @@ fn coincident_primitives_get_a_shallow_tree_and_are_all_found() {
             assert!(bvh.intersect(&r).is_some(), "sphere {i} lost");
         }
     }
+}
+
+/// Whether the ray `o + t·d`, t in [0, t_max], meets the box, in f64 (the
+/// f32 inputs' differences are exact there and each quotient rounds once,
+/// 2^-53, far below the f32 test's bound of a few 2^-24).
+fn exact_slab_hit(o: Vec3, d: Vec3, t_max: f32, lo: [f32; 3], hi: [f32; 3]) -> bool {
+    let (mut t0, mut t1) = (0.0f64, t_max as f64);
+    for a in 0..3 {
+        let (o, d, lo, hi) = (o[a] as f64, d[a] as f64, lo[a] as f64, hi[a] as f64);
+        if d == 0.0 {
+            if o < lo || o > hi {
+                return false;
+            }
+            continue;
+        }
+        let (ta, tb) = ((lo - o) / d, (hi - o) / d);
+        t0 = t0.max(ta.min(tb));
+        t1 = t1.min(ta.max(tb));
+    }
+    t0 <= t1
+}
+
+#[test]
+fn the_node_test_never_misses_a_box_the_exact_ray_meets() {
+    use limn::accel::{NodeRay, NodeTest, WideNode};
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 = limn::render::sampler::mix64(self.0.wrapping_add(0x9E37_79B9_7F4A_7C15));
+            self.0
+        }
+        fn unit(&mut self) -> f32 {
+            (self.next() >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+    let mut rng = Rng(11);
+    let (mut exact_hits, mut grazing) = (0u64, 0u64);
+    for case in 0..100_000u64 {
+        // Boxes 2^k across, at the origin or 1e3 or 1e5 of their sizes
+        // away from it (the render frame keeps a scene near the origin,
+        // but a small object far from the frame's centre is this).
+        let scale = 2f32.powi((case % 40) as i32 - 20);
+        let centre = Vec3::splat([0.0, 1e3, 1e5][(case % 3) as usize] * scale);
+        let mut node = WideNode::EMPTY;
+        let mut boxes = [([0f32; 3], [0f32; 3]); 8];
+        for (c, b) in boxes.iter_mut().enumerate() {
+            for a in 0..3 {
+                let lo = centre[a] + (rng.unit() * 2.0 - 1.0) * scale;
+                // Flat on some axes, as an axis-aligned triangle's box is.
+                let hi = if rng.unit() < 0.2 {
+                    lo
+                } else {
+                    lo + rng.unit() * scale
+                };
+                node.lo[a][c] = lo;
+                node.hi[a][c] = hi;
+                *b = {
+                    let mut b = *b;
+                    b.0[a] = lo;
+                    b.1[a] = hi;
+                    b
+                };
+            }
+        }
+        // Aim at a box's corner, an edge or a face (its planes' exact
+        // coordinates), from a point that sometimes lies in a plane.
+        let (lo, hi) = boxes[(rng.next() % 8) as usize];
+        let pick = |a: usize, r: u64, u: f32| match r % 3 {
+            0 => lo[a],
+            1 => hi[a],
+            _ => lo[a] + (hi[a] - lo[a]) * u,
+        };
+        let target = Vec3::new(
+            pick(0, rng.next(), rng.unit()),
+            pick(1, rng.next(), rng.unit()),
+            pick(2, rng.next(), rng.unit()),
+        );
+        let mut o =
+            centre + Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5) * 6.0 * scale;
+        if rng.next().is_multiple_of(4) {
+            o.x = lo[0];
+        }
+        let Some(d) = (target - o).try_normalize() else {
+            continue;
+        };
+        let t_max = match rng.next() % 3 {
+            0 => f32::INFINITY,
+            1 => (target - o).length(),
+            _ => (target - o).length() * rng.unit(),
+        };
+        let ray = Ray::new(o, d, t_max);
+        let nr = NodeRay::new(&ray).unwrap();
+        for test in [NodeTest::Baseline, NodeTest::Avx2] {
+            let Some((t0, t1)) = nr.child_intervals(&node, t_max, test) else {
+                continue;
+            };
+            for (c, (lo, hi)) in boxes.iter().enumerate() {
+                if exact_slab_hit(o, d, t_max, *lo, *hi) {
+                    exact_hits += 1;
+                    // Inside the widening: an unwidened test could go either way.
+                    grazing += (t0[c] * (1.0 + 5e-7) > t1[c]) as u64;
+                    assert!(
+                        t0[c] <= t1[c],
+                        "case {case}, {test:?}: child {c} [{lo:?}, {hi:?}] missed by {ray:?}: \
+                         t0 {} > t1 {}",
+                        t0[c],
+                        t1[c]
+                    );
+                }
+            }
+        }
+    }
+    // The cases reach the bound: many exact hits are within rounding of a
+    // miss.
+    assert!(
+        exact_hits > 100_000 && grazing > 1_000,
+        "{exact_hits} exact hits, {grazing} grazing"
+    );
 }

@@ -302,7 +302,7 @@ fn info_reports_the_bvh_build_by_phase_and_leaf_blocks_only_where_used() {
             .lines()
             .find(|l| l.starts_with("BVH build: tree (obvhs) "))
             .expect("a BVH build line");
-        for phase in ["reorder ", "f64 box checks ", "leaf blocks "] {
+        for phase in ["reorder ", "f32 node boxes ", "leaf blocks "] {
             assert!(build.contains(phase), "{build}");
         }
         let number_before = |line: &str, unit: &str| -> f64 {

@@ -8,11 +8,10 @@
 mod common;
 use common::*;
 use glam::{DMat4, DVec3, Vec3};
-use limn::accel::{Bvh, NodeTest};
+use limn::accel::{Bvh, NodeRay, NodeTest, WideNode};
 use limn::geometry::primitive::Primitive;
 use limn::geometry::sphere::Sphere;
 use limn::geometry::Ray;
-use obvhs::cwbvh::node::CwBvhNode;
 
 /// SplitMix64: a fixed, seedable stream for the random cases.
 struct Rng(u64);
@@ -69,31 +68,31 @@ fn avx2_or_skip() -> bool {
     }
 }
 
-/// A random node about 2^k across near the origin: planes anywhere in
-/// 0..=255 (min above max included on y).
-fn random_node(rng: &mut Rng, k: i32) -> CwBvhNode {
+/// A random node about 2^k across near the origin: boxes anywhere in it,
+/// some flat (lo = hi) or inside out on an axis, some slots empty.
+fn random_node(rng: &mut Rng, k: i32) -> WideNode {
     let scale = 2f32.powi(k);
-    let p = Vec3::new(
-        rng.range(-2.0, 1.0),
-        rng.range(-2.0, 1.0),
-        rng.range(-2.0, 1.0),
-    ) * scale;
-    // 255 planes of 2^(k − 7 ± 2) each.
-    let e = |rng: &mut Rng| (127 + k - 7 + (rng.next() % 5) as i32 - 2) as u8;
-    CwBvhNode {
-        p,
-        e: [e(rng), e(rng), e(rng)],
+    let mut node = WideNode {
+        meta: rng.bytes(),
         imask: rng.next() as u8,
-        child_base_idx: 0,
-        primitive_base_idx: 0,
-        child_meta: rng.bytes(),
-        child_min_x: rng.bytes().map(|b| b / 2),
-        child_max_x: rng.bytes().map(|b| b / 2 + 127),
-        child_min_y: rng.bytes(),
-        child_max_y: rng.bytes(),
-        child_min_z: rng.bytes().map(|b| b / 2),
-        child_max_z: rng.bytes().map(|b| b / 2 + 127),
+        ..WideNode::EMPTY
+    };
+    for c in 0..8 {
+        if rng.next().is_multiple_of(8) {
+            continue; // an empty slot: lo = +∞, hi = −∞
+        }
+        for axis in 0..3 {
+            let lo = rng.range(-2.0, 1.0) * scale;
+            let hi = match rng.next() % 6 {
+                0 => lo,                               // flat
+                1 => lo - rng.range(0.0, 1.0) * scale, // inside out
+                _ => lo + rng.range(0.0, 3.0) * scale,
+            };
+            node.lo[axis][c] = lo;
+            node.hi[axis][c] = hi;
+        }
     }
+    node
 }
 
 /// Eight triangles around random rays, of every kind the scalar test must
@@ -228,7 +227,7 @@ fn avx2_intervals_and_hit_masks_equal_the_baseline_bit_for_bit() {
         let k = (case % 50) - 30;
         let node = random_node(&mut rng, k);
         let ray = rng.ray(2f32.powi(k));
-        let Some(nr) = limn::accel::bvh::NodeRay::new(&ray) else {
+        let Some(nr) = NodeRay::new(&ray) else {
             continue;
         };
         let base = nr

@@ -20,10 +20,10 @@
 //!
 //! [`intersect_triangle_sheared`]: crate::geometry::triangle::intersect_triangle_sheared
 
+use crate::accel::node::WideNode;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::ShearedRay;
 use glam::Vec3;
-use obvhs::cwbvh::CwBvh;
 
 pub const LANES: usize = 8;
 
@@ -59,24 +59,24 @@ pub struct LeafBlocks {
 
 impl LeafBlocks {
     /// `primitives` in BVH order (`CwBvh::primitive_indices` applied).
-    pub fn build(cwbvh: &CwBvh, primitives: &[Primitive]) -> Self {
+    pub fn build(nodes: &[WideNode], primitives: &[Primitive]) -> Self {
         let has_spheres = primitives
             .iter()
             .any(|p| matches!(p, Primitive::Sphere { .. }));
         let mut out = LeafBlocks {
             blocks: Vec::new(),
-            first_block: vec![0; cwbvh.nodes.len()],
+            first_block: vec![0; nodes.len()],
             sphere_bits: if has_spheres {
-                vec![0; cwbvh.nodes.len()]
+                vec![0; nodes.len()]
             } else {
                 Vec::new()
             },
         };
-        for (index, node) in cwbvh.nodes.iter().enumerate() {
+        for (index, node) in nodes.iter().enumerate() {
             // One past the node's last leaf primitive, relative to its base.
             let mut end = 0u32;
             for c in 0..8 {
-                if !node.is_child_empty(c) && node.is_leaf(c) {
+                if !node.is_empty(c) && node.is_leaf(c) {
                     let (start, count) = node.child_primitives(c);
                     end = end.max(start - node.primitive_base_idx + count);
                 }

@@ -2,5 +2,7 @@
 
 pub mod bvh;
 pub mod leaf;
+pub mod node;
 
-pub use bvh::{BuildPhases, Bvh, BvhStats, Hit, NodeTest};
+pub use bvh::{BuildPhases, Bvh, BvhStats, Hit};
+pub use node::{NodeRay, NodeTest, WideNode};
