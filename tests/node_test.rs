@@ -184,6 +184,19 @@ fn the_avx2_leaf_test_accepts_what_the_scalar_test_accepts_bit_for_bit() {
                     ray,
                     block.triangle(lane)
                 );
+                // Alone in its block, the lane decides the block's early
+                // return by itself.
+                let mut alone = BlockHits::default();
+                // SAFETY: AVX2 was detected above.
+                let one =
+                    unsafe { intersect_block_avx2(&block, &sr, ray.t_max, 1 << lane, &mut alone) };
+                assert_eq!(
+                    one == 1 << lane,
+                    want.is_some(),
+                    "lane {lane} alone: {:?} {:?}",
+                    ray,
+                    block.triangle(lane)
+                );
                 let Some(want) = want else { continue };
                 accepted += 1;
                 let h = out.lane(lane);
@@ -208,6 +221,74 @@ fn the_avx2_leaf_test_accepts_what_the_scalar_test_accepts_bit_for_bit() {
         assert!(
             accepted > 20_000 && rechecked > 5_000,
             "{accepted} accepted, {rechecked} within a smaller t_max, of {lanes_tested}"
+        );
+    }
+}
+
+/// Triangles with an edge through the ray (within rounding), the size of
+/// their distance from the origin: there the f32 estimate of that edge's
+/// function is 0 for a few percent of the rays where the exact value is
+/// not, and the block test's early f32 rejection must still give the
+/// scalar test's answer. Each triangle is alone in its block, so it decides
+/// the early return.
+#[test]
+fn the_avx2_leaf_test_agrees_on_triangles_whose_edge_the_ray_grazes() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use limn::accel::leaf::{intersect_block_avx2, BlockHits, TriangleBlock};
+        use limn::geometry::triangle::{intersect_triangle_sheared, ShearedRay};
+        if !avx2_or_skip() {
+            return;
+        }
+        let mut rng = Rng(9);
+        let (mut flips, mut accepted) = (0, 0);
+        for _ in 0..200_000 {
+            let scale = 2f32.powi((rng.next() % 30) as i32 - 15);
+            let o = Vec3::new(rng.unit(), rng.unit(), rng.unit()) * scale;
+            let d = (Vec3::new(rng.unit(), rng.unit(), rng.unit()) - 0.5).normalize();
+            let target = o + d * rng.range(0.1, 4.0) * scale;
+            let off = |rng: &mut Rng| (Vec3::new(rng.unit(), rng.unit(), rng.unit()) - 0.5) * scale;
+            let p0 = target + off(&mut rng);
+            let p1 = 2.0 * target - p0;
+            let p2 = target + off(&mut rng);
+            let ray = Ray::new(o, d, f32::INFINITY);
+            let sr = ShearedRay::new(&ray).unwrap();
+            // The edge p0–p1's function, estimated in f32 and exactly.
+            let [kx, ky, kz] = sr.axes();
+            let (so, sh) = (sr.origin().to_array(), sr.shear());
+            let xy = |p: Vec3| {
+                let p = p.to_array();
+                let z = p[kz] - so[kz];
+                ((p[kx] - so[kx]) + sh.x * z, (p[ky] - so[ky]) + sh.y * z)
+            };
+            let (a, b) = (xy(p0), xy(p1));
+            let estimate = a.0 * b.1 - a.1 * b.0;
+            let exact = a.0 as f64 * b.1 as f64 - a.1 as f64 * b.0 as f64;
+            flips += (estimate == 0.0 && exact != 0.0) as u32;
+            let mut block = TriangleBlock {
+                v: [[[f32::NAN; 8]; 3]; 3],
+            };
+            let lane = (rng.next() % 8) as usize;
+            for (c, p) in [p0, p1, p2].iter().enumerate() {
+                for axis in 0..3 {
+                    block.v[c][axis][lane] = p[axis];
+                }
+            }
+            let want = intersect_triangle_sheared(&sr, ray.t_max, p0, p1, p2);
+            let mut out = BlockHits::default();
+            // SAFETY: AVX2 was detected above.
+            let got = unsafe { intersect_block_avx2(&block, &sr, ray.t_max, 1 << lane, &mut out) };
+            assert_eq!(
+                got == 1 << lane,
+                want.is_some(),
+                "{ray:?} {:?}",
+                [p0, p1, p2]
+            );
+            accepted += want.is_some() as u32;
+        }
+        assert!(
+            flips > 1_000 && accepted > 50_000,
+            "{flips} f32 estimates of 0, {accepted} accepted"
         );
     }
 }

@@ -193,6 +193,38 @@ pub fn intersect_block_avx2(
         x[c] = _mm256_add_ps(_mm256_sub_ps(load(&v[kx]), s(ox)), _mm256_mul_ps(sx, z[c]));
         y[c] = _mm256_add_ps(_mm256_sub_ps(load(&v[ky]), s(oy)), _mm256_mul_ps(sy, z[c]));
     }
+    let zero = _mm256_setzero_ps();
+    let lt = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
+    let or = _mm256_or_ps;
+    let abs_mask = s(f32::from_bits(0x7fff_ffff));
+    let abs = |v: __m256| _mm256_and_ps(v, abs_mask);
+    // Most blocks are rejected by the signs of the edge functions alone,
+    // which an f32 estimate `fl(fl(a·b) − fl(c·d))` already gives: rounding
+    // is monotonic, so a·b > c·d implies fl(a·b) ≥ fl(c·d), and a nonzero
+    // estimate has the exact value's sign. Beyond 2^-118 it also implies
+    // that the exact value does not round to 0 in f32 (the estimate is
+    // within 2^-23 of the products of the exact value; products that large
+    // are multiples of 2^-143, and so is their difference). So where every
+    // lane has an estimate above 2^-118 and one below −2^-118, the full
+    // test below would reject every lane; otherwise it runs, and the result
+    // is the same bits either way.
+    let sure = s(2f32.powi(-118));
+    let estimate = |a: __m256, b: __m256, c: __m256, d: __m256| {
+        _mm256_sub_ps(_mm256_mul_ps(a, b), _mm256_mul_ps(c, d))
+    };
+    let edges = [
+        estimate(x[1], y[2], y[1], x[2]),
+        estimate(x[2], y[0], y[2], x[0]),
+        estimate(x[0], y[1], y[0], x[1]),
+    ];
+    let (mut sure_neg, mut sure_pos) = (zero, zero);
+    for e in edges {
+        sure_neg = or(sure_neg, lt(e, _mm256_sub_ps(zero, sure)));
+        sure_pos = or(sure_pos, lt(sure, e));
+    }
+    if !(_mm256_movemask_ps(_mm256_and_ps(sure_neg, sure_pos)) as u32) & lanes & 0xff == 0 {
+        return 0;
+    }
     // a·b − c·d: the f32 products are exact in f64, one f64 subtraction,
     // rounded to f32 (`difference_of_products`).
     let dop = |a: __m256, b: __m256, c: __m256, d: __m256| {
@@ -216,16 +248,11 @@ pub fn intersect_block_avx2(
     let e0 = dop(x[1], y[2], y[1], x[2]);
     let e1 = dop(x[2], y[0], y[2], x[0]);
     let e2 = dop(x[0], y[1], y[0], x[1]);
-    let zero = _mm256_setzero_ps();
-    let lt = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
     let le = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LE_OQ>(a, b);
-    let or = _mm256_or_ps;
     let any_neg = or(or(lt(e0, zero), lt(e1, zero)), lt(e2, zero));
     let any_pos = or(or(lt(zero, e0), lt(zero, e1)), lt(zero, e2));
     let mut reject = _mm256_and_ps(any_neg, any_pos);
     let det = _mm256_add_ps(_mm256_add_ps(e0, e1), e2);
-    let abs_mask = s(f32::from_bits(0x7fff_ffff));
-    let abs = |v: __m256| _mm256_and_ps(v, abs_mask);
     let finite = lt(abs(det), s(f32::INFINITY));
     reject = or(reject, _mm256_cmp_ps::<_CMP_EQ_OQ>(det, zero));
     reject = _mm256_or_ps(

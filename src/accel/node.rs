@@ -226,6 +226,7 @@ pub struct NodeRay {
 }
 
 impl NodeRay {
+    #[inline]
     pub fn new(ray: &Ray) -> Option<Self> {
         if !ray.origin.is_finite() || !ray.direction.is_finite() {
             return None;
@@ -241,11 +242,19 @@ impl NodeRay {
         );
         let o = Vec3A::from(ray.origin);
         let parallel = d.cmpeq(Vec3A::ZERO);
-        let up = Vec3A::from_array(o.to_array().map(f32::next_up));
-        let down = Vec3A::from_array(o.to_array().map(f32::next_down));
+        let (o_near, o_far) = if parallel.any() {
+            let up = Vec3A::from_array(o.to_array().map(f32::next_up));
+            let down = Vec3A::from_array(o.to_array().map(f32::next_down));
+            (
+                Vec3A::select(parallel, up, o),
+                Vec3A::select(parallel, down, o),
+            )
+        } else {
+            (o, o)
+        };
         Some(NodeRay {
-            o_near: Vec3A::select(parallel, up, o),
-            o_far: Vec3A::select(parallel, down, o),
+            o_near,
+            o_far,
             direction: d,
             inv,
             neg: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
