@@ -9,9 +9,10 @@
 #
 # Without scenes: the Cornell box (scripts/mitsuba/cornell-box.xml, 256x256,
 # 256 spp). Other scenes are exported with `render export-mitsuba`. --spp
-# sets both renderers' spp (default: the scene's). limn runs twice per
-# round, with its AVX2 node test and with LIMN_NODE_TEST=baseline (the
-# SSE2 test, as before the AVX2 one), interleaved.
+# sets both renderers' spp (default: the scene's). Each round runs limn
+# with its AVX2 node test, limn with LIMN_NODE_TEST=baseline (the SSE2
+# test), Mitsuba scalar_rgb and llvm_ad_rgb, one after the other, so that
+# the machine's load changes alike for all four.
 # Needs scripts/mitsuba_env.sh (a venv with Mitsuba 3.9 and, for
 # llvm_ad_rgb, libllvm19). Not a test: report medians from the same run.
 set -euo pipefail
@@ -44,8 +45,18 @@ for scene in "${scenes[@]}"; do
   fi
   spp_flag=() mi_spp=()
   [ -n "$spp" ] && spp_flag=(--spp "$spp") mi_spp=(--spp "$spp")
-  # Interleaved: limn with its best node test, then with the baseline one.
-  secs=() mrays=() base_secs=() base_mrays=() samples=0
+  # Rounds interleave the renderers (limn with its best node test, with the
+  # baseline one, Mitsuba scalar_rgb, llvm_ad_rgb), so a change in the
+  # machine's load during the run slows them alike. Each Mitsuba round is
+  # its own process rendering twice; the second render is timed (the first
+  # pays for loading and, for llvm_ad_rgb, kernel compilation).
+  mitsuba() { # variant -> seconds of the second render
+    local out
+    out=$("$py" scripts/bench_mitsuba.py "$xml" --variant "$1" --runs 2 "${mi_spp[@]}" --json 2>&1) \
+      || { printf 'bench_mitsuba.py failed (%s):\n%s\n' "$1" "$out" >&2; echo nan; return; }
+    grep '^{' <<<"$out" | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["runs"][1])'
+  }
+  secs=() mrays=() base_secs=() base_mrays=() scalar_secs=() llvm_secs=() samples=0
   for _ in $(seq "$runs"); do
     for test in best baseline; do
       line=$(LIMN_NODE_TEST=$test $bin "$scene" -o "$tmp/limn.exr" "${spp_flag[@]}" 2>&1 >/dev/null | grep ' samples in ')
@@ -54,19 +65,15 @@ for scene in "${scenes[@]}"; do
       if [ $test = best ]; then secs+=("$s") mrays+=("$r"); else base_secs+=("$s") base_mrays+=("$r"); fi
       samples=$(sed -E 's/.*: ([0-9]+) samples in.*/\1/' <<<"$line")
     done
+    scalar_secs+=("$(mitsuba scalar_rgb)")
+    llvm_secs+=("$(mitsuba llvm_ad_rgb)")
   done
   limn=$(printf '%s\n' "${secs[@]}" | median)
   limn_mrays=$(printf '%s\n' "${mrays[@]}" | median)
   base=$(printf '%s\n' "${base_secs[@]}" | median)
   base_mrays=$(printf '%s\n' "${base_mrays[@]}" | median)
-  mitsuba() { # variant -> median seconds over the runs after the first
-    local out
-    out=$("$py" scripts/bench_mitsuba.py "$xml" --variant "$1" --runs "$((runs + 1))" "${mi_spp[@]}" --json 2>&1) \
-      || { printf 'bench_mitsuba.py failed (%s):\n%s\n' "$1" "$out" >&2; echo nan; return; }
-    grep '^{' <<<"$out" | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["median_rest_s"])'
-  }
-  scalar=$(mitsuba scalar_rgb)
-  llvm=$(mitsuba llvm_ad_rgb)
+  scalar=$(printf '%s\n' "${scalar_secs[@]}" | median)
+  llvm=$(printf '%s\n' "${llvm_secs[@]}" | median)
   for row in "limn:$limn:$limn_mrays" "limn, baseline node test:$base:$base_mrays" "mitsuba scalar_rgb:$scalar:-" "mitsuba llvm_ad_rgb:$llvm:-"; do
     IFS=: read -r who s r <<<"$row"
     awk -v sc="$name" -v n="$who" -v s="$s" -v r="$r" -v l="$limn" -v m="$samples" \

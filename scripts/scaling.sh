@@ -31,7 +31,7 @@ render_secs_mrays() { sed -E 's/.* in ([0-9.]+) s \([0-9.]+ Msamples\/s, ([0-9.]
 
 scene=benches/scenes/spot-subdivision.toml
 csv=docs/data/scaling-triangles.csv
-echo "level,triangles,bvh_build_ms,render_s,mrays_per_s,tree_ms,reorder_ms,box_checks_ms,leaf_blocks_ms,bvh_mib,leaf_blocks_mib" >"$csv"
+echo "level,triangles,bvh_build_ms,render_s,mrays_per_s,tree_ms,reorder_ms,node_boxes_ms,leaf_blocks_ms,bvh_mib,leaf_blocks_mib" >"$csv"
 for level in $(seq 0 "$max_level"); do
   builds=() secs=() mrays=() tris=0 phases=() mib=""
   for _ in $(seq "$runs"); do

@@ -202,9 +202,10 @@ pub fn intersect_block_avx2(
     // which an f32 estimate `fl(fl(a·b) − fl(c·d))` already gives: rounding
     // is monotonic, so a·b > c·d implies fl(a·b) ≥ fl(c·d), and a nonzero
     // estimate has the exact value's sign. Beyond 2^-118 it also implies
-    // that the exact value does not round to 0 in f32 (the estimate is
-    // within 2^-23 of the products of the exact value; products that large
-    // are multiples of 2^-143, and so is their difference). So where every
+    // that the exact value does not round to 0 in f32: the estimate is off
+    // by at most 2^-23 of the larger product, so it needs products above
+    // 2^-95, which are multiples of 2^-143 (48-bit significands), and so is
+    // their nonzero difference. So where every
     // lane has an estimate above 2^-118 and one below −2^-118, the full
     // test below would reject every lane; otherwise it runs, and the result
     // is the same bits either way.
@@ -259,7 +260,8 @@ pub fn intersect_block_avx2(
         reject,
         _mm256_xor_ps(finite, _mm256_castsi256_ps(_mm256_set1_epi32(-1))),
     );
-    // Most blocks end here: the ray passes outside every triangle.
+    // Blocks the estimates could not settle end here when the ray passes
+    // outside every triangle after all.
     if !(_mm256_movemask_ps(reject) as u32) & lanes & 0xff == 0 {
         return 0;
     }

@@ -122,7 +122,7 @@ pub fn li(
         if depth > 0 {
             counts.bounce += 1;
         }
-        let Some(si) = scene.intersect(&ray) else {
+        let Some(si) = scene.intersect_for(&ray, rd.is_some()) else {
             if let Some(env) = scene.environment {
                 let light_pdf = match &prev {
                     Some(pv) if !pv.delta => lights.pdf(env as usize, pv.p, Vec3::ZERO, Vec3::ZERO),

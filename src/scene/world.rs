@@ -79,12 +79,19 @@ pub struct Scene {
 impl Scene {
     /// The closest hit along `ray`, with its full surface interaction.
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
+        self.intersect_for(ray, self.differentials)
+    }
+
+    /// The closest hit along `ray`; a triangle's partial derivatives (∂p/∂u,
+    /// ∂p/∂v, ∂n/∂u, ∂n/∂v) only with `differentials`, for a ray that
+    /// carries them (the rest of the interaction is the same either way).
+    pub fn intersect_for(&self, ray: &Ray, differentials: bool) -> Option<SurfaceInteraction> {
         let hit = self.bvh.intersect(ray)?;
         Some(self.interaction(
             ray,
             &self.bvh.primitives[hit.primitive as usize],
-            hit.local.t,
-            hit.local.b,
+            (hit.local.t, hit.local.b),
+            differentials && self.differentials,
         ))
     }
 
@@ -92,7 +99,13 @@ impl Scene {
         self.bvh.occluded(ray)
     }
 
-    fn interaction(&self, ray: &Ray, prim: &Primitive, t: f32, b: [f32; 3]) -> SurfaceInteraction {
+    fn interaction(
+        &self,
+        ray: &Ray,
+        prim: &Primitive,
+        (t, b): (f32, [f32; 3]),
+        partials: bool,
+    ) -> SurfaceInteraction {
         match *prim {
             Primitive::Sphere { sphere, shape } => {
                 let g = sphere.geometry_at(ray, t, self.parametric);
@@ -123,7 +136,7 @@ impl Scene {
                     ],
                     None => [Vec2::ZERO, Vec2::X, Vec2::Y],
                 };
-                let g = if self.differentials {
+                let g = if partials {
                     triangle_geometry(p, uv, b)
                 } else {
                     triangle_point(p, uv, b)
@@ -139,7 +152,7 @@ impl Scene {
                         let n = nv[0] * b[0] + nv[1] * b[1] + nv[2] * b[2];
                         let n = n.normalize_or_zero();
                         let flip = n.dot(g.n) < 0.0;
-                        if self.differentials && n != Vec3::ZERO {
+                        if partials && n != Vec3::ZERO {
                             let (du, dv) = shading_normal_partials(nv, uv, b);
                             (dndu, dndv) = if flip { (-du, -dv) } else { (du, dv) };
                         }
