@@ -147,9 +147,14 @@ pub fn li(
         }
 
         let material = &scene.materials[shape.material as usize];
-        let sd = rd
-            .as_ref()
-            .map(|rd| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv));
+        // The footprint only where a texture is filtered over it or a
+        // specular bounce carries it on.
+        let sd = match &rd {
+            Some(rd) if material.uses_textures() || material.is_specular() => Some(
+                SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv),
+            ),
+            _ => None,
+        };
         let tc = TexCoord {
             uv: si.uv,
             footprint: sd.map(|sd| (sd.duvdx, sd.duvdy)),
