@@ -91,77 +91,6 @@ pub struct BuildPhases {
     pub leaf_blocks: f64,
 }
 
-/// Where a traversal is: the node group being visited and the stack of
-/// groups still to visit (`Bvh::walk`).
-struct Walk {
-    oct_inv4: u32,
-    /// (first child's index, hit children << 24 | internal children):
-    /// one entry per level at most, and the depth is below MAX_DEPTH.
-    stack: [UVec2; MAX_DEPTH + 2],
-    sp: usize,
-    group: UVec2,
-}
-
-impl Walk {
-    #[inline(always)]
-    fn new(node_ray: &NodeRay) -> Self {
-        let d = node_ray.direction;
-        Walk {
-            oct_inv4: if d.x < 0.0 { 0 } else { 0x0404_0404 }
-                | if d.y < 0.0 { 0 } else { 0x0202_0202 }
-                | if d.z < 0.0 { 0 } else { 0x0101_0101 },
-            stack: [UVec2::ZERO; MAX_DEPTH + 2],
-            sp: 0,
-            group: UVec2::new(0, 0x8000_0000),
-        }
-    }
-
-    /// One turn of obvhs's `traverse!` loop: test the next hit child node
-    /// (handing its hit leaf primitives to `leaf`), then pop a group if
-    /// this one is done. False when the walk is over.
-    #[inline(always)]
-    fn step<const AVX2: bool>(
-        &mut self,
-        bvh: &Bvh,
-        node_ray: &NodeRay,
-        t_max: &mut f32,
-        leaf: &mut impl FnMut(usize, u32, &mut f32) -> bool,
-    ) -> bool {
-        let group = &mut self.group;
-        if group.y & 0xff00_0000 != 0 {
-            let hits = group.y;
-            let bit = 31 - hits.leading_zeros();
-            group.y &= !(1 << bit);
-            if group.y & 0xff00_0000 != 0 {
-                self.stack[self.sp] = *group;
-                self.sp += 1;
-            }
-            let slot = (bit - 24) ^ (self.oct_inv4 & 0xff);
-            // Internal children are stored contiguously: the index is the
-            // count of internal children before this slot.
-            let index = (group.x + (hits & !(u32::MAX << slot)).count_ones()) as usize;
-            let node = &bvh.nodes[index];
-            let mask = node_ray.hits::<AVX2>(node, *t_max, self.oct_inv4);
-            *group = UVec2::new(
-                node.child_base_idx,
-                (mask & 0xff00_0000) | node.imask as u32,
-            );
-            let prims = mask & 0x00ff_ffff;
-            if prims != 0 && leaf(index, prims, t_max) {
-                return false;
-            }
-        }
-        if group.y & 0xff00_0000 == 0 {
-            if self.sp == 0 {
-                return false;
-            }
-            self.sp -= 1;
-            *group = self.stack[self.sp];
-        }
-        true
-    }
-}
-
 impl Bvh {
     pub fn build(primitives: Vec<Primitive>) -> Self {
         let start = std::time::Instant::now();
@@ -333,8 +262,47 @@ impl Bvh {
         t_max: &mut f32,
         mut leaf: impl FnMut(usize, u32, &mut f32) -> bool,
     ) {
-        let mut w = Walk::new(node_ray);
-        while w.step::<AVX2>(self, node_ray, t_max, &mut leaf) {}
+        let d = node_ray.direction;
+        let oct_inv4 = if d.x < 0.0 { 0 } else { 0x0404_0404 }
+            | if d.y < 0.0 { 0 } else { 0x0202_0202 }
+            | if d.z < 0.0 { 0 } else { 0x0101_0101 };
+        // (first child's index, hit children << 24 | internal children):
+        // one entry per level at most, and the depth is below MAX_DEPTH.
+        let mut stack = [UVec2::ZERO; MAX_DEPTH + 2];
+        let mut sp = 0;
+        let mut group = UVec2::new(0, 0x8000_0000);
+        loop {
+            if group.y & 0xff00_0000 != 0 {
+                let hits = group.y;
+                let bit = 31 - hits.leading_zeros();
+                group.y &= !(1 << bit);
+                if group.y & 0xff00_0000 != 0 {
+                    stack[sp] = group;
+                    sp += 1;
+                }
+                let slot = (bit - 24) ^ (oct_inv4 & 0xff);
+                // Internal children are stored contiguously: the index is
+                // the count of internal children before this slot.
+                let index = (group.x + (hits & !(u32::MAX << slot)).count_ones()) as usize;
+                let node = &self.nodes[index];
+                let mask = node_ray.hits::<AVX2>(node, *t_max, oct_inv4);
+                group = UVec2::new(
+                    node.child_base_idx,
+                    (mask & 0xff00_0000) | node.imask as u32,
+                );
+                let prims = mask & 0x00ff_ffff;
+                if prims != 0 && leaf(index, prims, t_max) {
+                    return;
+                }
+            }
+            if group.y & 0xff00_0000 == 0 {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                group = stack[sp];
+            }
+        }
     }
 
     /// Node `index`'s hit leaf primitives `prims`, handed to `hit` one by

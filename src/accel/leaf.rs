@@ -196,8 +196,6 @@ pub fn intersect_block_avx2(
     let zero = _mm256_setzero_ps();
     let lt = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
     let or = _mm256_or_ps;
-    let abs_mask = s(f32::from_bits(0x7fff_ffff));
-    let abs = |v: __m256| _mm256_and_ps(v, abs_mask);
     // Most blocks are rejected by the signs of the edge functions alone,
     // which an f32 estimate `fl(fl(a·b) − fl(c·d))` already gives: rounding
     // is monotonic, so a·b > c·d implies fl(a·b) ≥ fl(c·d), and a nonzero
@@ -205,10 +203,9 @@ pub fn intersect_block_avx2(
     // that the exact value does not round to 0 in f32: the estimate is off
     // by at most 2^-23 of the larger product, so it needs products above
     // 2^-95, which are multiples of 2^-143 (48-bit significands), and so is
-    // their nonzero difference. So where every
-    // lane has an estimate above 2^-118 and one below −2^-118, the full
-    // test below would reject every lane; otherwise it runs, and the result
-    // is the same bits either way.
+    // their nonzero difference. So where every lane has an estimate above
+    // 2^-118 and one below −2^-118, the full test below would reject every
+    // lane; otherwise it runs, and the result is the same bits either way.
     let sure = s(2f32.powi(-118));
     let estimate = |a: __m256, b: __m256, c: __m256, d: __m256| {
         _mm256_sub_ps(_mm256_mul_ps(a, b), _mm256_mul_ps(c, d))
@@ -254,6 +251,8 @@ pub fn intersect_block_avx2(
     let any_pos = or(or(lt(zero, e0), lt(zero, e1)), lt(zero, e2));
     let mut reject = _mm256_and_ps(any_neg, any_pos);
     let det = _mm256_add_ps(_mm256_add_ps(e0, e1), e2);
+    let abs_mask = s(f32::from_bits(0x7fff_ffff));
+    let abs = |v: __m256| _mm256_and_ps(v, abs_mask);
     let finite = lt(abs(det), s(f32::INFINITY));
     reject = or(reject, _mm256_cmp_ps::<_CMP_EQ_OQ>(det, zero));
     reject = _mm256_or_ps(

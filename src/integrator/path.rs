@@ -147,14 +147,14 @@ pub fn li(
         }
 
         let material = &scene.materials[shape.material as usize];
-        // The footprint only where a texture is filtered over it or a
-        // specular bounce carries it on.
-        let sd = match &rd {
-            Some(rd) if material.uses_textures() || material.is_specular() => Some(
-                SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv),
-            ),
-            _ => None,
-        };
+        // The footprint where a texture is filtered over it here; a
+        // specular bounce (below) computes it if this did not.
+        let footprint =
+            |rd: &RayDifferential| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv);
+        let sd = rd
+            .as_ref()
+            .filter(|_| material.uses_textures())
+            .map(footprint);
         let tc = TexCoord {
             uv: si.uv,
             footprint: sd.map(|sd| (sd.duvdx, sd.duvdy)),
@@ -199,9 +199,10 @@ pub fn li(
         throughput *= bs.weight;
         eta *= bs.eta;
         let next = spawn_ray(&si, wi);
-        rd = match (&rd, &sd) {
-            (Some(rd), Some(sd)) if bs.delta => {
-                Some(specular_differential(&si, material, &ray, rd, sd, &next))
+        rd = match &rd {
+            Some(rd) if bs.delta => {
+                let sd = sd.unwrap_or_else(|| footprint(rd));
+                Some(specular_differential(&si, material, &ray, rd, &sd, &next))
             }
             _ => None,
         };

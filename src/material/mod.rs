@@ -60,16 +60,6 @@ impl Material {
         }
     }
 
-    /// Whether its BSDF is a delta (a mirror, a smooth dielectric), the only
-    /// kind whose bounce keeps a ray's differentials.
-    pub fn is_specular(&self) -> bool {
-        match self {
-            Material::Conductor { alpha, .. } => *alpha == 0.0,
-            Material::Dielectric { .. } => true,
-            Material::Diffuse { .. } => false,
-        }
-    }
-
     pub fn uses_textures(&self) -> bool {
         matches!(self, Material::Diffuse { reflectance } if !matches!(reflectance, Texture::Constant(_)))
     }

@@ -90,7 +90,8 @@ impl Scene {
         Some(self.interaction(
             ray,
             &self.bvh.primitives[hit.primitive as usize],
-            (hit.local.t, hit.local.b),
+            hit.local.t,
+            hit.local.b,
             differentials && self.differentials,
         ))
     }
@@ -103,7 +104,8 @@ impl Scene {
         &self,
         ray: &Ray,
         prim: &Primitive,
-        (t, b): (f32, [f32; 3]),
+        t: f32,
+        b: [f32; 3],
         partials: bool,
     ) -> SurfaceInteraction {
         match *prim {
