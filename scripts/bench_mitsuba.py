@@ -23,8 +23,10 @@ spp of the scene (or --spp).
 import argparse
 import json
 import os
+import re
 import statistics
 import sys
+import tempfile
 import time
 
 
@@ -38,6 +40,9 @@ def main():
     ap.add_argument("--exr", default=None, help="write the last run's image here (linear RGB EXR)")
     ap.add_argument("--png", default=None, help="write the last run's image here (sRGB PNG preview)")
     ap.add_argument("--json", action="store_true", help="also print one JSON line with the results")
+    ap.add_argument("--sampler", default=None,
+                    help="replace the scene's sampler type (e.g. multijitter, Mitsuba's best stratified "
+                         "sampler here; limn's exporter writes independent, Mitsuba's default)")
     args = ap.parse_args()
     if args.runs < 1:
         ap.error("--runs must be >= 1")
@@ -51,9 +56,23 @@ def main():
 
     mi.set_variant(args.variant)
 
-    t0 = time.perf_counter()
-    scene = mi.load_file(args.scene)
-    load_s = time.perf_counter() - t0
+    scene_file = args.scene
+    if args.sampler:
+        # A copy beside the original, so relative mesh paths still resolve.
+        text = open(args.scene).read()
+        text, n = re.subn(r'<sampler type="[A-Za-z_]+"', f'<sampler type="{args.sampler}"', text)
+        if n != 1:
+            sys.exit(f"{args.scene}: expected one <sampler>, found {n}")
+        fd, scene_file = tempfile.mkstemp(suffix=".xml", dir=os.path.dirname(os.path.abspath(args.scene)))
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+    try:
+        t0 = time.perf_counter()
+        scene = mi.load_file(scene_file)
+        load_s = time.perf_counter() - t0
+    finally:
+        if scene_file != args.scene:
+            os.unlink(scene_file)
 
     sensor = scene.sensors()[0]
     width, height = (int(v) for v in sensor.film().crop_size())
@@ -75,7 +94,8 @@ def main():
     med_rest = statistics.median(times[1:]) if len(times) > 1 else None
 
     print(f"mitsuba {mi.__version__}  variant {args.variant}  scene {args.scene}")
-    print(f"{width}x{height}  spp {spp}  samples {samples}  scene load {load_s:.3f} s")
+    sampler = sensor.sampler().class_name()
+    print(f"{width}x{height}  spp {spp}  samples {samples}  sampler {sampler}  scene load {load_s:.3f} s")
     print(f"median over all {len(times)} runs: {med_all:.3f} s  {samples / med_all / 1e6:.3f} Msamples/s")
     if med_rest is not None:
         print(f"median without the first run ({len(times) - 1} runs): {med_rest:.3f} s  "
@@ -95,7 +115,7 @@ def main():
             "median_s": med_all, "median_msamples_s": samples / med_all / 1e6,
             "median_rest_s": med_rest,
             "median_rest_msamples_s": samples / med_rest / 1e6 if med_rest else None,
-            "load_s": load_s,
+            "load_s": load_s, "sampler": sampler,
         }))
 
 

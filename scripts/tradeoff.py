@@ -8,8 +8,13 @@ Mitsuba for the side-by-side study).
 
 Studies (--study, default all):
   convergence  every scene with a reference in reference_images/: limn at
-               spp 1, 4, ..., --max-spp; Mitsuba llvm_ad_rgb and scalar_rgb
-               at the same spp (same machine, same run). relMSE against the
+               spp 1, 4, 16, ..., --max-spp with each of --limn-samplers
+               (sobol, the default, and independent); Mitsuba llvm_ad_rgb
+               and scalar_rgb as exported (independent sampler, Mitsuba's
+               default) and llvm_ad_rgb with multijitter, its best
+               stratified sampler here, at the same spp (same machine, same
+               run; multijitter keeps these counts, it would round 32 to
+               35). relMSE against the
                Mitsuba reference; the convergence slope s of relMSE ~ spp^s
                (fitted where the reference's own noise is below a sixteenth
                of the error), efficiency 1/(relMSE x seconds), and the
@@ -90,10 +95,13 @@ def relmse(image, reference):
 
 
 def mitsuba(xml, variant, spp, out, py):
-    """Render with Mitsuba; return its render seconds."""
+    """Render with Mitsuba (variant, or variant:sampler); return its render
+    seconds."""
+    variant, _, sampler = variant.partition(":")
     runs = 2 if variant.startswith("llvm") else 1
     p = run([py, ROOT / "scripts/bench_mitsuba.py", xml, "--variant", variant,
-             "--runs", runs, "--spp", spp, "--seed", MITSUBA_SEED, "--exr", out, "--json"])
+             "--runs", runs, "--spp", spp, "--seed", MITSUBA_SEED, "--exr", out, "--json",
+             *(["--sampler", sampler] if sampler else [])])
     res = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
     return res["median_rest_s"] if runs > 1 else res["median_s"]
 
@@ -199,21 +207,24 @@ def study_convergence(args, table, summary, tmp):
         xml_dir = tmp / f"{name}-xml"
         run([RENDER, "export-mitsuba", ROOT / scene, "-o", xml_dir])
         for spp in spp_list(args.max_spp):
-            out = tmp / f"{name}-limn-{spp}.exr"
-            sec, wall, mem = limn(ROOT / scene, out, spp)
-            table.add(study="convergence", scene=name, renderer="limn", spp=spp, seconds=sec,
-                      wall_seconds=wall, relmse=relmse(out, ref), peak_memory_mib=mem)
+            for sampler in args.limn_samplers:
+                out = tmp / f"{name}-limn-{sampler}-{spp}.exr"
+                sec, wall, mem = limn(ROOT / scene, out, spp, ["--sampler", sampler])
+                table.add(study="convergence", scene=name, renderer=limn_label(sampler), spp=spp,
+                          seconds=sec, wall_seconds=wall, relmse=relmse(out, ref), peak_memory_mib=mem)
             if py:
                 for variant in args.variants:
-                    if variant == "scalar_rgb" and spp > args.max_scalar_spp:
+                    if variant.startswith("scalar_rgb") and spp > args.max_scalar_spp:
                         continue
-                    out = tmp / f"{name}-{variant}-{spp}.exr"
+                    out = tmp / f"{name}-{variant.replace(':', '-')}-{spp}.exr"
                     sec = mitsuba(xml_dir / "scene.xml", variant, spp, out, py)
-                    table.add(study="convergence", scene=name, renderer=f"mitsuba {variant}",
+                    table.add(study="convergence", scene=name, renderer=mitsuba_label(variant),
                               spp=spp, seconds=sec, relmse=relmse(out, ref))
         series = []
-        styles = {"limn": "o-", "mitsuba llvm_ad_rgb": "s--", "mitsuba scalar_rgb": "^:"}
-        for r in ["limn"] + [f"mitsuba {v}" for v in args.variants]:
+        styles = {"limn": "o-", "limn independent": "o:", "mitsuba llvm_ad_rgb": "s--",
+                  "mitsuba scalar_rgb": "^:", "mitsuba llvm_ad_rgb multijitter": "s-",
+                  "mitsuba scalar_rgb multijitter": "^-"}
+        for r in renderers(args):
             rows = table.select(study="convergence", scene=name, renderer=r)
             series.append((r, [(float(x["seconds"]), float(x["relmse"])) for x in rows], styles.get(r, "x-")))
         plot(args.plots / f"tradeoff-convergence-{name}.png",
@@ -221,15 +232,21 @@ def study_convergence(args, table, summary, tmp):
 
     # The summary table: slope, efficiency, headline ratio.
     k = min(64, args.max_spp)
+    # The headline targets: llvm_ad_rgb as exported (its default sampler)
+    # and, when it was run, llvm_ad_rgb with its best stratified sampler.
+    targets = [t for t in ["mitsuba llvm_ad_rgb", "mitsuba llvm_ad_rgb multijitter"]
+               if t in renderers(args)]
     lines = [f"| scene | renderer | slope s | relMSE at {k} spp | seconds at {k} spp | efficiency 1/(relMSE·s) at {k} spp "
-             f"| time to llvm_ad_rgb's error at {args.headline_spp} spp, ÷ its time |",
-             "|---|---|---|---|---|---|---|"]
+             + "".join(f"| time to {t[len('mitsuba '):]}'s error at {args.headline_spp} spp, ÷ its time " for t in targets)
+             + "|", "|---|---|---|---|---|---|" + "---|" * len(targets)]
     for scene in scenes:
         name = Path(scene).stem
         _, ref_spp = refs[scene]
-        llvm = {int(r["spp"]): r for r in table.select(study="convergence", scene=name, renderer="mitsuba llvm_ad_rgb")}
-        target = llvm.get(args.headline_spp)
-        for r in ["limn"] + [f"mitsuba {v}" for v in args.variants]:
+        goals = []
+        for t in targets:
+            rows = {int(r["spp"]): r for r in table.select(study="convergence", scene=name, renderer=t)}
+            goals.append(rows.get(args.headline_spp))
+        for r in renderers(args):
             rows = table.select(study="convergence", scene=name, renderer=r)
             if not rows:
                 continue
@@ -242,13 +259,30 @@ def study_convergence(args, table, summary, tmp):
             at64 = [x for x in rows if int(x["spp"]) == min(64, args.max_spp)]
             e64 = float(at64[0]["relmse"]) if at64 else float("nan")
             t64 = float(at64[0]["seconds"]) if at64 else float("nan")
-            ratio = ""
-            if target:
-                e_m, t_m = float(target["relmse"]), float(target["seconds"])
-                t, extra = time_to_error([(float(x["seconds"]), float(x["relmse"])) for x in rows], e_m)
-                ratio = f"{t / t_m:.2f}" + (" (extrapolated)" if extra else "")
-            lines.append(f"| {name} | {r} | {s:.2f} | {e64:.3g} | {t64:.2f} | {1 / (e64 * t64):.3g} | {ratio} |")
+            ratios = []
+            for target in goals:
+                ratio = ""
+                if target:
+                    e_m, t_m = float(target["relmse"]), float(target["seconds"])
+                    t, extra = time_to_error([(float(x["seconds"]), float(x["relmse"])) for x in rows], e_m)
+                    ratio = f"{t / t_m:.2f}" + (" (extrapolated)" if extra else "")
+                ratios.append(ratio)
+            lines.append(f"| {name} | {r} | {s:.2f} | {e64:.3g} | {t64:.2f} | {1 / (e64 * t64):.3g} | "
+                         + " | ".join(ratios) + " |")
     summary.append("## Convergence and the headline\n\n" + "\n".join(lines) + "\n")
+
+
+def limn_label(sampler):
+    return "limn" if sampler == "sobol" else f"limn {sampler}"
+
+
+def mitsuba_label(variant):
+    return "mitsuba " + variant.replace(":", " ")
+
+
+def renderers(args):
+    return ([limn_label(s) for s in args.limn_samplers]
+            + ([mitsuba_label(v) for v in args.variants] if args.mitsuba_python else []))
 
 
 def knob_sweep(args, table, study, scene, ref, values, extra_for, spps, label, title, seed=1):
@@ -384,12 +418,18 @@ def main():
     ap.add_argument("--headline-spp", type=int, default=256, help="the spp of llvm_ad_rgb's error the headline targets")
     ap.add_argument("--ref-spp", type=int, default=4096, help="spp of limn's own references (depth, rr)")
     ap.add_argument("--mitsuba-python", default=None, help="Python with Mitsuba 3 (none: limn only)")
-    ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb")
+    ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb,llvm_ad_rgb:multijitter",
+                    help="Mitsuba variants for the convergence study; VARIANT:SAMPLER replaces the "
+                         "exported scene's sampler (the exporter writes independent, Mitsuba's default)")
+    ap.add_argument("--limn-samplers", default="sobol,independent",
+                    help="limn's samplers in the convergence study (render --sampler); sobol, the "
+                         "default, is labelled plain 'limn'")
     ap.add_argument("--keep", action="store_true", help="keep the rows of studies not run now from --out's CSV")
     ap.add_argument("--out", type=Path, default=ROOT / "out/tradeoff")
     ap.add_argument("--plots", type=Path, default=ROOT / "docs/images")
     args = ap.parse_args()
     args.variants = [v for v in args.variants.split(",") if v]
+    args.limn_samplers = [v for v in args.limn_samplers.split(",") if v]
     args.scenes = (args.scenes.split(",") if args.scenes else
                    sorted(f"scenes/{p.name}" for p in (ROOT / "scenes").glob("*.toml")))
     args.out.mkdir(parents=True, exist_ok=True)

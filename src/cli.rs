@@ -7,7 +7,7 @@ use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
 use crate::render::film::Film;
 use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
 use crate::scene::description::{
-    GeometryDesc, IntegratorKind, SceneDescription, SphereSampling, TextureFilter,
+    GeometryDesc, IntegratorKind, SamplerKind, SceneDescription, SphereSampling, TextureFilter,
 };
 use crate::scene::overrides::{load_scene_with_sets, SetFlag};
 use crate::scene::{build_scene, load_scene, Scene};
@@ -27,6 +27,7 @@ pub struct Overrides {
     pub integrator: Option<IntegratorKind>,
     pub sphere_sampling: Option<SphereSampling>,
     pub texture_filter: Option<TextureFilter>,
+    pub sampler: Option<SamplerKind>,
     /// Level for every mesh tagged with `subdivision`.
     pub subdiv_levels: Option<u32>,
 }
@@ -71,6 +72,9 @@ impl Overrides {
         }
         if let Some(v) = self.texture_filter {
             r.texture_filter = v;
+        }
+        if let Some(v) = self.sampler {
+            r.sampler = v;
         }
         if let Some(v) = self.subdiv_levels {
             let max = crate::subdivision::MAX_LEVELS;
@@ -398,7 +402,7 @@ fn write_stats(
          \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
          \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \
          \"settings\": {{\"width\": {}, \"height\": {}, \"spp\": {}, \"samples\": [{}, {}], \"seed\": {}, \"max_depth\": {}, \
-         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"differentials\": {}, \"threads\": {}}}\n}}\n",
+         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"sampler\": \"{:?}\", \"differentials\": {}, \"threads\": {}}}\n}}\n",
         job.scene.display().to_string(),
         job.output.display().to_string(),
         stats.seconds,
@@ -424,6 +428,7 @@ fn write_stats(
         r.filter,
         r.integrator,
         r.texture_filter,
+        r.sampler,
         scene.differentials,
         job.threads.unwrap_or_else(rayon::current_num_threads),
     );

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use limn::cli::{
     compare_images, parse_crop, parse_samples, run_render, scene_info, Overrides, RenderJob,
 };
-use limn::scene::description::{IntegratorKind, SphereSampling, TextureFilter};
+use limn::scene::description::{IntegratorKind, SamplerKind, SphereSampling, TextureFilter};
 use limn::scene::overrides::SetFlag;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -116,6 +116,11 @@ struct RenderArgs {
     /// render.texture_filter; see docs/textures.md).
     #[arg(long, value_enum)]
     texture_filter: Option<TextureFilterArg>,
+    /// How each pixel's samples are placed (overrides render.sampler):
+    /// sobol (Owen-scrambled Sobol' points, the default: less noise at the
+    /// same spp) or independent (white noise, as Mitsuba's default).
+    #[arg(long, value_enum)]
+    sampler: Option<SamplerArg>,
     /// Override any scene key, validated like the file, e.g.
     /// --set render.spp=256 --set camera.fov=40 --set 'shapes[0].radius=2'.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -170,7 +175,9 @@ struct RenderArgs {
     #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,
     /// Stop once the relMSE estimated from the per-pixel variance falls
-    /// below X (at most the spp asked for).
+    /// below X (at most the spp asked for). The estimate is the error of
+    /// independent samples; the default sobol sampler's is lower, so with
+    /// it the render stops with some margin to spare.
     #[arg(long, value_name = "X")]
     target_error: Option<f64>,
 }
@@ -197,6 +204,12 @@ enum TextureFilterArg {
     Bilinear,
     Trilinear,
     Ewa,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum SamplerArg {
+    Sobol,
+    Independent,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -302,6 +315,10 @@ fn run(cli: Cli) -> ExitCode {
             TextureFilterArg::Bilinear => TextureFilter::Bilinear,
             TextureFilterArg::Trilinear => TextureFilter::Trilinear,
             TextureFilterArg::Ewa => TextureFilter::Ewa,
+        }),
+        sampler: a.sampler.map(|s| match s {
+            SamplerArg::Sobol => SamplerKind::Sobol,
+            SamplerArg::Independent => SamplerKind::Independent,
         }),
         subdiv_levels: a.subdiv_levels,
     };

@@ -415,24 +415,7 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
     ]);
     let (_, meta) = limn::io::film_exr::read_film(&out).unwrap();
     assert!(meta.samples.end > 0 && meta.samples.end < 100_000_000);
-    // A target error: the estimate after stopping is below it, and a pass
-    // earlier it was not (the render did not stop needlessly late).
-    let out = dir.join("e.exr");
-    ok(&[
-        s(&sc),
-        "-o",
-        s(&out),
-        "--spp",
-        "100000",
-        "--target-error",
-        "2e-3",
-        "-q",
-        "--keep-sums",
-    ]);
-    let (f, meta) = limn::io::film_exr::read_film(&out).unwrap();
-    assert!(f.estimated_relmse() <= 2e-3, "{}", f.estimated_relmse());
-    assert!(meta.samples.end < 100_000);
-    // The estimate predicts the real error: compare with a long render.
+    // The long render the errors are measured against.
     let reference = dir.join("ref.exr");
     ok(&[
         s(&sc),
@@ -444,14 +427,45 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
         "--seed",
         "77",
     ]);
-    let a = limn::compare::read_rgb_exr(&out).unwrap();
     let b = limn::compare::read_rgb_exr(&reference).unwrap();
-    let real = limn::compare::compare(&a, &b).unwrap().relmse;
-    let est = f.estimated_relmse();
-    assert!(
-        real < 3.0 * est && real > est / 3.0,
-        "estimated {est}, measured {real}"
-    );
+    // A target error: the estimate after stopping is below it. With
+    // independent samples the estimate predicts the real error (within
+    // 3×); with the default Sobol' sampler the samples of a pixel are
+    // stratified, so the real error is lower than the per-sample variance
+    // says: the estimate is then an upper bound, though not a loose one.
+    for sampler in ["independent", "sobol"] {
+        let out = dir.join(format!("e-{sampler}.exr"));
+        ok(&[
+            s(&sc),
+            "-o",
+            s(&out),
+            "--spp",
+            "100000",
+            "--target-error",
+            "2e-3",
+            "--sampler",
+            sampler,
+            "-q",
+            "--keep-sums",
+        ]);
+        let (f, meta) = limn::io::film_exr::read_film(&out).unwrap();
+        let est = f.estimated_relmse();
+        assert!(est <= 2e-3, "{sampler}: {est}");
+        assert!(meta.samples.end < 100_000);
+        let a = limn::compare::read_rgb_exr(&out).unwrap();
+        let real = limn::compare::compare(&a, &b).unwrap().relmse;
+        if sampler == "independent" {
+            assert!(
+                real < 3.0 * est && real > est / 3.0,
+                "{sampler}: estimated {est}, measured {real}"
+            );
+        } else {
+            assert!(
+                real < est && real > est / 10.0,
+                "{sampler}: estimated {est}, measured {real}"
+            );
+        }
+    }
 }
 
 #[test]

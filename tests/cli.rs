@@ -95,10 +95,12 @@ fn png_output_and_aov_integrators() {
         ]);
         assert!(o.status.success(), "{aov}: {}", stderr(&o));
     }
-    // Depth is in scene units: the back wall of the box is 4.9 from the eye.
+    // Depth is in scene units: the back wall of the box is 4.9 from the eye
+    // (just above the centre, clear of the tall block's edge, which crosses
+    // the centre pixel).
     let (w, h, px) = read_exr(&dir.join("depth.exr"));
-    let centre = px[(h / 2) * w + w / 2][0];
-    assert!((centre - 4.9).abs() < 0.05, "depth at the centre {centre}");
+    let wall = px[(h / 2 - 2) * w + w / 2][0];
+    assert!((wall - 4.9).abs() < 0.05, "depth above the centre {wall}");
 }
 
 /// A scene file in `dir` with `body`.
@@ -339,4 +341,41 @@ fn info_reports_the_bvh_build_by_phase_and_leaf_blocks_only_where_used() {
     } else {
         assert_eq!((test, blocks), ("baseline", 0.0));
     }
+}
+
+#[test]
+fn the_sobol_sampler_beats_independent_samples_at_equal_spp() {
+    // The default sampler against Mitsuba's reference: at 64 spp on the
+    // Cornell box its relMSE is about 2.1× lower than independent samples'
+    // (docs/tradeoff.md). Demanding 1.5× catches a draw whose stratification
+    // is lost (a dimension reused, an order not shuffled, a broken net).
+    let dir = scratch("sampler");
+    let scene = root().join("scenes/cornell-box.toml");
+    let reference =
+        limn::compare::read_rgb_exr(&root().join("reference_images/cornell-box.exr")).unwrap();
+    let mut err = Vec::new();
+    for sampler in ["independent", "sobol"] {
+        let out = dir.join(format!("{sampler}.exr"));
+        let o = run(&[
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--spp",
+            "64",
+            "--seed",
+            "3",
+            "--sampler",
+            sampler,
+            "-q",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let img = limn::compare::read_rgb_exr(&out).unwrap();
+        err.push(limn::compare::compare(&img, &reference).unwrap().relmse);
+    }
+    assert!(
+        err[0] > 1.5 * err[1],
+        "relMSE independent {}, sobol {}",
+        err[0],
+        err[1]
+    );
 }

@@ -40,6 +40,16 @@
 //!   scaling each block of limn's image in turn (blocks darker than the
 //!   floor are counted and skipped for that; the χ² still sees them).
 //!
+//! limn renders with its default sampler, Owen-scrambled Sobol', whose
+//! samples of a pixel are stratified rather than independent: σ_q² is the
+//! same per-sample variance, but the pixel mean's real variance is below
+//! σ_q²/n_q (measured 1.25–6× below on these scenes at 64 spp, against
+//! Mitsuba's references). So these checks are conservative for limn's side
+//! here: false alarms rarer, the margins, computed the same way, no wider.
+//! That is measured, not guaranteed: a scrambled (0,m,2)-net can have up to
+//! 2σ²/n (Owen's bound) on adversarial integrands, and padded draws have
+//! no general bound at all.
+//!
 //! 4σ on 16 blocks is a familywise false alarm of about 0.1% a scene. The
 //! renders are deterministic (fixed seeds), so a pass stays a pass until
 //! the renderer changes.

@@ -3,7 +3,7 @@
 use glam::{DMat4, DVec2, DVec3};
 use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
-    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc,
+    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc, SamplerKind,
     MeshSource, NormalsMode, SphereSampling, TextureDesc, TextureFilter, DEFAULT_TEXTURE_FILTER,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
@@ -114,6 +114,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.sphere_sampling, SphereSampling::SolidAngle);
     assert_eq!(r.light_selection, LightSelection::Uniform);
     assert_eq!(r.texture_filter, DEFAULT_TEXTURE_FILTER);
+    assert_eq!(r.sampler, SamplerKind::Sobol);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -139,6 +140,7 @@ fn render_and_camera_keys_are_read() {
         "sphere_sampling = \"area\"",
         "light_selection = \"power\"",
         "texture_filter = \"trilinear\"",
+        "sampler = \"independent\"",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -155,6 +157,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.sphere_sampling, SphereSampling::Area);
     assert_eq!(r.light_selection, LightSelection::Power);
     assert_eq!(r.texture_filter, TextureFilter::Trilinear);
+    assert_eq!(r.sampler, SamplerKind::Independent);
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);
@@ -869,6 +872,14 @@ fn wrong_types_name_what_was_expected_and_given() {
         19,
     );
     message_has(&e, &["\"power\"", "\"uniform\""]);
+
+    let e = fails_at(
+        &doc(&["[render]", "sampler = \"halton\""]),
+        "render.sampler",
+        2,
+        11,
+    );
+    message_has(&e, &["\"sobol\"", "\"independent\""]);
 
     let e = fails_at(
         &doc(&["[render]", "filter = \"tent\""]),

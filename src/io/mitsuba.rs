@@ -131,6 +131,17 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         vec3(c.up)
     );
     let _ = writeln!(xml, "        </transform>");
+    // The sampler changes only the noise, never the image, and Mitsuba has
+    // no Owen-scrambled Sobol' sampler; its stratified ones (multijitter,
+    // ldsampler, stratified) round some sample counts. So the export keeps
+    // Mitsuba's default, which renders exactly r.spp samples.
+    if r.sampler == SamplerKind::Sobol {
+        let _ = writeln!(
+            xml,
+            "        <!-- limn's render.sampler is \"sobol\"; Mitsuba's nearest is \"multijitter\" \
+             (it rounds some counts, e.g. 128 to 132). Either way the image is the same, only the noise differs. -->"
+        );
+    }
     let _ = writeln!(xml, "        <sampler type=\"independent\">");
     let _ = writeln!(
         xml,

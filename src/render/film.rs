@@ -194,7 +194,10 @@ impl Film {
     /// The relMSE the image is expected to have against the converged one,
     /// estimated from each pixel's sample variance: the mean over pixels
     /// and channels of Var[L]/n / (mean² + 0.01) (the `render compare`
-    /// relMSE's form). Box-filter exact; for wider filters, an estimate.
+    /// relMSE's form). Box-filter exact for independent samples; for wider
+    /// filters, an estimate. Stratified (Sobol') samples have the same
+    /// per-sample variance but a mean closer to the truth, so for them this
+    /// overstates the error (by 1.2–6× on the scenes here at 64 spp).
     pub fn estimated_relmse(&self) -> f64 {
         let mut acc = 0.0;
         let mut n = 0usize;

@@ -165,7 +165,13 @@ pub fn render_request(
                     for qx in sx0..sx1 {
                         let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
                         for s in pass.clone() {
-                            let mut sampler = Sampler::new(scene.settings.seed, qx, qy, s);
+                            let mut sampler = Sampler::of_kind(
+                                scene.settings.sampler,
+                                scene.settings.seed,
+                                qx,
+                                qy,
+                                s,
+                            );
                             let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
                             let l = if scene.differentials {
                                 let (ray, rd) = scene

@@ -5,6 +5,7 @@
 //! the same pixels, and sample ranges rendered apart merge into exactly the
 //! full render.
 
+pub use crate::scene::description::SamplerKind;
 use glam::Vec2;
 
 /// A strong 64-bit mixer (the finalizer of SplitMix64 / Stafford's Mix13).
@@ -18,36 +19,139 @@ pub fn mix64(mut z: u64) -> u64 {
 /// The random stream of one pixel sample.
 #[derive(Clone, Debug)]
 pub struct Sampler {
+    kind: SamplerKind,
     key: u64,
+    /// The sample's index in its pixel (Sobol' only).
+    index: u32,
     dimension: u32,
 }
 
 impl Sampler {
+    /// The independent sampler's stream of sample `sample_index` of pixel
+    /// (x, y).
     pub fn new(seed: u64, x: u32, y: u32, sample_index: u32) -> Self {
+        Self::of_kind(SamplerKind::Independent, seed, x, y, sample_index)
+    }
+
+    pub fn of_kind(kind: SamplerKind, seed: u64, x: u32, y: u32, sample_index: u32) -> Self {
         let mut k = mix64(seed ^ 0x6c69_6d6e_0000_0001);
         k = mix64(k ^ ((x as u64) << 32 | y as u64));
-        k = mix64(k ^ sample_index as u64);
-        Sampler {
-            key: k,
-            dimension: 0,
+        match kind {
+            SamplerKind::Independent => Sampler {
+                kind,
+                key: mix64(k ^ sample_index as u64),
+                index: 0,
+                dimension: 0,
+            },
+            // The pixel's samples share one key: they are points of the
+            // same scrambled sequences, told apart by their index.
+            SamplerKind::Sobol => Sampler {
+                kind,
+                key: mix64(k ^ 0x736f_626f_6c00_0000),
+                index: sample_index,
+                dimension: 0,
+            },
         }
+    }
+
+    #[inline]
+    fn dimension_hash(&mut self) -> u64 {
+        let h = mix64(self.key ^ (self.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        self.dimension += 1;
+        h
     }
 
     /// A uniform number in [0, 1), the next dimension of this sample.
     #[inline]
     pub fn next_1d(&mut self) -> f32 {
-        let h = mix64(self.key ^ (self.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        self.dimension += 1;
-        // 24 random bits: every value is exact in f32 and below 1.
-        (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+        let h = self.dimension_hash();
+        match self.kind {
+            SamplerKind::Independent => unit_f32_from_high_bits(h),
+            SamplerKind::Sobol => {
+                let i = shuffle_index(self.index, h as u32);
+                // Scrambling the van der Corput point reverse_bits(i).
+                unit_f32(owen_scramble(i.reverse_bits(), (h >> 32) as u32))
+            }
+        }
     }
 
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {
-        let a = self.next_1d();
-        let b = self.next_1d();
-        Vec2::new(a, b)
+        match self.kind {
+            SamplerKind::Independent => {
+                let a = self.next_1d();
+                let b = self.next_1d();
+                Vec2::new(a, b)
+            }
+            SamplerKind::Sobol => {
+                let h = self.dimension_hash();
+                let h2 = mix64(h);
+                let i = shuffle_index(self.index, h as u32);
+                let x = owen_scramble(i.reverse_bits(), (h >> 32) as u32);
+                let y = owen_scramble(sobol_second(i), h2 as u32);
+                Vec2::new(unit_f32(x), unit_f32(y))
+            }
+        }
     }
+}
+
+/// 24 random bits: every value is exact in f32 and below 1.
+#[inline]
+fn unit_f32_from_high_bits(h: u64) -> f32 {
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+/// The 32-bit fixed-point fraction `v` / 2³², rounded down to 24 bits.
+#[inline]
+fn unit_f32(v: u32) -> f32 {
+    (v >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+/// The second dimension of the Sobol' sequence (the first is van der
+/// Corput's, `i.reverse_bits()`): its generator matrix is Pascal's triangle
+/// mod 2, whose columns follow v ← v ⊕ (v >> 1) from v = 1/2.
+#[inline]
+pub fn sobol_second(mut i: u32) -> u32 {
+    let mut v = 1u32 << 31;
+    let mut r = 0u32;
+    while i != 0 {
+        if i & 1 != 0 {
+            r ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    r
+}
+
+/// A seeded bijection of u32 in which output bit k depends only on input
+/// bits 0..=k (only additions, odd multiplications and x ⊕ x·even).
+#[inline]
+fn lower_bits_hash(mut x: u32, seed: u32) -> u32 {
+    x = x.wrapping_add(seed);
+    x ^= x.wrapping_mul(0x7a4c_2b56);
+    x = x.wrapping_mul((seed >> 13) | 1);
+    x ^= x.wrapping_mul(0x3b91_e0a4);
+    x = x.wrapping_add(seed.rotate_left(11));
+    x ^= x.wrapping_mul(0x95d3_1c6e);
+    x
+}
+
+/// A nested uniform (Owen) scramble of the fraction `v` / 2³², as a hash:
+/// bit-reversed, each digit is flipped by a function of the digits above
+/// it only, so points in one elementary interval stay in one.
+#[inline]
+pub fn owen_scramble(v: u32, seed: u32) -> u32 {
+    lower_bits_hash(v.reverse_bits(), seed).reverse_bits()
+}
+
+/// The pixel's sample `i` in a seeded order: an Owen scramble of the index
+/// (bit k flipped by a function of the bits above it), so the first 2ᵏ
+/// samples are still one aligned block of 2ᵏ Sobol' points (a (0,k,2)-net),
+/// while each dimension gets its own order (padding without correlation).
+#[inline]
+pub fn shuffle_index(i: u32, seed: u32) -> u32 {
+    owen_scramble(i, seed)
 }
 
 #[cfg(test)]
@@ -84,5 +188,180 @@ mod tests {
         let se = (1.0f64 / 12.0 / n as f64).sqrt();
         assert!((mean - 0.5).abs() < 5.0 * se, "mean {mean}");
         assert!((var - 1.0 / 12.0).abs() < 0.002, "var {var}");
+    }
+
+    fn sobol(x: u32, s: u32) -> Sampler {
+        Sampler::of_kind(SamplerKind::Sobol, 11, x, 3, s)
+    }
+
+    /// The point of draw `d` (0-based, all 2D) of sample `s` of pixel x.
+    fn point_2d(x: u32, s: u32, d: u32) -> Vec2 {
+        let mut sm = sobol(x, s);
+        for _ in 0..d {
+            sm.next_2d();
+        }
+        sm.next_2d()
+    }
+
+    #[test]
+    fn sobol_2d_prefixes_are_nets() {
+        // The first 2^k samples of any 2D draw put exactly one point in each
+        // of the 2^k cells of every elementary grid 2^a × 2^(k−a).
+        for x in 0..12 {
+            for d in 0..4 {
+                let pts: Vec<Vec2> = (0..256).map(|s| point_2d(x, s, d)).collect();
+                for k in 0..=8u32 {
+                    let n = 1usize << k;
+                    for a in 0..=k {
+                        let (cx, cy) = (1u32 << a, 1u32 << (k - a));
+                        let mut hits = vec![0u8; n];
+                        for p in &pts[..n] {
+                            let i = (p.x * cx as f32) as usize;
+                            let j = (p.y * cy as f32) as usize;
+                            hits[j * cx as usize + i] += 1;
+                        }
+                        assert!(
+                            hits.iter().all(|&h| h == 1),
+                            "pixel {x} draw {d}: first {n} points not a net in {cx}×{cy} cells"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_1d_prefixes_are_stratified() {
+        for x in 0..12 {
+            for d in 0..4 {
+                let us: Vec<f32> = (0..256)
+                    .map(|s| {
+                        let mut sm = sobol(x, s);
+                        for _ in 0..d {
+                            sm.next_1d();
+                        }
+                        sm.next_1d()
+                    })
+                    .collect();
+                for k in 0..=8 {
+                    let n = 1usize << k;
+                    let mut hits = vec![0u8; n];
+                    for u in &us[..n] {
+                        hits[(u * n as f32) as usize] += 1;
+                    }
+                    assert!(
+                        hits.iter().all(|&h| h == 1),
+                        "pixel {x} draw {d}, first {n}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_points_are_uniform_and_independent_across_pixels() {
+        // One sample's numbers, over many pixels: mean 1/2, variance 1/12,
+        // and two draws of the same sample uncorrelated (each within 5
+        // standard errors).
+        let n = 100_000u32;
+        let (mut s, mut s2, mut sxy) = (0.0f64, 0.0f64, 0.0f64);
+        for x in 0..n {
+            let mut sm = sobol(x, 5);
+            let a = sm.next_2d();
+            let b = sm.next_1d() as f64;
+            let u = a.y as f64;
+            s += u;
+            s2 += u * u;
+            sxy += (u - 0.5) * (b - 0.5);
+        }
+        let nf = n as f64;
+        let mean = s / nf;
+        let var = s2 / nf - mean * mean;
+        assert!(
+            (mean - 0.5).abs() < 5.0 * (1.0 / 12.0 / nf).sqrt(),
+            "mean {mean}"
+        );
+        assert!(
+            (var - 1.0 / 12.0).abs() < 5.0 * (1.0 / 180.0 / nf).sqrt(),
+            "var {var}"
+        );
+        let cov = sxy / nf;
+        assert!(cov.abs() < 5.0 * (1.0 / 144.0 / nf).sqrt(), "cov {cov}");
+    }
+
+    /// The variance over pixels of each pixel's n-sample estimate of f.
+    fn estimator_variance(kind: SamplerKind, n: u32, f: impl Fn(&mut Sampler) -> f64) -> f64 {
+        let pixels = 2000;
+        let est: Vec<f64> = (0..pixels)
+            .map(|x| {
+                (0..n)
+                    .map(|s| f(&mut Sampler::of_kind(kind, 4, x, 9, s)))
+                    .sum::<f64>()
+                    / n as f64
+            })
+            .collect();
+        let m = est.iter().sum::<f64>() / pixels as f64;
+        est.iter().map(|e| (e - m).powi(2)).sum::<f64>() / (pixels - 1) as f64
+    }
+
+    #[test]
+    fn different_draws_are_not_stratified_against_each_other() {
+        // An integrand coupling the first coordinate of two different 2D
+        // draws. Were the draws' sample orders the same (no shuffle), their
+        // leading digits would move together and each pixel's estimate of
+        // P(a < 1/2, b < 1/2) = 1/4 would be 0 or 1/2 (variance 1/16).
+        // Shuffled, it is no worse than independent sampling.
+        let n = 64;
+        let f = |sm: &mut Sampler| {
+            let a = sm.next_2d().x;
+            let b = sm.next_2d().x;
+            ((a < 0.5) && (b < 0.5)) as u8 as f64
+        };
+        let v = estimator_variance(SamplerKind::Sobol, n, f);
+        let independent = 0.25 * 0.75 / n as f64;
+        // The sample variance of 2000 estimates is within ~7% of the truth.
+        assert!(
+            v < 1.3 * independent,
+            "variance {v}, independent {independent}"
+        );
+    }
+
+    #[test]
+    fn sobol_beats_independent_sampling_on_smooth_and_edged_integrands() {
+        // Scrambled nets: variance O(n⁻³) for smooth integrands, O(n^-1.5)
+        // across an edge; independent samples O(n⁻¹). At n = 256 that is
+        // orders of magnitude; demand 100× and 10×.
+        let n = 256;
+        let gauss = |sm: &mut Sampler| {
+            let p = sm.next_2d();
+            let (x, y) = (p.x as f64 - 0.3, p.y as f64 - 0.6);
+            (-(x * x + y * y) * 8.0).exp()
+        };
+        let g_s = estimator_variance(SamplerKind::Sobol, n, gauss);
+        let g_i = estimator_variance(SamplerKind::Independent, n, gauss);
+        assert!(g_s * 100.0 < g_i, "smooth: sobol {g_s}, independent {g_i}");
+        let edge = |sm: &mut Sampler| {
+            sm.next_1d();
+            let p = sm.next_2d();
+            if (p.x as f64 + 0.37 * p.y as f64) < 0.61 {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let e_s = estimator_variance(SamplerKind::Sobol, n, edge);
+        let e_i = estimator_variance(SamplerKind::Independent, n, edge);
+        assert!(e_s * 10.0 < e_i, "edge: sobol {e_s}, independent {e_i}");
+    }
+
+    #[test]
+    fn independent_stream_is_unchanged_by_the_sampler_choice() {
+        // Sampler::new is the independent sampler, number for number.
+        let mut a = Sampler::new(3, 10, 20, 5);
+        let mut b = Sampler::of_kind(SamplerKind::Independent, 3, 10, 20, 5);
+        for _ in 0..8 {
+            assert_eq!(a.next_1d(), b.next_1d());
+            assert_eq!(a.next_2d(), b.next_2d());
+        }
     }
 }

@@ -89,6 +89,17 @@ pub enum LightSelection {
     Uniform,
 }
 
+/// How a pixel's samples are placed (extension `render.sampler`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SamplerKind {
+    /// Every number an independent hash: white noise, error ∝ 1/spp.
+    Independent,
+    /// Owen-scrambled Sobol' points, padded: each 1D or 2D draw of a path
+    /// is its own randomly scrambled (0,2)-sequence over the pixel's
+    /// samples, in its own randomly shuffled order.
+    Sobol,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     pub width: u32,
@@ -104,6 +115,8 @@ pub struct RenderSettings {
     pub light_selection: LightSelection,
     /// limn extension `render.texture_filter`.
     pub texture_filter: TextureFilter,
+    /// limn extension `render.sampler`.
+    pub sampler: SamplerKind,
 }
 
 /// The `[render]` defaults of docs/scene-format.md (and limn's extensions).
@@ -121,6 +134,7 @@ impl Default for RenderSettings {
             sphere_sampling: SphereSampling::SolidAngle,
             light_selection: LightSelection::Uniform,
             texture_filter: DEFAULT_TEXTURE_FILTER,
+            sampler: SamplerKind::Sobol,
         }
     }
 }

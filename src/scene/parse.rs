@@ -13,7 +13,8 @@
 use super::description::{
     BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
     LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
-    SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc, TextureFilter,
+    SamplerKind, SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc,
+    TextureFilter,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -623,6 +624,15 @@ impl Ctx<'_> {
                 ("ewa", TextureFilter::Ewa),
             ],
             out.texture_filter,
+        )?;
+        out.sampler = self.optional_choice(
+            &r.sampler,
+            &p.key("sampler"),
+            &[
+                ("sobol", SamplerKind::Sobol),
+                ("independent", SamplerKind::Independent),
+            ],
+            out.sampler,
         )?;
         Ok(out)
     }

@@ -99,6 +99,7 @@ pub(crate) struct Render {
     /// limn extension.
     pub light_selection: Option<Node>,
     pub texture_filter: Option<Node>,
+    pub sampler: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]
