@@ -72,7 +72,7 @@ fn pdf_integrates_to_sampling_probability() {
             let ok = (0..m)
                 .filter(|&i| {
                     let mut sm = Sampler::new(2, i, 0, 0);
-                    b.sample(wo, sm.next_1d(), sm.next_2d()).is_some()
+                    b.sample(wo, sm.next_2d()).is_some()
                 })
                 .count() as f64
                 / m as f64;
@@ -92,7 +92,7 @@ fn samples_report_pdf_and_weight_consistently() {
         for wo in wos() {
             for i in 0..2000 {
                 let mut sm = Sampler::new(3, i, 0, 0);
-                let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) else {
+                let Some(s) = b.sample(wo, sm.next_2d()) else {
                     continue;
                 };
                 let pdf = b.pdf(wo, s.wi);
@@ -142,7 +142,7 @@ fn energy_at_most_one() {
             let mut sum = Vec3::ZERO;
             for i in 0..n {
                 let mut sm = Sampler::new(5, i, 0, 0);
-                if let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) {
+                if let Some(s) = b.sample(wo, sm.next_2d()) {
                     sum += s.weight;
                 }
             }
@@ -161,7 +161,7 @@ fn energy_at_most_one() {
     let total: f32 = (0..10_000)
         .map(|i| {
             let mut sm = Sampler::new(6, i, 0, 0);
-            b.sample(wo, sm.next_1d(), sm.next_2d()).unwrap().weight.x
+            b.sample(wo, sm.next_2d()).unwrap().weight.x
         })
         .sum();
     assert!((total / 10_000.0 - 1.0).abs() < 1e-5);
@@ -179,7 +179,7 @@ fn sampled_distribution_matches_eval() {
             let (mut a, mut a2, mut c, mut c2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
             for i in 0..n {
                 let mut sm = Sampler::new(8, i, 0, 0);
-                if let Some(s) = b.sample(wo, sm.next_1d(), sm.next_2d()) {
+                if let Some(s) = b.sample(wo, sm.next_2d()) {
                     let v = (g(s.wi) * s.weight.x) as f64;
                     a += v;
                     a2 += v * v;
@@ -209,7 +209,7 @@ fn dielectric_sampling_splits_by_fresnel_and_conserves_energy() {
     let mut reflected = 0;
     for i in 0..n {
         let mut sm = Sampler::new(10, i, 0, 0);
-        let s = b.sample(wo, sm.next_1d(), sm.next_2d()).unwrap();
+        let s = b.sample(wo, sm.next_2d()).unwrap();
         assert!(s.delta);
         if s.wi.z > 0.0 {
             reflected += 1;
@@ -228,7 +228,7 @@ fn dielectric_sampling_splits_by_fresnel_and_conserves_energy() {
     let inside = Vec3::new(0.8, 0.0, -0.6);
     for i in 0..100 {
         let mut sm = Sampler::new(11, i, 0, 0);
-        assert!(b.sample(inside, sm.next_1d(), sm.next_2d()).unwrap().wi.z < 0.0);
+        assert!(b.sample(inside, sm.next_2d()).unwrap().wi.z < 0.0);
     }
     let _ = Vec2::ZERO;
 }

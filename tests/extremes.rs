@@ -338,7 +338,14 @@ fn a_telephoto_view_from_1e7_scene_sizes_away_is_sharp() {
     // The Cornell box seen along the same axis from 1e3 and from 1e7 times
     // its viewing distance, the field of view narrowed to frame it alike:
     // both are nearly orthographic views and must agree. (An f32 eye at
-    // 1e7 would put camera rays' origins 0.6 box sizes apart.)
+    // 1e7 would put camera rays' origins 0.6 box sizes apart.) Compared on
+    // the path-traced image's relMSE and on the normals AOV, which shows
+    // the geometry each camera ray meets without path noise: there a camera
+    // moved by 1% of the box gives a relMSE of 5e-3, the two views 5–7e-4.
+    // (No per-block check on the path-traced pair: at 8 spp a single path
+    // that grazes an edge differently in the two views walks off on other
+    // random numbers and can move a 12×12-pixel block by up to 19%, over
+    // seeds and either sampler, so such a check measured luck.)
     let mut d = load_scene(&root().join("scenes/cornell-box.toml")).unwrap();
     d.render.width = 48;
     d.render.height = 48;
@@ -354,7 +361,14 @@ fn a_telephoto_view_from_1e7_scene_sizes_away_is_sharp() {
     let (far, d2) = render_counted(&from(1e7));
     assert_eq!((d1, d2), (0, 0));
     let m = limn::compare::compare(&image(&far), &image(&near)).unwrap();
-    assert!(m.relmse < 1e-3 && m.worst_block_bias < 3e-2, "{m:?}");
+    assert!(m.relmse < 1e-3, "path traced: {m:?}");
+    let normals = |k: f64| {
+        let mut v = from(k);
+        v.render.integrator = IntegratorKind::Normals;
+        render_counted(&v).0
+    };
+    let m = limn::compare::compare(&image(&normals(1e7)), &image(&normals(1e3))).unwrap();
+    assert!(m.relmse < 1e-3, "normals: {m:?}");
     // Beyond what f64 can place precisely: refused, naming the key.
     let e = limn::scene::build_scene(&from(1e13))
         .err()

@@ -3,8 +3,9 @@
 use glam::{DMat4, DVec2, DVec3};
 use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
-    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc, SamplerKind,
-    MeshSource, NormalsMode, SphereSampling, TextureDesc, TextureFilter, DEFAULT_TEXTURE_FILTER,
+    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc,
+    MeshSource, NormalsMode, SamplerKind, SphereSampling, TextureDesc, TextureFilter,
+    DEFAULT_TEXTURE_FILTER,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
 use std::path::{Path, PathBuf};

@@ -165,9 +165,10 @@ pub fn li(
         let frame = Frame::from_normal(si.ns);
         let wo = frame.to_local(-ray.direction);
 
-        // Emitter sampling (the sampler's dimensions are drawn either way, so
-        // each bounce uses the same ones whatever the BSDF).
-        let u_light = sampler.next_1d();
+        // Emitter sampling (the sampler's dimensions are taken either way, so
+        // each bounce uses the same ones whatever the BSDF; a number nothing
+        // reads is skipped, not computed: a Sobol' draw costs ~10 ns).
+        let u_light = sampler.next_1d_if(lights.choice_reads_its_number());
         let u_light2 = sampler.next_2d();
         if !bsdf.is_delta() {
             if let Some(ls) = lights.sample(si.p, u_light, u_light2) {
@@ -190,9 +191,8 @@ pub fn li(
         }
 
         // BSDF sampling.
-        let u_lobe = sampler.next_1d();
         let u_bsdf = sampler.next_2d();
-        let Some(bs) = bsdf.sample(wo, u_lobe, u_bsdf) else {
+        let Some(bs) = bsdf.sample(wo, u_bsdf) else {
             break;
         };
         let wi = frame.to_world(bs.wi);
@@ -218,7 +218,7 @@ pub fn li(
         if !(t_max > 0.0) {
             break;
         }
-        let u_rr = sampler.next_1d();
+        let u_rr = sampler.next_1d_if(depth >= settings.rr_depth);
         if depth >= settings.rr_depth {
             let q = (t_max * eta * eta).min(0.95);
             if u_rr >= q {

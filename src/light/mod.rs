@@ -168,6 +168,12 @@ impl LightSet {
         self.choice.is_none()
     }
 
+    /// Whether choosing a light reads its uniform number (not with one
+    /// light, whose choice is certain).
+    pub fn choice_reads_its_number(&self) -> bool {
+        self.lights.len() > 1
+    }
+
     pub fn selection_pmf(&self, light: usize) -> f32 {
         self.choice.as_ref().map_or(0.0, |c| c.pmf(light))
     }

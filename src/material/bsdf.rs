@@ -134,7 +134,10 @@ impl Bsdf {
     }
 
     /// Sample an incident direction for outgoing `wo`.
-    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+    /// Every BSDF here has one lobe except the smooth dielectric, whose two
+    /// directions are fixed: `u.x` chooses between them, so one 2D draw is
+    /// all a bounce needs.
+    pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;
         }
@@ -192,7 +195,7 @@ impl Bsdf {
             }
             Bsdf::Dielectric { eta } => {
                 let (f, cos_t) = fresnel_dielectric(wo.z, eta);
-                if u_lobe < f {
+                if u.x < f {
                     Some(BsdfSample {
                         wi: reflect(wo),
                         weight: Vec3::ONE,

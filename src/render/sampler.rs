@@ -21,8 +21,9 @@ pub fn mix64(mut z: u64) -> u64 {
 pub struct Sampler {
     kind: SamplerKind,
     key: u64,
-    /// The sample's index in its pixel (Sobol' only).
-    index: u32,
+    /// The sample's index in its pixel, bit-reversed (Sobol' only): the
+    /// form the index shuffle hashes, reversed once per sample.
+    index_reversed: u32,
     dimension: u32,
 }
 
@@ -40,7 +41,7 @@ impl Sampler {
             SamplerKind::Independent => Sampler {
                 kind,
                 key: mix64(k ^ sample_index as u64),
-                index: 0,
+                index_reversed: 0,
                 dimension: 0,
             },
             // The pixel's samples share one key: they are points of the
@@ -48,10 +49,16 @@ impl Sampler {
             SamplerKind::Sobol => Sampler {
                 kind,
                 key: mix64(k ^ 0x736f_626f_6c00_0000),
-                index: sample_index,
+                index_reversed: sample_index.reverse_bits(),
                 dimension: 0,
             },
         }
+    }
+
+    /// shuffle_index(index, seed), from the index reversed beforehand.
+    #[inline]
+    fn shuffled_index(&self, seed: u32) -> u32 {
+        lower_bits_hash(self.index_reversed, seed).reverse_bits()
     }
 
     #[inline]
@@ -68,10 +75,23 @@ impl Sampler {
         match self.kind {
             SamplerKind::Independent => unit_f32_from_high_bits(h),
             SamplerKind::Sobol => {
-                let i = shuffle_index(self.index, h as u32);
-                // Scrambling the van der Corput point reverse_bits(i).
-                unit_f32(owen_scramble(i.reverse_bits(), (h >> 32) as u32))
+                let i = self.shuffled_index(h as u32);
+                // The scrambled van der Corput point: owen_scramble(
+                // i.reverse_bits()), its two bit reversals cancelled.
+                unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
+        }
+    }
+
+    /// The next dimension if `used`, else 0 without computing it; either
+    /// way later draws keep their dimensions (and values).
+    #[inline]
+    pub fn next_1d_if(&mut self, used: bool) -> f32 {
+        if used {
+            self.next_1d()
+        } else {
+            self.dimension += 1;
+            0.0
         }
     }
 
@@ -85,10 +105,14 @@ impl Sampler {
             }
             SamplerKind::Sobol => {
                 let h = self.dimension_hash();
-                let h2 = mix64(h);
-                let i = shuffle_index(self.index, h as u32);
-                let x = owen_scramble(i.reverse_bits(), (h >> 32) as u32);
-                let y = owen_scramble(sobol_second(i), h2 as u32);
+                // A third 32-bit seed from the same hash (its high bits
+                // times an odd constant mix all of h).
+                let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+                let i = self.shuffled_index(h as u32);
+                // owen_scramble(i.reverse_bits()) and owen_scramble(
+                // sobol_second(i)), with the bit reversals cancelled.
+                let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
+                let y = lower_bits_hash(pascal_digits(i), seed_y).reverse_bits();
                 Vec2::new(unit_f32(x), unit_f32(y))
             }
         }
@@ -108,20 +132,26 @@ fn unit_f32(v: u32) -> f32 {
 }
 
 /// The second dimension of the Sobol' sequence (the first is van der
-/// Corput's, `i.reverse_bits()`): its generator matrix is Pascal's triangle
-/// mod 2, whose columns follow v ← v ⊕ (v >> 1) from v = 1/2.
+/// Corput's, `i.reverse_bits()`).
 #[inline]
-pub fn sobol_second(mut i: u32) -> u32 {
-    let mut v = 1u32 << 31;
-    let mut r = 0u32;
-    while i != 0 {
-        if i & 1 != 0 {
-            r ^= v;
-        }
-        i >>= 1;
-        v ^= v >> 1;
-    }
-    r
+pub fn sobol_second(i: u32) -> u32 {
+    pascal_digits(i).reverse_bits()
+}
+
+/// The digits of Sobol's second dimension, digit j (after the point) in
+/// bit j. Its generator matrix is Pascal's triangle mod 2: by Lucas'
+/// theorem index bit k feeds digit j iff C(k, j) is odd iff j ⊆ k (as bit
+/// sets), so digit j is the XOR of the index bits at every superset of j —
+/// a superset transform over the 5-bit positions, five shift-and-mask steps
+/// (no loop over the index bits, no branch).
+#[inline]
+fn pascal_digits(mut t: u32) -> u32 {
+    t ^= (t >> 1) & 0x5555_5555;
+    t ^= (t >> 2) & 0x3333_3333;
+    t ^= (t >> 4) & 0x0f0f_0f0f;
+    t ^= (t >> 8) & 0x00ff_00ff;
+    t ^= (t >> 16) & 0x0000_ffff;
+    t
 }
 
 /// A seeded bijection of u32 in which output bit k depends only on input
@@ -362,6 +392,33 @@ mod tests {
         for _ in 0..8 {
             assert_eq!(a.next_1d(), b.next_1d());
             assert_eq!(a.next_2d(), b.next_2d());
+        }
+    }
+
+    #[test]
+    fn sobol_second_dimension_follows_its_direction_numbers() {
+        // The textbook construction: v₁ = 1/2, v_{k+1} = v_k ⊕ (v_k >> 1)
+        // (m = 1, 3, 5, 15, 17, 51, ...), x = ⊕ of v_k over the index bits.
+        let reference = |mut i: u32| {
+            let (mut v, mut r) = (1u32 << 31, 0u32);
+            while i != 0 {
+                if i & 1 != 0 {
+                    r ^= v;
+                }
+                i >>= 1;
+                v ^= v >> 1;
+            }
+            r
+        };
+        assert_eq!(sobol_second(1), 1 << 31);
+        assert_eq!(sobol_second(2), 0b11 << 30);
+        assert_eq!(sobol_second(4), 0b101 << 29);
+        let mut h = 1u64;
+        for i in (0..70_000u32).chain((0..70_000).map(|_| {
+            h = mix64(h);
+            h as u32
+        })) {
+            assert_eq!(sobol_second(i), reference(i), "index {i}");
         }
     }
 }
