@@ -14,9 +14,8 @@ fn irradiance(set: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
     let (mut s, mut s2) = (0.0f64, 0.0f64);
     for i in 0..samples {
         let mut sm = Sampler::new(7, i, 0, 0);
-        let uc = sm.next_1d();
         let u = sm.next_2d();
-        let v = match set.sample(p, uc, u) {
+        let v = match set.sample(p, u) {
             Some(ls) => {
                 let cos = n.dot(ls.wi).max(0.0);
                 if !ls.delta {

@@ -166,12 +166,10 @@ pub fn li(
         let wo = frame.to_local(-ray.direction);
 
         // Emitter sampling (the sampler's dimensions are taken either way, so
-        // each bounce uses the same ones whatever the BSDF; a number nothing
-        // reads is skipped, not computed: a Sobol' draw costs ~10 ns).
-        let u_light = sampler.next_1d_if(lights.choice_reads_its_number());
-        let u_light2 = sampler.next_2d();
+        // each bounce uses the same ones whatever the BSDF).
+        let u_light = sampler.next_2d();
         if !bsdf.is_delta() {
-            if let Some(ls) = lights.sample(si.p, u_light, u_light2) {
+            if let Some(ls) = lights.sample(si.p, u_light) {
                 if ls.radiance.max_element() > 0.0 {
                     let wi = frame.to_local(ls.wi);
                     let f = bsdf.eval(wo, wi);

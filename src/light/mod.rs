@@ -168,21 +168,19 @@ impl LightSet {
         self.choice.is_none()
     }
 
-    /// Whether choosing a light reads its uniform number (not with one
-    /// light, whose choice is certain).
-    pub fn choice_reads_its_number(&self) -> bool {
-        self.lights.len() > 1
-    }
-
     pub fn selection_pmf(&self, light: usize) -> f32 {
         self.choice.as_ref().map_or(0.0, |c| c.pmf(light))
     }
 
-    /// Choose a light by power and sample a direction to it from `p`.
-    pub fn sample(&self, p: Vec3, u_choice: f32, u: Vec2) -> Option<LightSample> {
+    /// Choose a light and sample a direction to it from `p`. `u.x` makes
+    /// the choice and, rescaled within the chosen light's interval, the
+    /// point on it too (as Mitsuba does): so the stratification of the 2D
+    /// draw carries over to each light's share of it, which an independent
+    /// 1D number for the choice would break up.
+    pub fn sample(&self, p: Vec3, u: Vec2) -> Option<LightSample> {
         let choice = self.choice.as_ref()?;
-        let (i, pmf) = choice.sample(u_choice);
-        let mut s = self.sample_light(i, p, u)?;
+        let (i, pmf, ux) = choice.sample_remapped(u.x);
+        let mut s = self.sample_light(i, p, Vec2::new(ux, u.y))?;
         s.pdf *= pmf;
         if !(s.pdf > 0.0) || !s.pdf.is_finite() {
             return None;
