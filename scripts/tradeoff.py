@@ -11,8 +11,8 @@ Studies (--study, default all):
                spp 1, 4, 16, ..., --max-spp with each of --limn-samplers
                (sobol, the default, and independent); Mitsuba llvm_ad_rgb
                and scalar_rgb as exported (independent sampler, Mitsuba's
-               default) and llvm_ad_rgb with multijitter, its best
-               stratified sampler here, at the same spp (same machine, same
+               default) and both with multijitter, its best stratified
+               sampler here, at the same spp (same machine, same
                run; multijitter keeps these counts, it would round 32 to
                35). relMSE against the
                Mitsuba reference; the convergence slope s of relMSE ~ spp^s
@@ -418,7 +418,7 @@ def main():
     ap.add_argument("--headline-spp", type=int, default=256, help="the spp of llvm_ad_rgb's error the headline targets")
     ap.add_argument("--ref-spp", type=int, default=4096, help="spp of limn's own references (depth, rr)")
     ap.add_argument("--mitsuba-python", default=None, help="Python with Mitsuba 3 (none: limn only)")
-    ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb,llvm_ad_rgb:multijitter",
+    ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb,llvm_ad_rgb:multijitter,scalar_rgb:multijitter",
                     help="Mitsuba variants for the convergence study; VARIANT:SAMPLER replaces the "
                          "exported scene's sampler (the exporter writes independent, Mitsuba's default)")
     ap.add_argument("--limn-samplers", default="sobol,independent",
