@@ -55,7 +55,11 @@ impl Sampler {
         }
     }
 
-    /// shuffle_index(index, seed), from the index reversed beforehand.
+    /// The sample's index in this draw's order: an Owen scramble of the
+    /// index (bit k flipped by a function of the bits above it), so the
+    /// first 2ᵏ samples are still one aligned block of 2ᵏ Sobol' points
+    /// (a (0,k,2)-net), while each draw gets its own order (padding without
+    /// correlation). From the index reversed beforehand.
     #[inline]
     fn shuffled_index(&self, seed: u32) -> u32 {
         lower_bits_hash(self.index_reversed, seed).reverse_bits()
@@ -76,8 +80,9 @@ impl Sampler {
             SamplerKind::Independent => unit_f32_from_high_bits(h),
             SamplerKind::Sobol => {
                 let i = self.shuffled_index(h as u32);
-                // The scrambled van der Corput point: owen_scramble(
-                // i.reverse_bits()), its two bit reversals cancelled.
+                // The Owen-scrambled van der Corput point i.reverse_bits():
+                // reversed, hashed, reversed back, the first two reversals
+                // cancelled (tests::reference_2d spells it out).
                 unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
         }
@@ -109,8 +114,8 @@ impl Sampler {
                 // times an odd constant mix all of h).
                 let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
                 let i = self.shuffled_index(h as u32);
-                // owen_scramble(i.reverse_bits()) and owen_scramble(
-                // sobol_second(i)), with the bit reversals cancelled.
+                // Both coordinates Owen-scrambled, with the reversals that
+                // cancel left out (tests::reference_2d spells it out).
                 let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
                 let y = lower_bits_hash(pascal_digits(i), seed_y).reverse_bits();
                 Vec2::new(unit_f32(x), unit_f32(y))
@@ -131,13 +136,6 @@ fn unit_f32(v: u32) -> f32 {
     (v >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
-/// The second dimension of the Sobol' sequence (the first is van der
-/// Corput's, `i.reverse_bits()`).
-#[inline]
-pub fn sobol_second(i: u32) -> u32 {
-    pascal_digits(i).reverse_bits()
-}
-
 /// The digits of Sobol's second dimension, digit j (after the point) in
 /// bit j. Its generator matrix is Pascal's triangle mod 2: by Lucas'
 /// theorem index bit k feeds digit j iff C(k, j) is odd iff j ⊆ k (as bit
@@ -156,6 +154,9 @@ fn pascal_digits(mut t: u32) -> u32 {
 
 /// A seeded bijection of u32 in which output bit k depends only on input
 /// bits 0..=k (only additions, odd multiplications and x ⊕ x·even).
+/// Applied to a bit-reversed fraction it is a nested uniform (Owen)
+/// scramble: each digit flipped by a function of the digits above it
+/// only, so points in one elementary interval stay in one.
 #[inline]
 fn lower_bits_hash(mut x: u32, seed: u32) -> u32 {
     x = x.wrapping_add(seed);
@@ -167,26 +168,44 @@ fn lower_bits_hash(mut x: u32, seed: u32) -> u32 {
     x
 }
 
-/// A nested uniform (Owen) scramble of the fraction `v` / 2³², as a hash:
-/// bit-reversed, each digit is flipped by a function of the digits above
-/// it only, so points in one elementary interval stay in one.
-#[inline]
-pub fn owen_scramble(v: u32, seed: u32) -> u32 {
-    lower_bits_hash(v.reverse_bits(), seed).reverse_bits()
-}
-
-/// The pixel's sample `i` in a seeded order: an Owen scramble of the index
-/// (bit k flipped by a function of the bits above it), so the first 2ᵏ
-/// samples are still one aligned block of 2ᵏ Sobol' points (a (0,k,2)-net),
-/// while each dimension gets its own order (padding without correlation).
-#[inline]
-pub fn shuffle_index(i: u32, seed: u32) -> u32 {
-    owen_scramble(i, seed)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Owen scramble of the fraction v / 2³², written out.
+    fn owen_scramble(v: u32, seed: u32) -> u32 {
+        lower_bits_hash(v.reverse_bits(), seed).reverse_bits()
+    }
+
+    /// The second dimension of the Sobol' sequence (the first is van der
+    /// Corput's, `i.reverse_bits()`), as a fraction.
+    fn sobol_second(i: u32) -> u32 {
+        pascal_digits(i).reverse_bits()
+    }
+
+    /// A Sobol' 2D draw as the definitions say, no reversals cancelled:
+    /// the index shuffled (Owen-scrambled), the point (van der Corput,
+    /// Sobol' 2) at it, each coordinate Owen-scrambled.
+    fn reference_2d(index: u32, h: u64) -> Vec2 {
+        let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+        let i = owen_scramble(index, h as u32);
+        let x = owen_scramble(i.reverse_bits(), (h >> 32) as u32);
+        let y = owen_scramble(sobol_second(i), seed_y);
+        Vec2::new(unit_f32(x), unit_f32(y))
+    }
+
+    #[test]
+    fn sobol_draws_are_the_scrambled_points_they_stand_for() {
+        for s in [0u32, 1, 2, 3, 63, 64, 1000, 1 << 20, u32::MAX] {
+            let mut sm = Sampler::of_kind(SamplerKind::Sobol, 5, 17, 4, s);
+            for _ in 0..6 {
+                let h = mix64(sm.key ^ (sm.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                assert_eq!(sm.next_2d(), reference_2d(s, h), "sample {s}");
+                let h = mix64(sm.key ^ (sm.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                assert_eq!(sm.next_1d(), reference_2d(s, h).x, "sample {s}");
+            }
+        }
+    }
 
     #[test]
     fn streams_are_functions_of_their_key() {
@@ -291,10 +310,10 @@ mod tests {
     #[test]
     fn sobol_points_are_uniform_and_independent_across_pixels() {
         // One sample's numbers, over many pixels: mean 1/2, variance 1/12,
-        // and two draws of the same sample uncorrelated (each within 5
-        // standard errors).
+        // the two coordinates of a draw and two draws of the same sample
+        // uncorrelated (each within 5 standard errors).
         let n = 100_000u32;
-        let (mut s, mut s2, mut sxy) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut s, mut s2, mut sxy, mut sab) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for x in 0..n {
             let mut sm = sobol(x, 5);
             let a = sm.next_2d();
@@ -302,7 +321,8 @@ mod tests {
             let u = a.y as f64;
             s += u;
             s2 += u * u;
-            sxy += (u - 0.5) * (b - 0.5);
+            sxy += (a.x as f64 - 0.5) * (u - 0.5);
+            sab += (u - 0.5) * (b - 0.5);
         }
         let nf = n as f64;
         let mean = s / nf;
@@ -315,8 +335,13 @@ mod tests {
             (var - 1.0 / 12.0).abs() < 5.0 * (1.0 / 180.0 / nf).sqrt(),
             "var {var}"
         );
-        let cov = sxy / nf;
-        assert!(cov.abs() < 5.0 * (1.0 / 144.0 / nf).sqrt(), "cov {cov}");
+        for (what, c) in [("x, y of a 2D draw", sxy), ("two draws", sab)] {
+            let cov = c / nf;
+            assert!(
+                cov.abs() < 5.0 * (1.0 / 144.0 / nf).sqrt(),
+                "{what}: cov {cov}"
+            );
+        }
     }
 
     /// The variance over pixels of each pixel's n-sample estimate of f.
