@@ -124,3 +124,37 @@ fn compare_prints_the_metrics_and_writes_a_heatmap() {
     let got = v["m"]["relmse"].as_float().unwrap();
     assert!((got - relmse).abs() <= 1e-6 * relmse, "{got} vs {relmse}");
 }
+
+#[test]
+fn the_export_keeps_mitsubas_independent_sampler_and_says_what_limn_uses() {
+    // render.sampler changes only the noise: the export always gives
+    // Mitsuba its `independent` sampler with the scene's spp and seed, and
+    // says so when limn's own is Sobol' (the default).
+    let dir = scratch("export-sampler");
+    let source = std::fs::read_to_string(root().join("scenes/cornell-box.toml")).unwrap();
+    for (name, extra) in [
+        ("default", ""),
+        ("independent", "sampler = \"independent\"\n"),
+    ] {
+        let scene = dir.join(format!("{name}.toml"));
+        let body = source.replacen("[render]\n", &format!("[render]\n{extra}"), 1);
+        assert!(
+            body.contains("[render]\n"),
+            "the scene has a [render] table"
+        );
+        std::fs::write(&scene, body).unwrap();
+        let out = dir.join(name);
+        let o = run(&[
+            "export-mitsuba",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let xml = std::fs::read_to_string(out.join("scene.xml")).unwrap();
+        assert_eq!(xml.matches("<sampler type=\"independent\">").count(), 1);
+        assert!(xml.contains("<integer name=\"sample_count\" value=\"256\"/>"));
+        let says_sobol = xml.contains("render.sampler is \"sobol\"");
+        assert_eq!(says_sobol, name == "default", "{name}: {xml}");
+    }
+}
