@@ -181,6 +181,26 @@ fn merging_what_does_not_belong_together_fails_clearly() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // The same scene with the other sampler: its samples are other
+    // numbers, so the pieces are not one render.
+    let indep = dir.join("indep.exr");
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&indep),
+        "--samples",
+        "8..16",
+        "-q",
+        "--sampler",
+        "independent",
+    ]);
+    let o = run(&["merge", s(&a), s(&indep), "-o", s(&dir.join("m.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("scene hash"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // A gap in the samples.
     let c = dir.join("c.exr");
     ok(&[s(&sc), "-o", s(&c), "--samples", "12..16", "-q"]);
