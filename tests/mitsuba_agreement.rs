@@ -43,7 +43,7 @@
 //! limn renders with its default sampler, Owen-scrambled Sobol', whose
 //! samples of a pixel are stratified rather than independent: σ_q² is the
 //! same per-sample variance, but the pixel mean's real variance is below
-//! σ_q²/n_q (measured 1.25–6× below on these scenes at 64 spp, against
+//! σ_q²/n_q (measured 1.2–6.4× below on these scenes at 64 spp, against
 //! Mitsuba's references). So these checks are conservative for limn's side
 //! here: false alarms rarer, the margins, computed the same way, no wider.
 //! That is measured, not guaranteed: a scrambled (0,m,2)-net can have up to

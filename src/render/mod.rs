@@ -19,7 +19,7 @@ use crate::scene::Scene;
 use film::{Film, Filter, PixelSums};
 use glam::Vec2;
 use rayon::prelude::*;
-use sampler::Sampler;
+use sampler::PixelSampler;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -164,14 +164,10 @@ pub fn render_request(
                 for qy in sy0..sy1 {
                     for qx in sx0..sx1 {
                         let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
+                        let pixel =
+                            PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
                         for s in pass.clone() {
-                            let mut sampler = Sampler::of_kind(
-                                scene.settings.sampler,
-                                scene.settings.seed,
-                                qx,
-                                qy,
-                                s,
-                            );
+                            let mut sampler = pixel.sample(s);
                             let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
                             let l = if scene.differentials {
                                 let (ray, rd) = scene

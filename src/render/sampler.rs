@@ -27,6 +27,45 @@ pub struct Sampler {
     dimension: u32,
 }
 
+/// What the streams of one pixel's samples share, hashed once per pixel.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelSampler {
+    kind: SamplerKind,
+    key: u64,
+}
+
+impl PixelSampler {
+    pub fn new(kind: SamplerKind, seed: u64, x: u32, y: u32) -> Self {
+        let k = mix64(mix64(seed ^ 0x6c69_6d6e_0000_0001) ^ ((x as u64) << 32 | y as u64));
+        let key = match kind {
+            SamplerKind::Independent => k,
+            // The pixel's samples share one key: they are points of the
+            // same scrambled sequences, told apart by their index.
+            SamplerKind::Sobol => mix64(k ^ 0x736f_626f_6c00_0000),
+        };
+        PixelSampler { kind, key }
+    }
+
+    /// The stream of the pixel's sample `sample_index`.
+    #[inline]
+    pub fn sample(&self, sample_index: u32) -> Sampler {
+        match self.kind {
+            SamplerKind::Independent => Sampler {
+                kind: self.kind,
+                key: mix64(self.key ^ sample_index as u64),
+                index_reversed: 0,
+                dimension: 0,
+            },
+            SamplerKind::Sobol => Sampler {
+                kind: self.kind,
+                key: self.key,
+                index_reversed: sample_index.reverse_bits(),
+                dimension: 0,
+            },
+        }
+    }
+}
+
 impl Sampler {
     /// The independent sampler's stream of sample `sample_index` of pixel
     /// (x, y).
@@ -35,24 +74,7 @@ impl Sampler {
     }
 
     pub fn of_kind(kind: SamplerKind, seed: u64, x: u32, y: u32, sample_index: u32) -> Self {
-        let mut k = mix64(seed ^ 0x6c69_6d6e_0000_0001);
-        k = mix64(k ^ ((x as u64) << 32 | y as u64));
-        match kind {
-            SamplerKind::Independent => Sampler {
-                kind,
-                key: mix64(k ^ sample_index as u64),
-                index_reversed: 0,
-                dimension: 0,
-            },
-            // The pixel's samples share one key: they are points of the
-            // same scrambled sequences, told apart by their index.
-            SamplerKind::Sobol => Sampler {
-                kind,
-                key: mix64(k ^ 0x736f_626f_6c00_0000),
-                index_reversed: sample_index.reverse_bits(),
-                dimension: 0,
-            },
-        }
+        PixelSampler::new(kind, seed, x, y).sample(sample_index)
     }
 
     /// The sample's index in this draw's order: an Owen scramble of the
@@ -199,9 +221,9 @@ mod tests {
         for s in [0u32, 1, 2, 3, 63, 64, 1000, 1 << 20, u32::MAX] {
             let mut sm = Sampler::of_kind(SamplerKind::Sobol, 5, 17, 4, s);
             for _ in 0..6 {
-                let h = mix64(sm.key ^ (sm.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                let h = sm.clone().dimension_hash();
                 assert_eq!(sm.next_2d(), reference_2d(s, h), "sample {s}");
-                let h = mix64(sm.key ^ (sm.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                let h = sm.clone().dimension_hash();
                 assert_eq!(sm.next_1d(), reference_2d(s, h).x, "sample {s}");
             }
         }
