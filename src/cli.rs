@@ -4,6 +4,7 @@
 use crate::error::{Error, ErrorKind, Result};
 use crate::io::film_exr::{read_film, write_film, FilmMeta};
 use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
+use crate::render::convergence::ConvergenceEstimate;
 use crate::render::film::Film;
 use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
 use crate::scene::description::{
@@ -163,7 +164,7 @@ pub struct RenderJob {
     /// Stop after the pass that spends this many seconds (the image holds
     /// the spp reached).
     pub time_limit: Option<f64>,
-    /// Stop once the relMSE estimated from the per-pixel variance falls below this.
+    /// Stop once the estimated relMSE (render::convergence) falls below this.
     pub target_error: Option<f64>,
 }
 
@@ -172,6 +173,8 @@ pub struct RenderOutcome {
     pub stats: RenderStats,
     pub interrupted: bool,
     pub spp: u32,
+    /// With `--target-error`: the relMSE estimated after the last pass.
+    pub estimated_relmse: Option<f64>,
 }
 
 fn meta_for(scene: &Scene, film: &Film, samples: Range<u32>, seconds: f64, hash: u64) -> FilmMeta {
@@ -302,6 +305,8 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let mut last_checkpoint = Instant::now();
     let mut checkpoint_error: Option<Error> = None;
     let base_samples = job.samples.clone().unwrap_or(0..spp).start;
+    let mut convergence = ConvergenceEstimate::new(scene.settings.sampler);
+    let mut estimated_relmse = None;
     let mut after = |film: &Film, done: Range<u32>| -> bool {
         if let Some(every) = job.checkpoint_every {
             if last_checkpoint.elapsed().as_secs_f64() >= every {
@@ -319,11 +324,15 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
                 }
             }
         }
-        job.time_limit
-            .is_some_and(|t| t0.elapsed().as_secs_f64() >= t)
+        let reached = job.target_error.is_some_and(|x| {
+            let e = convergence.update(film, base_samples..done.end);
+            estimated_relmse = Some(e);
+            e <= x
+        });
+        reached
             || job
-                .target_error
-                .is_some_and(|x| film.estimated_relmse() <= x)
+                .time_limit
+                .is_some_and(|t| t0.elapsed().as_secs_f64() >= t)
     };
     let (film, stats) =
         pool.install(|| render_request(&scene, &req, start, progress, stop, Some(&mut after)));
@@ -343,7 +352,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         job.exposure,
     )?;
     if let Some(p) = &job.stats {
-        write_stats(p, job, &scene, &stats, &held)?;
+        write_stats(p, job, &scene, &stats, &held, estimated_relmse)?;
     }
     if let (Some(reference), Some((path, max)), false) =
         (reference, &job.check_against, interrupted)
@@ -375,6 +384,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         stats,
         interrupted,
         spp: held.len() as u32,
+        estimated_relmse,
     })
 }
 
@@ -392,6 +402,7 @@ fn write_stats(
     scene: &Scene,
     stats: &RenderStats,
     held: &Range<u32>,
+    estimated_relmse: Option<f64>,
 ) -> Result<()> {
     use std::io::Write;
     let r = &scene.settings;
@@ -400,7 +411,7 @@ fn write_stats(
     let json = format!(
         "{{\n  \"scene\": {:?},\n  \"output\": {:?},\n  \"seconds\": {},\n  \"samples\": {},\n  \"samples_per_second\": {},\n  \
          \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
-         \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \
+         \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \"estimated_relmse\": {},\n  \
          \"settings\": {{\"width\": {}, \"height\": {}, \"spp\": {}, \"samples\": [{}, {}], \"seed\": {}, \"max_depth\": {}, \
          \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"sampler\": \"{:?}\", \"differentials\": {}, \"threads\": {}}}\n}}\n",
         job.scene.display().to_string(),
@@ -417,6 +428,9 @@ fn write_stats(
         b.nodes,
         b.bytes,
         peak_memory_bytes().map_or("null".to_string(), |m| m.to_string()),
+        estimated_relmse
+            .filter(|e| e.is_finite())
+            .map_or("null".to_string(), |e| e.to_string()),
         r.width,
         r.height,
         r.spp,

@@ -143,7 +143,8 @@ struct RenderArgs {
     /// Write the output (with sums) every this many minutes while rendering.
     #[arg(long, value_name = "MINUTES")]
     checkpoint_every: Option<f64>,
-    /// Write statistics (time, samples/s, rays, BVH, peak memory, settings) as JSON.
+    /// Write statistics (time, samples/s, rays, BVH, peak memory, the
+    /// estimated relMSE with --target-error, settings) as JSON.
     #[arg(long, value_name = "FILE.json")]
     stats: Option<PathBuf>,
     /// Subdivision level for every mesh tagged with `subdivision`
@@ -174,10 +175,11 @@ struct RenderArgs {
     /// asked for); the image holds the spp it reached.
     #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,
-    /// Stop once the relMSE estimated from the per-pixel variance falls
-    /// below X (at most the spp asked for). The estimate is the error of
-    /// independent samples; the default sobol sampler's is lower, so with
-    /// it the render stops with some margin to spare.
+    /// Stop once the estimated relMSE falls below X (at most the spp asked
+    /// for). With --sampler independent the estimate is the per-pixel
+    /// variance over n; with the default sobol sampler, the difference of
+    /// the two halves of a power-of-two spp (an upper bound, within ~2× of
+    /// the real error from 64 spp on; docs/tradeoff.md).
     #[arg(long, value_name = "X")]
     target_error: Option<f64>,
 }

@@ -448,14 +448,38 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
         "77",
     ]);
     let b = limn::compare::read_rgb_exr(&reference).unwrap();
-    // A target error: the estimate after stopping is below it. With
-    // independent samples the estimate predicts the real error (within
-    // 3×); with the default Sobol' sampler the samples of a pixel are
-    // stratified, so the real error is lower than the per-sample variance
-    // says: the estimate is then an upper bound, though not a loose one.
+    // A target error: the render stops once its estimate is below it, and
+    // the estimate is an upper bound on the real error that is not a loose
+    // one. With independent samples the estimate is the per-pixel variance
+    // over n, which predicts the real error (within 3×). With the default
+    // Sobol' sampler that would overstate it (the samples of a pixel are
+    // stratified), so the estimate compares the two halves of the samples
+    // instead (render::convergence): it must be tighter than the variance
+    // one on the same film, and still not below the real error.
+    // The split estimate has one degree of freedom per pixel, so the Sobol'
+    // check takes a larger image than the scene's 40 × 30 (there the real
+    // error strays above the estimate on some seeds).
+    let large = dir.join("ref-large.exr");
+    let size = ["--width", "120", "--height", "90"];
+    ok(&[
+        &[
+            s(&sc),
+            "-o",
+            s(&large),
+            "--spp",
+            "1024",
+            "-q",
+            "--seed",
+            "77",
+        ],
+        &size[..],
+    ]
+    .concat());
+    let b_large = limn::compare::read_rgb_exr(&large).unwrap();
     for sampler in ["independent", "sobol"] {
         let out = dir.join(format!("e-{sampler}.exr"));
-        ok(&[
+        let stats = dir.join(format!("e-{sampler}.json"));
+        let args = [
             s(&sc),
             "-o",
             s(&out),
@@ -467,22 +491,37 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
             sampler,
             "-q",
             "--keep-sums",
-        ]);
+            "--stats",
+            s(&stats),
+        ];
+        let (b, extra) = if sampler == "sobol" {
+            (&b_large, &size[..])
+        } else {
+            (&b, &[][..])
+        };
+        ok(&[&args[..], extra].concat());
         let (f, meta) = limn::io::film_exr::read_film(&out).unwrap();
-        let est = f.estimated_relmse();
-        assert!(est <= 2e-3, "{sampler}: {est}");
         assert!(meta.samples.end < 100_000);
+        let js = std::fs::read_to_string(&stats).unwrap();
+        let est: f64 = js
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("\"estimated_relmse\": "))
+            .and_then(|v| v.trim_end_matches(',').parse().ok())
+            .unwrap_or_else(|| panic!("{js}"));
+        assert!(est <= 2e-3, "{sampler}: {est}");
+        let variance_estimate = f.estimated_relmse();
         let a = limn::compare::read_rgb_exr(&out).unwrap();
-        let real = limn::compare::compare(&a, &b).unwrap().relmse;
+        let real = limn::compare::compare(&a, b).unwrap().relmse;
         if sampler == "independent" {
+            assert_eq!(est, variance_estimate);
             assert!(
                 real < 3.0 * est && real > est / 3.0,
                 "{sampler}: estimated {est}, measured {real}"
             );
         } else {
             assert!(
-                real < est && real > est / 10.0,
-                "{sampler}: estimated {est}, measured {real}"
+                real < est && real > est / 3.0 && est < variance_estimate / 1.5,
+                "{sampler}: estimated {est} (variance: {variance_estimate}), measured {real}"
             );
         }
     }

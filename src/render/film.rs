@@ -197,7 +197,8 @@ impl Film {
     /// relMSE's form). Box-filter exact for independent samples; for wider
     /// filters, an estimate. Stratified (Sobol') samples have the same
     /// per-sample variance but a mean closer to the truth, so for them this
-    /// overstates the error (by 1.2–6.4× on the scenes here at 64 spp).
+    /// overstates the error of smooth and edge pixels (up to 6.4× on the
+    /// scenes here at 64 spp); render::convergence estimates theirs.
     pub fn estimated_relmse(&self) -> f64 {
         let mut acc = 0.0;
         let mut n = 0usize;

@@ -11,6 +11,7 @@
 //! bit for bit.
 
 pub mod camera;
+pub mod convergence;
 pub mod film;
 pub mod sampler;
 
