@@ -31,6 +31,8 @@ pub const fn gamma(n: i32) -> f32 {
     e / (1.0 - e)
 }
 
+/// The next float toward +∞ (+∞ stays; −0 counts as 0).
+#[cfg(test)]
 fn next_float_up(v: f32) -> f32 {
     if v.is_infinite() && v > 0.0 {
         return v;
@@ -41,6 +43,8 @@ fn next_float_up(v: f32) -> f32 {
     f32::from_bits(bits)
 }
 
+/// The next float toward −∞ (−∞ stays; +0 counts as −0).
+#[cfg(test)]
 fn next_float_down(v: f32) -> f32 {
     if v.is_infinite() && v < 0.0 {
         return v;
@@ -49,6 +53,34 @@ fn next_float_down(v: f32) -> f32 {
     let bits = v.to_bits();
     let bits = if v > 0.0 { bits - 1 } else { bits + 1 };
     f32::from_bits(bits)
+}
+
+/// `v` moved one float up when `dir > 0`, down when `dir < 0`, unchanged
+/// otherwise: `next_float_up` and `next_float_down` with selects instead
+/// of branches (which side a ray leaves a surface on is a coin toss to the
+/// branch predictor). Down is up mirrored: down(v) = −up(−v).
+#[inline]
+fn step_float(v: f32, dir: f32) -> f32 {
+    let down = dir < 0.0;
+    // + 0.0 turns −0 into +0, as up wants; +∞ has no next float.
+    let m = if down { -v } else { v } + 0.0;
+    let b = m.to_bits();
+    let up = if (b as i32) >= 0 {
+        b.wrapping_add(1)
+    } else {
+        b.wrapping_sub(1)
+    };
+    let up = if m == f32::INFINITY {
+        m
+    } else {
+        f32::from_bits(up)
+    };
+    let r = if down { -up } else { up };
+    if dir > 0.0 || down {
+        r
+    } else {
+        v
+    }
 }
 
 /// Move a surface point `p` (with absolute error bound `p_error` per axis)
@@ -62,15 +94,12 @@ pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     if w.dot(n) < 0.0 {
         offset = -offset;
     }
-    let mut po = p + offset;
-    for i in 0..3 {
-        if offset[i] > 0.0 {
-            po[i] = next_float_up(po[i]);
-        } else if offset[i] < 0.0 {
-            po[i] = next_float_down(po[i]);
-        }
-    }
-    po
+    let po = p + offset;
+    Vec3::new(
+        step_float(po.x, offset.x),
+        step_float(po.y, offset.y),
+        step_float(po.z, offset.z),
+    )
 }
 
 #[cfg(test)]
@@ -84,6 +113,51 @@ mod tests {
         assert_eq!(next_float_up(0.0), f32::from_bits(1));
         assert_eq!(next_float_down(0.0), -f32::from_bits(1));
         assert_eq!(next_float_up(-0.0), f32::from_bits(1));
+    }
+
+    #[test]
+    fn step_float_is_next_float_up_and_down() {
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            -f32::from_bits(1),
+            f32::MAX,
+            -f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        let mut h = 0x1234_5678_9abc_def0u64;
+        for _ in 0..100_000 {
+            h = crate::render::sampler::mix64(h);
+            let v = f32::from_bits(h as u32);
+            if !v.is_nan() {
+                vals.push(v);
+            }
+        }
+        for v in vals {
+            for (dir, want) in [
+                (1.0, next_float_up(v)),
+                (1e-30, next_float_up(v)),
+                (-2.0, next_float_down(v)),
+                (-1e-30, next_float_down(v)),
+                (0.0, v),
+                (-0.0, v),
+                (f32::NAN, v),
+            ] {
+                let got = step_float(v, dir);
+                assert_eq!(
+                    got.to_bits(),
+                    want.to_bits(),
+                    "{v:e} ({:#x}), {dir}",
+                    v.to_bits()
+                );
+            }
+        }
     }
 
     #[test]

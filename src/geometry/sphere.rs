@@ -91,13 +91,21 @@ impl Sphere {
         let r = self.radius_f64();
         let a = d.length_squared();
         let b = f.dot(d); // half of the usual b
-        let fl = f.length();
-        let c = (fl - r) * (fl + r);
-        let l = (f - d * (b / a)).length();
+                          // l: the distance from the centre to the line.
+        let l2 = (f - d * (b / a)).length_squared();
+        // A miss by more than rounding leaves before the square roots and
+        // divisions: l² > r²(1 + 8ε) gives a rounded l above r, so `disc`
+        // below would be negative too (same hits, only sooner).
+        if !(l2 <= r * r * (1.0 + 8.0 * f64::EPSILON)) {
+            return None;
+        }
+        let l = l2.sqrt();
         let disc = a * ((r - l) * (r + l));
         if !(disc >= 0.0) {
             return None;
         }
+        let fl = f.length();
+        let c = (fl - r) * (fl + r);
         let q = -b - b.signum() * disc.sqrt();
         let (t0, t1) = if q == 0.0 {
             (0.0, 0.0)

@@ -147,15 +147,25 @@ pub fn render_request(
     let dropped = AtomicU64::new(0);
     let mut rays = RayCounts::default();
     let mut reached = req.samples.start;
+    // Each tile's sums, reused pass after pass: allocating them anew each
+    // pass made the allocator hand pages back to the kernel and fault them
+    // in again (3% of a render in the kernel's page clearing).
+    let mut results: Vec<(Vec<PixelSums>, RayCounts)> = tiles
+        .iter()
+        .map(|&(x0, y0)| {
+            let n = ((x0 + ts).min(c.x1) - x0) * ((y0 + ts).min(c.y1) - y0);
+            (vec![PixelSums::default(); n as usize], RayCounts::default())
+        })
+        .collect();
     for pass in passes {
-        let results: Vec<(Vec<PixelSums>, RayCounts)> = tiles
+        tiles
             .par_iter()
-            .map(|&(x0, y0)| {
+            .zip(results.par_iter_mut())
+            .for_each(|(&(x0, y0), (sums, counts))| {
                 let x1 = (x0 + ts).min(c.x1);
                 let y1 = (y0 + ts).min(c.y1);
-                let tw = (x1 - x0) as usize;
-                let mut sums = vec![PixelSums::default(); tw * (y1 - y0) as usize];
-                let mut counts = RayCounts::default();
+                sums.fill(PixelSums::default());
+                *counts = RayCounts::default();
                 let mut bad = 0u64;
                 // Source pixels: the tile and the margin its filter reaches.
                 let sx0 = (x0 as i64 - margin).max(0) as u32;
@@ -174,10 +184,10 @@ pub fn render_request(
                                 let (ray, rd) = scene
                                     .camera
                                     .generate_ray_differential(pos, scene.differential_step);
-                                estimate(scene, &ray, Some(&rd), &mut sampler, &mut counts)
+                                estimate(scene, &ray, Some(&rd), &mut sampler, counts)
                             } else {
                                 let ray = scene.camera.generate_ray(pos);
-                                estimate(scene, &ray, None, &mut sampler, &mut counts)
+                                estimate(scene, &ray, None, &mut sampler, counts)
                             };
                             if !l.is_finite() {
                                 // Count each dropped sample once, in its own tile.
@@ -186,7 +196,7 @@ pub fn render_request(
                                 }
                                 continue;
                             }
-                            film::splat(filter, &mut sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
+                            film::splat(filter, sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
                         }
                     }
                 }
@@ -195,9 +205,7 @@ pub fn render_request(
                 let sd = samples_done.fetch_add(n, Ordering::Relaxed) + n;
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress(d, units, sd);
-                (sums, counts)
-            })
-            .collect();
+            });
         for (&(x0, y0), (sums, counts)) in tiles.iter().zip(&results) {
             film.add_tile(x0, y0, ((x0 + ts).min(c.x1) - x0) as usize, sums);
             rays.add(counts);
