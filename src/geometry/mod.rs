@@ -7,7 +7,6 @@ pub mod primitive;
 pub mod ray;
 pub mod sphere;
 pub mod triangle;
-pub mod trig;
 
 pub use differentials::{RayDifferential, SurfaceDifferentials};
 pub use frame::Frame;

@@ -6,7 +6,6 @@ pub mod distribution;
 pub use distribution::Distribution1D;
 
 use crate::geometry::sphere::Sphere;
-use crate::geometry::trig::sin_cos_turns;
 use crate::geometry::Frame;
 use crate::scene::description::{LightSelection, SphereSampling};
 use glam::{DVec3, Vec2, Vec3};
@@ -86,8 +85,8 @@ impl Light {
 pub fn sample_uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let (sin_phi, cos_phi) = sin_cos_turns(u.y);
-    Vec3::new(r * cos_phi, r * sin_phi, z)
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
 /// Uniform point on a triangle, as barycentrics.

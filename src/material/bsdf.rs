@@ -5,11 +5,10 @@
 //! `Diffuse`, `Mirror` and `RoughConductor` reflect on both sides: a
 //! direction pair below the surface is mirrored to the upper side first.
 
-use crate::geometry::trig::sin_cos_turns;
 use crate::material::fresnel::{fresnel_conductor, fresnel_dielectric};
 use crate::material::microfacet::Ggx;
 use glam::{Vec2, Vec3};
-use std::f32::consts::FRAC_1_PI;
+use std::f32::consts::{FRAC_1_PI, PI};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Bsdf {
@@ -58,15 +57,12 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    // θ = π/4 · t, in turns t/8; the second wedge is θ = π/2 − π/4 · t,
-    // whose cosine and sine are the sine and cosine of π/4 · t.
-    if o.x.abs() > o.y.abs() {
-        let (s, c) = sin_cos_turns(o.y / o.x / 8.0);
-        Vec2::new(o.x * c, o.x * s)
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, (PI / 4.0) * (o.y / o.x))
     } else {
-        let (s, c) = sin_cos_turns(o.x / o.y / 8.0);
-        Vec2::new(o.y * s, o.y * c)
-    }
+        (o.y, PI / 2.0 - (PI / 4.0) * (o.x / o.y))
+    };
+    Vec2::new(r * theta.cos(), r * theta.sin())
 }
 
 fn flip_up(wo: Vec3, wi: Vec3) -> (Vec3, Vec3) {

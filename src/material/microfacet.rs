@@ -1,7 +1,6 @@
 //! The GGX (Trowbridge–Reitz) isotropic microfacet distribution, with
 //! sampling of the visible normals (Heitz 2018).
 
-use crate::geometry::trig::sin_cos_turns;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -60,9 +59,9 @@ impl Ggx {
         };
         let t2 = vh.cross(t1);
         let r = u.x.sqrt();
-        let (sin_phi, cos_phi) = sin_cos_turns(u.y);
-        let p1 = r * cos_phi;
-        let mut p2 = r * sin_phi;
+        let phi = 2.0 * PI * u.y;
+        let p1 = r * phi.cos();
+        let mut p2 = r * phi.sin();
         let s = 0.5 * (1.0 + vh.z);
         p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * p2;
         let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
