@@ -145,12 +145,12 @@ fn quad_light(verts: [Vec3; 4], l: f32) -> LightSet {
         .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64)
         .collect();
     LightSet::new(
-        vec![Light::Triangles {
-            shape: 0,
-            triangles: tris,
-            areas: Distribution1D::new(&areas).unwrap(),
-            emission: Vec3::splat(l),
-        }],
+        vec![Light::triangles(
+            0,
+            tris,
+            Distribution1D::new(&areas).unwrap(),
+            Vec3::splat(l),
+        )],
         SphereSampling::SolidAngle,
     )
 }

@@ -23,10 +23,13 @@ pub enum Light {
         sphere: Sphere,
         emission: Vec3,
     },
-    /// The emitting triangles of one shape, sampled by area.
+    /// The emitting triangles of one shape, sampled by area
+    /// ([`Light::triangles`] fills in the normals).
     Triangles {
         shape: u32,
         triangles: Vec<[Vec3; 3]>,
+        /// Each triangle's unit geometric normal, once instead of per sample.
+        normals: Vec<Vec3>,
         areas: Distribution1D,
         emission: Vec3,
     },
@@ -64,6 +67,27 @@ pub struct LightPoint {
 }
 
 impl Light {
+    /// The emitting triangles of shape `shape`, chosen by `areas` (one
+    /// weight per triangle).
+    pub fn triangles(
+        shape: u32,
+        triangles: Vec<[Vec3; 3]>,
+        areas: Distribution1D,
+        emission: Vec3,
+    ) -> Self {
+        let normals = triangles
+            .iter()
+            .map(|t| (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero())
+            .collect();
+        Light::Triangles {
+            shape,
+            triangles,
+            normals,
+            areas,
+            emission,
+        }
+    }
+
     /// Emitted power of a finite light (one-sided area lights: π·A·L),
     /// for choosing among lights; not defined for the environment (0).
     pub fn power(&self) -> f64 {
@@ -224,6 +248,7 @@ impl LightSet {
             }
             Light::Triangles {
                 triangles,
+                normals,
                 areas,
                 emission,
                 ..
@@ -233,8 +258,7 @@ impl LightSet {
                 let tri = triangles[t];
                 let b = sample_triangle(Vec2::new(ux, u.y));
                 let q = tri[0] * b[0] + tri[1] * b[1] + tri[2] * b[2];
-                let cross = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
-                let n = cross.normalize_or_zero();
+                let n = normals[t];
                 let p_error = crate::geometry::ray::gamma(7)
                     * ((tri[0] * b[0]).abs() + (tri[1] * b[1]).abs() + (tri[2] * b[2]).abs());
                 let area_total = areas.total() as f32;

@@ -122,12 +122,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
                 }
                 if let (Some(e), Some(d)) = (emission, Distribution1D::new(&areas)) {
                     light = Some(lights.len() as u32);
-                    lights.push(Light::Triangles {
-                        shape: shape_id,
-                        triangles: emitting,
-                        areas: d,
-                        emission: e,
-                    });
+                    lights.push(Light::triangles(shape_id, emitting, d, e));
                 }
                 meshes.push(mesh);
             }
