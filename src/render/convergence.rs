@@ -19,7 +19,8 @@
 //! uncorrelated (independent samples, or fireflies a net does not
 //! stratify). Between powers of two the last split estimate is scaled by
 //! 1/n, which stays an upper bound while the error falls at
-//! least as fast as Monte Carlo's.
+//! least as fast as Monte Carlo's. The snapshot of the first half costs
+//! 32 bytes a pixel while the render runs.
 
 use super::film::Film;
 use crate::compare::RELMSE_EPSILON;
