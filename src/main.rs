@@ -460,6 +460,14 @@ fn render_one(job: &RenderJob) -> limn::Result<bool> {
             stats.rays.total() as f64 / secs / 1e6,
             start.elapsed().as_secs_f64()
         );
+        if job.time_limit.is_some() || job.target_error.is_some() {
+            let est = outcome
+                .estimated_relmse
+                .filter(|e| e.is_finite())
+                .map(|e| format!(", estimated relMSE {e:.3e}"))
+                .unwrap_or_default();
+            eprintln!("{} holds {} spp{est}", job.output.display(), outcome.spp);
+        }
         if stats.dropped_samples > 0 {
             eprintln!(
                 "warning: {} samples had NaN or infinite radiance and were dropped",

@@ -489,7 +489,6 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
             "2e-3",
             "--sampler",
             sampler,
-            "-q",
             "--keep-sums",
             "--stats",
             s(&stats),
@@ -499,7 +498,10 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
         } else {
             (&b, &[][..])
         };
-        ok(&[&args[..], extra].concat());
+        let o = ok(&[&args[..], extra].concat());
+        // The summary says where it stopped.
+        let log = String::from_utf8_lossy(&o.stderr);
+        assert!(log.contains(" spp, estimated relMSE "), "{log}");
         let (f, meta) = limn::io::film_exr::read_film(&out).unwrap();
         assert!(meta.samples.end < 100_000);
         let js = std::fs::read_to_string(&stats).unwrap();
