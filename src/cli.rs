@@ -173,7 +173,8 @@ pub struct RenderOutcome {
     pub stats: RenderStats,
     pub interrupted: bool,
     pub spp: u32,
-    /// With `--target-error`: the relMSE estimated after the last pass.
+    /// With `--target-error` or `--time-limit`: the relMSE estimated after
+    /// the last pass (render::convergence).
     pub estimated_relmse: Option<f64>,
 }
 
@@ -306,6 +307,12 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let mut checkpoint_error: Option<Error> = None;
     let base_samples = job.samples.clone().unwrap_or(0..spp).start;
     let mut convergence = ConvergenceEstimate::new(scene.settings.sampler);
+    // A resumed film's samples count: at a power of two they are the
+    // first half the next split compares against.
+    if let Some(f) = &start {
+        convergence.update(f, base_samples..req.samples.start);
+    }
+    let estimate_error = job.target_error.is_some() || job.time_limit.is_some();
     let mut estimated_relmse = None;
     let mut after = |film: &Film, done: Range<u32>| -> bool {
         if let Some(every) = job.checkpoint_every {
@@ -324,11 +331,12 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
                 }
             }
         }
-        let reached = job.target_error.is_some_and(|x| {
-            let e = convergence.update(film, base_samples..done.end);
-            estimated_relmse = Some(e);
-            e <= x
-        });
+        if estimate_error {
+            estimated_relmse = Some(convergence.update(film, base_samples..done.end));
+        }
+        let reached = job
+            .target_error
+            .is_some_and(|x| estimated_relmse.is_some_and(|e| e <= x));
         reached
             || job
                 .time_limit

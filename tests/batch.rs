@@ -422,7 +422,7 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
     let dir = scratch("budget");
     let sc = scene(&dir, "box");
     let out = dir.join("t.exr");
-    ok(&[
+    let o = ok(&[
         s(&sc),
         "-o",
         s(&out),
@@ -430,11 +430,32 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
         "100000000",
         "--time-limit",
         "0.5",
-        "-q",
         "--keep-sums",
     ]);
     let (_, meta) = limn::io::film_exr::read_film(&out).unwrap();
     assert!(meta.samples.end > 0 && meta.samples.end < 100_000_000);
+    let log = String::from_utf8_lossy(&o.stderr);
+    let said = format!(" holds {} spp, estimated relMSE ", meta.samples.end);
+    assert!(log.contains(&said), "{log}");
+    // Resumed from 64 spp to 128, the estimate is the one of a render
+    // straight to 128: the resumed film's samples are the first half.
+    let estimate = |js: &Path| -> String {
+        let js = std::fs::read_to_string(js).unwrap();
+        js.lines()
+            .find_map(|l| l.trim().strip_prefix("\"estimated_relmse\": "))
+            .unwrap_or_else(|| panic!("{js}"))
+            .to_string()
+    };
+    let part = dir.join("part.exr");
+    ok(&[s(&sc), "-o", s(&part), "--spp", "64", "-q", "--keep-sums"]);
+    let (straight, resumed) = (dir.join("straight.json"), dir.join("resumed.json"));
+    let (s_exr, r_exr) = (dir.join("s.exr"), dir.join("r.exr"));
+    let tail = ["--spp", "128", "--target-error", "1e-12", "-q"];
+    let args = [s(&sc), "-o", s(&s_exr), "--stats", s(&straight)];
+    ok(&[&args[..], &tail[..]].concat());
+    let args = [s(&sc), "-o", s(&r_exr), "--stats", s(&resumed)];
+    ok(&[&args[..], &tail[..], &["--resume", s(&part)][..]].concat());
+    assert_eq!(estimate(&straight), estimate(&resumed));
     // The long render the errors are measured against.
     let reference = dir.join("ref.exr");
     ok(&[

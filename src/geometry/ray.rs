@@ -58,7 +58,8 @@ fn next_float_down(v: f32) -> f32 {
 /// `v` moved one float up when `dir > 0`, down when `dir < 0`, unchanged
 /// otherwise: `next_float_up` and `next_float_down` with selects instead
 /// of branches (which side a ray leaves a surface on is a coin toss to the
-/// branch predictor). Down is up mirrored: down(v) = −up(−v).
+/// branch predictor), on every non-NaN float; a NaN stays NaN. Down is up
+/// mirrored: down(v) = −up(−v).
 #[inline]
 fn step_float(v: f32, dir: f32) -> f32 {
     let down = dir < 0.0;
@@ -70,10 +71,11 @@ fn step_float(v: f32, dir: f32) -> f32 {
     } else {
         b.wrapping_sub(1)
     };
-    let up = if m == f32::INFINITY {
-        m
-    } else {
+    // +∞ stays, and so does NaN (whose bits ± 1 could be a number).
+    let up = if m < f32::INFINITY {
         f32::from_bits(up)
+    } else {
+        m
     };
     let r = if down { -up } else { up };
     if dir > 0.0 || down {
@@ -132,12 +134,23 @@ mod tests {
             f32::NEG_INFINITY,
         ];
         let mut h = 0x1234_5678_9abc_def0u64;
+        let mut nans = vec![
+            f32::NAN,
+            f32::from_bits(0x7fff_ffff),
+            f32::from_bits(0xffbf_ffff),
+        ];
         for _ in 0..100_000 {
             h = crate::render::sampler::mix64(h);
             let v = f32::from_bits(h as u32);
-            if !v.is_nan() {
+            if v.is_nan() {
+                nans.push(v);
+            } else {
                 vals.push(v);
             }
+        }
+        // NaN stays NaN (the branchy definition could step one to ±∞).
+        for v in nans {
+            assert!(step_float(v, 1.0).is_nan() && step_float(v, -1.0).is_nan());
         }
         for v in vals {
             for (dir, want) in [

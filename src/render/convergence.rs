@@ -88,8 +88,10 @@ pub fn split_relmse(film: &Film, first: &[(DVec3, u64)]) -> f64 {
     let mut n = 0usize;
     for (p, &(sum_a, ca)) in film.pixels.iter().zip(first) {
         let cb = p.count.saturating_sub(ca);
+        // Every sample of a half dropped (non-finite radiance): the pixel
+        // says nothing about the error; the others still do.
         if ca == 0 || cb == 0 {
-            return f64::INFINITY;
+            continue;
         }
         let (fa, fb) = (ca as f64, cb as f64);
         let a = sum_a / fa;
@@ -236,6 +238,67 @@ mod tests {
             assert_eq!(est, var_est);
             assert!((est / truth - 1.0).abs() < 0.1, "n = {n}: {est} vs {truth}");
         }
+    }
+
+    /// Samples `from..to` of `f` added to every pixel of `film`.
+    fn add_samples(film: &mut Film, f: fn(&mut Sampler) -> f64, from: u32, to: u32) {
+        for (x, p) in film.pixels.iter_mut().enumerate() {
+            let pixel = PixelSampler::new(SamplerKind::Sobol, 3, x as u32, 0);
+            for s in from..to {
+                let v = f(&mut pixel.sample(s));
+                p.sum += DVec3::splat(v);
+                p.sum_sq += DVec3::splat(v * v);
+                p.count += 1;
+            }
+        }
+    }
+
+    #[test]
+    fn a_resumed_render_splits_against_the_film_it_started_from() {
+        let mut film = Film::new(500, 1);
+        let mut whole = ConvergenceEstimate::new(SamplerKind::Sobol);
+        let mut n = 0;
+        while n < 64 {
+            add_samples(&mut film, edge, n, n + PASS_SAMPLES);
+            n += PASS_SAMPLES;
+            whole.update(&film, 0..n);
+        }
+        // A new process resumes from the film holding 0..64, as cli.rs does.
+        let mut resumed = ConvergenceEstimate::new(SamplerKind::Sobol);
+        resumed.update(&film, 0..64);
+        while n < 128 {
+            add_samples(&mut film, edge, n, n + PASS_SAMPLES);
+            n += PASS_SAMPLES;
+            let (a, b) = (whole.update(&film, 0..n), resumed.update(&film, 0..n));
+            if n == 128 {
+                assert_eq!(a, b);
+                assert_ne!(b, film.estimated_relmse());
+            }
+        }
+    }
+
+    #[test]
+    fn a_pixel_that_lost_a_half_is_left_out() {
+        let mut film = Film::new(300, 1);
+        add_samples(&mut film, edge, 0, 16);
+        let first: Vec<_> = film.pixels.iter().map(|p| (p.sum, p.count)).collect();
+        add_samples(&mut film, edge, 16, 32);
+        let all = split_relmse(&film, &first);
+        // Pixel 0's first half all dropped (non-finite samples).
+        let mut lost = film.clone();
+        lost.pixels[0].sum -= first[0].0;
+        lost.pixels[0].count -= first[0].1;
+        let mut lost_first = first.clone();
+        lost_first[0] = (DVec3::ZERO, 0);
+        let without = Film {
+            width: 299,
+            x1: 299,
+            pixels: film.pixels[1..].to_vec(),
+            ..film.clone()
+        };
+        let e = split_relmse(&lost, &lost_first);
+        assert!(e.is_finite() && all.is_finite());
+        assert_eq!(e, split_relmse(&without, &first[1..]));
     }
 
     #[test]
