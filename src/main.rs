@@ -144,7 +144,8 @@ struct RenderArgs {
     #[arg(long, value_name = "MINUTES")]
     checkpoint_every: Option<f64>,
     /// Write statistics (time, samples/s, rays, BVH, peak memory, the
-    /// estimated relMSE with --target-error, settings) as JSON.
+    /// estimated relMSE with --target-error or --time-limit, settings) as
+    /// JSON.
     #[arg(long, value_name = "FILE.json")]
     stats: Option<PathBuf>,
     /// Subdivision level for every mesh tagged with `subdivision`

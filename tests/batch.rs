@@ -437,15 +437,16 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
     let log = String::from_utf8_lossy(&o.stderr);
     let said = format!(" holds {} spp, estimated relMSE ", meta.samples.end);
     assert!(log.contains(&said), "{log}");
-    // Resumed from 64 spp to 128, the estimate is the one of a render
-    // straight to 128: the resumed film's samples are the first half.
-    let estimate = |js: &Path| -> String {
+    // The estimate a render's --stats JSON reports.
+    let estimate = |js: &Path| -> f64 {
         let js = std::fs::read_to_string(js).unwrap();
         js.lines()
             .find_map(|l| l.trim().strip_prefix("\"estimated_relmse\": "))
+            .and_then(|v| v.trim_end_matches(',').parse().ok())
             .unwrap_or_else(|| panic!("{js}"))
-            .to_string()
     };
+    // Resumed from 64 spp to 128, the estimate is the one of a render
+    // straight to 128: the resumed film's samples are the first half.
     let part = dir.join("part.exr");
     ok(&[s(&sc), "-o", s(&part), "--spp", "64", "-q", "--keep-sums"]);
     let (straight, resumed) = (dir.join("straight.json"), dir.join("resumed.json"));
@@ -525,12 +526,7 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
         assert!(log.contains(" spp, estimated relMSE "), "{log}");
         let (f, meta) = limn::io::film_exr::read_film(&out).unwrap();
         assert!(meta.samples.end < 100_000);
-        let js = std::fs::read_to_string(&stats).unwrap();
-        let est: f64 = js
-            .lines()
-            .find_map(|l| l.trim().strip_prefix("\"estimated_relmse\": "))
-            .and_then(|v| v.trim_end_matches(',').parse().ok())
-            .unwrap_or_else(|| panic!("{js}"));
+        let est = estimate(&stats);
         assert!(est <= 2e-3, "{sampler}: {est}");
         let variance_estimate = f.estimated_relmse();
         let a = limn::compare::read_rgb_exr(&out).unwrap();

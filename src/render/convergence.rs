@@ -6,7 +6,9 @@
 //! ([`Film::estimated_relmse`]). With the Owen-scrambled Sobol' sampler
 //! the samples of a pixel are stratified: the mean's error is 1.2–6× below
 //! σ²/n on the scenes here, so that estimate makes the render run on long
-//! after the target is met. Instead the film is split into halves that are
+//! after the target is met; and where fireflies dominate it comes out
+//! below the error (a firefly inflates the pixel mean it is relative to:
+//! 0.5× on `materials`). Instead the film is split into halves that are
 //! themselves scrambled nets: the first 2^k samples of every draw of a
 //! pixel are a net, and so are samples [2^(k-1), 2^k) (a 2^(k-1)-aligned
 //! block of the shuffled sequence). With A and B the half means, M their
@@ -67,8 +69,8 @@ impl ConvergenceEstimate {
         }
         match self.split {
             Some((m, e)) if m <= n => e * m as f64 / n as f64,
-            // Before the first split: the variance estimate, an upper bound
-            // for stratified samples.
+            // No split yet (before 16 spp, or 2^k past a resume point):
+            // the variance estimate, the best there is.
             _ => film.estimated_relmse(),
         }
     }
@@ -83,7 +85,7 @@ impl ConvergenceEstimate {
 /// so hides its own error (the `materials` scene's estimate came out 10×
 /// low at 16 spp that way). The half without the firefly is the better
 /// guess; elsewhere the two agree to within the noise.
-pub fn split_relmse(film: &Film, first: &[(DVec3, u64)]) -> f64 {
+fn split_relmse(film: &Film, first: &[(DVec3, u64)]) -> f64 {
     let mut acc = 0.0;
     let mut n = 0usize;
     for (p, &(sum_a, ca)) in film.pixels.iter().zip(first) {

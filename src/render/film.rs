@@ -198,7 +198,9 @@ impl Film {
     /// filters, an estimate. Stratified (Sobol') samples have the same
     /// per-sample variance but a mean closer to the truth, so for them this
     /// overstates the error of smooth and edge pixels (up to 6.4× on the
-    /// scenes here at 64 spp); render::convergence estimates theirs.
+    /// scenes here at 64 spp). With fireflies it understates any sampler's
+    /// error, as a firefly raises the mean it is relative to.
+    /// render::convergence estimates Sobol' renders' error instead.
     pub fn estimated_relmse(&self) -> f64 {
         let mut acc = 0.0;
         let mut n = 0usize;
