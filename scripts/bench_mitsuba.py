@@ -43,6 +43,8 @@ def main():
     ap.add_argument("--sampler", default=None,
                     help="replace the scene's sampler type (e.g. multijitter, Mitsuba's best stratified "
                          "sampler here; limn's exporter writes independent, Mitsuba's default)")
+    ap.add_argument("--threads", type=int, default=None,
+                    help="worker threads (Dr.Jit's pool, which both variants render with; default: all cores)")
     args = ap.parse_args()
     if args.runs < 1:
         ap.error("--runs must be >= 1")
@@ -55,6 +57,8 @@ def main():
     import mitsuba as mi
 
     mi.set_variant(args.variant)
+    if args.threads is not None:
+        dr.set_thread_count(args.threads)
 
     scene_file = args.scene
     if args.sampler:
