@@ -2,7 +2,7 @@
 
 use glam::{DVec3, Vec2, Vec3};
 use limn::geometry::sphere::Sphere;
-use limn::geometry::triangle::{intersect_triangle, triangle_geometry};
+use limn::geometry::triangle::{edge_functions, intersect_triangle, triangle_geometry};
 use limn::geometry::Ray;
 use std::f64::consts::PI;
 
@@ -196,6 +196,61 @@ fn triangle_shared_edge_is_watertight() {
         }
     }
     assert_eq!(misses, 0);
+}
+
+/// The watertight test's edge functions have the exact value's sign,
+/// also where the two products nearly cancel and the f32 difference
+/// rounds to 0 (then they are redone in f64, whose difference of the
+/// exact products has the exact sign). Without that fallback a 0 would
+/// stand for a nonzero value thousands of times here.
+#[test]
+fn edge_functions_have_the_exact_sign_where_the_products_nearly_cancel() {
+    let mut h = 0x005e_ed0f_ed9e_u64;
+    let mut next = || {
+        h = h.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = h;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let mut unit = || (next() >> 40) as f32 / (1u64 << 24) as f32;
+    let exact_sign = |a: f32, b: f32, c: f32, d: f32| {
+        (a as f64 * b as f64 - c as f64 * d as f64)
+            .partial_cmp(&0.0)
+            .unwrap()
+    };
+    let (mut zero_in_f32, mut checked) = (0, 0);
+    for _ in 0..200_000 {
+        let mut x = [0.0f32; 3];
+        let mut y = [0.0f32; 3];
+        for i in 0..3 {
+            x[i] = (unit() - 0.5) * 8.0;
+            y[i] = (unit() - 0.5) * 8.0;
+        }
+        // Edge 0's products x1·y2 and y1·x2 equal up to rounding.
+        if x[2] != 0.0 {
+            y[1] = x[1] * y[2] / x[2];
+        }
+        let e = edge_functions(x, y);
+        if x[1] * y[2] - y[1] * x[2] == 0.0 {
+            zero_in_f32 += 1;
+        }
+        let want = [
+            exact_sign(x[1], y[2], y[1], x[2]),
+            exact_sign(x[2], y[0], y[2], x[0]),
+            exact_sign(x[0], y[1], y[0], x[1]),
+        ];
+        for k in 0..3 {
+            assert_eq!(
+                e[k].partial_cmp(&0.0).unwrap(),
+                want[k],
+                "{x:?} {y:?}: edge {k}"
+            );
+            checked += 1;
+        }
+    }
+    // The case the fallback is for did come up, and often.
+    assert!(zero_in_f32 > 10_000, "{zero_in_f32} of {checked}");
 }
 
 #[test]

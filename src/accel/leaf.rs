@@ -11,8 +11,9 @@
 //! rejects.
 //!
 //! The block test repeats [`intersect_triangle_sheared`]'s operations in its
-//! order, lane by lane, with the f64 difference of products done four lanes
-//! at a time: every lane's result is bit for bit the scalar test's
+//! order, lane by lane (the f64 edge functions, for lanes where an f32 one is
+//! 0, four lanes at a time): every lane's result is bit for bit the scalar
+//! test's
 //! (`tests/node_test.rs`). It tests against the `t_max` at the start of the
 //! block; the traversal then walks the accepted lanes in the scalar order and
 //! repeats the two comparisons that depend on `t_max` against the current
@@ -196,56 +197,57 @@ pub fn intersect_block_avx2(
     let zero = _mm256_setzero_ps();
     let lt = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
     let or = _mm256_or_ps;
-    // Most blocks are rejected by the signs of the edge functions alone,
-    // which an f32 estimate `fl(fl(a·b) − fl(c·d))` already gives: rounding
-    // is monotonic, so a·b > c·d implies fl(a·b) ≥ fl(c·d), and a nonzero
-    // estimate has the exact value's sign. Beyond 2^-118 it also implies
-    // that the exact value does not round to 0 in f32: the estimate is off
-    // by at most 2^-23 of the larger product, so it needs products above
-    // 2^-95, which are multiples of 2^-143 (48-bit significands), and so is
-    // their nonzero difference. So where every lane has an estimate above
-    // 2^-118 and one below −2^-118, the full test below would reject every
-    // lane; otherwise it runs, and the result is the same bits either way.
-    let sure = s(2f32.powi(-118));
+    // The edge functions as `edge_functions` computes them: in f32, and in
+    // lanes where one of them is 0, all three with one rounding each. Most
+    // blocks are rejected by the f32 signs alone (a nonzero f32 value has
+    // the exact value's sign, so those lanes are rejected either way), and
+    // the f64 pass runs only when a lane still in play has a 0.
     let estimate = |a: __m256, b: __m256, c: __m256, d: __m256| {
         _mm256_sub_ps(_mm256_mul_ps(a, b), _mm256_mul_ps(c, d))
     };
-    let edges = [
+    let f = [
         estimate(x[1], y[2], y[1], x[2]),
         estimate(x[2], y[0], y[2], x[0]),
         estimate(x[0], y[1], y[0], x[1]),
     ];
-    let (mut sure_neg, mut sure_pos) = (zero, zero);
-    for e in edges {
-        sure_neg = or(sure_neg, lt(e, _mm256_sub_ps(zero, sure)));
-        sure_pos = or(sure_pos, lt(sure, e));
-    }
-    if !(_mm256_movemask_ps(_mm256_and_ps(sure_neg, sure_pos)) as u32) & lanes & 0xff == 0 {
+    let f_neg = or(or(lt(f[0], zero), lt(f[1], zero)), lt(f[2], zero));
+    let f_pos = or(or(lt(zero, f[0]), lt(zero, f[1])), lt(zero, f[2]));
+    let f_reject = _mm256_movemask_ps(_mm256_and_ps(f_neg, f_pos)) as u32;
+    if !f_reject & lanes & 0xff == 0 {
         return 0;
     }
-    // a·b − c·d: the f32 products are exact in f64, one f64 subtraction,
-    // rounded to f32 (`difference_of_products`).
-    let dop = |a: __m256, b: __m256, c: __m256, d: __m256| {
-        let half = |a: __m256, b: __m256, c: __m256, d: __m256| {
-            _mm256_cvtpd_ps(_mm256_sub_pd(
-                _mm256_mul_pd(
-                    _mm256_cvtps_pd(_mm256_castps256_ps128(a)),
-                    _mm256_cvtps_pd(_mm256_castps256_ps128(b)),
-                ),
-                _mm256_mul_pd(
-                    _mm256_cvtps_pd(_mm256_castps256_ps128(c)),
-                    _mm256_cvtps_pd(_mm256_castps256_ps128(d)),
-                ),
-            ))
+    let eq = |a: __m256| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, zero);
+    let zeros = or(or(eq(f[0]), eq(f[1])), eq(f[2]));
+    let [e0, e1, e2] = if _mm256_movemask_ps(zeros) as u32 & !f_reject & lanes & 0xff == 0 {
+        f
+    } else {
+        // a·b − c·d: the f32 products are exact in f64, one f64
+        // subtraction, rounded to f32 (`difference_of_products`).
+        let dop = |a: __m256, b: __m256, c: __m256, d: __m256| {
+            let half = |a: __m256, b: __m256, c: __m256, d: __m256| {
+                _mm256_cvtpd_ps(_mm256_sub_pd(
+                    _mm256_mul_pd(
+                        _mm256_cvtps_pd(_mm256_castps256_ps128(a)),
+                        _mm256_cvtps_pd(_mm256_castps256_ps128(b)),
+                    ),
+                    _mm256_mul_pd(
+                        _mm256_cvtps_pd(_mm256_castps256_ps128(c)),
+                        _mm256_cvtps_pd(_mm256_castps256_ps128(d)),
+                    ),
+                ))
+            };
+            let hi = |v: __m256| _mm256_castps128_ps256(_mm256_extractf128_ps::<1>(v));
+            let lo = half(a, b, c, d);
+            let up = half(hi(a), hi(b), hi(c), hi(d));
+            _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), up)
         };
-        let hi = |v: __m256| _mm256_castps128_ps256(_mm256_extractf128_ps::<1>(v));
-        let lo = half(a, b, c, d);
-        let up = half(hi(a), hi(b), hi(c), hi(d));
-        _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo), up)
+        let exact = [
+            dop(x[1], y[2], y[1], x[2]),
+            dop(x[2], y[0], y[2], x[0]),
+            dop(x[0], y[1], y[0], x[1]),
+        ];
+        [0, 1, 2].map(|i| _mm256_blendv_ps(f[i], exact[i], zeros))
     };
-    let e0 = dop(x[1], y[2], y[1], x[2]);
-    let e1 = dop(x[2], y[0], y[2], x[0]);
-    let e2 = dop(x[0], y[1], y[0], x[1]);
     let le = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LE_OQ>(a, b);
     let any_neg = or(or(lt(e0, zero), lt(e1, zero)), lt(e2, zero));
     let any_pos = or(or(lt(zero, e0), lt(zero, e1)), lt(zero, e2));

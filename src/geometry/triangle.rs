@@ -81,6 +81,32 @@ fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
     (a as f64 * b as f64 - c as f64 * d as f64) as f32
 }
 
+/// The three edge functions of the sheared corners (x_i, y_i): in f32, and
+/// where any of them is 0, all three again with one rounding each
+/// (pbrt-v4's rule). Rounding is monotonic, so a·b > c·d implies
+/// fl(a·b) ≥ fl(c·d): a nonzero f32 value has the exact value's sign,
+/// which is all that watertightness needs (two triangles sharing an edge
+/// compute its function from the same two corners, negated), and the
+/// bound on t below is pbrt's for f32 edge functions. A 0 may be a
+/// rounded nonzero value, so those are redone exactly enough to have the
+/// exact sign.
+#[inline]
+pub fn edge_functions(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
+    let e = [
+        x[1] * y[2] - y[1] * x[2],
+        x[2] * y[0] - y[2] * x[0],
+        x[0] * y[1] - y[0] * x[1],
+    ];
+    if e[0] != 0.0 && e[1] != 0.0 && e[2] != 0.0 {
+        return e;
+    }
+    [
+        difference_of_products(x[1], y[2], y[1], x[2]),
+        difference_of_products(x[2], y[0], y[2], x[0]),
+        difference_of_products(x[0], y[1], y[0], x[1]),
+    ]
+}
+
 /// Intersect `ray` with the triangle (p0, p1, p2).
 pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<TriangleHit> {
     intersect_triangle_sheared(&ShearedRay::new(ray)?, ray.t_max, p0, p1, p2)
@@ -88,8 +114,9 @@ pub fn intersect_triangle(ray: &Ray, p0: Vec3, p1: Vec3, p2: Vec3) -> Option<Tri
 
 /// The watertight test for a prepared ray. Rays through a shared edge or
 /// vertex of a closed mesh hit at least one of its triangles: the edge
-/// functions are evaluated in the ray-aligned frame with one rounding
-/// each, so neighbours agree on which side of their edge a ray passes.
+/// functions are evaluated in the ray-aligned frame with the exact value's
+/// sign ([`edge_functions`]), so neighbours agree on which side of their
+/// edge a ray passes.
 #[inline]
 pub fn intersect_triangle_sheared(
     sr: &ShearedRay,
@@ -109,9 +136,7 @@ pub fn intersect_triangle_sheared(
     p2t.x += sx * p2t.z;
     p2t.y += sy * p2t.z;
 
-    let e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
-    let e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
-    let e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
+    let [e0, e1, e2] = edge_functions([p0t.x, p1t.x, p2t.x], [p0t.y, p1t.y, p2t.y]);
     if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
         return None;
     }
