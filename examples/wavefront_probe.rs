@@ -16,7 +16,9 @@
 //! path's ray, gathers its hit's data, shades all of them in loops over
 //! structure-of-arrays that the compiler vectorizes (compiled for
 //! AVX2+FMA, checked at run time), traces the shadow rays, then drops the
-//! finished paths.
+//! finished paths. It is also leaner than limn in ways that are not SIMD
+//! (a hash per random number, no `Bsdf`/`Frame` dispatch, no variance
+//! sums): docs/performance.md separates the two.
 //!
 //!   cargo run --release --example wavefront_probe -- SCENE SPP OUT.exr
 //!
@@ -143,6 +145,7 @@ struct Chunk {
     lpa: [f32; 8],
     // The emitter sample, picked.
     lq: [[f32; 8]; 3],
+    lerr: [[f32; 8]; 3],
     ln: [[f32; 8]; 3],
     lpdf_area: [f32; 8],
     lemit: [[f32; 8]; 3],
@@ -251,6 +254,7 @@ fn shade_chunk(ctx: &Ctx, p_: &mut Chunk, depth: u32, sample: u32) {
         let f = albedo * (1.0 / PI);
         // Emitter sample.
         let q = get(&p_.lq, i);
+        let lerr = get(&p_.lerr, i);
         let ln = get(&p_.ln, i);
         let to = q - p;
         let dist2 = to.length_squared();
@@ -263,7 +267,7 @@ fn shade_chunk(ctx: &Ctx, p_: &mut Chunk, depth: u32, sample: u32) {
         let wl = lpdf * lpdf / (lpdf * lpdf + bpdf * bpdf);
         let c = thr * f * get(&p_.lemit, i) * (cos_s * wl / lpdf);
         let origin = offset_ray_origin(p, err, n, wi);
-        let target = offset_ray_origin(q, Vec3::ZERO, ln, origin - q);
+        let target = offset_ray_origin(q, lerr, ln, origin - q);
         let sdv = target - origin;
         let sl = sdv.length();
         let shadow = hit && !last && cos_l > 0.0 && cos_s > 0.0 && dist2 > 0.0;
@@ -380,8 +384,12 @@ fn render(ctx: &Ctx, spp: u32, avx2: bool) -> Vec<Vec3> {
                         let tri = triangles[t];
                         let sq = ux.sqrt();
                         let (b1, b2) = (1.0 - sq, uy * sq);
-                        let q = tri[0] * (1.0 - b1 - b2) + tri[1] * b1 + tri[2] * b2;
+                        let b0 = 1.0 - b1 - b2;
+                        let q = tri[0] * b0 + tri[1] * b1 + tri[2] * b2;
+                        let err = ((tri[0] * b0).abs() + (tri[1] * b1).abs() + (tri[2] * b2).abs())
+                            * limn::geometry::ray::gamma(7);
                         set(&mut ch.lq, k, q);
+                        set(&mut ch.lerr, k, err);
                         set(&mut ch.ln, k, normals[t]);
                         ch.lpdf_area[k] = 1.0 / (lights.len() as f32 * areas.total() as f32);
                         set(&mut ch.lemit, k, *emission);
@@ -407,7 +415,10 @@ fn render(ctx: &Ctx, spp: u32, avx2: bool) -> Vec<Vec3> {
                                 l += get(&ch.sc, k);
                             }
                         }
-                        film[ch.pixel[k] as usize] += l;
+                        // As limn drops a non-finite sample.
+                        if l.is_finite() {
+                            film[ch.pixel[k] as usize] += l;
+                        }
                     }
                     // Keep the live paths.
                     let mut j = 0;

@@ -479,3 +479,55 @@ fn the_baseline_is_always_available_and_avx2_only_where_detected() {
     };
     assert_eq!(bvh.node_test(), expect);
 }
+
+/// A lane the f32 edge functions put outside stays outside, also where the
+/// f64 pass (taken because another edge is 0) would round a subnormal edge
+/// to 0 and lose its sign: here the f32 edges are (0, 2^-149·0.2, −0.2),
+/// the f64 ones (0, 0, −0.2). The exact signs say the ray misses; both
+/// tests must say so (the scalar test hit at t = 1 when it looked only at
+/// the f64 values, and the block test would accept the lane if the f64
+/// values replaced its f32 rejection).
+#[test]
+fn a_lane_rejected_by_its_f32_signs_stays_rejected() {
+    use limn::accel::leaf::{intersect_block_avx2, BlockHits, TriangleBlock};
+    use limn::geometry::triangle::{intersect_triangle_sheared, ShearedRay};
+    let s = f32::from_bits(1);
+    let tri = [
+        Vec3::new(1.4, 1.6, 1.0),
+        Vec3::new(1.0, 1.0, 1.0),
+        Vec3::new(s, s, 1.0),
+    ];
+    let ray = Ray::new(Vec3::ZERO, Vec3::Z, f32::INFINITY);
+    let sr = ShearedRay::new(&ray).unwrap();
+    assert_eq!(
+        intersect_triangle_sheared(&sr, ray.t_max, tri[0], tri[1], tri[2]),
+        None
+    );
+    if !avx2_or_skip() {
+        return;
+    }
+    // Lane 0 is the triangle; lane 1 a triangle the ray meets at a
+    // corner (two edge functions 0), so that the block takes its f64 pass.
+    let inside = [
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(1.0, -1.0, 1.0),
+        Vec3::new(1.0, 1.0, 1.0),
+    ];
+    let mut block = TriangleBlock {
+        v: [[[f32::NAN; 8]; 3]; 3],
+    };
+    for (lane, t) in [tri, inside].iter().enumerate() {
+        for (c, p) in t.iter().enumerate() {
+            for a in 0..3 {
+                block.v[c][a][lane] = p[a];
+            }
+        }
+    }
+    let mut out = BlockHits::default();
+    // SAFETY: avx2_or_skip() returned true: this CPU has AVX2.
+    let mask = unsafe { intersect_block_avx2(&block, &sr, ray.t_max, 0b11, &mut out) };
+    let want_inside = intersect_triangle_sheared(&sr, ray.t_max, inside[0], inside[1], inside[2]);
+    assert_eq!(mask & 1, 0, "the first lane must miss");
+    assert!(want_inside.is_some(), "the corner is hit");
+    assert_eq!(mask >> 1 & 1, 1);
+}

@@ -197,11 +197,10 @@ pub fn intersect_block_avx2(
     let zero = _mm256_setzero_ps();
     let lt = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
     let or = _mm256_or_ps;
-    // The edge functions as `edge_functions` computes them: in f32, and in
-    // lanes where one of them is 0, all three with one rounding each. Most
-    // blocks are rejected by the f32 signs alone (a nonzero f32 value has
-    // the exact value's sign, so those lanes are rejected either way), and
-    // the f64 pass runs only when a lane still in play has a 0.
+    // The edge functions as the scalar test takes them: in f32, lanes with
+    // both signs rejected, and in lanes where one of them is 0, all three
+    // with one rounding each. Most blocks are rejected by the f32 signs
+    // alone, and the f64 pass runs only when a lane still in play has a 0.
     let estimate = |a: __m256, b: __m256, c: __m256, d: __m256| {
         _mm256_sub_ps(_mm256_mul_ps(a, b), _mm256_mul_ps(c, d))
     };
@@ -212,7 +211,8 @@ pub fn intersect_block_avx2(
     ];
     let f_neg = or(or(lt(f[0], zero), lt(f[1], zero)), lt(f[2], zero));
     let f_pos = or(or(lt(zero, f[0]), lt(zero, f[1])), lt(zero, f[2]));
-    let f_reject = _mm256_movemask_ps(_mm256_and_ps(f_neg, f_pos)) as u32;
+    let f_out = _mm256_and_ps(f_neg, f_pos);
+    let f_reject = _mm256_movemask_ps(f_out) as u32;
     if !f_reject & lanes & 0xff == 0 {
         return 0;
     }
@@ -251,7 +251,9 @@ pub fn intersect_block_avx2(
     let le = |a: __m256, b: __m256| _mm256_cmp_ps::<_CMP_LE_OQ>(a, b);
     let any_neg = or(or(lt(e0, zero), lt(e1, zero)), lt(e2, zero));
     let any_pos = or(or(lt(zero, e0), lt(zero, e1)), lt(zero, e2));
-    let mut reject = _mm256_and_ps(any_neg, any_pos);
+    // A lane the f32 signs put outside stays outside (as in the scalar
+    // test, which rejects on them before any f64 pass).
+    let mut reject = or(f_out, _mm256_and_ps(any_neg, any_pos));
     let det = _mm256_add_ps(_mm256_add_ps(e0, e1), e2);
     let abs_mask = s(f32::from_bits(0x7fff_ffff));
     let abs = |v: __m256| _mm256_and_ps(v, abs_mask);

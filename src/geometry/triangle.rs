@@ -81,30 +81,50 @@ fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
     (a as f64 * b as f64 - c as f64 * d as f64) as f32
 }
 
-/// The three edge functions of the sheared corners (x_i, y_i): in f32, and
-/// where any of them is 0, all three again with one rounding each
-/// (pbrt-v4's rule). Rounding is monotonic, so a·b > c·d implies
-/// fl(a·b) ≥ fl(c·d): a nonzero f32 value has the exact value's sign,
-/// which is all that watertightness needs (two triangles sharing an edge
-/// compute its function from the same two corners, negated), and the
-/// bound on t below is pbrt's for f32 edge functions. A 0 may be a
-/// rounded nonzero value, so those are redone exactly enough to have the
-/// exact sign.
+/// The three edge functions of the sheared corners (x_i, y_i) in f32.
+/// Rounding is monotonic, so a·b > c·d implies fl(a·b) ≥ fl(c·d): a
+/// nonzero value has the exact value's sign, which is all that
+/// watertightness needs (two triangles sharing an edge compute its
+/// function from the same two corners, negated), and the bound on t below
+/// is pbrt-v4's for f32 edge functions. A 0 may be a rounded nonzero value.
 #[inline]
-pub fn edge_functions(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
-    let e = [
+fn edge_functions_f32(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
+    [
         x[1] * y[2] - y[1] * x[2],
         x[2] * y[0] - y[2] * x[0],
         x[0] * y[1] - y[0] * x[1],
-    ];
-    if e[0] != 0.0 && e[1] != 0.0 && e[2] != 0.0 {
-        return e;
-    }
+    ]
+}
+
+/// The edge functions with one rounding each (exact products in f64).
+#[inline]
+fn edge_functions_f64(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
     [
         difference_of_products(x[1], y[2], y[1], x[2]),
         difference_of_products(x[2], y[0], y[2], x[0]),
         difference_of_products(x[0], y[1], y[0], x[1]),
     ]
+}
+
+/// Whether the values have both signs: the ray passes outside.
+#[inline]
+fn outside(e: [f32; 3]) -> bool {
+    (e[0] < 0.0 || e[1] < 0.0 || e[2] < 0.0) && (e[0] > 0.0 || e[1] > 0.0 || e[2] > 0.0)
+}
+
+/// The edge functions as the test uses them (pbrt-v4's rule): in f32, and
+/// where one of them is 0, all three again with one rounding each, which
+/// gives the exact sign unless the exact value is below f32's range (then
+/// 0: on the edge). The test rejects on the f32 signs first, so a lane
+/// the f32 values already put outside stays outside.
+#[inline]
+pub fn edge_functions(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
+    let e = edge_functions_f32(x, y);
+    if e[0] != 0.0 && e[1] != 0.0 && e[2] != 0.0 {
+        e
+    } else {
+        edge_functions_f64(x, y)
+    }
 }
 
 /// Intersect `ray` with the triangle (p0, p1, p2).
@@ -136,10 +156,20 @@ pub fn intersect_triangle_sheared(
     p2t.x += sx * p2t.z;
     p2t.y += sy * p2t.z;
 
-    let [e0, e1, e2] = edge_functions([p0t.x, p1t.x, p2t.x], [p0t.y, p1t.y, p2t.y]);
-    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+    let (x, y) = ([p0t.x, p1t.x, p2t.x], [p0t.y, p1t.y, p2t.y]);
+    let f = edge_functions_f32(x, y);
+    if outside(f) {
         return None;
     }
+    let e = if f[0] != 0.0 && f[1] != 0.0 && f[2] != 0.0 {
+        f
+    } else {
+        edge_functions_f64(x, y)
+    };
+    if outside(e) {
+        return None;
+    }
+    let [e0, e1, e2] = e;
     let det = e0 + e1 + e2;
     if det == 0.0 || !det.is_finite() {
         return None;
