@@ -88,7 +88,9 @@ fn prim_data(scene: &Scene) -> Result<PrimData, String> {
     Ok(d)
 }
 
-/// A 32-bit hash of (pixel, sample, dimension) mapped to [0, 1).
+/// A 32-bit hash of (pixel, sample, dimension) mapped to [0, 1). Not
+/// limn's `Sampler`: its hashes multiply in 64 bits, which AVX2 has no
+/// instruction for, and this one must vectorize in the shading loop.
 #[inline(always)]
 fn rand(pixel: u32, sample: u32, dim: u32) -> f32 {
     let mut h = pixel.wrapping_mul(0x9e37_79b9)

@@ -90,12 +90,13 @@ impl Sphere {
         let f = ray.origin.as_dvec3() - center;
         let r = self.radius_f64();
         let a = d.length_squared();
-        let b = f.dot(d); // half of the usual b
-                          // l: the distance from the centre to the line.
+        // Half of the usual b.
+        let b = f.dot(d);
+        // l is the distance from the centre to the line. A miss by more than
+        // rounding leaves before the square roots and divisions: l² >
+        // r²(1 + 8ε) gives a rounded l above r, so `disc` below would be
+        // negative too (same hits, only sooner).
         let l2 = (f - d * (b / a)).length_squared();
-        // A miss by more than rounding leaves before the square roots and
-        // divisions: l² > r²(1 + 8ε) gives a rounded l above r, so `disc`
-        // below would be negative too (same hits, only sooner).
         if !(l2 <= r * r * (1.0 + 8.0 * f64::EPSILON)) {
             return None;
         }

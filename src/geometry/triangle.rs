@@ -85,7 +85,7 @@ fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
 /// Rounding is monotonic, so a·b > c·d implies fl(a·b) ≥ fl(c·d): a
 /// nonzero value has the exact value's sign, which is all that
 /// watertightness needs (two triangles sharing an edge compute its
-/// function from the same two corners, negated), and the bound on t below
+/// function from the same two corners, negated), and the test's bound on t
 /// is pbrt-v4's for f32 edge functions. A 0 may be a rounded nonzero value.
 #[inline]
 fn edge_functions_f32(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
@@ -112,19 +112,25 @@ fn outside(e: [f32; 3]) -> bool {
     (e[0] < 0.0 || e[1] < 0.0 || e[2] < 0.0) && (e[0] > 0.0 || e[1] > 0.0 || e[2] > 0.0)
 }
 
-/// The edge functions as the test uses them (pbrt-v4's rule): in f32, and
-/// where one of them is 0, all three again with one rounding each, which
-/// gives the exact sign unless the exact value is below f32's range (then
-/// 0: on the edge). The test rejects on the f32 signs first, so a lane
-/// the f32 values already put outside stays outside.
+/// `f`, the f32 edge functions of (x, y), where none is 0; otherwise all
+/// three again with one rounding each, which gives the exact sign unless
+/// the exact value is below f32's range (then 0: on the edge).
 #[inline]
-pub fn edge_functions(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
-    let e = edge_functions_f32(x, y);
-    if e[0] != 0.0 && e[1] != 0.0 && e[2] != 0.0 {
-        e
+fn exact_where_zero(x: [f32; 3], y: [f32; 3], f: [f32; 3]) -> [f32; 3] {
+    if f[0] != 0.0 && f[1] != 0.0 && f[2] != 0.0 {
+        f
     } else {
         edge_functions_f64(x, y)
     }
+}
+
+/// The edge functions as the test uses them (pbrt-v4's rule): in f32, and
+/// where one of them is 0, all three with one rounding each. The test
+/// rejects on the f32 signs first, so a triangle the f32 values already
+/// put outside stays outside.
+#[inline]
+pub fn edge_functions(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
+    exact_where_zero(x, y, edge_functions_f32(x, y))
 }
 
 /// Intersect `ray` with the triangle (p0, p1, p2).
@@ -161,11 +167,7 @@ pub fn intersect_triangle_sheared(
     if outside(f) {
         return None;
     }
-    let e = if f[0] != 0.0 && f[1] != 0.0 && f[2] != 0.0 {
-        f
-    } else {
-        edge_functions_f64(x, y)
-    };
+    let e = exact_where_zero(x, y, f);
     if outside(e) {
         return None;
     }
