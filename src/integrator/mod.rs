@@ -2,6 +2,7 @@
 
 pub mod aov;
 pub mod path;
+pub mod wavefront;
 
 use crate::geometry::{Ray, RayDifferential};
 use crate::render::sampler::Sampler;

@@ -26,6 +26,7 @@ fn power_heuristic(a: f32, b: f32) -> f32 {
 }
 
 /// The vertex a BSDF-sampled ray left from, for weighting an emitter it hits.
+#[derive(Clone, Copy, Debug)]
 struct PrevVertex {
     p: Vec3,
     bsdf_pdf: f32,
@@ -92,58 +93,92 @@ fn specular_differential(
     v.refract(rd, sd, next.direction, eta)
 }
 
-/// The radiance along `ray`. With differentials `rd` (a camera ray in a
-/// scene that filters textures), textures at the first hit, and after each
-/// specular bounce, are filtered over the footprint; a diffuse or rough
-/// bounce spreads the path over far more than the footprint, so the
-/// differentials are dropped there and later hits are point-sampled
-/// (docs/textures.md).
-pub fn li(
-    scene: &Scene,
-    mut ray: Ray,
-    mut rd: Option<RayDifferential>,
-    sampler: &mut Sampler,
-    counts: &mut RayCounts,
-) -> Vec3 {
-    let settings = &scene.settings;
-    let lights = &scene.lights;
-    let mut result = Vec3::ZERO;
-    let mut throughput = Vec3::ONE;
-    let mut eta = 1.0f32;
-    let mut depth: u32 = 0;
-    let mut prev: Option<PrevVertex> = None;
+/// A path between two of its vertices: the ray to trace next and what
+/// the rest of the path needs of the vertices before.
+#[derive(Clone, Debug)]
+pub struct PathState {
+    pub ray: Ray,
+    /// The ray's differentials (a camera ray in a scene that filters
+    /// textures, or its specular continuation).
+    pub rd: Option<RayDifferential>,
+    pub sampler: Sampler,
+    /// The radiance gathered so far.
+    pub result: Vec3,
+    throughput: Vec3,
+    eta: f32,
+    depth: u32,
+    prev: Option<PrevVertex>,
+}
 
-    let mis = |prev: &Option<PrevVertex>, light_pdf: f32| match prev {
-        Some(pv) if !pv.delta => power_heuristic(pv.bsdf_pdf, light_pdf),
-        _ => 1.0,
-    };
+/// An emitter sample's share of a path's radiance, due when `ray` (to the
+/// light) is unoccluded.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadowTest {
+    pub ray: Ray,
+    pub contribution: Vec3,
+}
 
-    loop {
-        if depth > 0 {
-            counts.bounce += 1;
+impl PathState {
+    pub fn new(ray: Ray, rd: Option<RayDifferential>, sampler: Sampler) -> Self {
+        PathState {
+            ray,
+            rd,
+            sampler,
+            result: Vec3::ZERO,
+            throughput: Vec3::ONE,
+            eta: 1.0,
+            depth: 0,
+            prev: None,
         }
-        let Some(si) = scene.intersect_for(&ray, rd.is_some()) else {
+    }
+
+    /// Vertices after the camera so far: 0 while the camera ray is traced.
+    pub fn depth(&self) -> u32 {
+        self.depth
+    }
+
+    /// The vertex at `si`, the closest hit of `self.ray` (None: the ray left
+    /// the scene): adds the emission the ray found, samples an emitter
+    /// (returned as its shadow test: the caller adds its contribution to
+    /// `result` if the ray is unoccluded, before the next vertex) and the
+    /// BSDF, and sets `ray` to the continuation. False when the path ends
+    /// here.
+    pub fn vertex(
+        &mut self,
+        scene: &Scene,
+        si: Option<SurfaceInteraction>,
+        counts: &mut RayCounts,
+    ) -> (Option<ShadowTest>, bool) {
+        let settings = &scene.settings;
+        let lights = &scene.lights;
+        let mis = |prev: &Option<PrevVertex>, light_pdf: f32| match prev {
+            Some(pv) if !pv.delta => power_heuristic(pv.bsdf_pdf, light_pdf),
+            _ => 1.0,
+        };
+        let ray = self.ray;
+        let Some(si) = si else {
             if let Some(env) = scene.environment {
-                let light_pdf = match &prev {
+                let light_pdf = match &self.prev {
                     Some(pv) if !pv.delta => lights.pdf(env as usize, pv.p, Vec3::ZERO, Vec3::ZERO),
                     _ => 0.0,
                 };
-                result += throughput * scene.environment_radiance * mis(&prev, light_pdf);
+                self.result +=
+                    self.throughput * scene.environment_radiance * mis(&self.prev, light_pdf);
             }
-            break;
+            return (None, false);
         };
         let shape = &scene.shapes[si.shape as usize];
         if let Some(e) = shape.emission {
             if si.n.dot(ray.direction) < 0.0 {
-                let light_pdf = match (&prev, shape.light) {
+                let light_pdf = match (&self.prev, shape.light) {
                     (Some(pv), Some(l)) if !pv.delta => lights.pdf(l as usize, pv.p, si.p, si.n),
                     _ => 0.0,
                 };
-                result += throughput * e * mis(&prev, light_pdf);
+                self.result += self.throughput * e * mis(&self.prev, light_pdf);
             }
         }
-        if settings.max_depth >= 0 && depth + 1 >= settings.max_depth as u32 {
-            break;
+        if settings.max_depth >= 0 && self.depth + 1 >= settings.max_depth as u32 {
+            return (None, false);
         }
 
         let material = &scene.materials[shape.material as usize];
@@ -151,7 +186,8 @@ pub fn li(
         // specular bounce (below) computes it if this did not.
         let footprint =
             |rd: &RayDifferential| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv);
-        let sd = rd
+        let sd = self
+            .rd
             .as_ref()
             .filter(|_| material.uses_textures())
             .map(footprint);
@@ -167,7 +203,8 @@ pub fn li(
 
         // Emitter sampling (the sampler's dimensions are taken either way, so
         // each bounce uses the same ones whatever the BSDF).
-        let u_light = sampler.next_2d();
+        let u_light = self.sampler.next_2d();
+        let mut shadow = None;
         if !bsdf.is_delta() {
             if let Some(ls) = lights.sample(si.p, u_light) {
                 if ls.radiance.max_element() > 0.0 {
@@ -175,55 +212,89 @@ pub fn li(
                     let f = bsdf.eval(wo, wi);
                     if f.max_element() > 0.0 {
                         counts.shadow += 1;
-                        if !scene.occluded(&shadow_ray(&si, &ls)) {
-                            let w = if ls.delta {
-                                1.0
-                            } else {
-                                power_heuristic(ls.pdf, bsdf.pdf(wo, wi))
-                            };
-                            result += throughput * f * ls.radiance * (w / ls.pdf);
-                        }
+                        let w = if ls.delta {
+                            1.0
+                        } else {
+                            power_heuristic(ls.pdf, bsdf.pdf(wo, wi))
+                        };
+                        shadow = Some(ShadowTest {
+                            ray: shadow_ray(&si, &ls),
+                            contribution: self.throughput * f * ls.radiance * (w / ls.pdf),
+                        });
                     }
                 }
             }
         }
 
         // BSDF sampling.
-        let u_bsdf = sampler.next_2d();
+        let u_bsdf = self.sampler.next_2d();
         let Some(bs) = bsdf.sample(wo, u_bsdf) else {
-            break;
+            return (shadow, false);
         };
         let wi = frame.to_world(bs.wi);
-        throughput *= bs.weight;
-        eta *= bs.eta;
+        self.throughput *= bs.weight;
+        self.eta *= bs.eta;
         let next = spawn_ray(&si, wi);
-        rd = match &rd {
+        self.rd = match &self.rd {
             Some(rd) if bs.delta => {
                 let sd = sd.unwrap_or_else(|| footprint(rd));
                 Some(specular_differential(&si, material, &ray, rd, &sd, &next))
             }
             _ => None,
         };
-        ray = next;
-        prev = Some(PrevVertex {
+        self.ray = next;
+        self.prev = Some(PrevVertex {
             p: si.p,
             bsdf_pdf: bs.pdf,
             delta: bs.delta,
         });
-        depth += 1;
+        self.depth += 1;
 
-        let t_max = throughput.max_element();
+        let t_max = self.throughput.max_element();
         if !(t_max > 0.0) {
+            return (shadow, false);
+        }
+        let u_rr = self.sampler.next_1d_if(self.depth >= settings.rr_depth);
+        if self.depth >= settings.rr_depth {
+            let q = (t_max * self.eta * self.eta).min(0.95);
+            if u_rr >= q {
+                return (shadow, false);
+            }
+            self.throughput /= q;
+        }
+        (shadow, true)
+    }
+}
+
+/// The radiance along `ray`, one vertex after the other. With
+/// differentials `rd` (a camera ray in a scene that filters textures),
+/// textures at the first hit, and after each specular bounce, are filtered
+/// over the footprint; a diffuse or rough bounce spreads the path over far
+/// more than the footprint, so the differentials are dropped there and
+/// later hits are point-sampled (docs/textures.md).
+pub fn li(
+    scene: &Scene,
+    ray: Ray,
+    rd: Option<RayDifferential>,
+    sampler: &mut Sampler,
+    counts: &mut RayCounts,
+) -> Vec3 {
+    let mut path = PathState::new(ray, rd, sampler.clone());
+    loop {
+        if path.depth > 0 {
+            counts.bounce += 1;
+        }
+        let si = scene.intersect_for(&path.ray, path.rd.is_some());
+        let (shadow, more) = path.vertex(scene, si, counts);
+        if let Some(st) = shadow {
+            if !scene.occluded(&st.ray) {
+                path.result += st.contribution;
+            }
+        }
+        if !more {
             break;
         }
-        let u_rr = sampler.next_1d_if(depth >= settings.rr_depth);
-        if depth >= settings.rr_depth {
-            let q = (t_max * eta * eta).min(0.95);
-            if u_rr >= q {
-                break;
-            }
-            throughput /= q;
-        }
     }
-    result
+    *sampler = path.sampler;
+    path.result
 }

@@ -15,12 +15,17 @@ pub mod convergence;
 pub mod film;
 pub mod sampler;
 
+use crate::geometry::{Ray, RayDifferential};
+use crate::integrator::path::PathState;
+use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{estimate, RayCounts};
+use crate::scene::description::IntegratorKind;
 use crate::scene::Scene;
 use film::{Film, Filter, PixelSums};
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
-use sampler::PixelSampler;
+use sampler::{PixelSampler, Sampler};
+use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
@@ -29,6 +34,49 @@ use std::time::Instant;
 /// [k·PASS, (k+1)·PASS); interruption, resume and checkpoints happen
 /// between passes.
 pub const PASS_SAMPLES: u32 = 8;
+
+/// Paths in one wavefront. A tile's paths are traced in batches of this
+/// many: small enough that a batch's path states stay in cache (256 to
+/// 1024 measured alike; a whole 16×16 tile pass, 2048, was 4% slower).
+const BATCH_PATHS: usize = 512;
+
+/// A camera sample's pixel and film position.
+type SampleAt = ((u32, u32), Vec2);
+
+thread_local! {
+    /// Each render thread's wavefront and its paths' pixels and film
+    /// positions, reused tile after tile.
+    static WAVEFRONT: RefCell<(Wavefront, Vec<SampleAt>)> = RefCell::default();
+}
+
+/// Every camera sample of the pixels in `(x0, y0, x1, y1)` with sample
+/// indices `samples`, in raster order and then sample index (the film's
+/// canonical order): its pixel, film position, ray (with differentials when
+/// the scene uses them) and the sampler that continues its stream.
+pub fn camera_samples(
+    scene: &Scene,
+    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    samples: Range<u32>,
+    mut f: impl FnMut((u32, u32), Vec2, Ray, Option<RayDifferential>, Sampler),
+) {
+    for qy in y0..y1 {
+        for qx in x0..x1 {
+            let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
+            for s in samples.clone() {
+                let mut sampler = pixel.sample(s);
+                let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
+                if scene.differentials {
+                    let (ray, rd) = scene
+                        .camera
+                        .generate_ray_differential(pos, scene.differential_step);
+                    f((qx, qy), pos, ray, Some(rd), sampler);
+                } else {
+                    f((qx, qy), pos, scene.camera.generate_ray(pos), None, sampler);
+                }
+            }
+        }
+    }
+}
 
 /// A window of pixels: [x0, x1) × [y0, y1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -172,33 +220,53 @@ pub fn render_request(
                 let sy0 = (y0 as i64 - margin).max(0) as u32;
                 let sx1 = (x1 as i64 + margin).min(w as i64) as u32;
                 let sy1 = (y1 as i64 + margin).min(h as i64) as u32;
-                for qy in sy0..sy1 {
-                    for qx in sx0..sx1 {
-                        let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
-                        let pixel =
-                            PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
-                        for s in pass.clone() {
-                            let mut sampler = pixel.sample(s);
-                            let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
-                            let l = if scene.differentials {
-                                let (ray, rd) = scene
-                                    .camera
-                                    .generate_ray_differential(pos, scene.differential_step);
-                                estimate(scene, &ray, Some(&rd), &mut sampler, counts)
-                            } else {
-                                let ray = scene.camera.generate_ray(pos);
-                                estimate(scene, &ray, None, &mut sampler, counts)
-                            };
-                            if !l.is_finite() {
-                                // Count each dropped sample once, in its own tile.
-                                if own {
-                                    bad += 1;
-                                }
-                                continue;
-                            }
-                            film::splat(filter, sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
+                let mut splat = |(qx, qy): (u32, u32), pos: Vec2, l: Vec3| {
+                    let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
+                    if !l.is_finite() {
+                        // Count each dropped sample once, in its own tile.
+                        if own {
+                            bad += 1;
                         }
+                        return;
                     }
+                    film::splat(filter, sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
+                };
+                let region = (sx0, sy0, sx1, sy1);
+                if scene.settings.integrator == IntegratorKind::Path {
+                    // The tile's paths in wavefronts of BATCH_PATHS,
+                    // splatted in the order the loop below splats them.
+                    WAVEFRONT.with_borrow_mut(|(wf, at)| {
+                        let mut flush =
+                            |wf: &mut Wavefront, at: &mut Vec<_>, counts: &mut RayCounts| {
+                                wf.run(scene, counts);
+                                for (path, &(q, pos)) in wf.paths.iter().zip(at.iter()) {
+                                    splat(q, pos, path.result);
+                                }
+                                wf.clear();
+                                at.clear();
+                            };
+                        wf.clear();
+                        at.clear();
+                        camera_samples(scene, region, pass.clone(), |q, pos, ray, rd, sampler| {
+                            counts.camera += 1;
+                            wf.paths.push(PathState::new(ray, rd, sampler));
+                            at.push((q, pos));
+                            if wf.paths.len() == BATCH_PATHS {
+                                flush(wf, at, counts);
+                            }
+                        });
+                        flush(wf, at, counts);
+                    });
+                } else {
+                    camera_samples(
+                        scene,
+                        region,
+                        pass.clone(),
+                        |q, pos, ray, rd, mut sampler| {
+                            let l = estimate(scene, &ray, rd.as_ref(), &mut sampler, counts);
+                            splat(q, pos, l);
+                        },
+                    );
                 }
                 dropped.fetch_add(bad, Ordering::Relaxed);
                 let n = ((x1 - x0) * (y1 - y0)) as u64 * pass.len() as u64;

@@ -2,7 +2,7 @@
 //! flat geometry in BVH order. Built by `scene::build`, read by the
 //! integrators.
 
-use crate::accel::Bvh;
+use crate::accel::{Bvh, Hit};
 use crate::geometry::differentials::shading_normal_partials;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::{triangle_geometry, triangle_point};
@@ -87,13 +87,19 @@ impl Scene {
     /// carries them (the rest of the interaction is the same either way).
     pub fn intersect_for(&self, ray: &Ray, differentials: bool) -> Option<SurfaceInteraction> {
         let hit = self.bvh.intersect(ray)?;
-        Some(self.interaction(
+        Some(self.interaction_for(ray, &hit, differentials))
+    }
+
+    /// The surface interaction of `hit`, the closest hit of `ray` (as
+    /// `intersect_for` gives it).
+    pub fn interaction_for(&self, ray: &Ray, hit: &Hit, differentials: bool) -> SurfaceInteraction {
+        self.interaction(
             ray,
             &self.bvh.primitives[hit.primitive as usize],
             hit.local.t,
             hit.local.b,
             differentials && self.differentials,
-        ))
+        )
     }
 
     pub fn occluded(&self, ray: &Ray) -> bool {

@@ -1,0 +1,81 @@
+//! The path tracer over a batch of paths at once (a wavefront): every live
+//! path's next ray is traced, then every path's vertex is shaded, then
+//! every shadow ray is traced, bounce after bounce, until no path is left.
+//!
+//! Each path takes the same steps, with the same random numbers, as
+//! [`li`](super::path::li) takes them one path at a time
+//! ([`PathState::vertex`] is the one step both run), so the radiance is the
+//! same to the bit; only the order in which rays meet the BVH and the
+//! shading changes. Each phase is one tight loop over the batch instead of
+//! the whole path loop per ray (docs/performance.md, "Session 8").
+
+use super::path::{PathState, ShadowTest};
+use super::RayCounts;
+use crate::accel::Hit;
+use crate::scene::Scene;
+
+/// A batch of paths and the scratch space for tracing it; kept and reused
+/// batch after batch (its buffers are larger than what the allocator hands
+/// out without a fresh mapping).
+#[derive(Default)]
+pub struct Wavefront {
+    pub paths: Vec<PathState>,
+    active: Vec<u32>,
+    hits: Vec<Option<Hit>>,
+    shadows: Vec<(u32, ShadowTest)>,
+}
+
+impl Wavefront {
+    pub fn clear(&mut self) {
+        self.paths.clear();
+    }
+
+    /// Trace every path in `paths` to its end; each one's radiance is then
+    /// its `result`.
+    pub fn run(&mut self, scene: &Scene, counts: &mut RayCounts) {
+        self.active.clear();
+        self.active.extend(0..self.paths.len() as u32);
+        while !self.active.is_empty() {
+            self.trace(scene);
+            self.shadows.clear();
+            let mut live = 0;
+            for k in 0..self.active.len() {
+                let i = self.active[k];
+                let path = &mut self.paths[i as usize];
+                if path.depth() > 0 {
+                    counts.bounce += 1;
+                }
+                let si = self.hits[k]
+                    .as_ref()
+                    .map(|h| scene.interaction_for(&path.ray, h, path.rd.is_some()));
+                let (shadow, more) = path.vertex(scene, si, counts);
+                if let Some(st) = shadow {
+                    self.shadows.push((i, st));
+                }
+                if more {
+                    self.active[live] = i;
+                    live += 1;
+                }
+            }
+            self.active.truncate(live);
+            // A path has at most one shadow test a bounce, and it is added
+            // before the path's next vertex, as `li` adds it.
+            for (i, st) in &self.shadows {
+                if !scene.occluded(&st.ray) {
+                    self.paths[*i as usize].result += st.contribution;
+                }
+            }
+        }
+    }
+
+    /// The closest hit of every active path's ray, into `hits` (in the
+    /// order of `active`).
+    fn trace(&mut self, scene: &Scene) {
+        self.hits.clear();
+        self.hits.extend(
+            self.active
+                .iter()
+                .map(|&i| scene.bvh.intersect(&self.paths[i as usize].ray)),
+        );
+    }
+}
