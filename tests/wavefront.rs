@@ -1,13 +1,16 @@
 //! The wavefront (the render loop's path tracer: a batch of paths bounce by
 //! bounce) gives every path the radiance, to the bit, and the ray counts
 //! that the path-at-a-time `li` gives it: same steps, same random numbers,
-//! same order of additions.
+//! same order of additions; and the render loop with it gives the film the
+//! path-at-a-time loop gives.
 
 use limn::integrator::path::{li, PathState};
 use limn::integrator::wavefront::Wavefront;
 use limn::integrator::RayCounts;
-use limn::render::camera_samples;
+use limn::render::{camera_samples, render_request, Crop, PathEngine, RenderRequest};
+use limn::scene::Scene;
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// Every camera sample of a few pixels of `scene` (at 48×36), through `li`
 /// one at a time and through one wavefront: radiance bits and ray counts.
@@ -71,4 +74,181 @@ fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
             p.display()
         );
     }
+}
+
+/// The checker scene with a mirror and a glass sphere in front: textures
+/// filtered over ray differentials carried through specular bounces.
+const SPECULAR_TEXTURED: &str = r#"
+[render]
+width = 40
+height = 30
+spp = 16
+max_depth = 8
+rr_depth = 3
+seed = 5
+filter = "box"
+integrator = "path"
+
+[camera]
+type = "perspective"
+eye = [0, 0.5, 4]
+look_at = [0, 0.35, -4]
+up = [0, 1, 0]
+fov = 60
+fov_axis = "x"
+
+[environment]
+radiance = [0.3, 0.35, 0.45]
+
+[materials.checker-floor]
+type = "diffuse"
+reflectance = { texture = "checkerboard", color0 = [0.75, 0.75, 0.75], color1 = [0.1, 0.1, 0.1], scale = [100, 100] }
+
+[materials.mirror]
+type = "conductor"
+eta = [0.2, 0.9, 1.1]
+k = [3.9, 2.4, 2.2]
+roughness = 0
+
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+ext_ior = 1.0
+
+[[shapes]]
+name = "floor"
+type = "rectangle"
+material = "checker-floor"
+transform = { scale = 50, rotate = { axis = [1, 0, 0], angle = -90 } }
+
+[[shapes]]
+name = "mirror"
+type = "sphere"
+center = [-0.7, 0.6, 0]
+radius = 0.6
+material = "mirror"
+
+[[shapes]]
+name = "glass"
+type = "sphere"
+center = [0.7, 0.6, 0.5]
+radius = 0.6
+material = "glass"
+
+[[lights]]
+type = "point"
+position = [3, 4, 2]
+intensity = [30, 30, 30]
+"#;
+
+#[test]
+fn the_wavefront_sees_textures_through_specular_bounces_as_li_does() {
+    let path = std::env::temp_dir().join(format!("limn-wavefront-{}.toml", std::process::id()));
+    std::fs::write(&path, SPECULAR_TEXTURED).unwrap();
+    let desc = limn::scene::load_scene(&path).unwrap();
+    let scene = limn::scene::build_scene(&desc).unwrap();
+    assert!(
+        scene.differentials,
+        "the checker is filtered over footprints"
+    );
+    let nonzero = both_ways(&path);
+    std::fs::remove_file(&path).unwrap();
+    assert!(nonzero > 1000, "{nonzero}");
+}
+
+fn film_bits(scene: &Scene, req: &RenderRequest) -> (Vec<[u64; 11]>, u64, u64) {
+    let (film, stats) = render_request(
+        scene,
+        req,
+        None,
+        &|_, _, _| {},
+        &AtomicBool::new(false),
+        None,
+    );
+    let bits = film
+        .pixels
+        .iter()
+        .map(|p| {
+            let (w, s, q) = (p.weighted.to_array(), p.sum.to_array(), p.sum_sq.to_array());
+            [
+                w[0].to_bits(),
+                w[1].to_bits(),
+                w[2].to_bits(),
+                p.weight.to_bits(),
+                s[0].to_bits(),
+                s[1].to_bits(),
+                s[2].to_bits(),
+                q[0].to_bits(),
+                q[1].to_bits(),
+                q[2].to_bits(),
+                p.count,
+            ]
+        })
+        .collect();
+    (bits, stats.rays.total(), stats.dropped_samples)
+}
+
+/// The render loop, wavefront against one path at a time: every pixel's
+/// sums to the bit and the ray and dropped-sample counts, over sample
+/// ranges that start and end inside a pass, a crop, both filters, batches
+/// that end inside a tile (a 16×16 tile pass is 2048 paths, four batches)
+/// and one thread's wavefront reused across scenes.
+#[test]
+fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let spec =
+        std::env::temp_dir().join(format!("limn-wavefront-film-{}.toml", std::process::id()));
+    std::fs::write(&spec, SPECULAR_TEXTURED).unwrap();
+    let scenes = [
+        root.join("scenes/cornell-box.toml"),
+        root.join("scenes/materials.toml"),
+        root.join("scenes/mesh-knot.toml"),
+        root.join("tests/scenes/filter-gaussian.toml"),
+        spec.clone(),
+    ];
+    for p in &scenes {
+        let mut desc = limn::scene::load_scene(p).unwrap_or_else(|e| panic!("{e}"));
+        desc.render.width = 37;
+        desc.render.height = 21;
+        let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
+        let full = RenderRequest::full(&scene);
+        let requests = [
+            RenderRequest {
+                samples: 0..11,
+                ..full.clone()
+            },
+            RenderRequest {
+                samples: 3..13,
+                crop: Crop {
+                    x0: 5,
+                    y0: 2,
+                    x1: 30,
+                    y1: 19,
+                },
+                ..full.clone()
+            },
+        ];
+        for req in requests {
+            let wavefront = film_bits(&scene, &req);
+            let one = film_bits(
+                &scene,
+                &RenderRequest {
+                    engine: PathEngine::OneAtATime,
+                    ..req.clone()
+                },
+            );
+            let name = p.display();
+            assert_eq!(wavefront.1, one.1, "{name} {req:?}: rays");
+            assert_eq!(wavefront.2, one.2, "{name} {req:?}: dropped samples");
+            let differ = wavefront
+                .0
+                .iter()
+                .zip(&one.0)
+                .filter(|(a, b)| a != b)
+                .count();
+            assert_eq!(differ, 0, "{name} {req:?}: {differ} pixels differ");
+            assert!(wavefront.1 > 0);
+        }
+    }
+    std::fs::remove_file(&spec).unwrap();
 }

@@ -14,9 +14,9 @@ use super::RayCounts;
 use crate::accel::Hit;
 use crate::scene::Scene;
 
-/// A batch of paths and the scratch space for tracing it; kept and reused
-/// batch after batch (its buffers are larger than what the allocator hands
-/// out without a fresh mapping).
+/// A batch of paths and the scratch space for tracing it; each render
+/// thread keeps one and reuses it batch after batch instead of allocating
+/// its buffers anew.
 #[derive(Default)]
 pub struct Wavefront {
     pub paths: Vec<PathState>,

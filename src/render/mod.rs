@@ -36,8 +36,8 @@ use std::time::Instant;
 pub const PASS_SAMPLES: u32 = 8;
 
 /// Paths in one wavefront. A tile's paths are traced in batches of this
-/// many: small enough that a batch's path states stay in cache (256 to
-/// 1024 measured alike; a whole 16×16 tile pass, 2048, was 4% slower).
+/// many: a whole 16×16 tile pass (2048) was 4% slower, 128 and 256 up
+/// to 4% slower (docs/performance.md, "Session 8").
 const BATCH_PATHS: usize = 512;
 
 /// A camera sample's pixel and film position.
@@ -87,11 +87,25 @@ pub struct Crop {
     pub y1: u32,
 }
 
+/// How the path tracer's samples are run. Both give the same bits
+/// (`tests/wavefront.rs`); the wavefront is faster (docs/performance.md,
+/// "Session 8"), one at a time is the reference it is checked against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PathEngine {
+    /// Batches of paths, bounce by bounce (`integrator::wavefront`).
+    #[default]
+    Wavefront,
+    /// Each camera sample's path to its end before the next
+    /// (`integrator::path::li`).
+    OneAtATime,
+}
+
 /// What to render: which sample indices of every pixel, in which window.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderRequest {
     pub samples: Range<u32>,
     pub crop: Crop,
+    pub engine: PathEngine,
 }
 
 impl RenderRequest {
@@ -105,6 +119,7 @@ impl RenderRequest {
                 x1: scene.settings.width,
                 y1: scene.settings.height,
             },
+            engine: PathEngine::default(),
         }
     }
 }
@@ -232,9 +247,13 @@ pub fn render_request(
                     film::splat(filter, sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
                 };
                 let region = (sx0, sy0, sx1, sy1);
-                if scene.settings.integrator == IntegratorKind::Path {
+                if scene.settings.integrator == IntegratorKind::Path
+                    && req.engine == PathEngine::Wavefront
+                {
                     // The tile's paths in wavefronts of BATCH_PATHS,
                     // splatted in the order the loop below splats them.
+                    // Nothing in here may call into rayon: a stolen tile
+                    // on this thread would find the wavefront borrowed.
                     WAVEFRONT.with_borrow_mut(|(wf, at)| {
                         let mut flush =
                             |wf: &mut Wavefront, at: &mut Vec<_>, counts: &mut RayCounts| {
