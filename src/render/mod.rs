@@ -100,6 +100,22 @@ pub enum PathEngine {
     OneAtATime,
 }
 
+impl PathEngine {
+    /// The wavefront, or one at a time where `LIMN_PATH_ENGINE` is
+    /// `one-at-a-time` (for measuring the two with one binary, as
+    /// `LIMN_NODE_TEST=baseline` does for the traversal).
+    pub fn chosen() -> Self {
+        static CHOSEN: std::sync::OnceLock<PathEngine> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| {
+            if std::env::var("LIMN_PATH_ENGINE").is_ok_and(|v| v == "one-at-a-time") {
+                PathEngine::OneAtATime
+            } else {
+                PathEngine::Wavefront
+            }
+        })
+    }
+}
+
 /// What to render: which sample indices of every pixel, in which window.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderRequest {
@@ -119,7 +135,7 @@ impl RenderRequest {
                 x1: scene.settings.width,
                 y1: scene.settings.height,
             },
-            engine: PathEngine::default(),
+            engine: PathEngine::chosen(),
         }
     }
 }
