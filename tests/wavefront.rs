@@ -211,7 +211,11 @@ fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
         desc.render.width = 37;
         desc.render.height = 21;
         let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
-        let full = RenderRequest::full(&scene);
+        // Explicitly the wavefront: `full` takes LIMN_PATH_ENGINE.
+        let full = RenderRequest {
+            engine: PathEngine::Wavefront,
+            ..RenderRequest::full(&scene)
+        };
         let requests = [
             RenderRequest {
                 samples: 0..11,
