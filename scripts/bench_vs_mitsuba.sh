@@ -10,9 +10,10 @@
 # Without scenes: the Cornell box (scripts/mitsuba/cornell-box.xml, 256x256,
 # 256 spp). Other scenes are exported with `render export-mitsuba`. --spp
 # sets both renderers' spp (default: the scene's). Each round runs limn
-# with its AVX2 node test, limn with LIMN_NODE_TEST=baseline (the SSE2
-# test), Mitsuba scalar_rgb and llvm_ad_rgb, one after the other, so that
-# the machine's load changes alike for all four.
+# as it is, limn with LIMN_NODE_TEST=baseline (the SSE2 node test), limn
+# with LIMN_PATH_ENGINE=one-at-a-time (no wavefront), Mitsuba scalar_rgb
+# and llvm_ad_rgb, one after the other, so that the machine's load
+# changes alike for all five.
 # Needs scripts/mitsuba_env.sh (a venv with Mitsuba 3.9 and, for
 # llvm_ad_rgb, libllvm19). Not a test: report medians from the same run.
 set -euo pipefail
@@ -56,13 +57,20 @@ for scene in "${scenes[@]}"; do
       || { printf 'bench_mitsuba.py failed (%s):\n%s\n' "$1" "$out" >&2; echo nan; return; }
     grep '^{' <<<"$out" | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["runs"][1])'
   }
-  secs=() mrays=() base_secs=() base_mrays=() scalar_secs=() llvm_secs=() samples=0
+  secs=() mrays=() base_secs=() base_mrays=() one_secs=() one_mrays=() scalar_secs=() llvm_secs=() samples=0
   for _ in $(seq "$runs"); do
-    for test in best baseline; do
-      line=$(LIMN_NODE_TEST=$test $bin "$scene" -o "$tmp/limn.exr" "${spp_flag[@]}" 2>&1 >/dev/null | grep ' samples in ')
+    for test in best baseline one; do
+      node=best engine=wavefront
+      [ $test = baseline ] && node=baseline
+      [ $test = one ] && engine=one-at-a-time
+      line=$(LIMN_NODE_TEST=$node LIMN_PATH_ENGINE=$engine $bin "$scene" -o "$tmp/limn.exr" "${spp_flag[@]}" 2>&1 >/dev/null | grep ' samples in ')
       s=$(sed -E 's/.* in ([0-9.]+) s \(.*/\1/' <<<"$line")
       r=$(sed -E 's/.*, ([0-9.]+) Mrays\/s.*/\1/' <<<"$line")
-      if [ $test = best ]; then secs+=("$s") mrays+=("$r"); else base_secs+=("$s") base_mrays+=("$r"); fi
+      case $test in
+        best) secs+=("$s") mrays+=("$r") ;;
+        baseline) base_secs+=("$s") base_mrays+=("$r") ;;
+        one) one_secs+=("$s") one_mrays+=("$r") ;;
+      esac
       samples=$(sed -E 's/.*: ([0-9]+) samples in.*/\1/' <<<"$line")
     done
     scalar_secs+=("$(mitsuba scalar_rgb)")
@@ -72,9 +80,11 @@ for scene in "${scenes[@]}"; do
   limn_mrays=$(printf '%s\n' "${mrays[@]}" | median)
   base=$(printf '%s\n' "${base_secs[@]}" | median)
   base_mrays=$(printf '%s\n' "${base_mrays[@]}" | median)
+  one=$(printf '%s\n' "${one_secs[@]}" | median)
+  one_mrays=$(printf '%s\n' "${one_mrays[@]}" | median)
   scalar=$(printf '%s\n' "${scalar_secs[@]}" | median)
   llvm=$(printf '%s\n' "${llvm_secs[@]}" | median)
-  for row in "limn:$limn:$limn_mrays" "limn, baseline node test:$base:$base_mrays" "mitsuba scalar_rgb:$scalar:-" "mitsuba llvm_ad_rgb:$llvm:-"; do
+  for row in "limn:$limn:$limn_mrays" "limn, baseline node test:$base:$base_mrays" "limn, one path at a time:$one:$one_mrays" "mitsuba scalar_rgb:$scalar:-" "mitsuba llvm_ad_rgb:$llvm:-"; do
     IFS=: read -r who s r <<<"$row"
     awk -v sc="$name" -v n="$who" -v s="$s" -v r="$r" -v l="$limn" -v m="$samples" \
       'BEGIN { printf "%-16s %-26s %10.2f %12.2f %11s %14.2f\n", sc, n, s, m / s / 1e6, r, s / l }'
