@@ -46,8 +46,8 @@ for scene in "${scenes[@]}"; do
   fi
   spp_flag=() mi_spp=()
   [ -n "$spp" ] && spp_flag=(--spp "$spp") mi_spp=(--spp "$spp")
-  # Rounds interleave the renderers (limn with its best node test, with the
-  # baseline one, Mitsuba scalar_rgb, llvm_ad_rgb), so a change in the
+  # Rounds interleave the renderers (limn as it is, with the baseline node
+  # test, one path at a time, Mitsuba scalar_rgb, llvm_ad_rgb), so a change in the
   # machine's load during the run slows them alike. Each Mitsuba round is
   # its own process rendering twice; the second render is timed (the first
   # pays for loading and, for llvm_ad_rgb, kernel compilation).

@@ -12,7 +12,7 @@ use limn::scene::Scene;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-/// Every camera sample of a few pixels of `scene` (at 48×36), through `li`
+/// Every camera sample (6 a pixel) of `scene` at 48×36, through `li`
 /// one at a time and through one wavefront: radiance bits and ray counts.
 fn both_ways(path: &Path) -> usize {
     let mut desc = limn::scene::load_scene(path).unwrap_or_else(|e| panic!("{e}"));
