@@ -8,14 +8,13 @@ use limn::integrator::path::{li, PathState};
 use limn::integrator::wavefront::Wavefront;
 use limn::integrator::RayCounts;
 use limn::render::{camera_samples, render_request, Crop, PathEngine, RenderRequest};
-use limn::scene::Scene;
-use std::path::Path;
+use limn::scene::{Scene, SceneDescription};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 /// Every camera sample (6 a pixel) of `scene` at 48×36, through `li`
 /// one at a time and through one wavefront: radiance bits and ray counts.
-fn both_ways(path: &Path) -> usize {
-    let mut desc = limn::scene::load_scene(path).unwrap_or_else(|e| panic!("{e}"));
+fn both_ways(name: &str, mut desc: SceneDescription) -> usize {
     desc.render.width = 48;
     desc.render.height = 36;
     let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
@@ -33,7 +32,6 @@ fn both_ways(path: &Path) -> usize {
         ..RayCounts::default()
     };
     wf.run(&scene, &mut counts_wf);
-    let name = path.display();
     assert_eq!(counts_wf, counts_li, "{name}: ray counts");
     let mut nonzero = 0;
     for (k, (a, b)) in wf.paths.iter().zip(&one_by_one).enumerate() {
@@ -50,7 +48,7 @@ fn both_ways(path: &Path) -> usize {
 
 #[test]
 fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = root();
     let mut scenes = Vec::new();
     for dir in ["scenes", "tests/scenes"] {
         for entry in std::fs::read_dir(root.join(dir)).unwrap() {
@@ -66,7 +64,7 @@ fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
     // environment lights, one-sided emitters.
     assert!(scenes.len() >= 20, "{scenes:?}");
     for p in &scenes {
-        let nonzero = both_ways(p);
+        let nonzero = both_ways(&p.display().to_string(), load(p));
         // Not a vacuous comparison of black images.
         assert!(
             nonzero > 100,
@@ -76,34 +74,24 @@ fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
     }
 }
 
-/// The checker scene with a mirror and a glass sphere in front: textures
-/// filtered over ray differentials carried through specular bounces.
-const SPECULAR_TEXTURED: &str = r#"
-[render]
-width = 40
-height = 30
-spp = 16
-max_depth = 8
-rr_depth = 3
-seed = 5
-filter = "box"
-integrator = "path"
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
 
-[camera]
-type = "perspective"
-eye = [0, 0.5, 4]
-look_at = [0, 0.35, -4]
-up = [0, 1, 0]
-fov = 60
-fov_axis = "x"
+fn load(p: &Path) -> SceneDescription {
+    limn::scene::load_scene(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
 
-[environment]
-radiance = [0.3, 0.35, 0.45]
+/// `scenes/checker.toml` with a mirror and a glass sphere in front of its
+/// sphere: textures filtered over ray differentials carried through
+/// specular bounces, which no repository scene has.
+fn specular_textured() -> SceneDescription {
+    let checker = root().join("scenes/checker.toml");
+    let text = std::fs::read_to_string(&checker).unwrap() + SPECULAR_SPHERES;
+    limn::scene::parse_scene_str(&text, &checker).unwrap_or_else(|e| panic!("{e}"))
+}
 
-[materials.checker-floor]
-type = "diffuse"
-reflectance = { texture = "checkerboard", color0 = [0.75, 0.75, 0.75], color1 = [0.1, 0.1, 0.1], scale = [100, 100] }
-
+const SPECULAR_SPHERES: &str = r#"
 [materials.mirror]
 type = "conductor"
 eta = [0.2, 0.9, 1.1]
@@ -116,43 +104,29 @@ ior = 1.5
 ext_ior = 1.0
 
 [[shapes]]
-name = "floor"
-type = "rectangle"
-material = "checker-floor"
-transform = { scale = 50, rotate = { axis = [1, 0, 0], angle = -90 } }
-
-[[shapes]]
 name = "mirror"
 type = "sphere"
-center = [-0.7, 0.6, 0]
-radius = 0.6
+center = [-1.3, 0.5, 0.8]
+radius = 0.5
 material = "mirror"
 
 [[shapes]]
 name = "glass"
 type = "sphere"
-center = [0.7, 0.6, 0.5]
-radius = 0.6
+center = [1.1, 0.5, 1.2]
+radius = 0.5
 material = "glass"
-
-[[lights]]
-type = "point"
-position = [3, 4, 2]
-intensity = [30, 30, 30]
 "#;
 
 #[test]
 fn the_wavefront_sees_textures_through_specular_bounces_as_li_does() {
-    let path = std::env::temp_dir().join(format!("limn-wavefront-{}.toml", std::process::id()));
-    std::fs::write(&path, SPECULAR_TEXTURED).unwrap();
-    let desc = limn::scene::load_scene(&path).unwrap();
+    let desc = specular_textured();
     let scene = limn::scene::build_scene(&desc).unwrap();
     assert!(
         scene.differentials,
         "the checker is filtered over footprints"
     );
-    let nonzero = both_ways(&path);
-    std::fs::remove_file(&path).unwrap();
+    let nonzero = both_ways("checker with mirror and glass", desc);
     assert!(nonzero > 1000, "{nonzero}");
 }
 
@@ -195,19 +169,18 @@ fn film_bits(scene: &Scene, req: &RenderRequest) -> (Vec<[u64; 11]>, u64, u64) {
 /// and one thread's wavefront reused across scenes.
 #[test]
 fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let spec =
-        std::env::temp_dir().join(format!("limn-wavefront-film-{}.toml", std::process::id()));
-    std::fs::write(&spec, SPECULAR_TEXTURED).unwrap();
+    let root = root();
     let scenes = [
-        root.join("scenes/cornell-box.toml"),
-        root.join("scenes/materials.toml"),
-        root.join("scenes/mesh-knot.toml"),
-        root.join("tests/scenes/filter-gaussian.toml"),
-        spec.clone(),
+        ("cornell-box", load(&root.join("scenes/cornell-box.toml"))),
+        ("materials", load(&root.join("scenes/materials.toml"))),
+        ("mesh-knot", load(&root.join("scenes/mesh-knot.toml"))),
+        (
+            "filter-gaussian",
+            load(&root.join("tests/scenes/filter-gaussian.toml")),
+        ),
+        ("checker with mirror and glass", specular_textured()),
     ];
-    for p in &scenes {
-        let mut desc = limn::scene::load_scene(p).unwrap_or_else(|e| panic!("{e}"));
+    for (name, mut desc) in scenes {
         desc.render.width = 37;
         desc.render.height = 21;
         let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
@@ -241,7 +214,6 @@ fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
                     ..req.clone()
                 },
             );
-            let name = p.display();
             assert_eq!(wavefront.1, one.1, "{name} {req:?}: rays");
             assert_eq!(wavefront.2, one.2, "{name} {req:?}: dropped samples");
             let differ = wavefront
@@ -254,5 +226,4 @@ fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
             assert!(wavefront.1 > 0);
         }
     }
-    std::fs::remove_file(&spec).unwrap();
 }

@@ -132,23 +132,21 @@ impl PathState {
         }
     }
 
-    /// Vertices after the camera so far: 0 while the camera ray is traced.
-    pub fn depth(&self) -> u32 {
-        self.depth
-    }
-
     /// The vertex at `si`, the closest hit of `self.ray` (None: the ray left
-    /// the scene): adds the emission the ray found, samples an emitter
-    /// (returned as its shadow test: the caller adds its contribution to
-    /// `result` if the ray is unoccluded, before the next vertex) and the
-    /// BSDF, and sets `ray` to the continuation. False when the path ends
-    /// here.
+    /// the scene): counts the ray, adds the emission it found, samples an
+    /// emitter (returned as its shadow test: the caller passes it to
+    /// `add_if_unoccluded` before the next vertex) and the BSDF, and sets
+    /// `ray` to the continuation. False when the path ends here.
     pub fn vertex(
         &mut self,
         scene: &Scene,
         si: Option<SurfaceInteraction>,
         counts: &mut RayCounts,
     ) -> (Option<ShadowTest>, bool) {
+        // The camera ray is counted where it is made.
+        if self.depth > 0 {
+            counts.bounce += 1;
+        }
         let settings = &scene.settings;
         let lights = &scene.lights;
         let mis = |prev: &Option<PrevVertex>, light_pdf: f32| match prev {
@@ -264,6 +262,13 @@ impl PathState {
         }
         (shadow, true)
     }
+
+    /// A shadow test's contribution, if its ray reaches the light.
+    pub fn add_if_unoccluded(&mut self, scene: &Scene, st: &ShadowTest) {
+        if !scene.occluded(&st.ray) {
+            self.result += st.contribution;
+        }
+    }
 }
 
 /// The radiance along `ray`, one vertex after the other. With
@@ -281,15 +286,10 @@ pub fn li(
 ) -> Vec3 {
     let mut path = PathState::new(ray, rd, sampler.clone());
     loop {
-        if path.depth > 0 {
-            counts.bounce += 1;
-        }
         let si = scene.intersect_for(&path.ray, path.rd.is_some());
         let (shadow, more) = path.vertex(scene, si, counts);
         if let Some(st) = shadow {
-            if !scene.occluded(&st.ray) {
-                path.result += st.contribution;
-            }
+            path.add_if_unoccluded(scene, &st);
         }
         if !more {
             break;

@@ -42,9 +42,6 @@ impl Wavefront {
             for k in 0..self.active.len() {
                 let i = self.active[k];
                 let path = &mut self.paths[i as usize];
-                if path.depth() > 0 {
-                    counts.bounce += 1;
-                }
                 let si = self.hits[k]
                     .as_ref()
                     .map(|h| scene.interaction_for(&path.ray, h, path.rd.is_some()));
@@ -61,9 +58,7 @@ impl Wavefront {
             // A path has at most one shadow test a bounce, and it is added
             // before the path's next vertex, as `li` adds it.
             for (i, st) in &self.shadows {
-                if !scene.occluded(&st.ray) {
-                    self.paths[*i as usize].result += st.contribution;
-                }
+                self.paths[*i as usize].add_if_unoccluded(scene, st);
             }
         }
     }
