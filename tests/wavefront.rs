@@ -4,46 +4,69 @@
 //! same order of additions; and the render loop with it gives the film the
 //! path-at-a-time loop gives.
 
-use limn::integrator::path::{li, PathState};
+use glam::{Vec2, Vec3};
+use limn::geometry::{Frame, Ray, SurfaceInteraction};
+use limn::integrator::diffuse_lanes::{DiffuseKernel, DiffuseLanes, LANES};
+use limn::integrator::path::{li, PathState, Shading};
 use limn::integrator::wavefront::Wavefront;
 use limn::integrator::RayCounts;
+use limn::light::{LightPoint, LightSample};
+use limn::material::Bsdf;
+use limn::render::sampler::Sampler;
 use limn::render::{camera_samples, render_request, Crop, PathEngine, RenderRequest};
 use limn::scene::{Scene, SceneDescription};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 /// Every camera sample (6 a pixel) of `scene` at 48×36, through `li`
-/// one at a time and through one wavefront: radiance bits and ray counts.
-fn both_ways(name: &str, mut desc: SceneDescription) -> usize {
+/// one at a time and through one wavefront for each way of shading its
+/// diffuse vertices: radiance bits and ray counts. Returns the samples with
+/// light and the vertices the diffuse lanes shaded.
+fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, u64) {
     desc.render.width = 48;
     desc.render.height = 36;
     let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
     let mut one_by_one = Vec::new();
     let mut counts_li = RayCounts::default();
-    let mut wf = Wavefront::default();
+    let mut starts = Vec::new();
     camera_samples(&scene, (0, 0, 48, 36), 0..6, |_, _, ray, rd, sampler| {
-        wf.paths.push(PathState::new(ray, rd, sampler.clone()));
+        starts.push(PathState::new(ray, rd, sampler.clone()));
         let mut sampler = sampler;
         counts_li.camera += 1;
         one_by_one.push(li(&scene, ray, rd, &mut sampler, &mut counts_li));
     });
-    let mut counts_wf = RayCounts {
-        camera: wf.paths.len() as u64,
-        ..RayCounts::default()
-    };
-    wf.run(&scene, &mut counts_wf);
-    assert_eq!(counts_wf, counts_li, "{name}: ray counts");
-    let mut nonzero = 0;
-    for (k, (a, b)) in wf.paths.iter().zip(&one_by_one).enumerate() {
-        let (a, b) = (a.result.to_array(), b.to_array());
-        assert_eq!(
-            a.map(f32::to_bits),
-            b.map(f32::to_bits),
-            "{name}: sample {k}: {a:?} against {b:?}"
-        );
-        nonzero += (a != [0.0; 3]) as usize;
+    let (mut nonzero, mut shaded) = (0, 0);
+    for kernel in [
+        DiffuseKernel::Off,
+        DiffuseKernel::Generic,
+        DiffuseKernel::Avx2,
+    ] {
+        let mut wf = Wavefront::default();
+        wf.diffuse.set_kernel(kernel);
+        wf.paths = starts.clone();
+        let mut counts_wf = RayCounts {
+            camera: wf.paths.len() as u64,
+            ..RayCounts::default()
+        };
+        wf.run(&scene, &mut counts_wf);
+        assert_eq!(counts_wf, counts_li, "{name}, {kernel:?}: ray counts");
+        nonzero = 0;
+        for (k, (a, b)) in wf.paths.iter().zip(&one_by_one).enumerate() {
+            let (a, b) = (a.result.to_array(), b.to_array());
+            assert_eq!(
+                a.map(f32::to_bits),
+                b.map(f32::to_bits),
+                "{name}, {kernel:?}: sample {k}: {a:?} against {b:?}"
+            );
+            nonzero += (a != [0.0; 3]) as usize;
+        }
+        if kernel == DiffuseKernel::Off {
+            assert_eq!(wf.diffuse.shaded(), 0);
+        } else {
+            shaded = wf.diffuse.shaded();
+        }
     }
-    nonzero
+    (nonzero, shaded)
 }
 
 #[test]
@@ -63,15 +86,215 @@ fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
     // textures filtered over ray differentials, spheres, meshes, point and
     // environment lights, one-sided emitters.
     assert!(scenes.len() >= 20, "{scenes:?}");
+    let mut with_lanes = 0;
     for p in &scenes {
-        let nonzero = both_ways(&p.display().to_string(), load(p));
+        let (nonzero, shaded) = both_ways(&p.display().to_string(), load(p));
         // Not a vacuous comparison of black images.
         assert!(
             nonzero > 100,
             "{}: {nonzero} samples with light",
             p.display()
         );
+        with_lanes += (shaded > 1000) as usize;
     }
+    // Most scenes have diffuse surfaces: the lanes were compared there.
+    assert!(
+        with_lanes >= 15,
+        "{with_lanes} scenes used the diffuse lanes"
+    );
+}
+
+/// A small deterministic generator for the inputs below.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn unit(&mut self) -> Vec3 {
+        loop {
+            let v = Vec3::new(self.next(), self.next(), self.next()) * 2.0 - Vec3::ONE;
+            if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+
+    fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
+        xs[((self.next() * xs.len() as f32) as usize).min(xs.len() - 1)]
+    }
+}
+
+/// Debug text of a path's whole state, bit-faithful for every float but
+/// NaN payloads (shortest round-trip digits, -0 kept).
+fn state(p: &PathState) -> String {
+    format!("{p:?}")
+}
+
+/// The diffuse lanes against `finish_vertex` on made-up vertices, the edge
+/// cases of every early return in the scalar code included: the disk's
+/// centre (u = ½, ½), a grazing view (wo.z = 0), normals with z = ±0 and −1,
+/// lights behind the surface, delta (point) lights, environment samples,
+/// infinite and tiny densities, black throughput, Russian roulette on and
+/// off with u at its threshold. Every lane's shadow test, its ending and
+/// the path state after must be the scalar path's, bit for bit.
+#[test]
+fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
+    let scene = limn::scene::build_scene(&load(&root().join("scenes/cornell-box.toml"))).unwrap();
+    let mut g = Lcg(7);
+    let (mut shadows_seen, mut ended, mut went_on) = (0, 0, 0);
+    for kernel in [DiffuseKernel::Generic, DiffuseKernel::Avx2] {
+        for round in 0..4000 {
+            let mut lanes = DiffuseLanes::default();
+            lanes.set_kernel(kernel);
+            let mut paths = Vec::new();
+            let mut expected = Vec::new();
+            let mut shadows = Vec::new();
+            let mut live = vec![true; LANES];
+            let mut counts = RayCounts::default();
+            let mut counts_scalar = RayCounts::default();
+            let n_lanes = 1 + round % LANES;
+            for i in 0..n_lanes {
+                let ns = match g.pick(&[0, 1, 2, 3, 4, 4, 4, 4]) {
+                    0 => Vec3::Z,
+                    1 => -Vec3::Z,
+                    2 => Vec3::new(0.6, 0.8, 0.0),
+                    3 => Vec3::new(0.6, -0.8, -0.0),
+                    _ => g.unit(),
+                };
+                let n = if g.next() < 0.5 { ns } else { g.unit() };
+                let frame = Frame::from_normal(ns);
+                let dir = match g.pick(&[0, 1, 1, 1]) {
+                    0 => frame.s,
+                    _ => g.unit(),
+                };
+                let p = Vec3::new(g.next(), g.next(), g.next()) * 10.0 - Vec3::splat(5.0);
+                let si = SurfaceInteraction {
+                    p,
+                    p_error: Vec3::splat(g.next() * 1e-5),
+                    n,
+                    ns,
+                    uv: Vec2::ZERO,
+                    dpdu: Vec3::ZERO,
+                    dpdv: Vec3::ZERO,
+                    dndu: Vec3::ZERO,
+                    dndv: Vec3::ZERO,
+                    t: 1.0,
+                    shape: 0,
+                };
+                let q = p + g.unit() * (0.1 + 3.0 * g.next());
+                let light = match g.pick(&[0, 1, 2, 3, 3, 3]) {
+                    0 => None,
+                    kind => Some(LightSample {
+                        wi: if kind == 1 {
+                            g.unit()
+                        } else {
+                            (q - p).normalize()
+                        },
+                        radiance: Vec3::new(g.next(), g.next(), g.next()) * 20.0,
+                        pdf: g.pick(&[f32::INFINITY, 1e-30, 0.3, 2.0, 17.0]),
+                        delta: kind == 2,
+                        target: match kind {
+                            1 => None,
+                            2 => Some(LightPoint {
+                                p: q,
+                                p_error: Vec3::ZERO,
+                                n: Vec3::ZERO,
+                            }),
+                            _ => Some(LightPoint {
+                                p: q,
+                                p_error: Vec3::splat(1e-6),
+                                n: g.unit(),
+                            }),
+                        },
+                    }),
+                };
+                let u_bsdf = match g.pick(&[0, 1, 2, 3, 3, 3]) {
+                    0 => Vec2::splat(0.5),
+                    1 => Vec2::new(0.5, g.next()),
+                    2 => Vec2::new(g.next(), 0.0),
+                    _ => Vec2::new(g.next(), g.next()),
+                };
+                let reflectance = match g.pick(&[0, 1, 1]) {
+                    0 => Vec3::ZERO,
+                    _ => Vec3::new(g.next(), g.next(), g.next()),
+                };
+                let r = g.next();
+                let u_rr = g.pick(&[0.0, 0.95, r]);
+                let sh = Shading::new(si, Bsdf::Diffuse { reflectance }, light, u_bsdf, u_rr);
+                let depth_before = g.pick(&[0u32, 1, 2, 5]);
+                let mut path = PathState::new(
+                    Ray::new(p - dir, dir, f32::INFINITY),
+                    None,
+                    Sampler::new(1, 0, 0, 0),
+                );
+                // Reach the depth (Russian roulette's switch) through diffuse
+                // vertices of the scalar path itself.
+                for _ in 0..depth_before {
+                    let up = Shading::new(
+                        SurfaceInteraction {
+                            ns: Vec3::Z,
+                            n: Vec3::Z,
+                            ..si
+                        },
+                        Bsdf::Diffuse {
+                            reflectance: Vec3::splat(0.9),
+                        },
+                        None,
+                        Vec2::new(0.3, 0.6),
+                        0.0,
+                    );
+                    path.ray = Ray::new(p + Vec3::Z, -Vec3::Z, f32::INFINITY);
+                    let mut c = RayCounts::default();
+                    assert!(path.finish_vertex(&scene, &up, &mut c).1);
+                }
+                path.ray = Ray::new(p - dir, dir, f32::INFINITY);
+                let mut scalar = path.clone();
+                let (shadow, more) = scalar.finish_vertex(&scene, &sh, &mut counts_scalar);
+                expected.push((shadow, more, scalar));
+                paths.push(path.clone());
+                assert!(lanes.push(i as u32, &paths[i], &sh, scene.settings.rr_depth));
+            }
+            lanes.finish(&mut paths, &mut shadows, &mut live, &mut counts);
+            assert_eq!(counts, counts_scalar, "round {round}: shadow rays");
+            for (i, (shadow, more, scalar)) in expected.iter().enumerate() {
+                let got = shadows
+                    .iter()
+                    .find(|(j, _)| *j == i as u32)
+                    .map(|(_, st)| st);
+                assert_eq!(
+                    format!("{got:?}"),
+                    format!("{:?}", shadow.as_ref()),
+                    "{kernel:?}, round {round}, lane {i}: shadow test"
+                );
+                assert_eq!(
+                    live[i], *more,
+                    "{kernel:?}, round {round}, lane {i}: goes on"
+                );
+                if *more {
+                    assert_eq!(
+                        state(&paths[i]),
+                        state(scalar),
+                        "{kernel:?}, round {round}, lane {i}"
+                    );
+                    went_on += 1;
+                } else {
+                    ended += 1;
+                }
+                shadows_seen += shadow.is_some() as usize;
+            }
+        }
+    }
+    // The cases happened.
+    assert!(
+        shadows_seen > 5000 && ended > 2000 && went_on > 5000,
+        "{shadows_seen} {ended} {went_on}"
+    );
 }
 
 fn root() -> PathBuf {
@@ -127,7 +350,7 @@ fn the_wavefront_sees_textures_through_specular_bounces_as_li_does() {
         "the checker is filtered over footprints"
     );
     let nonzero = both_ways("checker with mirror and glass", desc);
-    assert!(nonzero > 1000, "{nonzero}");
+    assert!(nonzero.0 > 1000, "{nonzero:?}");
 }
 
 fn film_bits(scene: &Scene, req: &RenderRequest) -> (Vec<[u64; 11]>, u64, u64) {

@@ -60,7 +60,7 @@ fn next_float_down(v: f32) -> f32 {
 /// of branches (which side a ray leaves a surface on is a coin toss to the
 /// branch predictor), on every non-NaN float; a NaN stays NaN. Down is up
 /// mirrored: down(v) = −up(−v).
-#[inline]
+#[inline(always)]
 fn step_float(v: f32, dir: f32) -> f32 {
     let down = dir < 0.0;
     // + 0.0 turns −0 into +0, as up wants; +∞ has no next float.
@@ -92,7 +92,7 @@ fn step_float(v: f32, dir: f32) -> f32 {
 /// large for small scenes and too small for large ones.
 // Inline across crates too: examples/wavefront_probe.rs vectorizes it in
 // its shading loop (called, the loop stays scalar).
-#[inline]
+#[inline(always)]
 pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     let d = n.abs().dot(p_error);
     let mut offset = n * d;

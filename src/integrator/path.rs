@@ -9,12 +9,13 @@ use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
 use crate::light::LightSample;
-use crate::material::{Material, TexCoord};
+use crate::material::{Bsdf, Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
-fn power_heuristic(a: f32, b: f32) -> f32 {
+#[inline(always)]
+pub(super) fn power_heuristic(a: f32, b: f32) -> f32 {
     let (a2, b2) = (a * a, b * b);
     if a2.is_infinite() {
         return 1.0;
@@ -104,10 +105,48 @@ pub struct PathState {
     pub sampler: Sampler,
     /// The radiance gathered so far.
     pub result: Vec3,
-    throughput: Vec3,
-    eta: f32,
-    depth: u32,
+    pub(super) throughput: Vec3,
+    pub(super) eta: f32,
+    pub(super) depth: u32,
     prev: Option<PrevVertex>,
+}
+
+/// A vertex between [`PathState::begin_vertex`] and
+/// [`PathState::finish_vertex`].
+#[derive(Clone, Debug)]
+pub struct Shading {
+    pub si: SurfaceInteraction,
+    pub bsdf: Bsdf,
+    /// The footprint of the ray's differentials, where a texture here was
+    /// filtered over it.
+    sd: Option<SurfaceDifferentials>,
+    /// The emitter sample, where the BSDF is not a delta and the sample
+    /// carries radiance.
+    pub light: Option<LightSample>,
+    pub u_bsdf: Vec2,
+    /// Russian roulette's number (0 where the depth does not play it).
+    pub u_rr: f32,
+}
+
+impl Shading {
+    /// A vertex at `si` with BSDF `bsdf` and no texture footprint (for
+    /// tests of `finish_vertex` and its lanes on chosen inputs).
+    pub fn new(
+        si: SurfaceInteraction,
+        bsdf: Bsdf,
+        light: Option<LightSample>,
+        u_bsdf: Vec2,
+        u_rr: f32,
+    ) -> Self {
+        Shading {
+            si,
+            bsdf,
+            sd: None,
+            light,
+            u_bsdf,
+            u_rr,
+        }
+    }
 }
 
 /// An emitter sample's share of a path's radiance, due when `ray` (to the
@@ -143,6 +182,23 @@ impl PathState {
         si: Option<SurfaceInteraction>,
         counts: &mut RayCounts,
     ) -> (Option<ShadowTest>, bool) {
+        match self.begin_vertex(scene, si, counts) {
+            Some(sh) => self.finish_vertex(scene, &sh, counts),
+            None => (None, false),
+        }
+    }
+
+    /// The first half of [`vertex`](Self::vertex): the ray's count, the
+    /// emission it found, the depth limit, the BSDF there, the emitter
+    /// sample and every random number the rest of the vertex uses. None
+    /// when the path ends here.
+    #[inline]
+    pub fn begin_vertex(
+        &mut self,
+        scene: &Scene,
+        si: Option<SurfaceInteraction>,
+        counts: &mut RayCounts,
+    ) -> Option<Shading> {
         // The camera ray is counted where it is made.
         if self.depth > 0 {
             counts.bounce += 1;
@@ -163,7 +219,7 @@ impl PathState {
                 self.result +=
                     self.throughput * scene.environment_radiance * mis(&self.prev, light_pdf);
             }
-            return (None, false);
+            return None;
         };
         let shape = &scene.shapes[si.shape as usize];
         if let Some(e) = shape.emission {
@@ -176,67 +232,96 @@ impl PathState {
             }
         }
         if settings.max_depth >= 0 && self.depth + 1 >= settings.max_depth as u32 {
-            return (None, false);
+            return None;
         }
 
         let material = &scene.materials[shape.material as usize];
         // The footprint where a texture is filtered over it here; a
-        // specular bounce (below) computes it if this did not.
-        let footprint =
-            |rd: &RayDifferential| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv);
+        // specular bounce (`finish_vertex`) computes it if this did not.
         let sd = self
             .rd
             .as_ref()
             .filter(|_| material.uses_textures())
-            .map(footprint);
+            .map(|rd| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv));
         let tc = TexCoord {
             uv: si.uv,
             footprint: sd.map(|sd| (sd.duvdx, sd.duvdy)),
         };
         let bsdf = material.bsdf(&tc, &scene.images, settings.texture_filter);
+
+        // Emitter sampling (the sampler's dimensions are taken either way, so
+        // each bounce uses the same ones whatever the BSDF).
+        let u_light = self.sampler.next_2d();
+        let light = if bsdf.is_delta() {
+            None
+        } else {
+            lights
+                .sample(si.p, u_light)
+                .filter(|ls| ls.radiance.max_element() > 0.0)
+        };
+        let u_bsdf = self.sampler.next_2d();
+        // Drawn whether or not the path survives to use it: a path that
+        // ends here never draws again, so its later numbers are the same.
+        let u_rr = self.sampler.next_1d_if(self.depth + 1 >= settings.rr_depth);
+        Some(Shading {
+            si,
+            bsdf,
+            sd,
+            light,
+            u_bsdf,
+            u_rr,
+        })
+    }
+
+    /// The second half of [`vertex`](Self::vertex): the emitter sample's
+    /// shadow test, the BSDF sample, the continuation ray and Russian
+    /// roulette.
+    #[inline]
+    pub fn finish_vertex(
+        &mut self,
+        scene: &Scene,
+        sh: &Shading,
+        counts: &mut RayCounts,
+    ) -> (Option<ShadowTest>, bool) {
+        let (si, bsdf) = (&sh.si, &sh.bsdf);
+        let ray = self.ray;
         // Every BSDF here is isotropic, so the frame's rotation about the
         // normal does not matter: skip aligning it with dpdu.
         let frame = Frame::from_normal(si.ns);
         let wo = frame.to_local(-ray.direction);
 
-        // Emitter sampling (the sampler's dimensions are taken either way, so
-        // each bounce uses the same ones whatever the BSDF).
-        let u_light = self.sampler.next_2d();
         let mut shadow = None;
-        if !bsdf.is_delta() {
-            if let Some(ls) = lights.sample(si.p, u_light) {
-                if ls.radiance.max_element() > 0.0 {
-                    let wi = frame.to_local(ls.wi);
-                    let f = bsdf.eval(wo, wi);
-                    if f.max_element() > 0.0 {
-                        counts.shadow += 1;
-                        let w = if ls.delta {
-                            1.0
-                        } else {
-                            power_heuristic(ls.pdf, bsdf.pdf(wo, wi))
-                        };
-                        shadow = Some(ShadowTest {
-                            ray: shadow_ray(&si, &ls),
-                            contribution: self.throughput * f * ls.radiance * (w / ls.pdf),
-                        });
-                    }
-                }
+        if let Some(ls) = &sh.light {
+            let wi = frame.to_local(ls.wi);
+            let f = bsdf.eval(wo, wi);
+            if f.max_element() > 0.0 {
+                counts.shadow += 1;
+                let w = if ls.delta {
+                    1.0
+                } else {
+                    power_heuristic(ls.pdf, bsdf.pdf(wo, wi))
+                };
+                shadow = Some(ShadowTest {
+                    ray: shadow_ray(si, ls),
+                    contribution: self.throughput * f * ls.radiance * (w / ls.pdf),
+                });
             }
         }
 
-        // BSDF sampling.
-        let u_bsdf = self.sampler.next_2d();
-        let Some(bs) = bsdf.sample(wo, u_bsdf) else {
+        let Some(bs) = bsdf.sample(wo, sh.u_bsdf) else {
             return (shadow, false);
         };
         let wi = frame.to_world(bs.wi);
         self.throughput *= bs.weight;
         self.eta *= bs.eta;
-        let next = spawn_ray(&si, wi);
+        let next = spawn_ray(si, wi);
         self.rd = match &self.rd {
             Some(rd) if bs.delta => {
-                let sd = sd.unwrap_or_else(|| footprint(rd));
-                Some(specular_differential(&si, material, &ray, rd, &sd, &next))
+                let sd = sh.sd.unwrap_or_else(|| {
+                    SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv)
+                });
+                let material = &scene.materials[scene.shapes[si.shape as usize].material as usize];
+                Some(specular_differential(si, material, &ray, rd, &sd, &next))
             }
             _ => None,
         };
@@ -252,15 +337,28 @@ impl PathState {
         if !(t_max > 0.0) {
             return (shadow, false);
         }
-        let u_rr = self.sampler.next_1d_if(self.depth >= settings.rr_depth);
-        if self.depth >= settings.rr_depth {
+        if self.depth >= scene.settings.rr_depth {
             let q = (t_max * self.eta * self.eta).min(0.95);
-            if u_rr >= q {
+            if sh.u_rr >= q {
                 return (shadow, false);
             }
             self.throughput /= q;
         }
         (shadow, true)
+    }
+
+    /// What `finish_vertex` leaves after a diffuse vertex at `p` that the
+    /// path survives (`DiffuseLanes` computed the rest).
+    pub(super) fn continue_diffuse(&mut self, p: Vec3, next: Ray, throughput: Vec3, bsdf_pdf: f32) {
+        self.ray = next;
+        self.rd = None;
+        self.throughput = throughput;
+        self.prev = Some(PrevVertex {
+            p,
+            bsdf_pdf,
+            delta: false,
+        });
+        self.depth += 1;
     }
 
     /// A shadow test's contribution, if its ray reaches the light.

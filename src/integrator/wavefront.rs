@@ -9,6 +9,7 @@
 //! shading changes. Each phase is one tight loop over the batch instead of
 //! the whole path loop per ray (docs/performance.md, "Session 8").
 
+use super::diffuse_lanes::DiffuseLanes;
 use super::path::{PathState, ShadowTest};
 use super::RayCounts;
 use crate::accel::Hit;
@@ -23,6 +24,10 @@ pub struct Wavefront {
     active: Vec<u32>,
     hits: Vec<Option<Hit>>,
     shadows: Vec<(u32, ShadowTest)>,
+    /// Whether each path (by index) goes on after this bounce.
+    live: Vec<bool>,
+    /// Diffuse vertices waiting to be shaded eight at a time.
+    pub diffuse: DiffuseLanes,
 }
 
 impl Wavefront {
@@ -35,26 +40,45 @@ impl Wavefront {
     pub fn run(&mut self, scene: &Scene, counts: &mut RayCounts) {
         self.active.clear();
         self.active.extend(0..self.paths.len() as u32);
+        self.live.clear();
+        self.live.resize(self.paths.len(), false);
+        let rr_depth = scene.settings.rr_depth;
         while !self.active.is_empty() {
             self.trace(scene);
             self.shadows.clear();
-            let mut live = 0;
             for k in 0..self.active.len() {
                 let i = self.active[k];
                 let path = &mut self.paths[i as usize];
                 let si = self.hits[k]
                     .as_ref()
                     .map(|h| scene.interaction_for(&path.ray, h, path.rd.is_some()));
-                let (shadow, more) = path.vertex(scene, si, counts);
-                if let Some(st) = shadow {
-                    self.shadows.push((i, st));
-                }
-                if more {
-                    self.active[live] = i;
-                    live += 1;
+                let Some(sh) = path.begin_vertex(scene, si, counts) else {
+                    self.live[i as usize] = false;
+                    continue;
+                };
+                if self.diffuse.push(i, path, &sh, rr_depth) {
+                    if self.diffuse.is_full() {
+                        self.diffuse.finish(
+                            &mut self.paths,
+                            &mut self.shadows,
+                            &mut self.live,
+                            counts,
+                        );
+                    }
+                } else {
+                    let (shadow, more) = path.finish_vertex(scene, &sh, counts);
+                    if let Some(st) = shadow {
+                        self.shadows.push((i, st));
+                    }
+                    self.live[i as usize] = more;
                 }
             }
-            self.active.truncate(live);
+            if !self.diffuse.is_empty() {
+                self.diffuse
+                    .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
+            }
+            let live = &self.live;
+            self.active.retain(|&i| live[i as usize]);
             // A path has at most one shadow test a bounce, and it is added
             // before the path's next vertex, as `li` adds it.
             for (i, st) in &self.shadows {

@@ -48,23 +48,39 @@ pub struct BsdfSample {
 /// disk map).
 pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = sample_concentric_disk(u);
-    let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
-    Vec3::new(d.x, d.y, z)
+    Vec3::new(d.x, d.y, disk_to_hemisphere_z(d))
+}
+
+/// The height above the unit disk's point `d` of the hemisphere's.
+#[inline(always)]
+pub fn disk_to_hemisphere_z(d: Vec2) -> f32 {
+    (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt()
 }
 
 pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
-    let o = 2.0 * u - Vec2::ONE;
-    if o.x == 0.0 && o.y == 0.0 {
+    let (r, theta, centre) = concentric_polar(u);
+    if centre {
         return Vec2::ZERO;
     }
+    Vec2::new(r * theta.cos(), r * theta.sin())
+}
+
+/// The concentric map's point for `u` in polar form, (r, θ), before the
+/// sine and cosine (which the eight-lane diffuse kernel takes from libm one
+/// lane at a time); true at the disk's centre, where θ is not defined and
+/// the point is 0.
+#[inline(always)]
+pub fn concentric_polar(u: Vec2) -> (f32, f32, bool) {
+    let o = 2.0 * u - Vec2::ONE;
     let (r, theta) = if o.x.abs() > o.y.abs() {
         (o.x, (PI / 4.0) * (o.y / o.x))
     } else {
         (o.y, PI / 2.0 - (PI / 4.0) * (o.x / o.y))
     };
-    Vec2::new(r * theta.cos(), r * theta.sin())
+    (r, theta, o.x == 0.0 && o.y == 0.0)
 }
 
+#[inline(always)]
 fn flip_up(wo: Vec3, wi: Vec3) -> (Vec3, Vec3) {
     if wo.z < 0.0 {
         (-wo, -wi)
@@ -77,6 +93,26 @@ fn reflect(wo: Vec3) -> Vec3 {
     Vec3::new(-wo.x, -wo.y, wo.z)
 }
 
+/// The diffuse BSDF's f(wo, wi)·|cos θ_i| (`Bsdf::eval`).
+#[inline(always)]
+pub fn diffuse_eval(reflectance: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+    let (wo, wi) = flip_up(wo, wi);
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return Vec3::ZERO;
+    }
+    reflectance * (FRAC_1_PI * wi.z)
+}
+
+/// The diffuse BSDF's sampling density (`Bsdf::pdf`).
+#[inline(always)]
+pub fn diffuse_pdf(wo: Vec3, wi: Vec3) -> f32 {
+    let (wo, wi) = flip_up(wo, wi);
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return 0.0;
+    }
+    FRAC_1_PI * wi.z
+}
+
 impl Bsdf {
     /// True if the BSDF has no smooth component (emitter sampling is useless).
     pub fn is_delta(&self) -> bool {
@@ -86,13 +122,7 @@ impl Bsdf {
     /// f(wo, wi)·|cos θ_i|; zero for delta lobes.
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match *self {
-            Bsdf::Diffuse { reflectance } => {
-                let (wo, wi) = flip_up(wo, wi);
-                if wo.z <= 0.0 || wi.z <= 0.0 {
-                    return Vec3::ZERO;
-                }
-                reflectance * (FRAC_1_PI * wi.z)
-            }
+            Bsdf::Diffuse { reflectance } => diffuse_eval(reflectance, wo, wi),
             Bsdf::RoughConductor { eta, k, alpha } => {
                 let (wo, wi) = flip_up(wo, wi);
                 if wo.z <= 0.0 || wi.z <= 0.0 {
@@ -110,13 +140,7 @@ impl Bsdf {
     /// Solid-angle density with which `sample` picks `wi`; zero for delta lobes.
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match *self {
-            Bsdf::Diffuse { .. } => {
-                let (wo, wi) = flip_up(wo, wi);
-                if wo.z <= 0.0 || wi.z <= 0.0 {
-                    return 0.0;
-                }
-                FRAC_1_PI * wi.z
-            }
+            Bsdf::Diffuse { .. } => diffuse_pdf(wo, wi),
             Bsdf::RoughConductor { alpha, .. } => {
                 let (wo, wi) = flip_up(wo, wi);
                 if wo.z <= 0.0 || wi.z <= 0.0 {
