@@ -10,7 +10,7 @@ use limn::integrator::diffuse_lanes::{DiffuseKernel, DiffuseLanes, LANES};
 use limn::integrator::path::{li, PathState, Shading};
 use limn::integrator::wavefront::Wavefront;
 use limn::integrator::RayCounts;
-use limn::light::{LightPoint, LightSample};
+use limn::light::{Emitter, LightPoint, LightSample, TrianglePick};
 use limn::material::Bsdf;
 use limn::render::sampler::Sampler;
 use limn::render::{camera_samples, render_request, Crop, PathEngine, RenderRequest};
@@ -188,15 +188,38 @@ fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
                     shape: 0,
                 };
                 let q = p + g.unit() * (0.1 + 3.0 * g.next());
-                let light = match g.pick(&[0, 1, 2, 3, 3, 3]) {
-                    0 => None,
-                    kind => Some(LightSample {
+                let light = match g.pick(&[0, 1, 2, 3, 3, 4, 4, 4, 5]) {
+                    0 => Emitter::None,
+                    4 | 5 => {
+                        // A light's triangle near q, facing anywhere; 5: a
+                        // degenerate one (zero normal).
+                        let (a, b) = (g.unit(), g.unit());
+                        let triangle = if g.next() < 0.5 {
+                            [q, q + a, q + b]
+                        } else {
+                            [q, q + a, q + a * 2.0]
+                        };
+                        let n = (triangle[1] - triangle[0])
+                            .cross(triangle[2] - triangle[0])
+                            .normalize_or_zero();
+                        Emitter::Triangle(TrianglePick {
+                            triangle,
+                            n,
+                            emission: Vec3::new(g.next(), 0.0, 3.0),
+                            pdf_area: g.pick(&[0.05, 1.0, 1e30]),
+                            selection: g.pick(&[1.0, 0.25]),
+                            u: Vec2::new(g.pick(&[0.0, 0.5, 0.999_999_9]), g.next()),
+                        })
+                    }
+                    kind => Emitter::Sampled(LightSample {
                         wi: if kind == 1 {
                             g.unit()
                         } else {
                             (q - p).normalize()
                         },
-                        radiance: Vec3::new(g.next(), g.next(), g.next()) * 20.0,
+                        radiance: Vec3::new(g.next(), g.next(), g.next())
+                            * 20.0
+                            * g.pick(&[0.0, 1.0, 1.0]),
                         pdf: g.pick(&[f32::INFINITY, 1e-30, 0.3, 2.0, 17.0]),
                         delta: kind == 2,
                         target: match kind {
@@ -245,7 +268,7 @@ fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
                         Bsdf::Diffuse {
                             reflectance: Vec3::splat(0.9),
                         },
-                        None,
+                        Emitter::None,
                         Vec2::new(0.3, 0.6),
                         0.0,
                     );

@@ -15,6 +15,7 @@
 use super::path::{power_heuristic, PathState, Shading, ShadowTest};
 use super::RayCounts;
 use crate::geometry::{offset_ray_origin, Frame, Ray};
+use crate::light::{Emitter, LightPoint, LightSample, TrianglePick};
 use crate::material::bsdf::{concentric_polar, diffuse_eval, diffuse_pdf, disk_to_hemisphere_z};
 use crate::material::Bsdf;
 use glam::{Vec2, Vec3};
@@ -85,6 +86,8 @@ const TO_INFINITY: u32 = 1;
 const TO_POINT: u32 = 2;
 /// A point on a surface: the ray ends short of it by its error bound.
 const TO_SURFACE: u32 = 3;
+/// A light's triangle, the point on it still to be sampled.
+const TRIANGLE: u32 = 4;
 
 /// Up to eight diffuse vertices waiting for their second half.
 #[derive(Clone, Debug)]
@@ -116,6 +119,12 @@ pub struct DiffuseLanes {
     l_p: Lanes3,
     l_p_error: Lanes3,
     l_n: Lanes3,
+    // Or the triangle it chose (`TrianglePick`; its normal in `l_n`).
+    t_vertex: [Lanes3; 3],
+    t_emission: Lanes3,
+    t_pdf_area: Lanes,
+    t_selection: Lanes,
+    t_u: [Lanes; 2],
     // Between the loops: the disk point's polar form and its sine and cosine.
     wo: Lanes3,
     disk_r: Lanes,
@@ -164,6 +173,11 @@ impl Default for DiffuseLanes {
             l_p: z,
             l_p_error: z,
             l_n: z,
+            t_vertex: [z; 3],
+            t_emission: z,
+            t_pdf_area: l,
+            t_selection: l,
+            t_u: [l, l],
             wo: z,
             disk_r: l,
             theta: l,
@@ -243,27 +257,46 @@ impl DiffuseLanes {
         self.u_bsdf[0][k] = sh.u_bsdf.x;
         self.u_bsdf[1][k] = sh.u_bsdf.y;
         self.u_rr[k] = sh.u_rr;
-        self.light[k] = NO_LIGHT;
-        if let Some(ls) = &sh.light {
-            self.l_wi.set(k, ls.wi);
-            self.l_radiance.set(k, ls.radiance);
-            self.l_pdf[k] = ls.pdf;
-            self.l_delta[k] = ls.delta as u32;
-            self.light[k] = match ls.target {
-                None => TO_INFINITY,
-                Some(lp) => {
-                    self.l_p.set(k, lp.p);
-                    self.l_p_error.set(k, lp.p_error);
-                    self.l_n.set(k, lp.n);
-                    if lp.n == Vec3::ZERO {
-                        TO_POINT
-                    } else {
-                        TO_SURFACE
-                    }
+        self.light[k] = match &sh.light {
+            Emitter::None => NO_LIGHT,
+            Emitter::Sampled(ls) if ls.radiance.max_element() > 0.0 => self.set_sample(k, ls),
+            Emitter::Sampled(_) => NO_LIGHT,
+            Emitter::Triangle(t) => {
+                for (v, c) in t.triangle.iter().enumerate() {
+                    self.t_vertex[v].set(k, *c);
                 }
-            };
-        }
+                self.l_n.set(k, t.n);
+                self.t_emission.set(k, t.emission);
+                self.t_pdf_area[k] = t.pdf_area;
+                self.t_selection[k] = t.selection;
+                self.t_u[0][k] = t.u.x;
+                self.t_u[1][k] = t.u.y;
+                TRIANGLE
+            }
+        };
         true
+    }
+
+    /// Lane `k`'s emitter sample is `ls`; returns how its shadow ray ends.
+    #[inline(always)]
+    fn set_sample(&mut self, k: usize, ls: &LightSample) -> u32 {
+        self.l_wi.set(k, ls.wi);
+        self.l_radiance.set(k, ls.radiance);
+        self.l_pdf[k] = ls.pdf;
+        self.l_delta[k] = ls.delta as u32;
+        match ls.target {
+            None => TO_INFINITY,
+            Some(lp) => {
+                self.l_p.set(k, lp.p);
+                self.l_p_error.set(k, lp.p_error);
+                self.l_n.set(k, lp.n);
+                if lp.n == Vec3::ZERO {
+                    TO_POINT
+                } else {
+                    TO_SURFACE
+                }
+            }
+        }
     }
 
     /// Shade the filled lanes and hand each path its results: its shadow
@@ -317,6 +350,9 @@ impl DiffuseLanes {
     #[inline(always)]
     fn shade(&mut self) {
         for k in 0..LANES {
+            self.triangle_sample(k);
+        }
+        for k in 0..LANES {
             self.emitter_and_polar(k);
         }
         for k in 0..LANES {
@@ -326,6 +362,57 @@ impl DiffuseLanes {
         for k in 0..LANES {
             self.continuation(k);
         }
+    }
+
+    /// `TrianglePick::sample` and the radiance test of `finish_vertex`,
+    /// for the lanes that chose a light's triangle.
+    #[inline(always)]
+    fn triangle_sample(&mut self, k: usize) {
+        let pick = TrianglePick {
+            triangle: [
+                self.t_vertex[0].get(k),
+                self.t_vertex[1].get(k),
+                self.t_vertex[2].get(k),
+            ],
+            n: self.l_n.get(k),
+            emission: self.t_emission.get(k),
+            pdf_area: self.t_pdf_area[k],
+            selection: self.t_selection[k],
+            u: Vec2::new(self.t_u[0][k], self.t_u[1][k]),
+        };
+        if self.light[k] != TRIANGLE {
+            return;
+        }
+        let none = LightPoint {
+            p: Vec3::ZERO,
+            p_error: Vec3::ZERO,
+            n: Vec3::ZERO,
+        };
+        let (found, ls) = match pick.sample(self.p.get(k)) {
+            Some(ls) => (ls.radiance.max_element() > 0.0, ls),
+            None => (
+                false,
+                LightSample {
+                    wi: Vec3::ZERO,
+                    radiance: Vec3::ZERO,
+                    pdf: 0.0,
+                    delta: false,
+                    target: Some(none),
+                },
+            ),
+        };
+        let lp = ls.target.unwrap_or(none);
+        self.l_wi.set(k, ls.wi);
+        self.l_radiance.set(k, ls.radiance);
+        self.l_pdf[k] = ls.pdf;
+        self.l_delta[k] = 0;
+        self.l_p.set(k, lp.p);
+        self.l_p_error.set(k, lp.p_error);
+        self.light[k] = match (found, lp.n == Vec3::ZERO) {
+            (false, _) => NO_LIGHT,
+            (true, true) => TO_POINT,
+            (true, false) => TO_SURFACE,
+        };
     }
 
     /// `finish_vertex` up to the BSDF sample's sine and cosine.

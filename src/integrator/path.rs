@@ -8,7 +8,7 @@ use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
-use crate::light::LightSample;
+use crate::light::{Emitter, LightSample};
 use crate::material::{Bsdf, Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
@@ -120,9 +120,9 @@ pub struct Shading {
     /// The footprint of the ray's differentials, where a texture here was
     /// filtered over it.
     sd: Option<SurfaceDifferentials>,
-    /// The emitter sample, where the BSDF is not a delta and the sample
-    /// carries radiance.
-    pub light: Option<LightSample>,
+    /// The light chosen for the emitter sample (`Emitter::None` where the
+    /// BSDF is a delta).
+    pub light: Emitter,
     pub u_bsdf: Vec2,
     /// Russian roulette's number (0 where the depth does not play it).
     pub u_rr: f32,
@@ -134,7 +134,7 @@ impl Shading {
     pub fn new(
         si: SurfaceInteraction,
         bsdf: Bsdf,
-        light: Option<LightSample>,
+        light: Emitter,
         u_bsdf: Vec2,
         u_rr: f32,
     ) -> Self {
@@ -253,11 +253,9 @@ impl PathState {
         // each bounce uses the same ones whatever the BSDF).
         let u_light = self.sampler.next_2d();
         let light = if bsdf.is_delta() {
-            None
+            Emitter::None
         } else {
-            lights
-                .sample(si.p, u_light)
-                .filter(|ls| ls.radiance.max_element() > 0.0)
+            lights.choose(si.p, u_light)
         };
         let u_bsdf = self.sampler.next_2d();
         // Drawn whether or not the path survives to use it: a path that
@@ -291,7 +289,8 @@ impl PathState {
         let wo = frame.to_local(-ray.direction);
 
         let mut shadow = None;
-        if let Some(ls) = &sh.light {
+        let light = sh.light.sample(si.p);
+        if let Some(ls) = light.filter(|ls| ls.radiance.max_element() > 0.0) {
             let wi = frame.to_local(ls.wi);
             let f = bsdf.eval(wo, wi);
             if f.max_element() > 0.0 {
@@ -302,7 +301,7 @@ impl PathState {
                     power_heuristic(ls.pdf, bsdf.pdf(wo, wi))
                 };
                 shadow = Some(ShadowTest {
-                    ray: shadow_ray(si, ls),
+                    ray: shadow_ray(si, &ls),
                     contribution: self.throughput * f * ls.radiance * (w / ls.pdf),
                 });
             }

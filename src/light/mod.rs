@@ -114,11 +114,87 @@ pub fn sample_uniform_sphere(u: Vec2) -> Vec3 {
 }
 
 /// Uniform point on a triangle, as barycentrics.
+#[inline(always)]
 pub fn sample_triangle(u: Vec2) -> [f32; 3] {
     let s = u.x.sqrt();
     let b1 = 1.0 - s;
     let b2 = u.y * s;
     [1.0 - b1 - b2, b1, b2]
+}
+
+/// A light chosen for an emitter sample (`LightSet::choose`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Emitter {
+    /// No sample: no lights, or the chosen light gave none.
+    None,
+    /// The sample, selection probability included.
+    Sampled(LightSample),
+    /// A triangle of a light, the point on it still to be sampled.
+    Triangle(TrianglePick),
+}
+
+impl Emitter {
+    fn with_selection(self, pmf: f32) -> Self {
+        match self {
+            Emitter::Sampled(mut s) => {
+                s.pdf *= pmf;
+                if !(s.pdf > 0.0) || !s.pdf.is_finite() {
+                    return Emitter::None;
+                }
+                Emitter::Sampled(s)
+            }
+            e => e,
+        }
+    }
+
+    /// The sample from `p` (which `choose` was given).
+    #[inline]
+    pub fn sample(&self, p: Vec3) -> Option<LightSample> {
+        match self {
+            Emitter::None => None,
+            Emitter::Sampled(s) => Some(*s),
+            Emitter::Triangle(t) => t.sample(p),
+        }
+    }
+}
+
+/// One triangle of a light and the numbers that choose a point on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrianglePick {
+    pub triangle: [Vec3; 3],
+    /// The triangle's unit normal (zero if it is degenerate).
+    pub n: Vec3,
+    pub emission: Vec3,
+    /// 1 / the light's whole area.
+    pub pdf_area: f32,
+    /// The probability of choosing the light.
+    pub selection: f32,
+    /// Uniform in [0, 1)², for the point.
+    pub u: Vec2,
+}
+
+impl TrianglePick {
+    /// The sample from `p`, selection probability included.
+    #[inline(always)]
+    pub fn sample(&self, p: Vec3) -> Option<LightSample> {
+        let mut s = self.sample_area(p)?;
+        s.pdf *= self.selection;
+        if !(s.pdf > 0.0) || !s.pdf.is_finite() {
+            return None;
+        }
+        Some(s)
+    }
+
+    /// The sample from `p`, without the selection probability.
+    #[inline(always)]
+    fn sample_area(&self, p: Vec3) -> Option<LightSample> {
+        let tri = self.triangle;
+        let b = sample_triangle(self.u);
+        let q = tri[0] * b[0] + tri[1] * b[1] + tri[2] * b[2];
+        let p_error = crate::geometry::ray::gamma(7)
+            * ((tri[0] * b[0]).abs() + (tri[1] * b[1]).abs() + (tri[2] * b[2]).abs());
+        area_sample(p, q, self.n, p_error, self.emission, self.pdf_area)
+    }
 }
 
 /// All lights and the power distribution that chooses among them.
@@ -202,14 +278,42 @@ impl LightSet {
     /// draw carries over to each light's share of it, which an independent
     /// 1D number for the choice would break up.
     pub fn sample(&self, p: Vec3, u: Vec2) -> Option<LightSample> {
-        let choice = self.choice.as_ref()?;
+        self.choose(p, u).sample(p)
+    }
+
+    /// The first half of [`sample`](Self::sample): the light chosen, and for
+    /// a light made of triangles, the triangle, leaving the point on it and
+    /// everything after to [`Emitter::sample`] (which the eight-lane diffuse
+    /// kernel runs eight at a time).
+    #[inline]
+    pub fn choose(&self, p: Vec3, u: Vec2) -> Emitter {
+        let Some(choice) = self.choice.as_ref() else {
+            return Emitter::None;
+        };
         let (i, pmf, ux) = choice.sample_remapped(u.x);
-        let mut s = self.sample_light(i, p, Vec2::new(ux, u.y))?;
-        s.pdf *= pmf;
-        if !(s.pdf > 0.0) || !s.pdf.is_finite() {
-            return None;
+        if let Light::Triangles {
+            triangles,
+            normals,
+            areas,
+            emission,
+            ..
+        } = &self.lights[i]
+        {
+            // One number picks the triangle and, rescaled, the point.
+            let (t, _, ux) = areas.sample_remapped(ux);
+            return Emitter::Triangle(TrianglePick {
+                triangle: triangles[t],
+                n: normals[t],
+                emission: *emission,
+                pdf_area: 1.0 / areas.total() as f32,
+                selection: pmf,
+                u: Vec2::new(ux, u.y),
+            });
         }
-        Some(s)
+        match self.sample_light(i, p, Vec2::new(ux, u.y)) {
+            Some(s) => Emitter::Sampled(s).with_selection(pmf),
+            None => Emitter::None,
+        }
     }
 
     /// Sample light `i` from `p`; pdf without the selection probability.
@@ -253,16 +357,16 @@ impl LightSet {
                 emission,
                 ..
             } => {
-                // One number picks the triangle and, rescaled, the point.
                 let (t, _, ux) = areas.sample_remapped(u.x);
-                let tri = triangles[t];
-                let b = sample_triangle(Vec2::new(ux, u.y));
-                let q = tri[0] * b[0] + tri[1] * b[1] + tri[2] * b[2];
-                let n = normals[t];
-                let p_error = crate::geometry::ray::gamma(7)
-                    * ((tri[0] * b[0]).abs() + (tri[1] * b[1]).abs() + (tri[2] * b[2]).abs());
-                let area_total = areas.total() as f32;
-                area_sample(p, q, n, p_error, *emission, 1.0 / area_total)
+                TrianglePick {
+                    triangle: triangles[t],
+                    n: normals[t],
+                    emission: *emission,
+                    pdf_area: 1.0 / areas.total() as f32,
+                    selection: 1.0,
+                    u: Vec2::new(ux, u.y),
+                }
+                .sample_area(p)
             }
             Light::Sphere {
                 sphere, emission, ..
@@ -302,6 +406,7 @@ impl LightSet {
     }
 }
 
+#[inline(always)]
 fn area_to_solid_angle(p: Vec3, q: Vec3, n: Vec3, pdf_area: f32) -> f32 {
     let d = q - p;
     let dist2 = d.length_squared();
@@ -312,6 +417,7 @@ fn area_to_solid_angle(p: Vec3, q: Vec3, n: Vec3, pdf_area: f32) -> f32 {
     pdf_area * dist2 / cos
 }
 
+#[inline(always)]
 fn area_sample(
     p: Vec3,
     q: Vec3,
