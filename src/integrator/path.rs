@@ -192,7 +192,7 @@ impl PathState {
     /// emission it found, the depth limit, the BSDF there, the emitter
     /// sample and every random number the rest of the vertex uses. None
     /// when the path ends here.
-    #[inline]
+    #[inline(always)]
     pub fn begin_vertex(
         &mut self,
         scene: &Scene,
