@@ -68,6 +68,19 @@ pub enum DiffuseKernel {
 }
 
 impl DiffuseKernel {
+    /// AVX2 where the CPU has it, else the generic lanes; `LIMN_DIFFUSE_LANES`
+    /// = `off` or `generic` chooses those instead (read once; for measuring
+    /// the three with one binary, as `LIMN_PATH_ENGINE` does for the
+    /// wavefront).
+    pub fn chosen() -> Self {
+        static CHOSEN: std::sync::OnceLock<DiffuseKernel> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| match std::env::var("LIMN_DIFFUSE_LANES").as_deref() {
+            Ok("off") => DiffuseKernel::Off,
+            Ok("generic") => DiffuseKernel::Generic,
+            _ => Self::detect(),
+        })
+    }
+
     /// AVX2 where the CPU has it, else the generic lanes.
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
@@ -150,7 +163,7 @@ impl Default for DiffuseLanes {
         let z = Lanes3::default();
         let (l, u) = ([0.0; LANES], [0; LANES]);
         DiffuseLanes {
-            kernel: DiffuseKernel::detect(),
+            kernel: DiffuseKernel::chosen(),
             len: 0,
             shaded: 0,
             path: u,
@@ -311,7 +324,9 @@ impl DiffuseLanes {
         match self.kernel {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `kernel` is Avx2 only where the CPU has AVX2
-            // (`DiffuseKernel::detect`, `set_kernel`).
+            // (`DiffuseKernel::detect`, which `chosen` falls back to, and
+            // `set_kernel` check it at run time), which is all that
+            // calling a function compiled for AVX2 requires.
             DiffuseKernel::Avx2 => unsafe { self.shade_avx2() },
             _ => self.shade(),
         }

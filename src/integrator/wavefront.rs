@@ -3,11 +3,13 @@
 //! every shadow ray is traced, bounce after bounce, until no path is left.
 //!
 //! Each path takes the same steps, with the same random numbers, as
-//! [`li`](super::path::li) takes them one path at a time
-//! ([`PathState::vertex`] is the one step both run), so the radiance is the
-//! same to the bit; only the order in which rays meet the BVH and the
-//! shading changes. Each phase is one tight loop over the batch instead of
-//! the whole path loop per ray (docs/performance.md, "Session 8").
+//! [`li`](super::path::li) takes them one path at a time (both run
+//! [`PathState::begin_vertex`], then [`PathState::finish_vertex`] or, for a
+//! diffuse vertex here, its eight-lane twin in [`DiffuseLanes`]), so the
+//! radiance is the same to the bit; only the order in which rays meet the
+//! BVH and the shading changes. Each phase is one tight loop over the batch
+//! instead of the whole path loop per ray (docs/performance.md, "Session 8"
+//! and "Session 9").
 
 use super::diffuse_lanes::DiffuseLanes;
 use super::path::{PathState, ShadowTest};
