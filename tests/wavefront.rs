@@ -6,7 +6,9 @@
 
 use glam::{Vec2, Vec3};
 use limn::geometry::{Frame, Ray, SurfaceInteraction};
-use limn::integrator::diffuse_lanes::{DiffuseKernel, DiffuseLanes, LANES};
+use limn::integrator::bsdf_lanes::{
+    BsdfLanes, ConductorLane, DiffuseLane, LaneBsdf, LaneKernel, LANES,
+};
 use limn::integrator::path::{li, PathState, Shading};
 use limn::integrator::wavefront::Wavefront;
 use limn::integrator::RayCounts;
@@ -21,8 +23,8 @@ use std::sync::atomic::AtomicBool;
 /// Every camera sample (6 a pixel) of `scene` at 48×36, through `li`
 /// one at a time and through one wavefront for each way of shading its
 /// diffuse vertices: radiance bits and ray counts. Returns the samples with
-/// light and the vertices the diffuse lanes shaded.
-fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, u64) {
+/// light and the vertices the diffuse and the conductor lanes finished.
+fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, (u64, u64)) {
     desc.render.width = 48;
     desc.render.height = 36;
     let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
@@ -35,14 +37,10 @@ fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, u64) {
         counts_li.camera += 1;
         one_by_one.push(li(&scene, ray, rd, &mut sampler, &mut counts_li));
     });
-    let (mut nonzero, mut shaded) = (0, 0);
-    for kernel in [
-        DiffuseKernel::Off,
-        DiffuseKernel::Generic,
-        DiffuseKernel::Avx2,
-    ] {
+    let (mut nonzero, mut shaded) = (0, (0, 0));
+    for kernel in [LaneKernel::Off, LaneKernel::Generic, LaneKernel::Avx2] {
         let mut wf = Wavefront::default();
-        wf.diffuse.set_kernel(kernel);
+        wf.set_lane_kernel(kernel);
         wf.paths = starts.clone();
         let mut counts_wf = RayCounts {
             camera: wf.paths.len() as u64,
@@ -60,10 +58,10 @@ fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, u64) {
             );
             nonzero += (a != [0.0; 3]) as usize;
         }
-        if kernel == DiffuseKernel::Off {
-            assert_eq!(wf.diffuse.shaded(), 0);
+        if kernel == LaneKernel::Off {
+            assert_eq!(wf.lane_counts(), (0, 0));
         } else {
-            shaded = wf.diffuse.shaded();
+            shaded = wf.lane_counts();
         }
     }
     (nonzero, shaded)
@@ -86,7 +84,7 @@ fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
     // textures filtered over ray differentials, spheres, meshes, point and
     // environment lights, one-sided emitters.
     assert!(scenes.len() >= 20, "{scenes:?}");
-    let mut with_lanes = 0;
+    let (mut with_lanes, mut with_conductor_lanes) = (0, 0);
     for p in &scenes {
         let (nonzero, shaded) = both_ways(&p.display().to_string(), load(p));
         // Not a vacuous comparison of black images.
@@ -95,12 +93,19 @@ fn the_wavefront_gives_each_path_the_radiance_li_gives_it() {
             "{}: {nonzero} samples with light",
             p.display()
         );
-        with_lanes += (shaded > 1000) as usize;
+        with_lanes += (shaded.0 > 1000) as usize;
+        with_conductor_lanes += (shaded.1 > 500) as usize;
     }
     // Most scenes have diffuse surfaces: the lanes were compared there.
     assert!(
         with_lanes >= 15,
         "{with_lanes} scenes used the diffuse lanes"
+    );
+    // Rough conductors: mesh-knot, subdivision and materials (700–2 900
+    // vertices each at this size).
+    assert!(
+        with_conductor_lanes >= 3,
+        "{with_conductor_lanes} scenes used the conductor lanes"
     );
 }
 
@@ -136,26 +141,35 @@ fn state(p: &PathState) -> String {
     format!("{p:?}")
 }
 
-/// The diffuse lanes against `finish_vertex` on made-up vertices, the edge
-/// cases of every early return in the scalar code included: the disk's
-/// centre (u = ½, ½), a grazing view (wo.z = 0), normals with z = ±0 and −1,
-/// lights behind the surface, delta (point) lights, environment samples,
-/// infinite and tiny densities, black throughput, Russian roulette on and
-/// off with u at its threshold. Every lane's shadow test, its ending and
-/// the path state after must be the scalar path's, bit for bit.
-#[test]
-fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
+/// The lanes against `finish_vertex` on made-up vertices with BSDFs from
+/// `make` (of kind `B`), the edge cases of every early return in the scalar
+/// code included: the disk's centre (u = ½, ½), a grazing view (wo.z = 0),
+/// normals with z = ±0 and −1, lights behind the surface, delta (point)
+/// lights, environment samples, infinite and tiny densities, black
+/// throughput, Russian roulette on and off with u at its threshold. Every
+/// lane's shadow test, its ending and the path state after must be the
+/// scalar path's, bit for bit. Returns how many lanes had a shadow test,
+/// ended, went on.
+fn lanes_against_finish_vertex<B: LaneBsdf>(
+    seed: u64,
+    make: fn(&mut Lcg) -> Bsdf,
+) -> (usize, usize, usize) {
     let scene = limn::scene::build_scene(&load(&root().join("scenes/cornell-box.toml"))).unwrap();
-    let mut g = Lcg(7);
+    let mut g = Lcg(seed);
     let (mut shadows_seen, mut ended, mut went_on) = (0, 0, 0);
-    for kernel in [DiffuseKernel::Generic, DiffuseKernel::Avx2] {
+    for kernel in [LaneKernel::Generic, LaneKernel::Avx2] {
+        // One set of lanes for all rounds, as the wavefront keeps them: each
+        // batch meets the last one's leftovers.
+        let mut lanes = BsdfLanes::<B>::default();
+        lanes.set_kernel(kernel);
+        if lanes.kernel() != kernel {
+            eprintln!("{kernel:?}: not on this CPU, skipped");
+            continue;
+        }
         for round in 0..4000 {
-            let mut lanes = DiffuseLanes::default();
-            lanes.set_kernel(kernel);
             let mut paths = Vec::new();
             let mut expected = Vec::new();
             let mut shadows = Vec::new();
-            let mut live = vec![true; LANES];
             let mut counts = RayCounts::default();
             let mut counts_scalar = RayCounts::default();
             let n_lanes = 1 + round % LANES;
@@ -243,35 +257,47 @@ fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
                     2 => Vec2::new(g.next(), 0.0),
                     _ => Vec2::new(g.next(), g.next()),
                 };
-                let reflectance = match g.pick(&[0, 1, 1]) {
-                    0 => Vec3::ZERO,
-                    _ => Vec3::new(g.next(), g.next(), g.next()),
-                };
+                let bsdf = make(&mut g);
                 let r = g.next();
                 let u_rr = g.pick(&[0.0, 0.95, r]);
-                let sh = Shading::new(si, Bsdf::Diffuse { reflectance }, light, u_bsdf, u_rr);
+                let sh = Shading::new(si, bsdf, light, u_bsdf, u_rr);
                 let depth_before = g.pick(&[0u32, 1, 2, 5]);
                 let mut path = PathState::new(
                     Ray::new(p - dir, dir, f32::INFINITY),
                     None,
                     Sampler::new(1, 0, 0, 0),
                 );
-                // Reach the depth (Russian roulette's switch) through diffuse
-                // vertices of the scalar path itself.
+                // Reach the depth (Russian roulette's switch) through vertices
+                // of the scalar path itself: diffuse, or glass entered or left
+                // (so that η, which the roulette weighs, is 1.5 or 1/1.5).
                 for _ in 0..depth_before {
+                    let (bsdf, from_inside) = match g.pick(&[0, 0, 1, 2]) {
+                        0 => (
+                            Bsdf::Diffuse {
+                                reflectance: Vec3::splat(0.9),
+                            },
+                            false,
+                        ),
+                        side => (Bsdf::Dielectric { eta: 1.5 }, side == 2),
+                    };
                     let up = Shading::new(
                         SurfaceInteraction {
                             ns: Vec3::Z,
                             n: Vec3::Z,
                             ..si
                         },
-                        Bsdf::Diffuse {
-                            reflectance: Vec3::splat(0.9),
-                        },
+                        bsdf,
                         Emitter::None,
-                        Vec2::new(0.3, 0.6),
+                        // u.x above the Fresnel reflectance: refraction.
+                        Vec2::new(0.99, 0.6),
                         0.0,
                     );
+                    if from_inside {
+                        // Straight out, well inside the critical angle.
+                        path.ray = Ray::new(p - Vec3::Z, Vec3::Z, f32::INFINITY);
+                    } else {
+                        path.ray = Ray::new(p + Vec3::Z, -Vec3::Z, f32::INFINITY);
+                    }
                     path.ray = Ray::new(p + Vec3::Z, -Vec3::Z, f32::INFINITY);
                     let mut c = RayCounts::default();
                     assert!(path.finish_vertex(&scene, &up, &mut c).1);
@@ -283,6 +309,9 @@ fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
                 paths.push(path.clone());
                 assert!(lanes.push(i as u32, &paths[i], &sh, scene.settings.rr_depth));
             }
+            // Each lane must say whether it goes on: start from the wrong
+            // answer.
+            let mut live: Vec<bool> = expected.iter().map(|e| !e.1).collect();
             lanes.finish(&mut paths, &mut shadows, &mut live, &mut counts);
             assert_eq!(counts, counts_scalar, "round {round}: shadow rays");
             for (i, (shadow, more, scalar)) in expected.iter().enumerate() {
@@ -313,10 +342,38 @@ fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
             }
         }
     }
+    (shadows_seen, ended, went_on)
+}
+
+#[test]
+fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
+    let (shadows, ended, went_on) = lanes_against_finish_vertex::<DiffuseLane>(7, |g| {
+        let reflectance = match g.pick(&[0, 1, 1]) {
+            0 => Vec3::ZERO,
+            _ => Vec3::new(g.next(), g.next(), g.next()),
+        };
+        Bsdf::Diffuse { reflectance }
+    });
     // The cases happened.
     assert!(
-        shadows_seen > 5000 && ended > 2000 && went_on > 5000,
-        "{shadows_seen} {ended} {went_on}"
+        shadows > 5000 && ended > 2000 && went_on > 5000,
+        "{shadows} {ended} {went_on}"
+    );
+}
+
+#[test]
+fn the_conductor_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
+    let (shadows, ended, went_on) = lanes_against_finish_vertex::<ConductorLane>(11, |g| {
+        let rgb = |g: &mut Lcg, s: f32| Vec3::new(g.next(), g.next(), g.next()) * s;
+        Bsdf::RoughConductor {
+            eta: rgb(g, 2.0),
+            k: rgb(g, 5.0),
+            alpha: g.pick(&[1e-4, 0.05, 0.3, 1.0]),
+        }
+    });
+    assert!(
+        shadows > 3000 && ended > 2000 && went_on > 3000,
+        "{shadows} {ended} {went_on}"
     );
 }
 

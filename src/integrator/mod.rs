@@ -1,7 +1,7 @@
 //! Integrators: the path tracer and the AOVs.
 
 pub mod aov;
-pub mod diffuse_lanes;
+pub mod bsdf_lanes;
 pub mod path;
 pub mod wavefront;
 

@@ -189,9 +189,10 @@ impl PathState {
     }
 
     /// The first half of [`vertex`](Self::vertex): the ray's count, the
-    /// emission it found, the depth limit, the BSDF there, the emitter
-    /// sample and every random number the rest of the vertex uses. None
-    /// when the path ends here.
+    /// emission it found, the depth limit, the BSDF there, the light chosen
+    /// for the emitter sample (for a light's triangles the triangle; the
+    /// point on it is `finish_vertex`'s) and every random number the rest of
+    /// the vertex uses. None when the path ends here.
     #[inline(always)]
     pub fn begin_vertex(
         &mut self,
@@ -373,7 +374,10 @@ impl PathState {
 /// textures at the first hit, and after each specular bounce, are filtered
 /// over the footprint; a diffuse or rough bounce spreads the path over far
 /// more than the footprint, so the differentials are dropped there and
-/// later hits are point-sampled (docs/textures.md).
+/// later hits are point-sampled (docs/textures.md). `sampler` is left
+/// after the last number the path drew (which includes the Russian
+/// roulette number of its last vertex, drawn even where the path ended
+/// before using it).
 pub fn li(
     scene: &Scene,
     ray: Ray,

@@ -5,13 +5,14 @@
 //! Each path takes the same steps, with the same random numbers, as
 //! [`li`](super::path::li) takes them one path at a time (both run
 //! [`PathState::begin_vertex`], then [`PathState::finish_vertex`] or, for a
-//! diffuse vertex here, its eight-lane twin in [`DiffuseLanes`]), so the
+//! diffuse or rough conductor vertex here, its eight-lane twin in
+//! [`bsdf_lanes`](super::bsdf_lanes)), so the
 //! radiance is the same to the bit; only the order in which rays meet the
 //! BVH and the shading changes. Each phase is one tight loop over the batch
 //! instead of the whole path loop per ray (docs/performance.md, "Session 8"
 //! and "Session 9").
 
-use super::diffuse_lanes::DiffuseLanes;
+use super::bsdf_lanes::{ConductorLanes, DiffuseLanes, LaneKernel};
 use super::path::{PathState, ShadowTest};
 use super::RayCounts;
 use crate::accel::Hit;
@@ -28,11 +29,25 @@ pub struct Wavefront {
     shadows: Vec<(u32, ShadowTest)>,
     /// Whether each path (by index) goes on after this bounce.
     live: Vec<bool>,
-    /// Diffuse vertices waiting to be shaded eight at a time.
-    pub diffuse: DiffuseLanes,
+    /// Diffuse and rough conductor vertices waiting to be finished eight
+    /// at a time.
+    diffuse: DiffuseLanes,
+    conductor: ConductorLanes,
 }
 
 impl Wavefront {
+    /// Which code finishes diffuse and rough conductor vertices (tests
+    /// compare them).
+    pub fn set_lane_kernel(&mut self, kernel: LaneKernel) {
+        self.diffuse.set_kernel(kernel);
+        self.conductor.set_kernel(kernel);
+    }
+
+    /// Vertices finished in lanes so far (diffuse, conductor).
+    pub fn lane_counts(&self) -> (u64, u64) {
+        (self.diffuse.shaded(), self.conductor.shaded())
+    }
+
     pub fn clear(&mut self) {
         self.paths.clear();
     }
@@ -67,6 +82,15 @@ impl Wavefront {
                             counts,
                         );
                     }
+                } else if self.conductor.push(i, path, &sh, rr_depth) {
+                    if self.conductor.is_full() {
+                        self.conductor.finish(
+                            &mut self.paths,
+                            &mut self.shadows,
+                            &mut self.live,
+                            counts,
+                        );
+                    }
                 } else {
                     let (shadow, more) = path.finish_vertex(scene, &sh, counts);
                     if let Some(st) = shadow {
@@ -77,6 +101,10 @@ impl Wavefront {
             }
             if !self.diffuse.is_empty() {
                 self.diffuse
+                    .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
+            }
+            if !self.conductor.is_empty() {
+                self.conductor
                     .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
             }
             let live = &self.live;

@@ -113,6 +113,63 @@ pub fn diffuse_pdf(wo: Vec3, wi: Vec3) -> f32 {
     FRAC_1_PI * wi.z
 }
 
+/// The rough conductor's f(wo, wi)·|cos θ_i| (`Bsdf::eval`).
+#[inline(always)]
+pub fn rough_conductor_eval(eta: Vec3, k: Vec3, alpha: f32, wo: Vec3, wi: Vec3) -> Vec3 {
+    let (wo, wi) = flip_up(wo, wi);
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let m = (wo + wi).normalize();
+    let ggx = Ggx { alpha };
+    let f = fresnel_conductor(wo.dot(m), eta, k);
+    f * (ggx.d(m) * ggx.g(wo, wi, m) / (4.0 * wo.z))
+}
+
+/// The rough conductor's sampling density (`Bsdf::pdf`).
+#[inline(always)]
+pub fn rough_conductor_pdf(alpha: f32, wo: Vec3, wi: Vec3) -> f32 {
+    let (wo, wi) = flip_up(wo, wi);
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return 0.0;
+    }
+    let m = (wo + wi).normalize();
+    let d = wo.dot(m);
+    if d <= 0.0 {
+        return 0.0;
+    }
+    Ggx { alpha }.pdf_visible(wo, m) / (4.0 * d)
+}
+
+/// The rest of the rough conductor's `Bsdf::sample` once the visible
+/// normal `m` is sampled for `wo_up` (wo turned to the upper side): the
+/// reflected direction (upper side), the weight f·|cos θ_i|/pdf and the
+/// density; None where the sample fails.
+#[inline(always)]
+pub fn rough_conductor_reflect(
+    eta: Vec3,
+    k: Vec3,
+    alpha: f32,
+    wo_up: Vec3,
+    m: Vec3,
+) -> Option<(Vec3, Vec3, f32)> {
+    let ggx = Ggx { alpha };
+    let d = wo_up.dot(m);
+    if d <= 0.0 {
+        return None;
+    }
+    let wi_up = 2.0 * d * m - wo_up;
+    if wi_up.z <= 0.0 {
+        return None;
+    }
+    let pdf = ggx.pdf_visible(wo_up, m) / (4.0 * d);
+    if pdf <= 0.0 {
+        return None;
+    }
+    let f = fresnel_conductor(d, eta, k);
+    Some((wi_up, f * ggx.g1(wi_up, m), pdf))
+}
+
 impl Bsdf {
     /// True if the BSDF has no smooth component (emitter sampling is useless).
     pub fn is_delta(&self) -> bool {
@@ -123,16 +180,7 @@ impl Bsdf {
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match *self {
             Bsdf::Diffuse { reflectance } => diffuse_eval(reflectance, wo, wi),
-            Bsdf::RoughConductor { eta, k, alpha } => {
-                let (wo, wi) = flip_up(wo, wi);
-                if wo.z <= 0.0 || wi.z <= 0.0 {
-                    return Vec3::ZERO;
-                }
-                let m = (wo + wi).normalize();
-                let ggx = Ggx { alpha };
-                let f = fresnel_conductor(wo.dot(m), eta, k);
-                f * (ggx.d(m) * ggx.g(wo, wi, m) / (4.0 * wo.z))
-            }
+            Bsdf::RoughConductor { eta, k, alpha } => rough_conductor_eval(eta, k, alpha, wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
         }
     }
@@ -141,18 +189,7 @@ impl Bsdf {
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match *self {
             Bsdf::Diffuse { .. } => diffuse_pdf(wo, wi),
-            Bsdf::RoughConductor { alpha, .. } => {
-                let (wo, wi) = flip_up(wo, wi);
-                if wo.z <= 0.0 || wi.z <= 0.0 {
-                    return 0.0;
-                }
-                let m = (wo + wi).normalize();
-                let d = wo.dot(m);
-                if d <= 0.0 {
-                    return 0.0;
-                }
-                Ggx { alpha }.pdf_visible(wo, m) / (4.0 * d)
-            }
+            Bsdf::RoughConductor { alpha, .. } => rough_conductor_pdf(alpha, wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
         }
     }
@@ -194,24 +231,11 @@ impl Bsdf {
             }
             Bsdf::RoughConductor { eta, k, alpha } => {
                 let wo_up = wo * side;
-                let ggx = Ggx { alpha };
-                let m = ggx.sample_visible(wo_up, u);
-                let d = wo_up.dot(m);
-                if d <= 0.0 {
-                    return None;
-                }
-                let wi_up = 2.0 * d * m - wo_up;
-                if wi_up.z <= 0.0 {
-                    return None;
-                }
-                let pdf = ggx.pdf_visible(wo_up, m) / (4.0 * d);
-                if pdf <= 0.0 {
-                    return None;
-                }
-                let f = fresnel_conductor(d, eta, k);
+                let m = Ggx { alpha }.sample_visible(wo_up, u);
+                let (wi_up, weight, pdf) = rough_conductor_reflect(eta, k, alpha, wo_up, m)?;
                 Some(BsdfSample {
                     wi: wi_up * side,
-                    weight: f * ggx.g1(wi_up, m),
+                    weight,
                     pdf,
                     delta: false,
                     eta: 1.0,

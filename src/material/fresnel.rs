@@ -26,6 +26,7 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
 /// Unpolarized Fresnel reflectance of a conductor with complex index
 /// `eta + i k` (per channel) seen from a medium of index 1, at incident
 /// cosine `cos_i` ≥ 0.
+#[inline(always)]
 pub fn fresnel_conductor(cos_i: f32, eta: Vec3, k: Vec3) -> Vec3 {
     let c = cos_i.clamp(0.0, 1.0);
     Vec3::new(
@@ -35,6 +36,7 @@ pub fn fresnel_conductor(cos_i: f32, eta: Vec3, k: Vec3) -> Vec3 {
     )
 }
 
+#[inline(always)]
 fn conductor_channel(c: f32, n: f32, k: f32) -> f32 {
     // |r_s|² and |r_p|² written with a² + b² = |n̂² − sin²θ| and
     // a = Re √(n̂² − sin²θ), n̂ = n + ik.

@@ -11,6 +11,7 @@ pub struct Ggx {
 
 impl Ggx {
     /// D(m), normalized so that ∫ D(m) cos θ_m dm = 1.
+    #[inline(always)]
     pub fn d(&self, m: Vec3) -> f32 {
         if m.z <= 0.0 {
             return 0.0;
@@ -22,6 +23,7 @@ impl Ggx {
     }
 
     /// Smith's masking G1(v, m).
+    #[inline(always)]
     pub fn g1(&self, v: Vec3, m: Vec3) -> f32 {
         if v.dot(m) * v.z <= 0.0 {
             return 0.0;
@@ -35,11 +37,13 @@ impl Ggx {
     }
 
     /// Separable shadowing-masking G1(wi)·G1(wo), as Mitsuba 3 uses.
+    #[inline(always)]
     pub fn g(&self, wo: Vec3, wi: Vec3, m: Vec3) -> f32 {
         self.g1(wo, m) * self.g1(wi, m)
     }
 
     /// Density of visible normals seen from `wo` (wo.z > 0).
+    #[inline(always)]
     pub fn pdf_visible(&self, wo: Vec3, m: Vec3) -> f32 {
         if wo.z <= 0.0 {
             return 0.0;
@@ -48,7 +52,17 @@ impl Ggx {
     }
 
     /// Sample a visible normal from `wo` (wo.z > 0).
+    #[inline(always)]
     pub fn sample_visible(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let (start, phi) = self.visible_start(wo, u);
+        self.visible_end(&start, phi.cos(), phi.sin())
+    }
+
+    /// `sample_visible` up to the sine and cosine of its angle φ, which it
+    /// returns with the rest's inputs (the eight-lane kernel takes them from
+    /// libm one lane at a time between the two halves).
+    #[inline(always)]
+    pub fn visible_start(&self, wo: Vec3, u: Vec2) -> (VisibleStart, f32) {
         let a = self.alpha;
         let vh = Vec3::new(a * wo.x, a * wo.y, wo.z).normalize();
         let lensq = vh.x * vh.x + vh.y * vh.y;
@@ -60,11 +74,29 @@ impl Ggx {
         let t2 = vh.cross(t1);
         let r = u.x.sqrt();
         let phi = 2.0 * PI * u.y;
-        let p1 = r * phi.cos();
-        let mut p2 = r * phi.sin();
+        (VisibleStart { vh, t1, t2, r }, phi)
+    }
+
+    /// The rest of `sample_visible`, from cos φ and sin φ.
+    #[inline(always)]
+    pub fn visible_end(&self, s: &VisibleStart, cos_phi: f32, sin_phi: f32) -> Vec3 {
+        let a = self.alpha;
+        let (vh, t1, t2, r) = (s.vh, s.t1, s.t2, s.r);
+        let p1 = r * cos_phi;
+        let mut p2 = r * sin_phi;
         let s = 0.5 * (1.0 + vh.z);
         p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * p2;
         let nh = t1 * p1 + t2 * p2 + vh * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
         Vec3::new(a * nh.x, a * nh.y, nh.z.max(1e-7)).normalize()
     }
+}
+
+/// What `Ggx::visible_end` needs of `visible_start`: the view direction in
+/// the hemisphere configuration, a frame about it, the disk radius.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VisibleStart {
+    pub vh: Vec3,
+    pub t1: Vec3,
+    pub t2: Vec3,
+    pub r: f32,
 }

@@ -1,22 +1,29 @@
-//! The second half of a diffuse vertex (`PathState::finish_vertex` for a
-//! `Bsdf::Diffuse`), eight paths at a time: the emitter sample's BSDF
-//! value, MIS weight and shadow ray, the cosine-weighted continuation and
-//! Russian roulette, in loops over structure-of-arrays lanes without
-//! early exits, which LLVM vectorizes (for AVX2 where the CPU has it).
+//! The second half of a vertex (`PathState::finish_vertex`) for a diffuse
+//! or rough conductor BSDF, eight paths at a time: the emitter sample's
+//! point on a light's triangle, the BSDF value, MIS weight and shadow ray,
+//! the BSDF sample, the continuation and Russian roulette, in loops over
+//! structure-of-arrays lanes without early exits, which LLVM vectorizes
+//! (for AVX2 where the CPU has it). Each BSDF kind has its own eight lanes
+//! ([`DiffuseLanes`], [`ConductorLanes`]): the code is one generic over
+//! [`LaneBsdf`], the BSDF's part split around its sample's sine and cosine.
 //!
 //! Every lane takes the scalar path's operations in the scalar path's order
 //! (the same inlined functions, selects for its early returns), IEEE
-//! arithmetic rounds the same in a vector register, and the sine and cosine
-//! come from libm one lane at a time: so each path's numbers are the scalar
-//! path's to the bit (`tests/wavefront.rs` checks it on every scene). What
-//! comes before (the emitter sample itself, textures, the random numbers)
-//! stays scalar in `PathState::begin_vertex`.
+//! arithmetic rounds the same in a vector register, and the sines and
+//! cosines come from libm one lane at a time: so each path's numbers are
+//! the scalar path's to the bit (`tests/wavefront.rs` checks it on every
+//! scene). What comes before (the choice of light, textures, the random
+//! numbers) stays scalar in `PathState::begin_vertex`.
 
 use super::path::{power_heuristic, PathState, Shading, ShadowTest};
 use super::RayCounts;
 use crate::geometry::{offset_ray_origin, Frame, Ray};
 use crate::light::{Emitter, LightPoint, LightSample, TrianglePick};
-use crate::material::bsdf::{concentric_polar, diffuse_eval, diffuse_pdf, disk_to_hemisphere_z};
+use crate::material::bsdf::{
+    concentric_polar, diffuse_eval, diffuse_pdf, disk_to_hemisphere_z, rough_conductor_eval,
+    rough_conductor_pdf, rough_conductor_reflect,
+};
+use crate::material::microfacet::{Ggx, VisibleStart};
 use crate::material::Bsdf;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -56,10 +63,222 @@ fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
     )
 }
 
+/// A BSDF whose vertices the lanes finish: its parameters per lane, and
+/// `Bsdf::eval`, `Bsdf::pdf` and `Bsdf::sample` with the sample split
+/// around the sine and cosine of its angle. Parameters and the sample's
+/// first half are kept one float to an array (`PARAMS` and `STARTS` at
+/// most), as everything else in the lanes: arrays of structs would cost the
+/// vectorized loops shuffles.
+pub trait LaneBsdf: Copy + std::fmt::Debug {
+    /// What the sample's second half needs of its first.
+    type Start: Copy;
+    /// The lane's parameters, if `bsdf` is of this kind.
+    fn from_bsdf(bsdf: &Bsdf) -> Option<Self>;
+    fn store(&self, slots: &mut [Lanes; PARAMS], k: usize);
+    fn load(slots: &[Lanes; PARAMS], k: usize) -> Self;
+    fn store_start(s: &Self::Start, slots: &mut [Lanes; STARTS], k: usize);
+    fn load_start(slots: &[Lanes; STARTS], k: usize) -> Self::Start;
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3;
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
+    /// The sample up to its angle's sine and cosine: the angle.
+    fn sample_start(&self, wo: Vec3, u: Vec2) -> (Self::Start, f32);
+    /// The rest: whether there is a sample (`Bsdf::sample` is Some), its
+    /// direction, weight and density.
+    fn sample_end(&self, wo: Vec3, s: &Self::Start, cos: f32, sin: f32) -> (bool, Vec3, Vec3, f32);
+}
+
+/// Floats of a lane's BSDF parameters, at most.
+const PARAMS: usize = 7;
+/// Floats of a sample's first half, at most.
+const STARTS: usize = 10;
+
+#[inline(always)]
+fn store3(slots: &mut [Lanes], k: usize, v: Vec3) {
+    slots[0][k] = v.x;
+    slots[1][k] = v.y;
+    slots[2][k] = v.z;
+}
+
+#[inline(always)]
+fn load3(slots: &[Lanes], k: usize) -> Vec3 {
+    Vec3::new(slots[0][k], slots[1][k], slots[2][k])
+}
+
+/// `Bsdf::Diffuse`.
+#[derive(Clone, Copy, Debug)]
+pub struct DiffuseLane {
+    reflectance: Vec3,
+}
+
+/// The concentric disk's radius, and whether the point is its centre.
+#[derive(Clone, Copy, Debug)]
+pub struct DiskStart {
+    r: f32,
+    centre: bool,
+}
+
+impl LaneBsdf for DiffuseLane {
+    type Start = DiskStart;
+
+    fn from_bsdf(bsdf: &Bsdf) -> Option<Self> {
+        match *bsdf {
+            Bsdf::Diffuse { reflectance } => Some(DiffuseLane { reflectance }),
+            _ => None,
+        }
+    }
+
+    #[inline(always)]
+    fn store(&self, slots: &mut [Lanes; PARAMS], k: usize) {
+        store3(slots, k, self.reflectance);
+    }
+
+    #[inline(always)]
+    fn load(slots: &[Lanes; PARAMS], k: usize) -> Self {
+        DiffuseLane {
+            reflectance: load3(slots, k),
+        }
+    }
+
+    #[inline(always)]
+    fn store_start(s: &DiskStart, slots: &mut [Lanes; STARTS], k: usize) {
+        slots[0][k] = s.r;
+        slots[1][k] = if s.centre { 1.0 } else { 0.0 };
+    }
+
+    #[inline(always)]
+    fn load_start(slots: &[Lanes; STARTS], k: usize) -> DiskStart {
+        DiskStart {
+            r: slots[0][k],
+            centre: slots[1][k] != 0.0,
+        }
+    }
+
+    #[inline(always)]
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        diffuse_eval(self.reflectance, wo, wi)
+    }
+
+    #[inline(always)]
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        diffuse_pdf(wo, wi)
+    }
+
+    #[inline(always)]
+    fn sample_start(&self, _wo: Vec3, u: Vec2) -> (DiskStart, f32) {
+        let (r, theta, centre) = concentric_polar(u);
+        (DiskStart { r, centre }, theta)
+    }
+
+    /// `Bsdf::sample`'s diffuse arm from the disk point's polar form.
+    #[inline(always)]
+    fn sample_end(&self, wo: Vec3, s: &DiskStart, cos: f32, sin: f32) -> (bool, Vec3, Vec3, f32) {
+        let d = if s.centre {
+            Vec2::ZERO
+        } else {
+            Vec2::new(s.r * cos, s.r * sin)
+        };
+        let z = disk_to_hemisphere_z(d);
+        let sampled = wo.z != 0.0 && !(z <= 0.0);
+        let wi = Vec3::new(d.x, d.y, z * wo.z.signum());
+        (sampled, wi, self.reflectance, FRAC_1_PI * z)
+    }
+}
+
+/// `Bsdf::RoughConductor`.
+#[derive(Clone, Copy, Debug)]
+pub struct ConductorLane {
+    eta: Vec3,
+    k: Vec3,
+    alpha: f32,
+}
+
+impl LaneBsdf for ConductorLane {
+    type Start = VisibleStart;
+
+    fn from_bsdf(bsdf: &Bsdf) -> Option<Self> {
+        match *bsdf {
+            Bsdf::RoughConductor { eta, k, alpha } => Some(ConductorLane { eta, k, alpha }),
+            _ => None,
+        }
+    }
+
+    #[inline(always)]
+    fn store(&self, slots: &mut [Lanes; PARAMS], k: usize) {
+        store3(&mut slots[0..3], k, self.eta);
+        store3(&mut slots[3..6], k, self.k);
+        slots[6][k] = self.alpha;
+    }
+
+    #[inline(always)]
+    fn load(slots: &[Lanes; PARAMS], k: usize) -> Self {
+        ConductorLane {
+            eta: load3(&slots[0..3], k),
+            k: load3(&slots[3..6], k),
+            alpha: slots[6][k],
+        }
+    }
+
+    #[inline(always)]
+    fn store_start(s: &VisibleStart, slots: &mut [Lanes; STARTS], k: usize) {
+        store3(&mut slots[0..3], k, s.vh);
+        store3(&mut slots[3..6], k, s.t1);
+        store3(&mut slots[6..9], k, s.t2);
+        slots[9][k] = s.r;
+    }
+
+    #[inline(always)]
+    fn load_start(slots: &[Lanes; STARTS], k: usize) -> VisibleStart {
+        VisibleStart {
+            vh: load3(&slots[0..3], k),
+            t1: load3(&slots[3..6], k),
+            t2: load3(&slots[6..9], k),
+            r: slots[9][k],
+        }
+    }
+
+    #[inline(always)]
+    fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        rough_conductor_eval(self.eta, self.k, self.alpha, wo, wi)
+    }
+
+    #[inline(always)]
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        rough_conductor_pdf(self.alpha, wo, wi)
+    }
+
+    #[inline(always)]
+    fn sample_start(&self, wo: Vec3, u: Vec2) -> (VisibleStart, f32) {
+        Ggx { alpha: self.alpha }.visible_start(wo * wo.z.signum(), u)
+    }
+
+    /// `Bsdf::sample`'s rough conductor arm from the visible normal's
+    /// angle.
+    #[inline(always)]
+    fn sample_end(
+        &self,
+        wo: Vec3,
+        s: &VisibleStart,
+        cos: f32,
+        sin: f32,
+    ) -> (bool, Vec3, Vec3, f32) {
+        let side = wo.z.signum();
+        let m = Ggx { alpha: self.alpha }.visible_end(s, cos, sin);
+        match rough_conductor_reflect(self.eta, self.k, self.alpha, wo * side, m) {
+            Some((wi_up, weight, pdf)) => (wo.z != 0.0, wi_up * side, weight, pdf),
+            None => (false, Vec3::ZERO, Vec3::ZERO, 0.0),
+        }
+    }
+}
+
+/// Diffuse vertices waiting to be finished eight at a time.
+pub type DiffuseLanes = BsdfLanes<DiffuseLane>;
+/// Rough conductor vertices waiting to be finished eight at a time.
+pub type ConductorLanes = BsdfLanes<ConductorLane>;
+
 /// Which code runs the lanes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DiffuseKernel {
-    /// Diffuse vertices go through `finish_vertex` like any other.
+pub enum LaneKernel {
+    /// Every vertex goes through `finish_vertex`.
     Off,
     /// The lanes, compiled for the baseline target.
     Generic,
@@ -67,16 +286,16 @@ pub enum DiffuseKernel {
     Avx2,
 }
 
-impl DiffuseKernel {
-    /// AVX2 where the CPU has it, else the generic lanes; `LIMN_DIFFUSE_LANES`
+impl LaneKernel {
+    /// AVX2 where the CPU has it, else the generic lanes; `LIMN_LANES`
     /// = `off` or `generic` chooses those instead (read once; for measuring
     /// the three with one binary, as `LIMN_PATH_ENGINE` does for the
     /// wavefront).
     pub fn chosen() -> Self {
-        static CHOSEN: std::sync::OnceLock<DiffuseKernel> = std::sync::OnceLock::new();
-        *CHOSEN.get_or_init(|| match std::env::var("LIMN_DIFFUSE_LANES").as_deref() {
-            Ok("off") => DiffuseKernel::Off,
-            Ok("generic") => DiffuseKernel::Generic,
+        static CHOSEN: std::sync::OnceLock<LaneKernel> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| match std::env::var("LIMN_LANES").as_deref() {
+            Ok("off") => LaneKernel::Off,
+            Ok("generic") => LaneKernel::Generic,
             _ => Self::detect(),
         })
     }
@@ -85,9 +304,9 @@ impl DiffuseKernel {
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
-            return DiffuseKernel::Avx2;
+            return LaneKernel::Avx2;
         }
-        DiffuseKernel::Generic
+        LaneKernel::Generic
     }
 }
 
@@ -102,10 +321,12 @@ const TO_SURFACE: u32 = 3;
 /// A light's triangle, the point on it still to be sampled.
 const TRIANGLE: u32 = 4;
 
-/// Up to eight diffuse vertices waiting for their second half.
+/// Up to eight vertices with BSDFs of kind `B` waiting for their second
+/// half.
 #[derive(Clone, Debug)]
-pub struct DiffuseLanes {
-    kernel: DiffuseKernel,
+pub struct BsdfLanes<B: LaneBsdf> {
+    bsdf_kind: std::marker::PhantomData<B>,
+    kernel: LaneKernel,
     len: usize,
     /// Vertices shaded in lanes so far (for tests: that they ran).
     shaded: u64,
@@ -117,7 +338,7 @@ pub struct DiffuseLanes {
     n: Lanes3,
     ns: Lanes3,
     dir: Lanes3,
-    reflectance: Lanes3,
+    bsdf: [Lanes; PARAMS],
     throughput: Lanes3,
     eta: Lanes,
     rr: [u32; LANES],
@@ -138,11 +359,11 @@ pub struct DiffuseLanes {
     t_pdf_area: Lanes,
     t_selection: Lanes,
     t_u: [Lanes; 2],
-    // Between the loops: the disk point's polar form and its sine and cosine.
+    // Between the loops: the BSDF sample's first half, its angle's sine
+    // and cosine.
     wo: Lanes3,
-    disk_r: Lanes,
-    theta: Lanes,
-    centre: [u32; LANES],
+    start: [Lanes; STARTS],
+    angle: Lanes,
     cos: Lanes,
     sin: Lanes,
     // Out: the shadow test, the continuation.
@@ -158,12 +379,13 @@ pub struct DiffuseLanes {
     bsdf_pdf: Lanes,
 }
 
-impl Default for DiffuseLanes {
+impl<B: LaneBsdf> Default for BsdfLanes<B> {
     fn default() -> Self {
         let z = Lanes3::default();
         let (l, u) = ([0.0; LANES], [0; LANES]);
-        DiffuseLanes {
-            kernel: DiffuseKernel::chosen(),
+        BsdfLanes {
+            bsdf_kind: std::marker::PhantomData,
+            kernel: LaneKernel::chosen(),
             len: 0,
             shaded: 0,
             path: u,
@@ -172,7 +394,7 @@ impl Default for DiffuseLanes {
             n: z,
             ns: z,
             dir: z,
-            reflectance: z,
+            bsdf: [l; PARAMS],
             throughput: z,
             eta: l,
             rr: u,
@@ -192,9 +414,8 @@ impl Default for DiffuseLanes {
             t_selection: l,
             t_u: [l, l],
             wo: z,
-            disk_r: l,
-            theta: l,
-            centre: u,
+            start: [l; STARTS],
+            angle: l,
             cos: l,
             sin: l,
             shadow: u,
@@ -211,22 +432,20 @@ impl Default for DiffuseLanes {
     }
 }
 
-impl DiffuseLanes {
-    pub fn kernel(&self) -> DiffuseKernel {
+impl<B: LaneBsdf> BsdfLanes<B> {
+    pub fn kernel(&self) -> LaneKernel {
         self.kernel
     }
 
-    pub fn set_kernel(&mut self, kernel: DiffuseKernel) {
+    pub fn set_kernel(&mut self, kernel: LaneKernel) {
         #[cfg(target_arch = "x86_64")]
         let kernel = match kernel {
-            DiffuseKernel::Avx2 if !std::arch::is_x86_feature_detected!("avx2") => {
-                DiffuseKernel::Generic
-            }
+            LaneKernel::Avx2 if !std::arch::is_x86_feature_detected!("avx2") => LaneKernel::Generic,
             k => k,
         };
         #[cfg(not(target_arch = "x86_64"))]
         let kernel = match kernel {
-            DiffuseKernel::Avx2 => DiffuseKernel::Generic,
+            LaneKernel::Avx2 => LaneKernel::Generic,
             k => k,
         };
         self.kernel = kernel;
@@ -245,15 +464,17 @@ impl DiffuseLanes {
         self.len == LANES
     }
 
-    /// Take path `i`'s vertex into the next lane, if it is diffuse and the
-    /// lanes are on (false: it was not taken).
+    /// Take path `i`'s vertex into the next lane, if its BSDF is of kind `B`
+    /// and the lanes are on (false: it was not taken). The lanes must not be
+    /// full (`finish` empties them).
     pub fn push(&mut self, i: u32, path: &PathState, sh: &Shading, rr_depth: u32) -> bool {
-        let Bsdf::Diffuse { reflectance } = sh.bsdf else {
+        let Some(bsdf) = B::from_bsdf(&sh.bsdf) else {
             return false;
         };
-        if self.kernel == DiffuseKernel::Off {
+        if self.kernel == LaneKernel::Off {
             return false;
         }
+        debug_assert!(self.len < LANES, "finish full lanes before pushing");
         let k = self.len;
         self.len += 1;
         self.path[k] = i;
@@ -263,7 +484,7 @@ impl DiffuseLanes {
         self.n.set(k, si.n);
         self.ns.set(k, si.ns);
         self.dir.set(k, path.ray.direction);
-        self.reflectance.set(k, reflectance);
+        bsdf.store(&mut self.bsdf, k);
         self.throughput.set(k, path.throughput);
         self.eta[k] = path.eta;
         self.rr[k] = (path.depth + 1 >= rr_depth) as u32;
@@ -324,10 +545,10 @@ impl DiffuseLanes {
         match self.kernel {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `kernel` is Avx2 only where the CPU has AVX2
-            // (`DiffuseKernel::detect`, which `chosen` falls back to, and
+            // (`LaneKernel::detect`, which `chosen` falls back to, and
             // `set_kernel` check it at run time), which is all that
             // calling a function compiled for AVX2 requires.
-            DiffuseKernel::Avx2 => unsafe { self.shade_avx2() },
+            LaneKernel::Avx2 => unsafe { self.shade_avx2() },
             _ => self.shade(),
         }
         for k in 0..self.len {
@@ -354,7 +575,8 @@ impl DiffuseLanes {
     }
 
     /// Whatever LLVM inlines into this rounds as the baseline build does:
-    /// AVX2 has no FMA.
+    /// IEEE operations round alike in any register, and Rust never fuses
+    /// a multiply and an add unasked (nothing here calls `mul_add`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn shade_avx2(&mut self) {
@@ -371,8 +593,8 @@ impl DiffuseLanes {
             self.emitter_and_polar(k);
         }
         for k in 0..LANES {
-            self.cos[k] = self.theta[k].cos();
-            self.sin[k] = self.theta[k].sin();
+            self.cos[k] = self.angle[k].cos();
+            self.sin[k] = self.angle[k].sin();
         }
         for k in 0..LANES {
             self.continuation(k);
@@ -437,17 +659,17 @@ impl DiffuseLanes {
         let wo = frame.to_local(-self.dir.get(k));
         self.wo.set(k, wo);
 
-        let reflectance = self.reflectance.get(k);
+        let bsdf = B::load(&self.bsdf, k);
         let l_wi = self.l_wi.get(k);
         let wi = frame.to_local(l_wi);
-        let f = diffuse_eval(reflectance, wo, wi);
+        let f = bsdf.eval(wo, wi);
         let light = self.light[k];
         self.shadow[k] = (light != NO_LIGHT && f.max_element() > 0.0) as u32;
         let l_pdf = self.l_pdf[k];
         let w = if self.l_delta[k] != 0 {
             1.0
         } else {
-            power_heuristic(l_pdf, diffuse_pdf(wo, wi))
+            power_heuristic(l_pdf, bsdf.pdf(wo, wi))
         };
         let contribution = self.throughput.get(k) * f * self.l_radiance.get(k) * (w / l_pdf);
         self.s_contribution.set(k, contribution);
@@ -467,29 +689,23 @@ impl DiffuseLanes {
             f32::INFINITY
         };
 
-        let (r, theta, centre) = concentric_polar(Vec2::new(self.u_bsdf[0][k], self.u_bsdf[1][k]));
-        self.disk_r[k] = r;
-        self.theta[k] = theta;
-        self.centre[k] = centre as u32;
+        let u = Vec2::new(self.u_bsdf[0][k], self.u_bsdf[1][k]);
+        let (start, angle) = bsdf.sample_start(wo, u);
+        B::store_start(&start, &mut self.start, k);
+        self.angle[k] = angle;
     }
 
-    /// The rest of `Bsdf::sample` for a diffuse BSDF, the continuation ray
-    /// and Russian roulette.
+    /// The rest of `Bsdf::sample`, the continuation ray and Russian
+    /// roulette.
     #[inline(always)]
     fn continuation(&mut self, k: usize) {
-        let r = self.disk_r[k];
-        let d = if self.centre[k] != 0 {
-            Vec2::ZERO
-        } else {
-            Vec2::new(r * self.cos[k], r * self.sin[k])
-        };
-        let z = disk_to_hemisphere_z(d);
         let wo = self.wo.get(k);
-        let sampled = wo.z != 0.0 && z > 0.0;
-        self.bsdf_pdf[k] = FRAC_1_PI * z;
-        let wi = Vec3::new(d.x, d.y, z * wo.z.signum());
+        let start = B::load_start(&self.start, k);
+        let (sampled, wi, weight, pdf) =
+            B::load(&self.bsdf, k).sample_end(wo, &start, self.cos[k], self.sin[k]);
+        self.bsdf_pdf[k] = pdf;
         let wi = Frame::from_normal(self.ns.get(k)).to_world(wi);
-        let throughput = self.throughput.get(k) * self.reflectance.get(k);
+        let throughput = self.throughput.get(k) * weight;
         self.next_dir.set(k, wi);
         self.next_origin.set(
             k,
