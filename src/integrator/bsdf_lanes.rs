@@ -562,7 +562,7 @@ impl<B: LaneBsdf> BsdfLanes<B> {
             let more = self.more[k] != 0;
             live[i as usize] = more;
             if more {
-                paths[i as usize].continue_diffuse(
+                paths[i as usize].continue_smooth(
                     self.p.get(k),
                     Ray::new(self.next_origin.get(k), self.next_dir.get(k), f32::INFINITY),
                     self.next_throughput.get(k),

@@ -347,9 +347,10 @@ impl PathState {
         (shadow, true)
     }
 
-    /// What `finish_vertex` leaves after a diffuse vertex at `p` that the
-    /// path survives (`DiffuseLanes` computed the rest).
-    pub(super) fn continue_diffuse(&mut self, p: Vec3, next: Ray, throughput: Vec3, bsdf_pdf: f32) {
+    /// What `finish_vertex` leaves after a diffuse or rough conductor
+    /// vertex at `p` that the path survives (`bsdf_lanes` computed the
+    /// rest).
+    pub(super) fn continue_smooth(&mut self, p: Vec3, next: Ray, throughput: Vec3, bsdf_pdf: f32) {
         self.ray = next;
         self.rd = None;
         self.throughput = throughput;
