@@ -20,10 +20,11 @@ use limn::scene::{Scene, SceneDescription};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-/// Every camera sample (6 a pixel) of `scene` at 48×36, through `li`
-/// one at a time and through one wavefront for each way of shading its
-/// diffuse vertices: radiance bits and ray counts. Returns the samples with
-/// light and the vertices the diffuse and the conductor lanes finished.
+/// Every camera sample (6 a pixel) of `scene` at 48×36, through `li` one
+/// at a time and through one wavefront for each way of finishing its
+/// diffuse and rough conductor vertices: radiance bits and ray counts.
+/// Returns the samples with light and the vertices the diffuse and the
+/// conductor lanes finished.
 fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, (u64, u64)) {
     desc.render.width = 48;
     desc.render.height = 36;
@@ -298,7 +299,6 @@ fn lanes_against_finish_vertex<B: LaneBsdf>(
                     } else {
                         path.ray = Ray::new(p + Vec3::Z, -Vec3::Z, f32::INFINITY);
                     }
-                    path.ray = Ray::new(p + Vec3::Z, -Vec3::Z, f32::INFINITY);
                     let mut c = RayCounts::default();
                     assert!(path.finish_vertex(&scene, &up, &mut c).1);
                 }

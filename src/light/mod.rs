@@ -283,8 +283,8 @@ impl LightSet {
 
     /// The first half of [`sample`](Self::sample): the light chosen, and for
     /// a light made of triangles, the triangle, leaving the point on it and
-    /// everything after to [`Emitter::sample`] (which the eight-lane diffuse
-    /// kernel runs eight at a time).
+    /// everything after to [`Emitter::sample`] (whose triangle part,
+    /// [`TrianglePick::sample`], the BSDF lanes run eight at a time).
     #[inline]
     pub fn choose(&self, p: Vec3, u: Vec2) -> Emitter {
         let Some(choice) = self.choice.as_ref() else {
