@@ -69,7 +69,7 @@ fn select(c: bool, a: Vec3, b: Vec3) -> Vec3 {
 /// first half are kept one float to an array (`PARAMS` and `STARTS` at
 /// most), as everything else in the lanes: arrays of structs would cost the
 /// vectorized loops shuffles.
-pub trait LaneBsdf: Copy + std::fmt::Debug {
+pub trait LaneBsdf: Copy + Default + std::fmt::Debug {
     /// What the sample's second half needs of its first.
     type Start: Copy;
     /// The lane's parameters, if `bsdf` is of this kind.
@@ -105,7 +105,7 @@ fn load3(slots: &[Lanes], k: usize) -> Vec3 {
 }
 
 /// `Bsdf::Diffuse`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct DiffuseLane {
     reflectance: Vec3,
 }
@@ -185,7 +185,7 @@ impl LaneBsdf for DiffuseLane {
 }
 
 /// `Bsdf::RoughConductor`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct ConductorLane {
     eta: Vec3,
     k: Vec3,
@@ -310,6 +310,13 @@ impl LaneKernel {
     }
 }
 
+/// New lanes run what [`LaneKernel::chosen`] says.
+impl Default for LaneKernel {
+    fn default() -> Self {
+        Self::chosen()
+    }
+}
+
 /// How a lane's emitter sample ends (`LightSample::target`).
 const NO_LIGHT: u32 = 0;
 /// No end: the environment (an unbounded shadow ray).
@@ -323,7 +330,7 @@ const TRIANGLE: u32 = 4;
 
 /// Up to eight vertices with BSDFs of kind `B` waiting for their second
 /// half.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct BsdfLanes<B: LaneBsdf> {
     bsdf_kind: std::marker::PhantomData<B>,
     kernel: LaneKernel,
@@ -379,76 +386,19 @@ pub struct BsdfLanes<B: LaneBsdf> {
     bsdf_pdf: Lanes,
 }
 
-impl<B: LaneBsdf> Default for BsdfLanes<B> {
-    fn default() -> Self {
-        let z = Lanes3::default();
-        let (l, u) = ([0.0; LANES], [0; LANES]);
-        BsdfLanes {
-            bsdf_kind: std::marker::PhantomData,
-            kernel: LaneKernel::chosen(),
-            len: 0,
-            shaded: 0,
-            path: u,
-            p: z,
-            p_error: z,
-            n: z,
-            ns: z,
-            dir: z,
-            bsdf: [l; PARAMS],
-            throughput: z,
-            eta: l,
-            rr: u,
-            u_bsdf: [l, l],
-            u_rr: l,
-            light: u,
-            l_wi: z,
-            l_radiance: z,
-            l_pdf: l,
-            l_delta: u,
-            l_p: z,
-            l_p_error: z,
-            l_n: z,
-            t_vertex: [z; 3],
-            t_emission: z,
-            t_pdf_area: l,
-            t_selection: l,
-            t_u: [l, l],
-            wo: z,
-            start: [l; STARTS],
-            angle: l,
-            cos: l,
-            sin: l,
-            shadow: u,
-            s_origin: z,
-            s_dir: z,
-            s_t_max: l,
-            s_contribution: z,
-            more: u,
-            next_origin: z,
-            next_dir: z,
-            next_throughput: z,
-            bsdf_pdf: l,
-        }
-    }
-}
-
 impl<B: LaneBsdf> BsdfLanes<B> {
     pub fn kernel(&self) -> LaneKernel {
         self.kernel
     }
 
+    /// Run `kernel` from now on (AVX2 only where the CPU has it: the
+    /// generic lanes otherwise).
     pub fn set_kernel(&mut self, kernel: LaneKernel) {
-        #[cfg(target_arch = "x86_64")]
-        let kernel = match kernel {
-            LaneKernel::Avx2 if !std::arch::is_x86_feature_detected!("avx2") => LaneKernel::Generic,
-            k => k,
+        self.kernel = if kernel == LaneKernel::Avx2 {
+            LaneKernel::detect()
+        } else {
+            kernel
         };
-        #[cfg(not(target_arch = "x86_64"))]
-        let kernel = match kernel {
-            LaneKernel::Avx2 => LaneKernel::Generic,
-            k => k,
-        };
-        self.kernel = kernel;
     }
 
     /// How many vertices the lanes have shaded.

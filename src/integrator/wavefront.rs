@@ -73,40 +73,18 @@ impl Wavefront {
                     self.live[i as usize] = false;
                     continue;
                 };
-                if self.diffuse.push(i, path, &sh, rr_depth) {
-                    if self.diffuse.is_full() {
-                        self.diffuse.finish(
-                            &mut self.paths,
-                            &mut self.shadows,
-                            &mut self.live,
-                            counts,
-                        );
-                    }
-                } else if self.conductor.push(i, path, &sh, rr_depth) {
-                    if self.conductor.is_full() {
-                        self.conductor.finish(
-                            &mut self.paths,
-                            &mut self.shadows,
-                            &mut self.live,
-                            counts,
-                        );
-                    }
-                } else {
+                let in_lanes = self.diffuse.push(i, path, &sh, rr_depth)
+                    || self.conductor.push(i, path, &sh, rr_depth);
+                if !in_lanes {
                     let (shadow, more) = path.finish_vertex(scene, &sh, counts);
                     if let Some(st) = shadow {
                         self.shadows.push((i, st));
                     }
                     self.live[i as usize] = more;
                 }
+                self.finish_lanes(counts, false);
             }
-            if !self.diffuse.is_empty() {
-                self.diffuse
-                    .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
-            }
-            if !self.conductor.is_empty() {
-                self.conductor
-                    .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
-            }
+            self.finish_lanes(counts, true);
             let live = &self.live;
             self.active.retain(|&i| live[i as usize]);
             // A path has at most one shadow test a bounce, and it is added
@@ -114,6 +92,19 @@ impl Wavefront {
             for (i, st) in &self.shadows {
                 self.paths[*i as usize].add_if_unoccluded(scene, st);
             }
+        }
+    }
+
+    /// Finish the diffuse and conductor lanes that are full (with
+    /// `partial`, those that hold any vertex).
+    fn finish_lanes(&mut self, counts: &mut RayCounts, partial: bool) {
+        if self.diffuse.is_full() || (partial && !self.diffuse.is_empty()) {
+            self.diffuse
+                .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
+        }
+        if self.conductor.is_full() || (partial && !self.conductor.is_empty()) {
+            self.conductor
+                .finish(&mut self.paths, &mut self.shadows, &mut self.live, counts);
         }
     }
 

@@ -133,20 +133,18 @@ pub enum Emitter {
     Triangle(TrianglePick),
 }
 
-impl Emitter {
-    fn with_selection(self, pmf: f32) -> Self {
-        match self {
-            Emitter::Sampled(mut s) => {
-                s.pdf *= pmf;
-                if !(s.pdf > 0.0) || !s.pdf.is_finite() {
-                    return Emitter::None;
-                }
-                Emitter::Sampled(s)
-            }
-            e => e,
-        }
+/// `s` with the probability `pmf` of choosing its light folded into its
+/// density; None where that density is not positive and finite.
+#[inline(always)]
+fn with_selection(mut s: LightSample, pmf: f32) -> Option<LightSample> {
+    s.pdf *= pmf;
+    if !(s.pdf > 0.0) || !s.pdf.is_finite() {
+        return None;
     }
+    Some(s)
+}
 
+impl Emitter {
     /// The sample from `p` (which `choose` was given).
     #[inline]
     pub fn sample(&self, p: Vec3) -> Option<LightSample> {
@@ -177,12 +175,26 @@ impl TrianglePick {
     /// The sample from `p`, selection probability included.
     #[inline(always)]
     pub fn sample(&self, p: Vec3) -> Option<LightSample> {
-        let mut s = self.sample_area(p)?;
-        s.pdf *= self.selection;
-        if !(s.pdf > 0.0) || !s.pdf.is_finite() {
-            return None;
+        with_selection(self.sample_area(p)?, self.selection)
+    }
+
+    /// Triangle `u.x` picks of a light's `triangles` (by `areas`), with `u`
+    /// rescaled for the point on it.
+    fn new(
+        (triangles, normals, areas): (&[[Vec3; 3]], &[Vec3], &Distribution1D),
+        emission: Vec3,
+        u: Vec2,
+        selection: f32,
+    ) -> Self {
+        let (t, _, ux) = areas.sample_remapped(u.x);
+        TrianglePick {
+            triangle: triangles[t],
+            n: normals[t],
+            emission,
+            pdf_area: 1.0 / areas.total() as f32,
+            selection,
+            u: Vec2::new(ux, u.y),
         }
-        Some(s)
     }
 
     /// The sample from `p`, without the selection probability.
@@ -300,18 +312,14 @@ impl LightSet {
         } = &self.lights[i]
         {
             // One number picks the triangle and, rescaled, the point.
-            let (t, _, ux) = areas.sample_remapped(ux);
-            return Emitter::Triangle(TrianglePick {
-                triangle: triangles[t],
-                n: normals[t],
-                emission: *emission,
-                pdf_area: 1.0 / areas.total() as f32,
-                selection: pmf,
-                u: Vec2::new(ux, u.y),
-            });
+            let lists = (&triangles[..], &normals[..], areas);
+            return Emitter::Triangle(TrianglePick::new(lists, *emission, Vec2::new(ux, u.y), pmf));
         }
-        match self.sample_light(i, p, Vec2::new(ux, u.y)) {
-            Some(s) => Emitter::Sampled(s).with_selection(pmf),
+        match self
+            .sample_light(i, p, Vec2::new(ux, u.y))
+            .and_then(|s| with_selection(s, pmf))
+        {
+            Some(s) => Emitter::Sampled(s),
             None => Emitter::None,
         }
     }
@@ -356,18 +364,8 @@ impl LightSet {
                 areas,
                 emission,
                 ..
-            } => {
-                let (t, _, ux) = areas.sample_remapped(u.x);
-                TrianglePick {
-                    triangle: triangles[t],
-                    n: normals[t],
-                    emission: *emission,
-                    pdf_area: 1.0 / areas.total() as f32,
-                    selection: 1.0,
-                    u: Vec2::new(ux, u.y),
-                }
-                .sample_area(p)
-            }
+            } => TrianglePick::new((&triangles[..], &normals[..], areas), *emission, u, 1.0)
+                .sample_area(p),
             Light::Sphere {
                 sphere, emission, ..
             } => {
