@@ -143,7 +143,70 @@ impl Camera {
         Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY)
     }
 
+    /// `generate_ray` for each of `films` or, with `step`,
+    /// `generate_ray_differential`: the same bits, in loops over the
+    /// films that the compiler vectorizes (a camera ray's f64 divisions and
+    /// square root are most of its time, and one at a time their latency
+    /// is not hidden).
+    #[inline(always)]
+    pub fn generate_rays<const N: usize>(
+        &self,
+        films: &[Vec2; N],
+        step: Option<f32>,
+    ) -> [(Ray, Option<RayDifferential>); N] {
+        if self.entry.is_some() {
+            // Rays start on the scene's sphere: one at a time (a far eye
+            // is rare, and its origins need a branch a lane).
+            return films.map(|film| match step {
+                Some(step) => {
+                    let (ray, rd) = self.generate_ray_differential(film, step);
+                    (ray, Some(rd))
+                }
+                None => (self.generate_ray(film), None),
+            });
+        }
+        // Without a scene sphere every ray starts at the eye: shift 0.
+        let ray = |d: DVec3| Ray::new(self.eye64.as_vec3(), d.as_vec3(), f32::INFINITY);
+        let d = self.directions(films, None);
+        match step {
+            None => std::array::from_fn(|l| (ray(d[l]), None)),
+            Some(step) => {
+                let dx = self.directions(films, Some(Vec2::new(step, 0.0)));
+                let dy = self.directions(films, Some(Vec2::new(0.0, step)));
+                let from_eye = |d: DVec3| (self.eye64 + d * 0.0).as_vec3();
+                std::array::from_fn(|l| {
+                    (
+                        ray(d[l]),
+                        Some(RayDifferential {
+                            rx_origin: from_eye(dx[l]),
+                            rx_direction: dx[l].as_vec3(),
+                            ry_origin: from_eye(dy[l]),
+                            ry_direction: dy[l].as_vec3(),
+                        }),
+                    )
+                })
+            }
+        }
+    }
+
+    /// `direction` of each of `films` (moved by `offset`), one component
+    /// to an array so that the loop vectorizes.
+    #[inline(always)]
+    fn directions<const N: usize>(&self, films: &[Vec2; N], offset: Option<Vec2>) -> [DVec3; N] {
+        let (mut x, mut y, mut z) = ([0.0f64; N], [0.0f64; N], [0.0f64; N]);
+        for l in 0..N {
+            let film = match offset {
+                Some(o) => films[l] + o,
+                None => films[l],
+            };
+            let d = self.direction(film);
+            (x[l], y[l], z[l]) = (d.x, d.y, d.z);
+        }
+        std::array::from_fn(|l| DVec3::new(x[l], y[l], z[l]))
+    }
+
     /// The unit direction through film position `film`, in f64.
+    #[inline(always)]
     fn direction(&self, film: Vec2) -> DVec3 {
         let ndc_x = 2.0 * film.x as f64 / self.width as f64 - 1.0;
         let ndc_y = 1.0 - 2.0 * film.y as f64 / self.height as f64;
@@ -251,5 +314,74 @@ mod tests {
         assert!(top.direction.y > 0.4 * top.direction.length());
         let centre = cam.generate_ray(Vec2::new(50.0, 50.0));
         assert!((centre.direction - -Vec3::Z).length() < 1e-6);
+    }
+
+    /// Bits of a ray and its differentials, for exact comparison (NaN
+    /// included).
+    fn bits(r: &(Ray, Option<RayDifferential>)) -> Vec<u32> {
+        let v = |v: Vec3| v.to_array().map(f32::to_bits);
+        let mut out = [v(r.0.origin), v(r.0.direction)].concat();
+        out.push(r.0.t_max.to_bits());
+        if let Some(rd) = &r.1 {
+            for x in [rd.rx_origin, rd.rx_direction, rd.ry_origin, rd.ry_direction] {
+                out.extend(v(x));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn camera_rays_in_lanes_are_the_rays_one_at_a_time() {
+        let mut state = 0x1234_5678_9abc_def0u64;
+        let mut next = || {
+            state = crate::render::sampler::mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let near = Camera::new(
+            Vec3::new(0.3, -1.7, 5.0),
+            Vec3::new(0.1, 0.2, -1.0).normalize(),
+            Vec3::Y,
+            (0.41, 0.3),
+            320,
+            240,
+        );
+        // An eye 1e7 away from a unit scene: rays start on its sphere.
+        let far = Camera::new_f64(
+            DVec3::new(1e7, 3.0, -2.0),
+            DVec3::new(-1.0, 0.0, 0.0),
+            DVec3::Y,
+            (1e-7, 1e-7),
+            64,
+            48,
+        )
+        .with_scene_sphere(DVec3::ZERO, 1.0);
+        assert!(far.entry.is_some() && near.entry.is_none());
+        let mut checked = 0;
+        for cam in [&near, &far] {
+            for round in 0..200 {
+                let (w, h) = (cam.width as f32, cam.height as f32);
+                let films: [Vec2; 8] = std::array::from_fn(|l| match (round + l) % 5 {
+                    // Corners and edges of the film as well as inside it.
+                    0 => Vec2::ZERO,
+                    1 => Vec2::new(w, h),
+                    _ => Vec2::new(next() * w, next() * h),
+                });
+                for step in [None, Some(0.5), Some(1e-3)] {
+                    let lanes = cam.generate_rays(&films, step);
+                    for (film, got) in films.iter().zip(&lanes) {
+                        let want = match step {
+                            Some(s) => {
+                                let (ray, rd) = cam.generate_ray_differential(*film, s);
+                                (ray, Some(rd))
+                            }
+                            None => (cam.generate_ray(*film), None),
+                        };
+                        assert_eq!(bits(got), bits(&want), "film {film}, step {step:?}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 200 * 3 * 8);
     }
 }

@@ -16,6 +16,7 @@ pub mod film;
 pub mod sampler;
 
 use crate::geometry::{Ray, RayDifferential};
+use crate::integrator::bsdf_lanes::LaneKernel;
 use crate::integrator::path::PathState;
 use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{estimate, RayCounts};
@@ -24,7 +25,7 @@ use crate::scene::Scene;
 use film::{Film, Filter, PixelSums};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
-use sampler::{PixelSampler, Sampler};
+use sampler::{PixelSampler, Sampler, FIRST_DRAWS};
 use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -52,30 +53,73 @@ thread_local! {
 /// Every camera sample of the pixels in `(x0, y0, x1, y1)` with sample
 /// indices `samples`, in raster order and then sample index (the film's
 /// canonical order): its pixel, film position, ray (with differentials when
-/// the scene uses them) and the sampler that continues its stream.
+/// the scene uses them) and the sampler that continues its stream. A
+/// pixel's samples are made in groups of FIRST_DRAWS (`camera_group`), or
+/// one at a time where `LIMN_LANES=off` (as the path tracer's lanes are;
+/// the same bits either way).
 pub fn camera_samples(
     scene: &Scene,
     (x0, y0, x1, y1): (u32, u32, u32, u32),
     samples: Range<u32>,
     mut f: impl FnMut((u32, u32), Vec2, Ray, Option<RayDifferential>, Sampler),
 ) {
+    let kernel = LaneKernel::chosen();
+    let step = scene.differentials.then_some(scene.differential_step);
     for qy in y0..y1 {
         for qx in x0..x1 {
             let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
-            for s in samples.clone() {
-                let mut sampler = pixel.sample(s);
-                let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
-                if scene.differentials {
-                    let (ray, rd) = scene
-                        .camera
-                        .generate_ray_differential(pos, scene.differential_step);
-                    f((qx, qy), pos, ray, Some(rd), sampler);
-                } else {
-                    f((qx, qy), pos, scene.camera.generate_ray(pos), None, sampler);
+            if kernel == LaneKernel::Off {
+                for s in samples.clone() {
+                    let mut sampler = pixel.sample(s);
+                    let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
+                    if let Some(step) = step {
+                        let (ray, rd) = scene.camera.generate_ray_differential(pos, step);
+                        f((qx, qy), pos, ray, Some(rd), sampler);
+                    } else {
+                        f((qx, qy), pos, scene.camera.generate_ray(pos), None, sampler);
+                    }
                 }
+                continue;
+            }
+            // FIRST_DRAWS samples at a time, the last group cut short.
+            let mut s = samples.start;
+            while s < samples.end {
+                let n = ((samples.end - s) as usize).min(FIRST_DRAWS);
+                let (samplers, pos, rays) = camera_group(scene, &pixel, (qx, qy), s, step);
+                for ((sampler, (ray, rd)), pos) in samplers.into_iter().zip(rays).zip(pos).take(n) {
+                    f((qx, qy), pos, ray, rd, sampler);
+                }
+                s += n as u32;
             }
         }
     }
+}
+
+/// FIRST_DRAWS camera samples of one pixel: their streams, film positions
+/// and rays.
+type CameraGroup = (
+    [Sampler; FIRST_DRAWS],
+    [Vec2; FIRST_DRAWS],
+    [(Ray, Option<RayDifferential>); FIRST_DRAWS],
+);
+
+/// Samples `first..first + FIRST_DRAWS` of pixel (qx, qy), in lanes: the
+/// same bits as one at a time (`PixelSampler::first_draws`,
+/// `Camera::generate_rays`), and up to 14% less render time where paths
+/// are short (docs/performance.md, "Session 10"). Compiled for the
+/// baseline target only: an AVX2 copy, called per group, was 1–6% slower.
+#[inline(always)]
+fn camera_group(
+    scene: &Scene,
+    pixel: &PixelSampler,
+    (qx, qy): (u32, u32),
+    first: u32,
+    step: Option<f32>,
+) -> CameraGroup {
+    let (samplers, draws) = pixel.first_draws(first);
+    let pos = draws.map(|u| Vec2::new(qx as f32, qy as f32) + u);
+    let rays = scene.camera.generate_rays(&pos, step);
+    (samplers, pos, rays)
 }
 
 /// A window of pixels: [x0, x1) × [y0, y1).

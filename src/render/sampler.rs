@@ -132,18 +132,59 @@ impl Sampler {
             }
             SamplerKind::Sobol => {
                 let h = self.dimension_hash();
-                // A third 32-bit seed from the same hash (its high bits
-                // times an odd constant mix all of h).
-                let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
-                let i = self.shuffled_index(h as u32);
-                // Both coordinates Owen-scrambled, with the reversals that
-                // cancel left out (tests::reference_2d spells it out).
-                let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
-                let y = lower_bits_hash(pascal_digits(i), seed_y).reverse_bits();
-                Vec2::new(unit_f32(x), unit_f32(y))
+                sobol_2d(self.index_reversed, h)
             }
         }
     }
+}
+
+/// Camera samples draw their first dimensions this many at a time.
+pub const FIRST_DRAWS: usize = 8;
+
+impl PixelSampler {
+    /// Samples `first..first + FIRST_DRAWS` of this pixel: each one's
+    /// stream after its first 2D draw, and that draw. The same values as
+    /// `sample(s)` and then `next_2d()` for each; for Sobol', whose first
+    /// draw hashes the same key for all of a pixel's samples (only the
+    /// index differs), they are computed in one loop the compiler
+    /// vectorizes.
+    #[inline(always)]
+    pub fn first_draws(&self, first: u32) -> ([Sampler; FIRST_DRAWS], [Vec2; FIRST_DRAWS]) {
+        let index = |l: usize| first.wrapping_add(l as u32);
+        let mut samplers = std::array::from_fn(|l| self.sample(index(l)));
+        let draws = match self.kind {
+            SamplerKind::Independent => samplers.each_mut().map(|s| s.next_2d()),
+            SamplerKind::Sobol => {
+                let h = samplers[0].clone().dimension_hash();
+                let reversed: [u32; FIRST_DRAWS] = std::array::from_fn(|l| index(l).reverse_bits());
+                let (mut x, mut y) = ([0.0f32; FIRST_DRAWS], [0.0f32; FIRST_DRAWS]);
+                for l in 0..FIRST_DRAWS {
+                    let d = sobol_2d(reversed[l], h);
+                    (x[l], y[l]) = (d.x, d.y);
+                }
+                for s in &mut samplers {
+                    s.dimension += 1;
+                }
+                std::array::from_fn(|l| Vec2::new(x[l], y[l]))
+            }
+        };
+        (samplers, draws)
+    }
+}
+
+/// The Sobol' 2D draw of the sample whose index reversed is
+/// `index_reversed`, in the dimension whose hash is `h`.
+#[inline(always)]
+fn sobol_2d(index_reversed: u32, h: u64) -> Vec2 {
+    // A third 32-bit seed from the same hash (its high bits times an odd
+    // constant mix all of h).
+    let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+    let i = lower_bits_hash(index_reversed, h as u32).reverse_bits();
+    // Both coordinates Owen-scrambled, with the reversals that cancel left
+    // out (tests::reference_2d spells it out).
+    let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
+    let y = lower_bits_hash(pascal_digits(i), seed_y).reverse_bits();
+    Vec2::new(unit_f32(x), unit_f32(y))
 }
 
 /// 24 random bits: every value is exact in f32 and below 1.
@@ -225,6 +266,28 @@ mod tests {
                 assert_eq!(sm.next_2d(), reference_2d(s, h), "sample {s}");
                 let h = sm.clone().dimension_hash();
                 assert_eq!(sm.next_1d(), reference_2d(s, h).x, "sample {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn first_draws_in_lanes_are_the_draws_one_at_a_time() {
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            for (x, y) in [(0, 0), (17, 4), (1023, 767)] {
+                let pixel = PixelSampler::new(kind, 9, x, y);
+                // Pass starts, an unaligned start, and indices that wrap.
+                for first in [0u32, 8, 16, 1000, 3, u32::MAX - 3] {
+                    let (mut samplers, draws) = pixel.first_draws(first);
+                    for l in 0..FIRST_DRAWS {
+                        let mut one = pixel.sample(first.wrapping_add(l as u32));
+                        assert_eq!(draws[l], one.next_2d(), "{kind:?} sample {first}+{l}");
+                        // The streams continue alike.
+                        for _ in 0..3 {
+                            assert_eq!(samplers[l].next_2d(), one.next_2d());
+                            assert_eq!(samplers[l].next_1d(), one.next_1d());
+                        }
+                    }
+                }
             }
         }
     }
