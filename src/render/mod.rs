@@ -59,38 +59,53 @@ thread_local! {
 /// the same bits either way).
 pub fn camera_samples(
     scene: &Scene,
-    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    region: (u32, u32, u32, u32),
+    samples: Range<u32>,
+    f: impl FnMut((u32, u32), Vec2, Ray, Option<RayDifferential>, Sampler),
+) {
+    let (x0, y0, x1, y1) = region;
+    let pixels = (x1.saturating_sub(x0) * y1.saturating_sub(y0)) as usize;
+    camera_samples_of(scene, region, 0..pixels, samples, f);
+}
+
+/// `camera_samples` of the region's pixels `pixels` (their indices in its
+/// raster order) only.
+#[inline]
+pub fn camera_samples_of(
+    scene: &Scene,
+    (x0, y0, x1, _): (u32, u32, u32, u32),
+    pixels: Range<usize>,
     samples: Range<u32>,
     mut f: impl FnMut((u32, u32), Vec2, Ray, Option<RayDifferential>, Sampler),
 ) {
     let kernel = LaneKernel::chosen();
     let step = scene.differentials.then_some(scene.differential_step);
-    for qy in y0..y1 {
-        for qx in x0..x1 {
-            let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
-            if kernel == LaneKernel::Off {
-                for s in samples.clone() {
-                    let mut sampler = pixel.sample(s);
-                    let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
-                    if let Some(step) = step {
-                        let (ray, rd) = scene.camera.generate_ray_differential(pos, step);
-                        f((qx, qy), pos, ray, Some(rd), sampler);
-                    } else {
-                        f((qx, qy), pos, scene.camera.generate_ray(pos), None, sampler);
-                    }
+    let width = x1.saturating_sub(x0).max(1) as usize;
+    for k in pixels {
+        let (qx, qy) = (x0 + (k % width) as u32, y0 + (k / width) as u32);
+        let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
+        if kernel == LaneKernel::Off {
+            for s in samples.clone() {
+                let mut sampler = pixel.sample(s);
+                let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
+                if let Some(step) = step {
+                    let (ray, rd) = scene.camera.generate_ray_differential(pos, step);
+                    f((qx, qy), pos, ray, Some(rd), sampler);
+                } else {
+                    f((qx, qy), pos, scene.camera.generate_ray(pos), None, sampler);
                 }
-                continue;
             }
-            // FIRST_DRAWS samples at a time, the last group cut short.
-            let mut s = samples.start;
-            while s < samples.end {
-                let n = ((samples.end - s) as usize).min(FIRST_DRAWS);
-                let (samplers, pos, rays) = camera_group(scene, &pixel, (qx, qy), s, step);
-                for ((sampler, (ray, rd)), pos) in samplers.into_iter().zip(rays).zip(pos).take(n) {
-                    f((qx, qy), pos, ray, rd, sampler);
-                }
-                s += n as u32;
+            continue;
+        }
+        // FIRST_DRAWS samples at a time, the last group cut short.
+        let mut s = samples.start;
+        while s < samples.end {
+            let n = ((samples.end - s) as usize).min(FIRST_DRAWS);
+            let (samplers, pos, rays) = camera_group(scene, &pixel, (qx, qy), s, step);
+            for ((sampler, (ray, rd)), pos) in samplers.into_iter().zip(rays).zip(pos).take(n) {
+                f((qx, qy), pos, ray, rd, sampler);
             }
+            s += n as u32;
         }
     }
 }
@@ -310,31 +325,38 @@ pub fn render_request(
                 if scene.settings.integrator == IntegratorKind::Path
                     && req.engine == PathEngine::Wavefront
                 {
-                    // The tile's paths in wavefronts of BATCH_PATHS,
+                    // The tile's paths in wavefronts of up to BATCH_PATHS,
                     // splatted in the order the loop below splats them.
                     // Nothing in here may call into rayon: a stolen tile
                     // on this thread would find the wavefront borrowed.
                     WAVEFRONT.with_borrow_mut(|(wf, at)| {
-                        let mut flush =
-                            |wf: &mut Wavefront, at: &mut Vec<_>, counts: &mut RayCounts| {
-                                wf.run(scene, counts);
-                                for (path, &(q, pos)) in wf.paths.iter().zip(at.iter()) {
-                                    splat(q, pos, path.result);
-                                }
-                                wf.clear();
-                                at.clear();
-                            };
+                        // Whole pixels to a wavefront, so that the loop
+                        // filling it does not also run it (the run inlined
+                        // into it made each push a call).
+                        let pixels = ((sx1 - sx0) * (sy1 - sy0)) as usize;
+                        let per_batch = (BATCH_PATHS / pass.len().max(1)).max(1);
+                        for first in (0..pixels).step_by(per_batch) {
+                            wf.clear();
+                            at.clear();
+                            let batch = first..(first + per_batch).min(pixels);
+                            camera_samples_of(
+                                scene,
+                                region,
+                                batch,
+                                pass.clone(),
+                                |q, pos, ray, rd, sampler| {
+                                    wf.paths.push(PathState::new(ray, rd, sampler));
+                                    at.push((q, pos));
+                                },
+                            );
+                            counts.camera += wf.paths.len() as u64;
+                            wf.run(scene, counts);
+                            for (path, &(q, pos)) in wf.paths.iter().zip(at.iter()) {
+                                splat(q, pos, path.result);
+                            }
+                        }
                         wf.clear();
                         at.clear();
-                        camera_samples(scene, region, pass.clone(), |q, pos, ray, rd, sampler| {
-                            counts.camera += 1;
-                            wf.paths.push(PathState::new(ray, rd, sampler));
-                            at.push((q, pos));
-                            if wf.paths.len() == BATCH_PATHS {
-                                flush(wf, at, counts);
-                            }
-                        });
-                        flush(wf, at, counts);
                     });
                 } else {
                     camera_samples(
