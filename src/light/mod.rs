@@ -462,11 +462,16 @@ fn cone_one_minus_cos_max(sphere: &Sphere, p: Vec3) -> f32 {
 /// Sample the cone of directions a sphere subtends from outside point `p`
 /// uniformly, and find the point it leaves on the sphere (the visible cap).
 fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Option<LightSample> {
+    // Divisions and square roots in f64 are most of this function's time:
+    // quotients are taken once, as reciprocals, and reused.
     let c = sphere.center_f64();
     let pd = p.as_dvec3();
-    let dc = (c - pd).length();
+    let f = pd - c;
+    let dc2 = f.length_squared();
+    let inv_dc = 1.0 / dc2.sqrt();
     let r = sphere.radius_f64();
-    let sin2_max = (r * r) / (dc * dc);
+    let sin2_max = (r * inv_dc) * (r * inv_dc);
+    let inv_sin2_max = dc2 / (r * r);
     let sin_max = sin2_max.sqrt();
     let one_minus_cos_max = sin2_max / (1.0 + (1.0 - sin2_max).max(0.0).sqrt());
     // cos θ uniform in [cos θ_max, 1]; written via sin²θ so tiny cones keep digits.
@@ -474,23 +479,26 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
     let one_minus_cos = uu * one_minus_cos_max;
     let sin2_theta = one_minus_cos * (2.0 - one_minus_cos);
     let cos_theta = 1.0 - one_minus_cos;
-    // Angle α at the centre between the direction to p and the sampled point.
-    let cos_alpha =
-        sin2_theta / sin_max + cos_theta * (1.0 - sin2_theta / sin2_max).max(0.0).sqrt();
+    // Angle α at the centre between the direction to p and the sampled
+    // point: cos α = sin²θ / sin θmax + cos θ √(1 − sin²θ / sin²θmax), with
+    // 1 / sin θmax = sin θmax / sin²θmax.
+    let s = sin2_theta * inv_sin2_max;
+    let cos_alpha = s * sin_max + cos_theta * (1.0 - s).max(0.0).sqrt();
     let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
     let phi = u.y as f64 * 2.0 * std::f64::consts::PI;
-    let to_p = (pd - c) / dc;
+    let to_p = f * inv_dc;
     let frame = Frame::from_normal(to_p.as_vec3());
     let local = DVec3::new(sin_alpha * phi.cos(), sin_alpha * phi.sin(), cos_alpha);
-    let n =
-        (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z).normalize();
-    let g = sphere.point_from_local(n * r);
+    // Unit to the f32 frame's rounding; `point_from_local` puts it on the
+    // sphere exactly (it rescales to the radius).
+    let n = frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z;
+    let g = sphere.point_from_local(n);
     let d = g.p - p;
     let dist = d.length();
     if !(dist > 0.0) {
         return None;
     }
-    let wi = d / dist;
+    let wi = d * (1.0 / dist);
     let pdf = (1.0 / (2.0 * std::f64::consts::PI * one_minus_cos_max)) as f32;
     if !(pdf.is_finite() && pdf > 0.0) {
         return None;

@@ -91,7 +91,10 @@ impl Scene {
     }
 
     /// The surface interaction of `hit`, the closest hit of `ray` (as
-    /// `intersect_for` gives it).
+    /// `intersect_for` gives it). Inlined: returned through memory, its
+    /// fields were read back in other widths than they were written, and
+    /// each read waited for the stores (docs/performance.md, "Session 10").
+    #[inline(always)]
     pub fn interaction_for(&self, ray: &Ray, hit: &Hit, differentials: bool) -> SurfaceInteraction {
         self.interaction(
             ray,
@@ -106,6 +109,7 @@ impl Scene {
         self.bvh.occluded(ray)
     }
 
+    #[inline(always)]
     fn interaction(
         &self,
         ray: &Ray,
