@@ -64,7 +64,7 @@ pub fn camera_samples(
     f: impl FnMut((u32, u32), Vec2, Ray, Option<RayDifferential>, Sampler),
 ) {
     let (x0, y0, x1, y1) = region;
-    let pixels = (x1.saturating_sub(x0) * y1.saturating_sub(y0)) as usize;
+    let pixels = x1.saturating_sub(x0) as usize * y1.saturating_sub(y0) as usize;
     camera_samples_of(scene, region, 0..pixels, samples, f);
 }
 
@@ -120,9 +120,10 @@ type CameraGroup = (
 
 /// Samples `first..first + FIRST_DRAWS` of pixel (qx, qy), in lanes: the
 /// same bits as one at a time (`PixelSampler::first_draws`,
-/// `Camera::generate_rays`), and up to 14% less render time where paths
-/// are short (docs/performance.md, "Session 10"). Compiled for the
-/// baseline target only: an AVX2 copy, called per group, was 1–6% slower.
+/// `Camera::generate_rays`), and less render time, most where paths are
+/// short (docs/performance.md, "Session 10", measures it). Compiled for
+/// the baseline target only: an AVX2 copy, called per group, was 1–6%
+/// slower.
 #[inline(always)]
 fn camera_group(
     scene: &Scene,
