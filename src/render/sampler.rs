@@ -77,16 +77,6 @@ impl Sampler {
         PixelSampler::new(kind, seed, x, y).sample(sample_index)
     }
 
-    /// The sample's index in this draw's order: an Owen scramble of the
-    /// index (bit k flipped by a function of the bits above it), so the
-    /// first 2ᵏ samples are still one aligned block of 2ᵏ Sobol' points
-    /// (a (0,k,2)-net), while each draw gets its own order (padding without
-    /// correlation). From the index reversed beforehand.
-    #[inline]
-    fn shuffled_index(&self, seed: u32) -> u32 {
-        lower_bits_hash(self.index_reversed, seed).reverse_bits()
-    }
-
     #[inline]
     fn dimension_hash(&mut self) -> u64 {
         let h = mix64(self.key ^ (self.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
@@ -101,7 +91,7 @@ impl Sampler {
         match self.kind {
             SamplerKind::Independent => unit_f32_from_high_bits(h),
             SamplerKind::Sobol => {
-                let i = self.shuffled_index(h as u32);
+                let i = shuffled_index(self.index_reversed, h as u32);
                 // The Owen-scrambled van der Corput point i.reverse_bits():
                 // reversed, hashed, reversed back, the first two reversals
                 // cancelled (tests::reference_2d spells it out).
@@ -172,6 +162,16 @@ impl PixelSampler {
     }
 }
 
+/// The sample's index in a draw's order: an Owen scramble of the index
+/// (bit k flipped by a function of the bits above it), so the first 2ᵏ
+/// samples are still one aligned block of 2ᵏ Sobol' points (a
+/// (0,k,2)-net), while each draw gets its own order (padding without
+/// correlation). From the index reversed beforehand.
+#[inline(always)]
+fn shuffled_index(index_reversed: u32, seed: u32) -> u32 {
+    lower_bits_hash(index_reversed, seed).reverse_bits()
+}
+
 /// The Sobol' 2D draw of the sample whose index reversed is
 /// `index_reversed`, in the dimension whose hash is `h`.
 #[inline(always)]
@@ -179,7 +179,7 @@ fn sobol_2d(index_reversed: u32, h: u64) -> Vec2 {
     // A third 32-bit seed from the same hash (its high bits times an odd
     // constant mix all of h).
     let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
-    let i = lower_bits_hash(index_reversed, h as u32).reverse_bits();
+    let i = shuffled_index(index_reversed, h as u32);
     // Both coordinates Owen-scrambled, with the reversals that cancel left
     // out (tests::reference_2d spells it out).
     let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
