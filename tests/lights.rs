@@ -4,7 +4,7 @@
 
 use glam::{Vec2, Vec3};
 use limn::geometry::sphere::Sphere;
-use limn::light::{Distribution1D, Light, LightSet};
+use limn::light::{Distribution1D, Light, LightSet, NO_PRIMITIVE};
 use limn::render::sampler::Sampler;
 use limn::scene::description::{LightSelection, SphereSampling};
 use std::f64::consts::PI;
@@ -75,6 +75,7 @@ fn sphere_set(sampling: SphereSampling, center: Vec3, r: f32, l: f32) -> LightSe
             shape: 0,
             sphere: Sphere::new(center, r),
             emission: Vec3::splat(l),
+            primitive: NO_PRIMITIVE,
         }],
         sampling,
     )
@@ -224,6 +225,7 @@ fn several_lights_add_up() {
                 shape: 0,
                 sphere: Sphere::new(center, 0.3),
                 emission: Vec3::splat(2.0),
+                primitive: NO_PRIMITIVE,
             },
             Light::Environment {
                 radiance: Vec3::splat(0.1),
@@ -250,11 +252,13 @@ fn two_spheres(selection: LightSelection) -> (LightSet, f64) {
                 shape: 0,
                 sphere: Sphere::new(c0, 0.3),
                 emission: Vec3::splat(20.0),
+                primitive: NO_PRIMITIVE,
             },
             Light::Sphere {
                 shape: 1,
                 sphere: Sphere::new(c1, 0.2),
                 emission: Vec3::splat(0.2),
+                primitive: NO_PRIMITIVE,
             },
         ],
         SphereSampling::SolidAngle,
@@ -301,4 +305,108 @@ fn uniform_selection_ignores_lights_that_emit_nothing() {
     assert_eq!(set.selection_pmf(0), 0.0);
     assert_eq!(set.selection_pmf(1), 0.5);
     assert_eq!(set.selection_pmf(2), 0.5);
+}
+
+/// Shadow rays skip the sphere light they end on (`LightPoint::primitive`):
+/// each sphere light names its own sphere in the BVH, and a sphere between
+/// the point and the light still blocks it.
+#[test]
+fn shadow_rays_skip_only_the_sphere_light_they_end_on() {
+    use limn::geometry::primitive::Primitive;
+    use limn::geometry::SurfaceInteraction;
+    use limn::integrator::path::shadow_ray;
+    let text = r#"
+        [render]
+        width = 4
+        height = 4
+        [camera]
+        eye = [0, 0, 10]
+        look_at = [0, 0, 0]
+        fov = 40
+        [materials.m]
+        type = "diffuse"
+        reflectance = 0.5
+        [[shapes]]
+        type = "rectangle"
+        material = "m"
+        transform = { translate = [0, 0, -3] }
+        [[shapes]]
+        name = "blocked lamp"
+        type = "sphere"
+        center = [0, 5, 0]
+        radius = 1
+        material = "m"
+        emission = 1
+        [[shapes]]
+        name = "blocker"
+        type = "sphere"
+        center = [0, 2.5, 0]
+        radius = 0.6
+        material = "m"
+        [[shapes]]
+        name = "open lamp"
+        type = "sphere"
+        center = [5, 5, 0]
+        radius = 1
+        material = "m"
+        emission = 1
+    "#;
+    let desc = limn::scene::parse_scene_str(text, std::path::Path::new("skip.toml")).unwrap();
+    let scene = limn::scene::build_scene(&desc).unwrap();
+    let mut lamps = Vec::new();
+    for (i, light) in scene.lights.lights.iter().enumerate() {
+        if let Light::Sphere {
+            shape, primitive, ..
+        } = light
+        {
+            assert!(
+                matches!(scene.bvh.primitives[*primitive as usize],
+                    Primitive::Sphere { shape: s, .. } if s == *shape),
+                "light {i}: primitive {primitive} is not its sphere"
+            );
+            lamps.push((i, *shape));
+        }
+    }
+    assert_eq!(lamps.len(), 2);
+    // The world's origin, in the render frame.
+    let p = scene.frame.to_render(glam::DVec3::ZERO).as_vec3();
+    let si = SurfaceInteraction {
+        p,
+        p_error: Vec3::ZERO,
+        n: Vec3::Y,
+        ns: Vec3::Y,
+        uv: Vec2::ZERO,
+        dpdu: Vec3::ZERO,
+        dpdv: Vec3::ZERO,
+        dndu: Vec3::ZERO,
+        dndv: Vec3::ZERO,
+        t: 1.0,
+        shape: 0,
+    };
+    // A ray through the open lamp's centre and on: hits it unless it is
+    // the one skipped.
+    let Light::Sphere {
+        sphere, primitive, ..
+    } = &scene.lights.lights[lamps[1].0]
+    else {
+        unreachable!()
+    };
+    let through = limn::geometry::Ray::new(p, (sphere.center - p).normalize(), f32::INFINITY);
+    assert!(scene.occluded(&through));
+    assert!(!scene.occluded_except(&through, *primitive));
+    for other in 0..scene.bvh.primitives.len() as u32 {
+        if other != *primitive {
+            assert!(scene.occluded_except(&through, other), "skipped {other}");
+        }
+    }
+    let mut g = Sampler::new(3, 0, 0, 0);
+    for (i, shape) in lamps {
+        for _ in 0..200 {
+            let ls = scene.lights.sample_light(i, p, g.next_2d()).unwrap();
+            let target = ls.target.unwrap();
+            let ray = shadow_ray(&si, &ls);
+            let blocked = scene.occluded_except(&ray, target.primitive);
+            assert_eq!(blocked, shape == 1, "light {i}: {ray:?}");
+        }
+    }
 }

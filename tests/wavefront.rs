@@ -12,7 +12,7 @@ use limn::integrator::bsdf_lanes::{
 use limn::integrator::path::{li, PathState, Shading};
 use limn::integrator::wavefront::Wavefront;
 use limn::integrator::RayCounts;
-use limn::light::{Emitter, LightPoint, LightSample, TrianglePick};
+use limn::light::{Emitter, LightPoint, LightSample, TrianglePick, NO_PRIMITIVE};
 use limn::material::Bsdf;
 use limn::render::sampler::Sampler;
 use limn::render::{camera_samples, render_request, Crop, PathEngine, RenderRequest};
@@ -243,11 +243,14 @@ fn lanes_against_finish_vertex<B: LaneBsdf>(
                                 p: q,
                                 p_error: Vec3::ZERO,
                                 n: Vec3::ZERO,
+                                primitive: NO_PRIMITIVE,
                             }),
                             _ => Some(LightPoint {
                                 p: q,
                                 p_error: Vec3::splat(1e-6),
                                 n: g.unit(),
+                                // A sphere light's (the shadow ray skips it).
+                                primitive: g.pick(&[NO_PRIMITIVE, 0, 41]),
                             }),
                         },
                     }),

@@ -221,14 +221,21 @@ impl Bvh {
 
     /// True if anything lies in (0, ray.t_max): stops at the first hit.
     pub fn occluded(&self, ray: &Ray) -> bool {
+        self.occluded_except(ray, u32::MAX)
+    }
+
+    /// True if anything but primitive `skip` (an index into `primitives`;
+    /// one past them skips nothing) lies in (0, ray.t_max). A shadow ray
+    /// skips the light it ends on.
+    pub fn occluded_except(&self, ray: &Ray, skip: u32) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
         match self.node_test {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as in `intersect`.
-            NodeTest::Avx2 => unsafe { self.any_hit_avx2(ray) },
-            _ => self.any_hit::<false>(ray),
+            NodeTest::Avx2 => unsafe { self.any_hit_avx2(ray, skip) },
+            _ => self.any_hit::<false>(ray, skip),
         }
     }
 
@@ -245,8 +252,8 @@ impl Bvh {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
-    fn any_hit_avx2(&self, ray: &Ray) -> bool {
-        self.any_hit::<true>(ray)
+    fn any_hit_avx2(&self, ray: &Ray, skip: u32) -> bool {
+        self.any_hit::<true>(ray, skip)
     }
 
     /// obvhs's CWBVH traversal (Ylitie et al. 2017: children in the order
@@ -406,15 +413,25 @@ impl Bvh {
     }
 
     /// The leaf step of an any-hit walk of `ray`: sets `hit` and ends the
-    /// walk at the first hit (t_max never shrinks).
+    /// walk at the first hit (t_max never shrinks). Primitive `skip` is
+    /// left out.
     #[inline(always)]
     fn any_hit_leaf<'a, const AVX2: bool>(
         &'a self,
         ray: &'a Ray,
         sheared: &'a ShearedRay,
+        skip: u32,
         hit: &'a mut bool,
     ) -> impl FnMut(usize, u32, &mut f32) -> bool + 'a {
-        move |index, prims, t_max| {
+        move |index, mut prims, t_max| {
+            // Bit b of `prims` is primitive base + b.
+            let offset = skip.wrapping_sub(self.nodes[index].primitive_base_idx);
+            if offset < 24 {
+                prims &= !(1 << offset);
+                if prims == 0 {
+                    return false;
+                }
+            }
             *hit = self.leaf_primitives::<AVX2>(index, prims, t_max, sheared, |id, lane, _| {
                 lane.is_some()
                     || self.primitives[id as usize]
@@ -440,7 +457,7 @@ impl Bvh {
     }
 
     #[inline(always)]
-    fn any_hit<const AVX2: bool>(&self, ray: &Ray) -> bool {
+    fn any_hit<const AVX2: bool>(&self, ray: &Ray, skip: u32) -> bool {
         let (Some(sheared), Some(node_ray)) = (ShearedRay::new(ray), NodeRay::new(ray)) else {
             return false;
         };
@@ -449,7 +466,7 @@ impl Bvh {
         self.walk::<AVX2>(
             &node_ray,
             &mut t_max,
-            self.any_hit_leaf::<AVX2>(ray, &sheared, &mut hit),
+            self.any_hit_leaf::<AVX2>(ray, &sheared, skip, &mut hit),
         );
         hit
     }

@@ -92,6 +92,15 @@ impl Sphere {
         let a = d.length_squared();
         // Half of the usual b.
         let b = f.dot(d);
+        // An origin outside, moving away from the centre (rays leaving a
+        // sphere's surface outward, by far the commonest miss): both roots
+        // are negative (their sum −2b/a ≤ 0, their product c/a > 0), and
+        // the full test below returns None for them too, with or without
+        // the on-surface rule (|f|² > fl(r²) gives a rounded |f| ≥ r, so
+        // c ≥ 0 and q ≤ 0). Leaving here skips its divisions and roots.
+        if b >= 0.0 && f.length_squared() > r * r {
+            return None;
+        }
         // l is the distance from the centre to the line. A miss by more than
         // rounding leaves before the square roots and divisions: l² >
         // r²(1 + 8ε) gives a rounded l above r, so `disc` below would be
@@ -256,5 +265,49 @@ mod tests {
         assert!((s.intersect(&inside).unwrap() - 1.0).abs() < 1e-6);
         let short = Ray::new(Vec3::ZERO, -Vec3::Z, 3.9);
         assert_eq!(s.intersect(&short), None);
+    }
+
+    /// Origins just outside, at 1.001 radii, in every direction: rays that
+    /// skim inward (f·d slightly negative) hit, outward ones miss, as the
+    /// textbook quadratic in f64 says wherever it is far from tangency.
+    #[test]
+    fn rays_from_just_outside_hit_exactly_when_they_head_in() {
+        let s = Sphere::new(Vec3::new(0.3, -0.2, 0.1), 1.0);
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(747796405).wrapping_add(2891336453);
+            (state >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        let (mut hits, mut checked) = (0, 0);
+        for _ in 0..20000 {
+            let v = Vec3::new(next(), next(), next());
+            let w = Vec3::new(next(), next(), next());
+            if v.length() < 0.1 || w.length() < 0.1 {
+                continue;
+            }
+            let origin = s.center + v.normalize() * 1.001;
+            let d = w.normalize();
+            let f = origin.as_dvec3() - s.center.as_dvec3();
+            let dd = d.as_dvec3();
+            let (a, b, c) = (dd.dot(dd), f.dot(dd), f.dot(f) - 1.0);
+            let disc = b * b - a * c;
+            if disc.abs() < 1e-6 {
+                continue;
+            }
+            // Outside, both roots have one sign: the nearer is c / q.
+            let q = -b - b.signum() * disc.max(0.0).sqrt();
+            let expected = (disc > 0.0)
+                .then(|| (c / q).min(q / a))
+                .filter(|&t| t > 0.0);
+            let got = s.intersect(&Ray::new(origin, d, f32::INFINITY));
+            match (expected, got) {
+                (Some(t), Some(g)) => assert!((g as f64 - t).abs() < 1e-6 * t, "{t} {g}"),
+                (None, None) => {}
+                _ => panic!("{origin:?} {d:?}: expected {expected:?}, got {got:?}"),
+            }
+            hits += expected.is_some() as u32;
+            checked += 1;
+        }
+        assert!(hits > 1000 && checked - hits > 1000, "{hits} of {checked}");
     }
 }

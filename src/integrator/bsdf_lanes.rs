@@ -18,7 +18,7 @@
 use super::path::{power_heuristic, PathState, Shading, ShadowTest};
 use super::RayCounts;
 use crate::geometry::{offset_ray_origin, Frame, Ray};
-use crate::light::{Emitter, LightPoint, LightSample, TrianglePick};
+use crate::light::{Emitter, LightPoint, LightSample, TrianglePick, NO_PRIMITIVE};
 use crate::material::bsdf::{
     concentric_polar, diffuse_eval, diffuse_pdf, disk_to_hemisphere_z, rough_conductor_eval,
     rough_conductor_pdf, rough_conductor_reflect,
@@ -360,6 +360,8 @@ pub struct BsdfLanes<B: LaneBsdf> {
     l_p: Lanes3,
     l_p_error: Lanes3,
     l_n: Lanes3,
+    /// `LightPoint::primitive` (the shadow ray's `skip`).
+    l_primitive: [u32; LANES],
     // Or the triangle it chose (`TrianglePick`; its normal in `l_n`).
     t_vertex: [Lanes3; 3],
     t_emission: Lanes3,
@@ -468,6 +470,7 @@ impl<B: LaneBsdf> BsdfLanes<B> {
         self.l_radiance.set(k, ls.radiance);
         self.l_pdf[k] = ls.pdf;
         self.l_delta[k] = ls.delta as u32;
+        self.l_primitive[k] = ls.target.map_or(NO_PRIMITIVE, |t| t.primitive);
         match ls.target {
             None => TO_INFINITY,
             Some(lp) => {
@@ -507,7 +510,15 @@ impl<B: LaneBsdf> BsdfLanes<B> {
                 counts.shadow += 1;
                 let ray = Ray::new(self.s_origin.get(k), self.s_dir.get(k), self.s_t_max[k]);
                 let contribution = self.s_contribution.get(k);
-                shadows.push((i, ShadowTest { ray, contribution }));
+                let skip = self.l_primitive[k];
+                shadows.push((
+                    i,
+                    ShadowTest {
+                        ray,
+                        contribution,
+                        skip,
+                    },
+                ));
             }
             let more = self.more[k] != 0;
             live[i as usize] = more;
@@ -574,6 +585,7 @@ impl<B: LaneBsdf> BsdfLanes<B> {
             p: Vec3::ZERO,
             p_error: Vec3::ZERO,
             n: Vec3::ZERO,
+            primitive: NO_PRIMITIVE,
         };
         let (found, ls) = match pick.sample(self.p.get(k)) {
             Some(ls) => (ls.radiance.max_element() > 0.0, ls),
@@ -595,6 +607,7 @@ impl<B: LaneBsdf> BsdfLanes<B> {
         self.l_delta[k] = 0;
         self.l_p.set(k, lp.p);
         self.l_p_error.set(k, lp.p_error);
+        self.l_primitive[k] = lp.primitive;
         self.light[k] = match (found, lp.n == Vec3::ZERO) {
             (false, _) => NO_LIGHT,
             (true, true) => TO_POINT,

@@ -8,7 +8,7 @@ use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
-use crate::light::{Emitter, LightSample};
+use crate::light::{Emitter, LightSample, NO_PRIMITIVE};
 use crate::material::{Bsdf, Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
@@ -155,6 +155,9 @@ impl Shading {
 pub struct ShadowTest {
     pub ray: Ray,
     pub contribution: Vec3,
+    /// The BVH primitive the ray ends on (`NO_PRIMITIVE`: none), which it
+    /// need not test (`LightPoint::primitive`).
+    pub skip: u32,
 }
 
 impl PathState {
@@ -304,6 +307,7 @@ impl PathState {
                 shadow = Some(ShadowTest {
                     ray: shadow_ray(si, &ls),
                     contribution: self.throughput * f * ls.radiance * (w / ls.pdf),
+                    skip: ls.target.map_or(NO_PRIMITIVE, |t| t.primitive),
                 });
             }
         }
@@ -364,7 +368,7 @@ impl PathState {
 
     /// A shadow test's contribution, if its ray reaches the light.
     pub fn add_if_unoccluded(&mut self, scene: &Scene, st: &ShadowTest) {
-        if !scene.occluded(&st.ray) {
+        if !scene.occluded_except(&st.ray, st.skip) {
             self.result += st.contribution;
         }
     }

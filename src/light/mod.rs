@@ -16,12 +16,18 @@ pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
+/// No BVH primitive (a point light, or one not known).
+pub const NO_PRIMITIVE: u32 = u32::MAX;
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum Light {
     Sphere {
         shape: u32,
         sphere: Sphere,
         emission: Vec3,
+        /// The sphere's index in the BVH's primitives (`NO_PRIMITIVE` until
+        /// the scene is built), which shadow rays to it skip.
+        primitive: u32,
     },
     /// The emitting triangles of one shape, sampled by area
     /// ([`Light::triangles`] fills in the normals).
@@ -64,6 +70,10 @@ pub struct LightPoint {
     pub p_error: Vec3,
     /// Geometric normal there (zero for point lights).
     pub n: Vec3,
+    /// The BVH primitive the point lies on, or `NO_PRIMITIVE`. A shadow
+    /// ray to the point need not test it: a segment that ends on a sphere
+    /// from the side it lights, or on a triangle, meets it nowhere else.
+    pub primitive: u32,
 }
 
 impl Light {
@@ -345,6 +355,7 @@ impl LightSet {
                         p: *position,
                         p_error: Vec3::ZERO,
                         n: Vec3::ZERO,
+                        primitive: NO_PRIMITIVE,
                     }),
                 })
             }
@@ -367,15 +378,22 @@ impl LightSet {
             } => TrianglePick::new((&triangles[..], &normals[..], areas), *emission, u, 1.0)
                 .sample_area(p),
             Light::Sphere {
-                sphere, emission, ..
+                sphere,
+                emission,
+                primitive,
+                ..
             } => {
-                if self.sphere_sampling == SphereSampling::Area || sphere.contains(p) {
+                let mut s = if self.sphere_sampling == SphereSampling::Area || sphere.contains(p) {
                     let local = sample_uniform_sphere(u).as_dvec3() * sphere.radius_f64();
                     let g = sphere.point_from_local(local);
                     area_sample(p, g.p, g.n, g.p_error, *emission, 1.0 / sphere.area())
                 } else {
                     sample_sphere_cone(sphere, p, u, *emission)
+                }?;
+                if let Some(t) = &mut s.target {
+                    t.primitive = *primitive;
                 }
+                Some(s)
             }
         }
     }
@@ -445,7 +463,12 @@ fn area_sample(
         radiance,
         pdf,
         delta: false,
-        target: Some(LightPoint { p: q, p_error, n }),
+        target: Some(LightPoint {
+            p: q,
+            p_error,
+            n,
+            primitive: NO_PRIMITIVE,
+        }),
     })
 }
 
@@ -512,6 +535,7 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
             p: g.p,
             p_error: g.p_error,
             n: g.n,
+            primitive: NO_PRIMITIVE,
         }),
     })
 }

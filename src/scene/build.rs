@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::io::mesh::MeshData;
-use crate::light::{Distribution1D, Light, LightSet};
+use crate::light::{Distribution1D, Light, LightSet, NO_PRIMITIVE};
 use crate::material::{ImageTexture, Material, MipMap, Texture};
 use crate::render::camera::{image_plane_half_extents, Camera};
 use crate::scene::description::*;
@@ -88,6 +88,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
                         shape: shape_id,
                         sphere,
                         emission: e,
+                        primitive: NO_PRIMITIVE,
                     });
                 }
             }
@@ -152,6 +153,26 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     }
 
     let bvh = Bvh::build(primitives);
+    // Where the BVH put each sphere, for the lights on spheres.
+    let sphere_lights = lights.iter().any(|l| matches!(l, Light::Sphere { .. }));
+    let sphere_at: HashMap<u32, u32> = bvh
+        .primitives
+        .iter()
+        .take(if sphere_lights { usize::MAX } else { 0 })
+        .enumerate()
+        .filter_map(|(i, p)| match p {
+            Primitive::Sphere { shape, .. } => Some((*shape, i as u32)),
+            Primitive::Triangle { .. } => None,
+        })
+        .collect();
+    for light in &mut lights {
+        if let Light::Sphere {
+            shape, primitive, ..
+        } = light
+        {
+            *primitive = sphere_at.get(shape).copied().unwrap_or(NO_PRIMITIVE);
+        }
+    }
     let lights = LightSet::with_selection(
         lights,
         desc.render.sphere_sampling,

@@ -109,6 +109,11 @@ impl Scene {
         self.bvh.occluded(ray)
     }
 
+    /// Whether anything but primitive `skip` lies in (0, ray.t_max).
+    pub fn occluded_except(&self, ray: &Ray, skip: u32) -> bool {
+        self.bvh.occluded_except(ray, skip)
+    }
+
     #[inline(always)]
     fn interaction(
         &self,
