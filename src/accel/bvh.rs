@@ -423,20 +423,16 @@ impl Bvh {
         skip: u32,
         hit: &'a mut bool,
     ) -> impl FnMut(usize, u32, &mut f32) -> bool + 'a {
-        move |index, mut prims, t_max| {
-            // Bit b of `prims` is primitive base + b.
-            let offset = skip.wrapping_sub(self.nodes[index].primitive_base_idx);
-            if offset < 24 {
-                prims &= !(1 << offset);
-                if prims == 0 {
-                    return false;
-                }
-            }
+        move |index, prims, t_max| {
+            // `skip` is checked per candidate, not per leaf: a leaf's test
+            // would cost every shadow ray (a leaf holding the light alone
+            // is rare), a candidate's only those near it.
             *hit = self.leaf_primitives::<AVX2>(index, prims, t_max, sheared, |id, lane, _| {
-                lane.is_some()
-                    || self.primitives[id as usize]
-                        .intersect(ray, sheared)
-                        .is_some()
+                id != skip
+                    && (lane.is_some()
+                        || self.primitives[id as usize]
+                            .intersect(ray, sheared)
+                            .is_some())
             });
             *hit
         }
