@@ -9,6 +9,8 @@ use limn::render::sampler::Sampler;
 use limn::scene::description::{LightSelection, SphereSampling};
 use std::f64::consts::PI;
 
+mod common;
+
 /// Monte Carlo irradiance at `p` with normal `n`: (mean, standard error).
 fn irradiance(set: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
     let (mut s, mut s2) = (0.0f64, 0.0f64);
@@ -315,44 +317,21 @@ fn shadow_rays_skip_only_the_sphere_light_they_end_on() {
     use limn::geometry::primitive::Primitive;
     use limn::geometry::SurfaceInteraction;
     use limn::integrator::path::shadow_ray;
-    let text = r#"
-        [render]
-        width = 4
-        height = 4
-        [camera]
-        eye = [0, 0, 10]
-        look_at = [0, 0, 0]
-        fov = 40
-        [materials.m]
-        type = "diffuse"
-        reflectance = 0.5
-        [[shapes]]
-        type = "rectangle"
-        material = "m"
-        transform = { translate = [0, 0, -3] }
-        [[shapes]]
-        name = "blocked lamp"
-        type = "sphere"
-        center = [0, 5, 0]
-        radius = 1
-        material = "m"
-        emission = 1
-        [[shapes]]
-        name = "blocker"
-        type = "sphere"
-        center = [0, 2.5, 0]
-        radius = 0.6
-        material = "m"
-        [[shapes]]
-        name = "open lamp"
-        type = "sphere"
-        center = [5, 5, 0]
-        radius = 1
-        material = "m"
-        emission = 1
-    "#;
-    let desc = limn::scene::parse_scene_str(text, std::path::Path::new("skip.toml")).unwrap();
-    let scene = limn::scene::build_scene(&desc).unwrap();
+    // A floor out of the way, a lamp with a sphere between it and the
+    // origin, and a lamp in the open.
+    let mut desc = common::empty_scene(
+        common::settings(4, 4, 1),
+        common::camera([0.0, 0.0, 10.0], [0.0; 3], 40.0),
+    );
+    let m = common::add_material(&mut desc, common::diffuse(0.5));
+    let floor = glam::DMat4::from_translation(glam::DVec3::new(0.0, 0.0, -3.0));
+    desc.shapes = vec![
+        common::rectangle(floor, m, None),
+        common::sphere([0.0, 5.0, 0.0], 1.0, m, Some(1.0)),
+        common::sphere([0.0, 2.5, 0.0], 0.6, m, None),
+        common::sphere([5.0, 5.0, 0.0], 1.0, m, Some(1.0)),
+    ];
+    let scene = common::build(&desc);
     let mut lamps = Vec::new();
     for (i, light) in scene.lights.lights.iter().enumerate() {
         if let Light::Sphere {

@@ -92,13 +92,14 @@ impl Sphere {
         let a = d.length_squared();
         // Half of the usual b.
         let b = f.dot(d);
+        let f2 = f.length_squared();
         // An origin outside, moving away from the centre (rays leaving a
         // sphere's surface outward, by far the commonest miss): both roots
         // are negative (their sum −2b/a ≤ 0, their product c/a > 0), and
         // the full test below returns None for them too, with or without
         // the on-surface rule (|f|² > fl(r²) gives a rounded |f| ≥ r, so
         // c ≥ 0 and q ≤ 0). Leaving here skips its divisions and roots.
-        if b >= 0.0 && f.length_squared() > r * r {
+        if b >= 0.0 && f2 > r * r {
             return None;
         }
         // l is the distance from the centre to the line. A miss by more than
@@ -114,7 +115,7 @@ impl Sphere {
         if !(disc >= 0.0) {
             return None;
         }
-        let fl = f.length();
+        let fl = f2.sqrt();
         let c = (fl - r) * (fl + r);
         let q = -b - b.signum() * disc.sqrt();
         let (t0, t1) = if q == 0.0 {

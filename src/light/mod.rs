@@ -70,9 +70,10 @@ pub struct LightPoint {
     pub p_error: Vec3,
     /// Geometric normal there (zero for point lights).
     pub n: Vec3,
-    /// The BVH primitive the point lies on, or `NO_PRIMITIVE`. A shadow
-    /// ray to the point need not test it: a segment that ends on a sphere
-    /// from the side it lights, or on a triangle, meets it nowhere else.
+    /// The BVH primitive the point lies on (set for sphere lights), or
+    /// `NO_PRIMITIVE`. A shadow ray to the point need not test it: a
+    /// segment that ends on a sphere from the side it lights meets it
+    /// nowhere else.
     pub primitive: u32,
 }
 

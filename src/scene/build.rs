@@ -154,23 +154,23 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
 
     let bvh = Bvh::build(primitives);
     // Where the BVH put each sphere, for the lights on spheres.
-    let sphere_lights = lights.iter().any(|l| matches!(l, Light::Sphere { .. }));
-    let sphere_at: HashMap<u32, u32> = bvh
-        .primitives
-        .iter()
-        .take(if sphere_lights { usize::MAX } else { 0 })
-        .enumerate()
-        .filter_map(|(i, p)| match p {
-            Primitive::Sphere { shape, .. } => Some((*shape, i as u32)),
-            Primitive::Triangle { .. } => None,
-        })
-        .collect();
-    for light in &mut lights {
-        if let Light::Sphere {
-            shape, primitive, ..
-        } = light
-        {
-            *primitive = sphere_at.get(shape).copied().unwrap_or(NO_PRIMITIVE);
+    if lights.iter().any(|l| matches!(l, Light::Sphere { .. })) {
+        let sphere_at: HashMap<u32, u32> = bvh
+            .primitives
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| match p {
+                Primitive::Sphere { shape, .. } => Some((*shape, i as u32)),
+                Primitive::Triangle { .. } => None,
+            })
+            .collect();
+        for light in &mut lights {
+            if let Light::Sphere {
+                shape, primitive, ..
+            } = light
+            {
+                *primitive = sphere_at.get(shape).copied().unwrap_or(NO_PRIMITIVE);
+            }
         }
     }
     let lights = LightSet::with_selection(
