@@ -14,7 +14,7 @@
 
 use glam::{DVec3, Vec2, Vec3, Vec3A};
 use limn::accel::Bvh;
-use limn::geometry::triangle::ShearedRay;
+use limn::geometry::triangle::LazySheared;
 use limn::geometry::{Frame, Ray};
 use limn::integrator::path::spawn_ray;
 use limn::render::sampler::Sampler;
@@ -56,7 +56,7 @@ fn ours(s: &Subject, ray: &Ray) -> Closest {
 }
 
 fn obvhs_plain(s: &Subject, ray: &Ray) -> Closest {
-    let sheared = ShearedRay::new(ray)?;
+    let mut sheared = LazySheared::new(ray)?;
     let mut best = None;
     let mut r = *ray;
     let mut hit = obvhs::ray::RayHit::none();
@@ -70,7 +70,7 @@ fn obvhs_plain(s: &Subject, ray: &Ray) -> Closest {
         &mut hit,
         |_, slot| {
             let id = s.obvhs.primitive_indices[slot] as usize;
-            match s.bvh.primitives[id].intersect(&r, &sheared) {
+            match s.bvh.primitives[id].intersect(&r, &mut sheared) {
                 Some(h) => {
                     r.t_max = h.t;
                     best = Some((id as u32, h.t));
@@ -86,7 +86,7 @@ fn obvhs_plain(s: &Subject, ray: &Ray) -> Closest {
 const K: f32 = 1.0 / (1u64 << 40) as f32;
 
 fn obvhs_scaled(s: &Subject, ray: &Ray) -> Closest {
-    let sheared = ShearedRay::new(ray)?;
+    let mut sheared = LazySheared::new(ray)?;
     let d = Vec3A::from(ray.direction) + Vec3A::ZERO;
     let inv = (Vec3A::ONE / d) / K;
     let inv = Vec3A::select(
@@ -106,7 +106,7 @@ fn obvhs_scaled(s: &Subject, ray: &Ray) -> Closest {
     let mut hit = obvhs::ray::RayHit::none();
     s.obvhs.ray_traverse(oray, &mut hit, |_, slot| {
         let id = s.obvhs.primitive_indices[slot] as usize;
-        match s.bvh.primitives[id].intersect(&r, &sheared) {
+        match s.bvh.primitives[id].intersect(&r, &mut sheared) {
             Some(h) => {
                 r.t_max = h.t;
                 best = Some((id as u32, h.t));
@@ -120,11 +120,11 @@ fn obvhs_scaled(s: &Subject, ray: &Ray) -> Closest {
 
 fn brute(s: &Subject, ray: &Ray) -> Closest {
     let bvh = s.bvh;
-    let sheared = ShearedRay::new(ray)?;
+    let mut sheared = LazySheared::new(ray)?;
     let mut r = *ray;
     let mut best = None;
     for (i, p) in bvh.primitives.iter().enumerate() {
-        if let Some(h) = p.intersect(&r, &sheared) {
+        if let Some(h) = p.intersect(&r, &mut sheared) {
             r.t_max = h.t;
             best = Some((i as u32, h.t));
         }

@@ -347,3 +347,58 @@ fn the_node_test_never_misses_a_box_the_exact_ray_meets() {
         "{exact_hits} exact hits, {grazing} grazing"
     );
 }
+
+/// A ray with no direction (zero, either sign) or a non-finite one meets
+/// nothing and is blocked by nothing, from inside a box of triangles
+/// around a sphere, in both node tests: the traversal checks this up
+/// front, since the shear the triangle test needs is made only when a
+/// leaf first has a triangle to test.
+#[test]
+fn rays_without_a_usable_direction_meet_nothing() {
+    use limn::accel::NodeTest;
+    let mut d = empty_scene(
+        settings(8, 8, 1),
+        camera([0.0, 0.0, 0.5], [0.0, 0.0, 0.0], 45.0),
+    );
+    let m = add_material(&mut d, diffuse(0.5));
+    d.shapes.push(sphere([0.0, 0.0, 0.0], 0.25, m, None));
+    // The six faces of the cube [-1, 1]³, as rectangles (two triangles each).
+    let faces = [
+        glam::DMat4::from_translation(DVec3::new(0.0, 0.0, 1.0)),
+        glam::DMat4::from_translation(DVec3::new(0.0, 0.0, -1.0)),
+        glam::DMat4::from_translation(DVec3::new(1.0, 0.0, 0.0))
+            * glam::DMat4::from_rotation_y(std::f64::consts::FRAC_PI_2),
+        glam::DMat4::from_translation(DVec3::new(-1.0, 0.0, 0.0))
+            * glam::DMat4::from_rotation_y(std::f64::consts::FRAC_PI_2),
+        glam::DMat4::from_translation(DVec3::new(0.0, 1.0, 0.0))
+            * glam::DMat4::from_rotation_x(std::f64::consts::FRAC_PI_2),
+        glam::DMat4::from_translation(DVec3::new(0.0, -1.0, 0.0))
+            * glam::DMat4::from_rotation_x(std::f64::consts::FRAC_PI_2),
+    ];
+    for f in faces {
+        d.shapes.push(rectangle(f, m, None));
+    }
+    let mut scene = build(&d);
+    let inside = scene.frame.to_render(DVec3::new(0.5, 0.5, 0.5)).as_vec3();
+    // A usable direction from the same point hits a face or the sphere.
+    let sane = Ray::new(inside, Vec3::new(0.3, -0.2, 0.9).normalize(), f32::INFINITY);
+    let bad = [
+        Vec3::ZERO,
+        Vec3::new(-0.0, 0.0, -0.0),
+        Vec3::new(f32::NAN, 0.0, 1.0),
+        Vec3::new(0.0, f32::INFINITY, 0.0),
+        Vec3::new(1.0, 0.0, f32::NEG_INFINITY),
+    ];
+    for test in [NodeTest::Baseline, NodeTest::Avx2] {
+        if !scene.bvh.set_node_test(test) {
+            continue;
+        }
+        assert!(scene.bvh.intersect(&sane).is_some(), "{test:?}");
+        assert!(scene.bvh.occluded(&sane), "{test:?}");
+        for dir in bad {
+            let ray = Ray::new(inside, dir, f32::INFINITY);
+            assert!(scene.bvh.intersect(&ray).is_none(), "{test:?} {dir:?}");
+            assert!(!scene.bvh.occluded(&ray), "{test:?} {dir:?}");
+        }
+    }
+}

@@ -29,7 +29,7 @@ use crate::accel::leaf::intersect_block_avx2;
 use crate::accel::leaf::{BlockHits, LaneHit, LeafBlocks};
 use crate::accel::node::{wide_nodes, NodeRay, NodeTest, WideNode};
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
-use crate::geometry::triangle::ShearedRay;
+use crate::geometry::triangle::LazySheared;
 use crate::geometry::Ray;
 use glam::{UVec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -325,8 +325,8 @@ impl Bvh {
         index: usize,
         prims: u32,
         t_max: &mut f32,
-        sheared: &ShearedRay,
-        mut hit: impl FnMut(u32, Option<LaneHit>, &mut f32) -> bool,
+        sheared: &mut LazySheared,
+        mut hit: impl FnMut(u32, Option<LaneHit>, &mut f32, &mut LazySheared) -> bool,
     ) -> bool {
         let base = self.nodes[index].primitive_base_idx;
         if !AVX2 || self.leaves.first_block.is_empty() {
@@ -334,7 +334,7 @@ impl Bvh {
             while m != 0 {
                 let bit = 31 - m.leading_zeros();
                 m &= !(1 << bit);
-                if hit(base + bit, None, t_max) {
+                if hit(base + bit, None, t_max, sheared) {
                     return true;
                 }
             }
@@ -358,7 +358,9 @@ impl Bvh {
             let triangles = if triangle_lanes == 0 {
                 0
             } else {
-                unsafe { intersect_block_avx2(block, sheared, *t_max, triangle_lanes, &mut out) }
+                unsafe {
+                    intersect_block_avx2(block, sheared.get(), *t_max, triangle_lanes, &mut out)
+                }
             };
             #[cfg(not(target_arch = "x86_64"))]
             let triangles = {
@@ -371,7 +373,7 @@ impl Bvh {
                 m &= !(1 << lane);
                 let id = base + 8 * k as u32 + lane;
                 let lane_hit = (sphere_lanes >> lane & 1 == 0).then(|| out.lane(lane as usize));
-                if hit(id, lane_hit, t_max) {
+                if hit(id, lane_hit, t_max, sheared) {
                     return true;
                 }
             }
@@ -385,30 +387,36 @@ impl Bvh {
     fn closest_leaf<'a, const AVX2: bool>(
         &'a self,
         ray: &'a Ray,
-        sheared: &'a ShearedRay,
+        sheared: &'a mut LazySheared<'a>,
         best: &'a mut Option<Hit>,
     ) -> impl FnMut(usize, u32, &mut f32) -> bool + 'a {
         move |index, prims, t_max| {
-            self.leaf_primitives::<AVX2>(index, prims, t_max, sheared, |id, lane, t_max| {
-                let h = match lane {
-                    Some(l) => l.within(*t_max).then_some(PrimitiveHit { t: l.t, b: l.b }),
-                    None => {
-                        let r = Ray {
-                            t_max: *t_max,
-                            ..*ray
-                        };
-                        self.primitives[id as usize].intersect(&r, sheared)
+            self.leaf_primitives::<AVX2>(
+                index,
+                prims,
+                t_max,
+                sheared,
+                |id, lane, t_max, sheared| {
+                    let h = match lane {
+                        Some(l) => l.within(*t_max).then_some(PrimitiveHit { t: l.t, b: l.b }),
+                        None => {
+                            let r = Ray {
+                                t_max: *t_max,
+                                ..*ray
+                            };
+                            self.primitives[id as usize].intersect(&r, sheared)
+                        }
+                    };
+                    if let Some(h) = h {
+                        *t_max = h.t;
+                        *best = Some(Hit {
+                            primitive: id,
+                            local: h,
+                        });
                     }
-                };
-                if let Some(h) = h {
-                    *t_max = h.t;
-                    *best = Some(Hit {
-                        primitive: id,
-                        local: h,
-                    });
-                }
-                false
-            })
+                    false
+                },
+            )
         }
     }
 
@@ -419,7 +427,7 @@ impl Bvh {
     fn any_hit_leaf<'a, const AVX2: bool>(
         &'a self,
         ray: &'a Ray,
-        sheared: &'a ShearedRay,
+        sheared: &'a mut LazySheared<'a>,
         skip: u32,
         hit: &'a mut bool,
     ) -> impl FnMut(usize, u32, &mut f32) -> bool + 'a {
@@ -427,34 +435,40 @@ impl Bvh {
             // `skip` is checked per candidate, not per leaf: a leaf's test
             // would cost every shadow ray (a leaf holding the light alone
             // is rare), a candidate's only those near it.
-            *hit = self.leaf_primitives::<AVX2>(index, prims, t_max, sheared, |id, lane, _| {
-                id != skip
-                    && (lane.is_some()
-                        || self.primitives[id as usize]
-                            .intersect(ray, sheared)
-                            .is_some())
-            });
+            *hit = self.leaf_primitives::<AVX2>(
+                index,
+                prims,
+                t_max,
+                sheared,
+                |id, lane, _, sheared| {
+                    id != skip
+                        && (lane.is_some()
+                            || self.primitives[id as usize]
+                                .intersect(ray, sheared)
+                                .is_some())
+                },
+            );
             *hit
         }
     }
 
     #[inline(always)]
     fn closest<const AVX2: bool>(&self, ray: &Ray) -> Option<Hit> {
-        let sheared = ShearedRay::new(ray)?;
+        let mut sheared = LazySheared::new(ray)?;
         let node_ray = NodeRay::new(ray)?;
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         self.walk::<AVX2>(
             &node_ray,
             &mut t_max,
-            self.closest_leaf::<AVX2>(ray, &sheared, &mut best),
+            self.closest_leaf::<AVX2>(ray, &mut sheared, &mut best),
         );
         best
     }
 
     #[inline(always)]
     fn any_hit<const AVX2: bool>(&self, ray: &Ray, skip: u32) -> bool {
-        let (Some(sheared), Some(node_ray)) = (ShearedRay::new(ray), NodeRay::new(ray)) else {
+        let (Some(mut sheared), Some(node_ray)) = (LazySheared::new(ray), NodeRay::new(ray)) else {
             return false;
         };
         let mut t_max = ray.t_max;
@@ -462,7 +476,7 @@ impl Bvh {
         self.walk::<AVX2>(
             &node_ray,
             &mut t_max,
-            self.any_hit_leaf::<AVX2>(ray, &sheared, skip, &mut hit),
+            self.any_hit_leaf::<AVX2>(ray, &mut sheared, skip, &mut hit),
         );
         hit
     }

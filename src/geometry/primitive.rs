@@ -1,7 +1,7 @@
 //! What the BVH holds: triangles and spheres in one flat array.
 
 use crate::geometry::sphere::Sphere;
-use crate::geometry::triangle::{intersect_triangle_sheared, ShearedRay};
+use crate::geometry::triangle::{intersect_triangle_sheared, LazySheared};
 use crate::geometry::Ray;
 use glam::Vec3;
 
@@ -42,12 +42,13 @@ impl Primitive {
         }
     }
 
-    /// Intersect with `ray`, whose watertight-test setup is `sheared`.
+    /// Intersect with `ray`, whose watertight-test setup `sheared` makes
+    /// (only a triangle asks for it).
     #[inline]
-    pub fn intersect(&self, ray: &Ray, sheared: &ShearedRay) -> Option<PrimitiveHit> {
+    pub fn intersect(&self, ray: &Ray, sheared: &mut LazySheared) -> Option<PrimitiveHit> {
         match self {
             Primitive::Triangle { p, .. } => {
-                intersect_triangle_sheared(sheared, ray.t_max, p[0], p[1], p[2])
+                intersect_triangle_sheared(sheared.get(), ray.t_max, p[0], p[1], p[2])
                     .map(|h| PrimitiveHit { t: h.t, b: h.b })
             }
             Primitive::Sphere { sphere, .. } => sphere

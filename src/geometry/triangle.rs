@@ -22,7 +22,21 @@ pub struct ShearedRay {
 }
 
 impl ShearedRay {
+    /// None for a zero or non-finite direction (no triangle test is defined).
     pub fn new(ray: &Ray) -> Option<Self> {
+        Self::defined(ray).then(|| Self::of(ray))
+    }
+
+    /// Whether `new` gives Some: a finite direction that is not zero (its
+    /// largest component, the shear's divisor, is then not zero).
+    #[inline]
+    pub fn defined(ray: &Ray) -> bool {
+        ray.direction.is_finite() && ray.direction != Vec3::ZERO
+    }
+
+    /// `new` for a ray that is `defined`.
+    #[inline]
+    fn of(ray: &Ray) -> Self {
         let ad = ray.direction.abs();
         let kz = if ad.x > ad.y {
             if ad.x > ad.z {
@@ -38,14 +52,11 @@ impl ShearedRay {
         let kx = (kz + 1) % 3;
         let ky = (kx + 1) % 3;
         let d = ray.direction.to_array();
-        if d[kz] == 0.0 || !ray.direction.is_finite() {
-            return None;
-        }
-        Some(ShearedRay {
+        ShearedRay {
             origin: ray.origin,
             k: [kx, ky, kz],
             shear: Vec3::new(-d[kx] / d[kz], -d[ky] / d[kz], 1.0 / d[kz]),
-        })
+        }
     }
 
     /// The ray's origin (unpermuted).
@@ -70,6 +81,29 @@ impl ShearedRay {
     fn permute(&self, v: Vec3) -> Vec3 {
         let a = v.to_array();
         Vec3::new(a[self.k[0]], a[self.k[1]], a[self.k[2]])
+    }
+}
+
+/// A ray's `ShearedRay`, made the first time a triangle test asks for
+/// it: a ray that meets only spheres, or nothing (a camera ray into the
+/// sky), never pays for its three divisions (docs/performance.md,
+/// "Session 12").
+pub struct LazySheared<'a> {
+    ray: &'a Ray,
+    sheared: Option<ShearedRay>,
+}
+
+impl<'a> LazySheared<'a> {
+    /// None where `ShearedRay::new` is None.
+    #[inline]
+    pub fn new(ray: &'a Ray) -> Option<Self> {
+        ShearedRay::defined(ray).then_some(LazySheared { ray, sheared: None })
+    }
+
+    #[inline(always)]
+    pub fn get(&mut self) -> &ShearedRay {
+        let ray = self.ray;
+        self.sheared.get_or_insert_with(|| ShearedRay::of(ray))
     }
 }
 

@@ -73,10 +73,40 @@ pub fn camera_samples(
 #[inline]
 pub fn camera_samples_of(
     scene: &Scene,
-    (x0, y0, x1, _): (u32, u32, u32, u32),
+    region: (u32, u32, u32, u32),
     pixels: Range<usize>,
     samples: Range<u32>,
     mut f: impl FnMut((u32, u32), Vec2, Ray, Option<RayDifferential>, Sampler),
+) {
+    camera_groups_of(scene, region, pixels, samples, |q, group| {
+        for ((sampler, (ray, rd)), &pos) in group.samplers.iter().zip(group.rays).zip(group.pos) {
+            f(q, pos, *ray, *rd, sampler.clone());
+        }
+    });
+}
+
+/// Consecutive camera samples of one pixel, in sample order.
+pub struct CameraGroup<'a> {
+    pub samplers: &'a [Sampler],
+    pub pos: &'a [Vec2],
+    pub rays: &'a [(Ray, Option<RayDifferential>)],
+}
+
+/// The camera samples of `camera_samples_of`, in the same order, handed
+/// to `g` a group of one pixel's samples at a time: FIRST_DRAWS (the
+/// last group of a pixel cut short) in lanes (`camera_group`), or one
+/// where `LIMN_LANES=off` (as the path tracer's lanes are; the same bits
+/// either way). Slices let the wavefront copy a group into its paths in
+/// one `extend`, which writes each path in place: pushed one by one, each
+/// path was assembled on the stack first and copied through loads that
+/// waited on its stores (docs/performance.md, "Session 12").
+#[inline]
+pub fn camera_groups_of(
+    scene: &Scene,
+    (x0, y0, x1, _): (u32, u32, u32, u32),
+    pixels: Range<usize>,
+    samples: Range<u32>,
+    mut g: impl FnMut((u32, u32), CameraGroup),
 ) {
     let kernel = LaneKernel::chosen();
     let step = scene.differentials.then_some(scene.differential_step);
@@ -88,12 +118,19 @@ pub fn camera_samples_of(
             for s in samples.clone() {
                 let mut sampler = pixel.sample(s);
                 let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
-                if let Some(step) = step {
-                    let (ray, rd) = scene.camera.generate_ray_differential(pos, step);
-                    f((qx, qy), pos, ray, Some(rd), sampler);
-                } else {
-                    f((qx, qy), pos, scene.camera.generate_ray(pos), None, sampler);
-                }
+                let ray = match step {
+                    Some(step) => {
+                        let (ray, rd) = scene.camera.generate_ray_differential(pos, step);
+                        (ray, Some(rd))
+                    }
+                    None => (scene.camera.generate_ray(pos), None),
+                };
+                let group = CameraGroup {
+                    samplers: std::slice::from_ref(&sampler),
+                    pos: std::slice::from_ref(&pos),
+                    rays: std::slice::from_ref(&ray),
+                };
+                g((qx, qy), group);
             }
             continue;
         }
@@ -102,9 +139,12 @@ pub fn camera_samples_of(
         while s < samples.end {
             let n = ((samples.end - s) as usize).min(FIRST_DRAWS);
             let (samplers, pos, rays) = camera_group(scene, &pixel, (qx, qy), s, step);
-            for ((sampler, (ray, rd)), pos) in samplers.into_iter().zip(rays).zip(pos).take(n) {
-                f((qx, qy), pos, ray, rd, sampler);
-            }
+            let group = CameraGroup {
+                samplers: &samplers[..n],
+                pos: &pos[..n],
+                rays: &rays[..n],
+            };
+            g((qx, qy), group);
             s += n as u32;
         }
     }
@@ -112,7 +152,7 @@ pub fn camera_samples_of(
 
 /// FIRST_DRAWS camera samples of one pixel: their streams, film positions
 /// and rays.
-type CameraGroup = (
+type CameraLanes = (
     [Sampler; FIRST_DRAWS],
     [Vec2; FIRST_DRAWS],
     [(Ray, Option<RayDifferential>); FIRST_DRAWS],
@@ -131,7 +171,7 @@ fn camera_group(
     (qx, qy): (u32, u32),
     first: u32,
     step: Option<f32>,
-) -> CameraGroup {
+) -> CameraLanes {
     let (samplers, draws) = pixel.first_draws(first);
     let pos = draws.map(|u| Vec2::new(qx as f32, qy as f32) + u);
     let rays = scene.camera.generate_rays(&pos, step);
@@ -340,16 +380,18 @@ pub fn render_request(
                             wf.clear();
                             at.clear();
                             let batch = first..(first + per_batch).min(pixels);
-                            camera_samples_of(
-                                scene,
-                                region,
-                                batch,
-                                pass.clone(),
-                                |q, pos, ray, rd, sampler| {
-                                    wf.paths.push(PathState::new(ray, rd, sampler));
-                                    at.push((q, pos));
-                                },
-                            );
+                            camera_groups_of(scene, region, batch, pass.clone(), |q, g| {
+                                // A literal None without differentials:
+                                // copying the group's None would copy its
+                                // undefined payload too.
+                                wf.paths.extend(g.rays.iter().zip(g.samplers).map(
+                                    |(&(ray, rd), sampler)| {
+                                        let rd = if scene.differentials { rd } else { None };
+                                        PathState::new(ray, rd, sampler.clone())
+                                    },
+                                ));
+                                at.extend(g.pos.iter().map(|&pos| (q, pos)));
+                            });
                             counts.camera += wf.paths.len() as u64;
                             wf.run(scene, counts);
                             for (path, &(q, pos)) in wf.paths.iter().zip(at.iter()) {
