@@ -219,6 +219,24 @@ impl Bvh {
         }
     }
 
+    /// `intersect` of each of `rays`, appended to `out` in their order: one
+    /// call for a wavefront's rays, so that the AVX2 traversal is inlined
+    /// into the loop instead of called (and dispatched) once per ray.
+    pub fn intersect_each<'r>(
+        &self,
+        rays: impl Iterator<Item = &'r Ray>,
+        out: &mut Vec<Option<Hit>>,
+    ) {
+        match self.node_test {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as in `intersect`.
+            NodeTest::Avx2 if !self.nodes.is_empty() => unsafe {
+                self.closest_each_avx2(rays, out)
+            },
+            _ => out.extend(rays.map(|r| self.intersect(r))),
+        }
+    }
+
     /// True if anything lies in (0, ray.t_max): stops at the first hit.
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.occluded_except(ray, u32::MAX)
@@ -254,6 +272,16 @@ impl Bvh {
     #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
     fn any_hit_avx2(&self, ray: &Ray, skip: u32) -> bool {
         self.any_hit::<true>(ray, skip)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
+    fn closest_each_avx2<'r>(
+        &self,
+        rays: impl Iterator<Item = &'r Ray>,
+        out: &mut Vec<Option<Hit>>,
+    ) {
+        out.extend(rays.map(|r| self.closest::<true>(r)));
     }
 
     /// obvhs's CWBVH traversal (Ylitie et al. 2017: children in the order

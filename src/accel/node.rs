@@ -290,7 +290,13 @@ impl NodeRay {
     pub fn intersect_node_avx2(&self, node: &WideNode, t_max: f32, oct_inv4: u32) -> u32 {
         use std::arch::x86_64::*;
         let (t0, t1) = avx2_intervals(node, self.neg, (self.o_near, self.o_far), self.inv, t_max);
-        let hit = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1));
+        let hit_ps = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1);
+        // No child hit (a ray into the sky at the root, most often): the
+        // mask is 0 without its bit-building.
+        if _mm256_movemask_ps(hit_ps) == 0 {
+            return 0;
+        }
+        let hit = _mm256_castps_si256(hit_ps);
         let (child_bits8, bit_index8) = node.child_and_index_bits(oct_inv4);
         let bits = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(child_bits8 as i64));
         let index = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(bit_index8 as i64));

@@ -112,10 +112,10 @@ impl Wavefront {
     /// order of `active`).
     fn trace(&mut self, scene: &Scene) {
         self.hits.clear();
-        self.hits.extend(
-            self.active
-                .iter()
-                .map(|&i| scene.bvh.intersect(&self.paths[i as usize].ray)),
+        let paths = &self.paths;
+        scene.bvh.intersect_each(
+            self.active.iter().map(|&i| &paths[i as usize].ray),
+            &mut self.hits,
         );
     }
 }

@@ -83,6 +83,9 @@ impl PixelSums {
 /// Splat sample `l` taken in source pixel `q` at image position `pos` into
 /// `sums`, the pixels of the window `(x0, y0, x1, y1)`. `own` says whether
 /// `q` lies in the window (its unweighted moments are recorded there).
+/// Inlined: called once per sample, the call and its arguments cost as
+/// much as the box filter's additions.
+#[inline]
 pub fn splat(
     filter: Filter,
     sums: &mut [PixelSums],
