@@ -346,7 +346,8 @@ impl Bvh {
     /// accepted it against the block's starting `t_max`, its lane's values
     /// (None: `hit` tests the primitive itself). Triangles the block test
     /// rejects are skipped: they would fail the scalar test too. `hit`
-    /// may lower `t_max`, and returns true to stop.
+    /// gets the ray's shear to hand on to a triangle's own test, may lower
+    /// `t_max`, and returns true to stop.
     #[inline(always)]
     fn leaf_primitives<const AVX2: bool>(
         &self,
