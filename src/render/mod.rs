@@ -97,9 +97,10 @@ pub struct CameraGroup<'a> {
 /// last group of a pixel cut short) in lanes (`camera_group`), or one
 /// where `LIMN_LANES=off` (as the path tracer's lanes are; the same bits
 /// either way). Slices let the wavefront copy a group into its paths in
-/// one `extend`, which writes each path in place: pushed one by one, each
-/// path was assembled on the stack first and copied through loads that
-/// waited on its stores (docs/performance.md, "Session 12").
+/// one `extend`: pushed one by one, each path was assembled on the stack
+/// and copied through loads that waited on its stores. Part of that copy
+/// (the ray) still goes through the stack, but the floor fell by 4%
+/// (docs/performance.md, "Session 12").
 #[inline]
 pub fn camera_groups_of(
     scene: &Scene,
@@ -383,7 +384,8 @@ pub fn render_request(
                             camera_groups_of(scene, region, batch, pass.clone(), |q, g| {
                                 // A literal None without differentials:
                                 // copying the group's None would copy its
-                                // undefined payload too.
+                                // undefined payload too (1.02-1.03x the
+                                // time without this, session 12).
                                 wf.paths.extend(g.rays.iter().zip(g.samplers).map(
                                     |(&(ray, rd), sampler)| {
                                         let rd = if scene.differentials { rd } else { None };
