@@ -96,7 +96,14 @@ fn specular_differential(
 
 /// A path between two of its vertices: the ray to trace next and what
 /// the rest of the path needs of the vertices before.
+///
+/// In declaration order (`repr(C)`), so that the ray, which the camera
+/// group hands over, is a field of its own: in Rust's order it followed
+/// `prev`'s padding, and a new path's ray was copied together with those
+/// bytes, through a store-forwarding stall (docs/performance.md,
+/// "Session 13").
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct PathState {
     pub ray: Ray,
     /// The ray's differentials (a camera ray in a scene that filters
