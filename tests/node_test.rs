@@ -8,7 +8,7 @@
 mod common;
 use common::*;
 use glam::{DMat4, DVec3, Vec3};
-use limn::accel::{Bvh, NodeRay, NodeTest, WideNode};
+use limn::accel::{Bvh, NodeRay, NodeTest, Scratch, WideNode};
 use limn::geometry::primitive::Primitive;
 use limn::geometry::sphere::Sphere;
 use limn::geometry::Ray;
@@ -395,10 +395,35 @@ fn whole_traversals_find_the_same_hits_with_either_node_test() {
             })
             .collect()
     };
+    // The same rays in one batch, the traversal memory shared by all of
+    // them (as a wavefront traces its rays).
+    let batched = |bvh: &Bvh| -> Vec<Traced> {
+        let mut hits = Vec::new();
+        bvh.intersect_each(rays.iter(), &mut hits);
+        let mut scratch = Scratch::default();
+        hits.iter()
+            .zip(&rays)
+            .map(|(h, r)| {
+                let h = h.map(|h| {
+                    let b = h.local.b.map(f32::to_bits);
+                    (h.primitive, [h.local.t.to_bits(), b[0], b[1], b[2]])
+                });
+                (h, bvh.occluded_except_in(r, u32::MAX, &mut scratch))
+            })
+            .collect()
+    };
     assert!(bvh.set_node_test(NodeTest::Baseline));
     let base = run(&bvh);
+    assert!(
+        base == batched(&bvh),
+        "baseline: a batch differs from one ray at a time"
+    );
     assert!(bvh.set_node_test(NodeTest::Avx2));
     let avx = run(&bvh);
+    assert!(
+        avx == batched(&bvh),
+        "AVX2: a batch differs from one ray at a time"
+    );
     let hit = base.iter().filter(|(h, _)| h.is_some()).count();
     assert!(hit > 10_000 && hit < 90_000, "{hit} of 100000 rays hit");
     for (i, (b, a)) in base.iter().zip(&avx).enumerate() {

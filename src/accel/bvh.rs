@@ -215,7 +215,7 @@ impl Bvh {
             // SAFETY: `node_test` is Avx2 only where the CPU has AVX2
             // (`Bvh::build`, `Bvh::set_node_test`).
             NodeTest::Avx2 => unsafe { self.closest_avx2(ray) },
-            _ => self.closest::<false>(ray),
+            _ => self.closest::<false>(ray, &mut Scratch::default()),
         }
     }
 
@@ -246,14 +246,19 @@ impl Bvh {
     /// one past them skips nothing) lies in (0, ray.t_max). A shadow ray
     /// skips the light it ends on.
     pub fn occluded_except(&self, ray: &Ray, skip: u32) -> bool {
+        self.occluded_except_in(ray, skip, &mut Scratch::default())
+    }
+
+    /// `occluded_except` in the caller's working memory.
+    pub fn occluded_except_in(&self, ray: &Ray, skip: u32, scratch: &mut Scratch) -> bool {
         if self.nodes.is_empty() {
             return false;
         }
         match self.node_test {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as in `intersect`.
-            NodeTest::Avx2 => unsafe { self.any_hit_avx2(ray, skip) },
-            _ => self.any_hit::<false>(ray, skip),
+            NodeTest::Avx2 => unsafe { self.any_hit_avx2(ray, skip, scratch) },
+            _ => self.any_hit::<false>(ray, skip, scratch),
         }
     }
 
@@ -265,13 +270,13 @@ impl Bvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
     fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
-        self.closest::<true>(ray)
+        self.closest::<true>(ray, &mut Scratch::default())
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt,lzcnt,bmi1,bmi2")]
-    fn any_hit_avx2(&self, ray: &Ray, skip: u32) -> bool {
-        self.any_hit::<true>(ray, skip)
+    fn any_hit_avx2(&self, ray: &Ray, skip: u32, scratch: &mut Scratch) -> bool {
+        self.any_hit::<true>(ray, skip, scratch)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -281,7 +286,9 @@ impl Bvh {
         rays: impl Iterator<Item = &'r Ray>,
         out: &mut Vec<Option<Hit>>,
     ) {
-        out.extend(rays.map(|r| self.closest::<true>(r)));
+        // One scratch for all the rays: zeroed once, not once a ray.
+        let mut scratch = Scratch::default();
+        out.extend(rays.map(|r| self.closest::<true>(r, &mut scratch)));
     }
 
     /// obvhs's CWBVH traversal (Ylitie et al. 2017: children in the order
@@ -295,15 +302,16 @@ impl Bvh {
         &self,
         node_ray: &NodeRay,
         t_max: &mut f32,
+        stack: &mut [UVec2; MAX_DEPTH + 2],
         mut leaf: impl FnMut(usize, u32, &mut f32) -> bool,
     ) {
         let d = node_ray.direction;
         let oct_inv4 = if d.x < 0.0 { 0 } else { 0x0404_0404 }
             | if d.y < 0.0 { 0 } else { 0x0202_0202 }
             | if d.z < 0.0 { 0 } else { 0x0101_0101 };
-        // (first child's index, hit children << 24 | internal children):
-        // one entry per level at most, and the depth is below MAX_DEPTH.
-        let mut stack = [UVec2::ZERO; MAX_DEPTH + 2];
+        // `stack` holds (first child's index, hit children << 24 | internal
+        // children): one entry per level at most, and the depth is below
+        // MAX_DEPTH. Entries are read only once pushed.
         let mut sp = 0;
         let mut group = UVec2::new(0, 0x8000_0000);
         loop {
@@ -355,6 +363,7 @@ impl Bvh {
         prims: u32,
         t_max: &mut f32,
         sheared: &mut LazySheared,
+        out: &mut BlockHits,
         mut hit: impl FnMut(u32, Option<LaneHit>, &mut f32, &mut LazySheared) -> bool,
     ) -> bool {
         let base = self.nodes[index].primitive_base_idx;
@@ -371,7 +380,6 @@ impl Bvh {
         }
         let first = self.leaves.first_block[index] as usize;
         let spheres = self.leaves.sphere_bits.get(index).map_or(0, |s| s & prims);
-        let mut out = BlockHits::default();
         for k in (0..3).rev() {
             let lanes = (prims >> (8 * k)) & 0xff;
             if lanes == 0 {
@@ -387,13 +395,11 @@ impl Bvh {
             let triangles = if triangle_lanes == 0 {
                 0
             } else {
-                unsafe {
-                    intersect_block_avx2(block, sheared.get(), *t_max, triangle_lanes, &mut out)
-                }
+                unsafe { intersect_block_avx2(block, sheared.get(), *t_max, triangle_lanes, out) }
             };
             #[cfg(not(target_arch = "x86_64"))]
             let triangles = {
-                let _ = (block, triangle_lanes, &mut out);
+                let _ = (block, triangle_lanes, &out);
                 unreachable!("AVX2 traversals exist only on x86-64")
             };
             let mut m = triangles | sphere_lanes;
@@ -417,6 +423,7 @@ impl Bvh {
         &'a self,
         ray: &'a Ray,
         sheared: &'a mut LazySheared<'a>,
+        block: &'a mut BlockHits,
         best: &'a mut Option<Hit>,
     ) -> impl FnMut(usize, u32, &mut f32) -> bool + 'a {
         move |index, prims, t_max| {
@@ -425,6 +432,7 @@ impl Bvh {
                 prims,
                 t_max,
                 sheared,
+                block,
                 |id, lane, t_max, sheared| {
                     let h = match lane {
                         Some(l) => l.within(*t_max).then_some(PrimitiveHit { t: l.t, b: l.b }),
@@ -457,6 +465,7 @@ impl Bvh {
         &'a self,
         ray: &'a Ray,
         sheared: &'a mut LazySheared<'a>,
+        block: &'a mut BlockHits,
         skip: u32,
         hit: &'a mut bool,
     ) -> impl FnMut(usize, u32, &mut f32) -> bool + 'a {
@@ -469,6 +478,7 @@ impl Bvh {
                 prims,
                 t_max,
                 sheared,
+                block,
                 |id, lane, _, sheared| {
                     id != skip
                         && (lane.is_some()
@@ -482,7 +492,7 @@ impl Bvh {
     }
 
     #[inline(always)]
-    fn closest<const AVX2: bool>(&self, ray: &Ray) -> Option<Hit> {
+    fn closest<const AVX2: bool>(&self, ray: &Ray, scratch: &mut Scratch) -> Option<Hit> {
         let mut sheared = LazySheared::new(ray)?;
         let node_ray = NodeRay::new(ray)?;
         let mut best: Option<Hit> = None;
@@ -490,13 +500,14 @@ impl Bvh {
         self.walk::<AVX2>(
             &node_ray,
             &mut t_max,
-            self.closest_leaf::<AVX2>(ray, &mut sheared, &mut best),
+            &mut scratch.stack,
+            self.closest_leaf::<AVX2>(ray, &mut sheared, &mut scratch.block, &mut best),
         );
         best
     }
 
     #[inline(always)]
-    fn any_hit<const AVX2: bool>(&self, ray: &Ray, skip: u32) -> bool {
+    fn any_hit<const AVX2: bool>(&self, ray: &Ray, skip: u32, scratch: &mut Scratch) -> bool {
         let (Some(mut sheared), Some(node_ray)) = (LazySheared::new(ray), NodeRay::new(ray)) else {
             return false;
         };
@@ -505,7 +516,8 @@ impl Bvh {
         self.walk::<AVX2>(
             &node_ray,
             &mut t_max,
-            self.any_hit_leaf::<AVX2>(ray, &mut sheared, skip, &mut hit),
+            &mut scratch.stack,
+            self.any_hit_leaf::<AVX2>(ray, &mut sheared, &mut scratch.block, skip, &mut hit),
         );
         hit
     }
@@ -513,6 +525,16 @@ impl Bvh {
 
 /// The traversal stack holds one entry per level; obvhs's holds 32.
 const MAX_DEPTH: usize = 30;
+
+/// A traversal's working memory: its stack and a leaf block's results.
+/// Both are read only where written first, so a batch of rays shares one
+/// (`intersect_each`, a wavefront's shadow rays through
+/// `occluded_except_in`) instead of zeroing 448 bytes a ray.
+#[derive(Clone, Default)]
+pub struct Scratch {
+    stack: [UVec2; MAX_DEPTH + 2],
+    block: BlockHits,
+}
 
 fn cwbvh_depth(cwbvh: &CwBvh) -> usize {
     let mut stack = vec![(0usize, 1usize)];

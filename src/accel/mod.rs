@@ -4,5 +4,5 @@ pub mod bvh;
 pub mod leaf;
 pub mod node;
 
-pub use bvh::{BuildPhases, Bvh, BvhStats, Hit};
+pub use bvh::{BuildPhases, Bvh, BvhStats, Hit, Scratch};
 pub use node::{NodeRay, NodeTest, WideNode};

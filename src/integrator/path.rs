@@ -4,6 +4,7 @@
 //! after the camera, so 1 sees emitters only and 2 is direct lighting.
 
 use super::RayCounts;
+use crate::accel::Scratch;
 use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
@@ -375,7 +376,13 @@ impl PathState {
 
     /// A shadow test's contribution, if its ray reaches the light.
     pub fn add_if_unoccluded(&mut self, scene: &Scene, st: &ShadowTest) {
-        if !scene.occluded_except(&st.ray, st.skip) {
+        self.add_if_unoccluded_in(scene, st, &mut Scratch::default());
+    }
+
+    /// `add_if_unoccluded` in the caller's traversal memory.
+    #[inline]
+    pub fn add_if_unoccluded_in(&mut self, scene: &Scene, st: &ShadowTest, scratch: &mut Scratch) {
+        if !scene.occluded_except_in(&st.ray, st.skip, scratch) {
             self.result += st.contribution;
         }
     }

@@ -15,7 +15,7 @@
 use super::bsdf_lanes::{ConductorLanes, DiffuseLanes, LaneKernel};
 use super::path::{PathState, ShadowTest};
 use super::RayCounts;
-use crate::accel::Hit;
+use crate::accel::{Hit, Scratch};
 use crate::scene::Scene;
 
 /// A batch of paths and the scratch space for tracing it; each render
@@ -33,6 +33,8 @@ pub struct Wavefront {
     /// at a time.
     diffuse: DiffuseLanes,
     conductor: ConductorLanes,
+    /// The shadow rays' traversal memory.
+    scratch: Scratch,
 }
 
 impl Wavefront {
@@ -90,7 +92,7 @@ impl Wavefront {
             // A path has at most one shadow test a bounce, and it is added
             // before the path's next vertex, as `li` adds it.
             for (i, st) in &self.shadows {
-                self.paths[*i as usize].add_if_unoccluded(scene, st);
+                self.paths[*i as usize].add_if_unoccluded_in(scene, st, &mut self.scratch);
             }
         }
     }

@@ -2,7 +2,7 @@
 //! flat geometry in BVH order. Built by `scene::build`, read by the
 //! integrators.
 
-use crate::accel::{Bvh, Hit};
+use crate::accel::{Bvh, Hit, Scratch};
 use crate::geometry::differentials::shading_normal_partials;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::{triangle_geometry, triangle_point};
@@ -112,6 +112,11 @@ impl Scene {
     /// Whether anything but primitive `skip` lies in (0, ray.t_max).
     pub fn occluded_except(&self, ray: &Ray, skip: u32) -> bool {
         self.bvh.occluded_except(ray, skip)
+    }
+
+    /// `occluded_except` in the caller's traversal memory.
+    pub fn occluded_except_in(&self, ray: &Ray, skip: u32, scratch: &mut Scratch) -> bool {
+        self.bvh.occluded_except_in(ray, skip, scratch)
     }
 
     #[inline(always)]
