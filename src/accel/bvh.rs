@@ -288,7 +288,9 @@ impl Bvh {
     ) {
         // One scratch for all the rays: zeroed once, not once a ray.
         let mut scratch = Scratch::default();
-        out.extend(rays.map(|r| self.closest::<true>(r, &mut scratch)));
+        for r in rays {
+            out.push(self.closest::<true>(r, &mut scratch));
+        }
     }
 
     /// obvhs's CWBVH traversal (Ylitie et al. 2017: children in the order
