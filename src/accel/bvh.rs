@@ -532,7 +532,7 @@ const MAX_DEPTH: usize = 30;
 /// Both are read only where written first, so a batch of rays shares one
 /// (`intersect_each`, a wavefront's shadow rays through
 /// `occluded_except_in`) instead of zeroing 448 bytes a ray.
-#[derive(Clone, Default)]
+#[derive(Default)]
 pub struct Scratch {
     stack: [UVec2; MAX_DEPTH + 2],
     block: BlockHits,

@@ -98,9 +98,9 @@ pub struct CameraGroup<'a> {
 /// where `LIMN_LANES=off` (as the path tracer's lanes are; the same bits
 /// either way). Slices let the wavefront copy a group into its paths in
 /// one `extend`: pushed one by one, each path was assembled on the stack
-/// and copied through loads that waited on its stores. Part of that copy
-/// (the ray) still goes through the stack, but the floor fell by 4%
-/// (docs/performance.md, "Session 12").
+/// and copied through loads that waited on its stores (docs/performance.md,
+/// "Session 12"). With `PathState` in declaration order the ray, too, is
+/// copied straight from the group into the path ("Session 13").
 #[inline]
 pub fn camera_groups_of(
     scene: &Scene,
