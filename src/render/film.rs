@@ -80,6 +80,24 @@ impl PixelSums {
     }
 }
 
+/// Add a tile's complete pixel sums (`tw` pixels wide, starting at column
+/// `x` of `rows`, whose rows are `row_len` pixels long and whose first row
+/// is the tile's) to `rows`, a band of a film's rows.
+pub fn add_tile_rows(
+    rows: &mut [PixelSums],
+    row_len: usize,
+    x: u32,
+    tw: usize,
+    sums: &[PixelSums],
+) {
+    for (r, tile_row) in sums.chunks(tw).enumerate() {
+        let start = r * row_len + x as usize;
+        for (p, t) in rows[start..start + tw].iter_mut().zip(tile_row) {
+            p.add(t);
+        }
+    }
+}
+
 /// Splat sample `l` taken in source pixel `q` at image position `pos` into
 /// `sums`, the pixels of the window `(x0, y0, x1, y1)`. `own` says whether
 /// `q` lies in the window (its unweighted moments are recorded there).
@@ -171,16 +189,6 @@ impl Film {
 
     fn index(&self, x: u32, y: u32) -> usize {
         ((y - self.y0) * (self.x1 - self.x0) + (x - self.x0)) as usize
-    }
-
-    /// Add a tile's complete pixel sums (its window starts at (x0, y0) and
-    /// is `tw` pixels wide) to this film's.
-    pub fn add_tile(&mut self, x0: u32, y0: u32, tw: usize, sums: &[PixelSums]) {
-        for (k, t) in sums.iter().enumerate() {
-            let (x, y) = (x0 + (k % tw) as u32, y0 + (k / tw) as u32);
-            let i = self.index(x, y);
-            self.pixels[i].add(t);
-        }
     }
 
     /// Add another film's sums (a tile, a pass, a piece) into this one.

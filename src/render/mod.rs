@@ -29,6 +29,7 @@ use sampler::{PixelSampler, Sampler, FIRST_DRAWS};
 use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Samples per pixel in one pass. Pass k covers sample indices
@@ -337,7 +338,19 @@ pub fn render_request(
             (vec![PixelSums::default(); n as usize], RayCounts::default())
         })
         .collect();
+    let row_len = (c.x1 - c.x0) as usize;
     for pass in passes {
+        // The film's rows in bands of one tile row each: a tile adds its
+        // sums into its band as soon as it is done, in parallel with the
+        // other bands' tiles, instead of all tiles one after the other
+        // once the pass is over (which left the other threads idle). Each
+        // pixel still gets its passes' sums in pass order, so the image
+        // is the same.
+        let bands: Vec<Mutex<&mut [PixelSums]>> = film
+            .pixels
+            .chunks_mut(row_len * ts as usize)
+            .map(Mutex::new)
+            .collect();
         tiles
             .par_iter()
             .zip(results.par_iter_mut())
@@ -415,13 +428,20 @@ pub fn render_request(
                     );
                 }
                 dropped.fetch_add(bad, Ordering::Relaxed);
+                {
+                    let band = &bands[((y0 - c.y0) / ts) as usize];
+                    // A poisoned lock means another tile panicked, which
+                    // ends the render anyway; its rows are still whole.
+                    let mut rows = band.lock().unwrap_or_else(|e| e.into_inner());
+                    film::add_tile_rows(&mut rows, row_len, x0 - c.x0, (x1 - x0) as usize, sums);
+                }
                 let n = ((x1 - x0) * (y1 - y0)) as u64 * pass.len() as u64;
                 let sd = samples_done.fetch_add(n, Ordering::Relaxed) + n;
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress(d, units, sd);
             });
-        for (&(x0, y0), (sums, counts)) in tiles.iter().zip(&results) {
-            film.add_tile(x0, y0, ((x0 + ts).min(c.x1) - x0) as usize, sums);
+        drop(bands);
+        for (_, counts) in &results {
             rays.add(counts);
         }
         reached = pass.end;
