@@ -389,3 +389,76 @@ fn shadow_rays_skip_only_the_sphere_light_they_end_on() {
         }
     }
 }
+
+/// A sphere light's solid-angle samples: each direction lies in the cone
+/// the sphere subtends, and each target point is the near hit along it, on
+/// the sphere to within the error bound it reports (the shadow ray ends
+/// there), with the normal facing the shading point. At ordinary sizes,
+/// for a tiny distant sphere, for a point just off a sphere's surface (a
+/// cone of nearly a hemisphere, grazing hits at its edge), and far from
+/// the origin.
+#[test]
+fn sphere_cone_samples_end_on_the_near_side_within_their_bound() {
+    use glam::DVec3;
+    let cases: [(DVec3, f64, DVec3); 4] = [
+        (DVec3::new(0.4, 0.2, 1.5), 0.3, DVec3::ZERO),
+        (DVec3::new(0.0, 0.0, 100.0), 0.01, DVec3::ZERO),
+        (DVec3::ZERO, 1.0, DVec3::new(0.0, 0.0, 1.0001)),
+        (
+            DVec3::new(3.0e5, -1.0e5, 2.0e5),
+            2.0,
+            DVec3::new(3.0e5 + 1.5, -1.0e5 + 2.0, 2.0e5 + 4.0),
+        ),
+    ];
+    for (center, r, p) in cases {
+        let set = LightSet::new(
+            vec![Light::Sphere {
+                shape: 0,
+                sphere: Sphere::from_f64(center, r),
+                emission: Vec3::ONE,
+                primitive: NO_PRIMITIVE,
+            }],
+            SphereSampling::SolidAngle,
+        );
+        let p32 = p.as_vec3();
+        let pd = p32.as_dvec3();
+        let to_center = center - pd;
+        let dc = to_center.length();
+        let cos_max = (1.0 - (r / dc).powi(2)).sqrt();
+        let mut inside = 0;
+        for i in 0..64u32 {
+            for j in 0..64u32 {
+                let u = Vec2::new((i as f32 + 0.5) / 64.0, (j as f32 + 0.5) / 64.0);
+                let ls = set
+                    .sample(p32, u)
+                    .expect("a sample from outside the sphere");
+                let wi = ls.wi.as_dvec3();
+                assert!((wi.length() - 1.0).abs() < 1e-6, "wi {wi}");
+                let cos = wi.dot(to_center) / dc;
+                assert!(cos >= cos_max - 1e-6, "outside the cone: {cos} < {cos_max}");
+                let t = ls.target.unwrap();
+                let q = t.p.as_dvec3();
+                let off = ((q - center).length() - r).abs();
+                let bound = t.p_error.as_dvec3().length();
+                assert!(
+                    off <= bound,
+                    "{off} off the sphere, bound {bound} (case {center}, {r})"
+                );
+                // The target lies along wi from p, to the f32 rounding of its
+                // coordinates (and the direction's own), and its normal faces
+                // p: the near hit, not the far one.
+                let dist = (q - pd).length();
+                let sine = (q - pd).cross(wi).length() / dist;
+                let allowed = (3.0 * f32::EPSILON as f64 * q.abs().max_element()) / dist + 1e-6;
+                assert!(
+                    sine <= allowed,
+                    "target off wi by {sine} (allowed {allowed})"
+                );
+                let facing = t.n.as_dvec3().dot(pd - q);
+                assert!(facing > -bound, "the far side: n·(p − q) = {facing}");
+                inside += 1;
+            }
+        }
+        assert_eq!(inside, 64 * 64);
+    }
+}

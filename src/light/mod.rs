@@ -8,7 +8,7 @@ pub use distribution::Distribution1D;
 use crate::geometry::sphere::Sphere;
 use crate::geometry::Frame;
 use crate::scene::description::{LightSelection, SphereSampling};
-use glam::{DVec3, Vec2, Vec3};
+use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
 /// Luminance of linear Rec. 709 RGB.
@@ -484,45 +484,51 @@ fn cone_one_minus_cos_max(sphere: &Sphere, p: Vec3) -> f32 {
 }
 
 /// Sample the cone of directions a sphere subtends from outside point `p`
-/// uniformly, and find the point it leaves on the sphere (the visible cap).
+/// uniformly, and find where the direction meets the sphere (the visible
+/// cap). The direction comes straight from its angles and the distance
+/// from them in closed form, so that no step waits on a point projected
+/// onto the sphere and then on the direction back to it (the f64 square
+/// roots and divisions in a row were most of this function's time).
 fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Option<LightSample> {
-    // Divisions and square roots in f64 are most of this function's time:
-    // quotients are taken once, as reciprocals, and reused.
     let c = sphere.center_f64();
     let pd = p.as_dvec3();
     let f = pd - c;
     let dc2 = f.length_squared();
-    let inv_dc = 1.0 / dc2.sqrt();
+    let dc = dc2.sqrt();
     let r = sphere.radius_f64();
-    let sin2_max = (r * inv_dc) * (r * inv_dc);
-    let inv_sin2_max = dc2 / (r * r);
-    let sin_max = sin2_max.sqrt();
+    let r2 = r * r;
+    let sin2_max = r2 / dc2;
+    let inv_sin2_max = dc2 / r2;
     let one_minus_cos_max = sin2_max / (1.0 + (1.0 - sin2_max).max(0.0).sqrt());
     // cos θ uniform in [cos θ_max, 1]; written via sin²θ so tiny cones keep digits.
-    let uu = u.x as f64;
-    let one_minus_cos = uu * one_minus_cos_max;
+    let one_minus_cos = u.x as f64 * one_minus_cos_max;
     let sin2_theta = one_minus_cos * (2.0 - one_minus_cos);
     let cos_theta = 1.0 - one_minus_cos;
-    // Angle α at the centre between the direction to p and the sampled
-    // point: cos α = sin²θ / sin θmax + cos θ √(1 − sin²θ / sin²θmax), with
-    // 1 / sin θmax = sin θmax / sin²θmax.
+    let sin_theta = sin2_theta.sqrt();
+    // The near hit along the direction: t = dc cos θ − √(r² − dc² sin²θ),
+    // with r² − dc² sin²θ = r² (1 − sin²θ / sin²θmax), and written as
+    // (dc² − r²) / (dc cos θ + √…) so that it does not cancel.
     let s = sin2_theta * inv_sin2_max;
-    let cos_alpha = s * sin_max + cos_theta * (1.0 - s).max(0.0).sqrt();
-    let sin_alpha = (1.0 - cos_alpha * cos_alpha).max(0.0).sqrt();
-    let phi = u.y as f64 * 2.0 * std::f64::consts::PI;
-    let to_p = f * inv_dc;
-    let frame = Frame::from_normal(to_p.as_vec3());
-    let local = DVec3::new(sin_alpha * phi.cos(), sin_alpha * phi.sin(), cos_alpha);
-    // Unit to the f32 frame's rounding; `point_from_local` puts it on the
-    // sphere exactly (it rescales to the radius).
-    let n = frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + to_p * local.z;
-    let g = sphere.point_from_local(n);
-    let d = g.p - p;
-    let dist = d.length();
-    if !(dist > 0.0) {
+    let t = (dc - r) * (dc + r) / (dc * cos_theta + r * (1.0 - s).max(0.0).sqrt());
+    let (sin_phi, cos_phi) = (u.y as f64 * 2.0 * std::f64::consts::PI).sin_cos();
+    let frame = Frame::from_normal((f * (-1.0 / dc)).as_vec3());
+    let wi = frame.to_world(Vec3::new(
+        (sin_theta * cos_phi) as f32,
+        (sin_theta * sin_phi) as f32,
+        cos_theta as f32,
+    ));
+    if !(t > 0.0) || !t.is_finite() || !wi.is_finite() {
         return None;
     }
-    let wi = d * (1.0 / dist);
+    let q = pd + wi.as_dvec3() * t;
+    let point = q.as_vec3();
+    // `point` is the f64 point rounded once (γ(2)|point| bounds that), and
+    // that is off the sphere by what the f32 direction's few roundings
+    // move it along the ray (γ(16)·t, with margin); the shadow ray ends
+    // short of it by this bound.
+    let p_error = crate::geometry::ray::gamma(2) * point.abs()
+        + Vec3::splat((crate::geometry::ray::gamma(16) as f64 * t) as f32);
+    let n = ((q - c) * (1.0 / r)).as_vec3();
     let pdf = (1.0 / (2.0 * std::f64::consts::PI * one_minus_cos_max)) as f32;
     if !(pdf.is_finite() && pdf > 0.0) {
         return None;
@@ -533,9 +539,9 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
         pdf,
         delta: false,
         target: Some(LightPoint {
-            p: g.p,
-            p_error: g.p_error,
-            n: g.n,
+            p: point,
+            p_error,
+            n,
             primitive: NO_PRIMITIVE,
         }),
     })
