@@ -425,7 +425,6 @@ fn sphere_cone_samples_end_on_the_near_side_within_their_bound() {
         let to_center = center - pd;
         let dc = to_center.length();
         let cos_max = (1.0 - (r / dc).powi(2)).sqrt();
-        let mut inside = 0;
         for i in 0..64u32 {
             for j in 0..64u32 {
                 let u = Vec2::new((i as f32 + 0.5) / 64.0, (j as f32 + 0.5) / 64.0);
@@ -456,9 +455,7 @@ fn sphere_cone_samples_end_on_the_near_side_within_their_bound() {
                 );
                 let facing = t.n.as_dvec3().dot(pd - q);
                 assert!(facing > -bound, "the far side: n·(p − q) = {facing}");
-                inside += 1;
             }
         }
-        assert_eq!(inside, 64 * 64);
     }
 }

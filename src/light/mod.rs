@@ -523,9 +523,9 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
     let q = pd + wi.as_dvec3() * t;
     let point = q.as_vec3();
     // `point` is the f64 point rounded once (γ(2)|point| bounds that), and
-    // that is off the sphere by what the f32 direction's few roundings
-    // move it along the ray (γ(16)·t, with margin); the shadow ray ends
-    // short of it by this bound.
+    // that lies off the sphere by the f32 direction's few roundings times
+    // the distance (γ(16)·t, with margin); the shadow ray ends short of it
+    // by this bound.
     let p_error = crate::geometry::ray::gamma(2) * point.abs()
         + Vec3::splat((crate::geometry::ray::gamma(16) as f64 * t) as f32);
     let n = ((q - c) * (1.0 / r)).as_vec3();

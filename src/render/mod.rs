@@ -430,8 +430,8 @@ pub fn render_request(
                 dropped.fetch_add(bad, Ordering::Relaxed);
                 {
                     let band = &bands[((y0 - c.y0) / ts) as usize];
-                    // A poisoned lock means another tile panicked, which
-                    // ends the render anyway; its rows are still whole.
+                    // A poisoned lock means another tile panicked, and
+                    // that panic ends the render anyway.
                     let mut rows = band.lock().unwrap_or_else(|e| e.into_inner());
                     film::add_tile_rows(&mut rows, row_len, x0 - c.x0, (x1 - x0) as usize, sums);
                 }
