@@ -91,7 +91,7 @@ impl Sampler {
         match self.kind {
             SamplerKind::Independent => unit_f32_from_high_bits(h),
             SamplerKind::Sobol => {
-                let i = shuffled_index(self.index_reversed, h as u32);
+                let (i, _) = shuffled_index_by_table(self.index_reversed, h as u32);
                 // The Owen-scrambled van der Corput point i.reverse_bits():
                 // reversed, hashed, reversed back, the first two reversals
                 // cancelled (tests::reference_2d spells it out).
@@ -122,7 +122,7 @@ impl Sampler {
             }
             SamplerKind::Sobol => {
                 let h = self.dimension_hash();
-                sobol_2d(self.index_reversed, h)
+                sobol_2d_by_table(self.index_reversed, h)
             }
         }
     }
@@ -187,6 +187,55 @@ fn sobol_2d(index_reversed: u32, h: u64) -> Vec2 {
     Vec2::new(unit_f32(x), unit_f32(y))
 }
 
+/// `sobol_2d` with the shuffled index and its Pascal digits looked up
+/// (`shuffled_index_by_table`) instead of computed: the same bits. The
+/// scalar draws use it; the camera's lanes keep `sobol_2d`, which the
+/// compiler vectorizes and which table lookups would break up.
+#[inline(always)]
+fn sobol_2d_by_table(index_reversed: u32, h: u64) -> Vec2 {
+    let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+    let (i, digits) = shuffled_index_by_table(index_reversed, h as u32);
+    let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
+    let y = lower_bits_hash(digits, seed_y).reverse_bits();
+    Vec2::new(unit_f32(x), unit_f32(y))
+}
+
+/// `shuffled_index` and `pascal_digits` of it, both linear over GF(2) in
+/// the hashed reversed index, so each is the XOR of what the hash's four
+/// bytes contribute: four lookups in `INDEX_BYTES` instead of a reversal
+/// (bswap and three shift-and-mask steps) and then the five steps of
+/// `pascal_digits`, one after the other.
+#[inline(always)]
+fn shuffled_index_by_table(index_reversed: u32, seed: u32) -> (u32, u32) {
+    let r = lower_bits_hash(index_reversed, seed);
+    let t = &INDEX_BYTES;
+    let v = t[0][(r & 0xff) as usize]
+        ^ t[1][((r >> 8) & 0xff) as usize]
+        ^ t[2][((r >> 16) & 0xff) as usize]
+        ^ t[3][(r >> 24) as usize];
+    (v as u32, (v >> 32) as u32)
+}
+
+/// For byte k of a hashed reversed index and each value b of it: the
+/// index bits it gives (its reversal) in the low half and their Pascal
+/// digits in the high half. 8 KiB.
+static INDEX_BYTES: [[u64; 256]; 4] = index_bytes();
+
+const fn index_bytes() -> [[u64; 256]; 4] {
+    let mut t = [[0u64; 256]; 4];
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 0;
+        while b < 256 {
+            let i = ((b as u32) << (8 * k)).reverse_bits();
+            t[k][b] = (pascal_digits(i) as u64) << 32 | i as u64;
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+}
+
 /// 24 random bits: every value is exact in f32 and below 1.
 #[inline]
 fn unit_f32_from_high_bits(h: u64) -> f32 {
@@ -206,7 +255,7 @@ fn unit_f32(v: u32) -> f32 {
 /// a superset transform over the 5-bit positions, five shift-and-mask steps
 /// (no loop over the index bits, no branch).
 #[inline]
-fn pascal_digits(mut t: u32) -> u32 {
+const fn pascal_digits(mut t: u32) -> u32 {
     t ^= (t >> 1) & 0x5555_5555;
     t ^= (t >> 2) & 0x3333_3333;
     t ^= (t >> 4) & 0x0f0f_0f0f;
@@ -267,6 +316,25 @@ mod tests {
                 let h = sm.clone().dimension_hash();
                 assert_eq!(sm.next_1d(), reference_2d(s, h).x, "sample {s}");
             }
+        }
+    }
+
+    #[test]
+    fn table_lookups_give_the_shuffled_index_and_its_digits_as_computed() {
+        for n in 0..200_000u64 {
+            let h = mix64(n);
+            let (index_reversed, seed) = (h as u32, (h >> 32) as u32);
+            let i = shuffled_index(index_reversed, seed);
+            assert_eq!(
+                shuffled_index_by_table(index_reversed, seed),
+                (i, pascal_digits(i)),
+                "{index_reversed:#x} {seed:#x}"
+            );
+            let h2 = mix64(h);
+            assert_eq!(
+                sobol_2d_by_table(index_reversed, h2),
+                sobol_2d(index_reversed, h2)
+            );
         }
     }
 
