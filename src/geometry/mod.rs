@@ -7,6 +7,7 @@ pub mod primitive;
 pub mod ray;
 pub mod sphere;
 pub mod triangle;
+pub mod trig;
 
 pub use differentials::{RayDifferential, SurfaceDifferentials};
 pub use frame::Frame;

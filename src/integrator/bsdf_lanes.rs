@@ -10,13 +10,15 @@
 //! Every lane takes the scalar path's operations in the scalar path's order
 //! (the same inlined functions, selects for its early returns), IEEE
 //! arithmetic rounds the same in a vector register, and the sines and
-//! cosines come from libm one lane at a time: so each path's numbers are
+//! cosines are `trig::sin_cos`'s plain arithmetic (no fused multiply-adds)
+//! in both: so each path's numbers are
 //! the scalar path's to the bit (`tests/wavefront.rs` checks it on every
 //! scene). What comes before (the choice of light, textures, the random
 //! numbers) stays scalar in `PathState::begin_vertex`.
 
 use super::path::{power_heuristic, PathState, Shading, ShadowTest};
 use super::RayCounts;
+use crate::geometry::trig::sin_cos;
 use crate::geometry::{offset_ray_origin, Frame, Ray};
 use crate::light::{Emitter, LightPoint, LightSample, TrianglePick, NO_PRIMITIVE};
 use crate::material::bsdf::{
@@ -554,8 +556,7 @@ impl<B: LaneBsdf> BsdfLanes<B> {
             self.emitter_and_polar(k);
         }
         for k in 0..LANES {
-            self.cos[k] = self.angle[k].cos();
-            self.sin[k] = self.angle[k].sin();
+            (self.sin[k], self.cos[k]) = sin_cos(self.angle[k]);
         }
         for k in 0..LANES {
             self.continuation(k);

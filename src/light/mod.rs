@@ -6,6 +6,7 @@ pub mod distribution;
 pub use distribution::Distribution1D;
 
 use crate::geometry::sphere::Sphere;
+use crate::geometry::trig::sin_cos;
 use crate::geometry::Frame;
 use crate::scene::description::{LightSelection, SphereSampling};
 use glam::{Vec2, Vec3};
@@ -120,8 +121,8 @@ impl Light {
 pub fn sample_uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    let (sin, cos) = sin_cos(2.0 * PI * u.y);
+    Vec3::new(r * cos, r * sin, z)
 }
 
 /// Uniform point on a triangle, as barycentrics.
@@ -510,7 +511,8 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
     // (dc² − r²) / (dc cos θ + √…) so that it does not cancel.
     let s = sin2_theta * inv_sin2_max;
     let t = (dc - r) * (dc + r) / (dc * cos_theta + r * (1.0 - s).max(0.0).sqrt());
-    let (sin_phi, cos_phi) = (u.y as f64 * 2.0 * std::f64::consts::PI).sin_cos();
+    let (sin_phi, cos_phi) = sin_cos(2.0 * PI * u.y);
+    let (sin_phi, cos_phi) = (sin_phi as f64, cos_phi as f64);
     let frame = Frame::from_normal((f * (-1.0 / dc)).as_vec3());
     let wi = frame.to_world(Vec3::new(
         (sin_theta * cos_phi) as f32,

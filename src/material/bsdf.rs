@@ -62,12 +62,13 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
     if centre {
         return Vec2::ZERO;
     }
-    Vec2::new(r * theta.cos(), r * theta.sin())
+    let (sin, cos) = crate::geometry::trig::sin_cos(theta);
+    Vec2::new(r * cos, r * sin)
 }
 
 /// The concentric map's point for `u` in polar form, (r, θ), before the
-/// sine and cosine (which the eight-lane diffuse kernel takes from libm one
-/// lane at a time); true at the disk's centre, where θ is not defined and
+/// sine and cosine (`trig::sin_cos`, which the eight-lane diffuse kernel
+/// takes for all its lanes at once); true at the disk's centre, where θ is not defined and
 /// the point is 0.
 #[inline(always)]
 pub fn concentric_polar(u: Vec2) -> (f32, f32, bool) {

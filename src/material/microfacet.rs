@@ -55,12 +55,13 @@ impl Ggx {
     #[inline(always)]
     pub fn sample_visible(&self, wo: Vec3, u: Vec2) -> Vec3 {
         let (start, phi) = self.visible_start(wo, u);
-        self.visible_end(&start, phi.cos(), phi.sin())
+        let (sin, cos) = crate::geometry::trig::sin_cos(phi);
+        self.visible_end(&start, cos, sin)
     }
 
     /// `sample_visible` up to the sine and cosine of its angle φ, which it
-    /// returns with the rest's inputs (the eight-lane kernel takes them from
-    /// libm one lane at a time between the two halves).
+    /// returns with the rest's inputs (the eight-lane kernel takes them for
+    /// all its lanes at once between the two halves).
     #[inline(always)]
     pub fn visible_start(&self, wo: Vec3, u: Vec2) -> (VisibleStart, f32) {
         let a = self.alpha;
