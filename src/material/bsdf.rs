@@ -68,8 +68,8 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
 
 /// The concentric map's point for `u` in polar form, (r, θ), before the
 /// sine and cosine (`trig::sin_cos`, which the eight-lane diffuse kernel
-/// takes for all its lanes at once); true at the disk's centre, where θ is not defined and
-/// the point is 0.
+/// takes for all its lanes at once); true at the disk's centre, where θ
+/// is not defined and the point is 0.
 #[inline(always)]
 pub fn concentric_polar(u: Vec2) -> (f32, f32, bool) {
     let o = 2.0 * u - Vec2::ONE;
