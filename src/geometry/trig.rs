@@ -19,7 +19,7 @@ const PIO2_3: f32 = 7.549_79e-8;
 /// baseline x86-64 target has no instruction for.
 const ROUND: f32 = 12_582_912.0;
 
-/// (sin θ, cos θ) for |θ| ≤ 8, each within 2.5e-7 of the exact value (a
+/// (sin θ, cos θ) for |θ| ≤ 8, each within 1.5e-7 of the exact value (a
 /// test checks it on a dense grid). Outside that range the reduction loses
 /// accuracy; no caller goes there (their angles lie in [−π, 2π]).
 #[inline(always)]
@@ -52,7 +52,8 @@ mod tests {
             worst = worst.max((s as f64 - t.sin()).abs());
             worst = worst.max((c as f64 - t.cos()).abs());
         }
-        assert!(worst < 2.5e-7, "worst error {worst:e}");
+        // 9.2e-8 measured: the f32 rounding of the result and an ulp or so.
+        assert!(worst < 1.5e-7, "worst error {worst:e}");
     }
 
     #[test]

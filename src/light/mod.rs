@@ -512,11 +512,10 @@ fn sample_sphere_cone(sphere: &Sphere, p: Vec3, u: Vec2, emission: Vec3) -> Opti
     let s = sin2_theta * inv_sin2_max;
     let t = (dc - r) * (dc + r) / (dc * cos_theta + r * (1.0 - s).max(0.0).sqrt());
     let (sin_phi, cos_phi) = sin_cos(2.0 * PI * u.y);
-    let (sin_phi, cos_phi) = (sin_phi as f64, cos_phi as f64);
     let frame = Frame::from_normal((f * (-1.0 / dc)).as_vec3());
     let wi = frame.to_world(Vec3::new(
-        (sin_theta * cos_phi) as f32,
-        (sin_theta * sin_phi) as f32,
+        (sin_theta * cos_phi as f64) as f32,
+        (sin_theta * sin_phi as f64) as f32,
         cos_theta as f32,
     ));
     if !(t > 0.0) || !t.is_finite() || !wi.is_finite() {
