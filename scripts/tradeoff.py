@@ -20,6 +20,10 @@ Studies (--study, default all):
                of the error), efficiency 1/(relMSE x seconds), and the
                headline: the time limn needs to reach the error llvm_ad_rgb
                reaches at --headline-spp, as a ratio of llvm_ad_rgb's time.
+               Up to --headline-spp every renderer renders --seeds images
+               (default 4), each with its own seed: relMSE is their mean,
+               seconds their median, and the headline carries a standard
+               error from the seeds' spread (timing noise not included).
   sphere       sphere light sampling, solid_angle vs area (materials,
                gltf-pillars: both have sphere emitters).
   lights       light selection, power vs uniform, on the scenes with several
@@ -62,7 +66,7 @@ RENDER = Path(os.environ.get("LIMN_RENDER", ROOT / "target/release/render"))
 # Seeds for Mitsuba's sweep renders: the references used seeds 0..passes-1.
 MITSUBA_SEED = 7777
 FIELDS = ["study", "scene", "renderer", "knob", "value", "spp", "seconds",
-          "wall_seconds", "relmse", "peak_memory_mib", "note"]
+          "wall_seconds", "relmse", "peak_memory_mib", "note", "seeds", "relmse_se"]
 
 
 def log(msg):
@@ -94,13 +98,13 @@ def relmse(image, reference):
     return json.loads(line)["relmse"]
 
 
-def mitsuba(xml, variant, spp, out, py):
+def mitsuba(xml, variant, spp, out, py, seed=MITSUBA_SEED):
     """Render with Mitsuba (variant, or variant:sampler); return its render
     seconds."""
     variant, _, sampler = variant.partition(":")
     runs = 2 if variant.startswith("llvm") else 1
     p = run([py, ROOT / "scripts/bench_mitsuba.py", xml, "--variant", variant,
-             "--runs", runs, "--spp", spp, "--seed", MITSUBA_SEED, "--exr", out, "--json",
+             "--runs", runs, "--spp", spp, "--seed", seed, "--exr", out, "--json",
              *(["--sampler", sampler] if sampler else [])])
     res = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
     return res["median_rest_s"] if runs > 1 else res["median_s"]
@@ -111,6 +115,26 @@ def manifest():
     import tomllib
     m = tomllib.loads((ROOT / "reference_images/manifest.toml").read_text())
     return {v["scene"]: (ROOT / "reference_images" / v["image"], v["spp"]) for v in m.values()}
+
+
+def over_seeds(k, render):
+    """`render(i)` for i in 0..k (each with its own seed) gives (seconds,
+    relMSE, wall seconds, peak MiB): the median seconds and the mean relMSE
+    with its relative standard error (None for one seed). One image's
+    relMSE is a noisy estimate of the expected error (rare bright paths
+    weigh in squared), so the headline compares means over seeds."""
+    runs = [render(i) for i in range(k)]
+    secs = sorted(r[0] for r in runs)
+    errs = [r[1] for r in runs]
+    mean = sum(errs) / k
+    se = None
+    if k > 1 and mean > 0:
+        var = sum((e - mean) ** 2 for e in errs) / (k - 1)
+        se = math.sqrt(var / k) / mean
+    walls = sorted(r[2] for r in runs if r[2] is not None)
+    mems = [r[3] for r in runs if r[3] is not None]
+    return (secs[len(secs) // 2] if k % 2 else 0.5 * (secs[k // 2 - 1] + secs[k // 2]), mean, se,
+            walls[len(walls) // 2] if walls else None, max(mems) if mems else None)
 
 
 def spp_list(max_spp, start=1):
@@ -171,6 +195,26 @@ def time_to_error(points, target):
     return math.exp((math.log(target) - b) / s), True
 
 
+def ratio_uncertainty(rows, target):
+    """The headline ratio's relative standard error from the seeds: the
+    target's relMSE s.e. and that of limn's bracketing measurements (the
+    larger), through the curve's local d ln t / d ln relMSE. Timing noise
+    is left out (seconds are medians). None without seeds or a bracket."""
+    def se(r):
+        return float(r["relmse_se"]) if r.get("relmse_se") not in ("", None) else None
+    pts = sorted(rows, key=lambda r: float(r["seconds"]))
+    e_m = float(target["relmse"])
+    for r0, r1 in zip(pts, pts[1:]):
+        e0, e1 = float(r0["relmse"]), float(r1["relmse"])
+        if e0 >= e_m >= e1 and e0 > e1:
+            ses = [se(target), se(r0), se(r1)]
+            if any(x is None for x in ses):
+                return None
+            k = (math.log(float(r1["seconds"])) - math.log(float(r0["seconds"]))) / (math.log(e1) - math.log(e0))
+            return abs(k) * math.sqrt(ses[0] ** 2 + max(ses[1], ses[2]) ** 2)
+    return None
+
+
 def plot(path, title, series, xlabel="seconds", ylabel="relMSE"):
     import matplotlib
     matplotlib.use("Agg")
@@ -207,19 +251,30 @@ def study_convergence(args, table, summary, tmp):
         xml_dir = tmp / f"{name}-xml"
         run([RENDER, "export-mitsuba", ROOT / scene, "-o", xml_dir])
         for spp in spp_list(args.max_spp):
+            # Several seeds up to the headline's spp, where the headline
+            # reads the curves; one above it (the renders are long, and
+            # their error is read only for the slope).
+            k = args.seeds if spp <= args.headline_spp else 1
             for sampler in args.limn_samplers:
-                out = tmp / f"{name}-limn-{sampler}-{spp}.exr"
-                sec, wall, mem = limn(ROOT / scene, out, spp, ["--sampler", sampler])
+                def render_limn(i):
+                    out = tmp / f"{name}-limn-{sampler}-{spp}-s{i}.exr"
+                    sec, wall, mem = limn(ROOT / scene, out, spp, ["--sampler", sampler], seed=1 + i)
+                    return sec, relmse(out, ref), wall, mem
+                sec, err, se, wall, mem = over_seeds(k, render_limn)
                 table.add(study="convergence", scene=name, renderer=limn_label(sampler), spp=spp,
-                          seconds=sec, wall_seconds=wall, relmse=relmse(out, ref), peak_memory_mib=mem)
+                          seconds=sec, wall_seconds=wall, relmse=err, peak_memory_mib=mem,
+                          seeds=k, relmse_se=se)
             if py:
                 for variant in args.variants:
                     if variant.startswith("scalar_rgb") and spp > args.max_scalar_spp:
                         continue
-                    out = tmp / f"{name}-{variant.replace(':', '-')}-{spp}.exr"
-                    sec = mitsuba(xml_dir / "scene.xml", variant, spp, out, py)
+                    def render_mitsuba(i):
+                        out = tmp / f"{name}-{variant.replace(':', '-')}-{spp}-s{i}.exr"
+                        sec = mitsuba(xml_dir / "scene.xml", variant, spp, out, py, seed=MITSUBA_SEED + i)
+                        return sec, relmse(out, ref), None, None
+                    sec, err, se, _, _ = over_seeds(k, render_mitsuba)
                     table.add(study="convergence", scene=name, renderer=mitsuba_label(variant),
-                              spp=spp, seconds=sec, relmse=relmse(out, ref))
+                              spp=spp, seconds=sec, relmse=err, seeds=k, relmse_se=se)
         series = []
         styles = {"limn": "o-", "limn independent": "o:", "mitsuba llvm_ad_rgb": "s--",
                   "mitsuba scalar_rgb": "^:", "mitsuba llvm_ad_rgb multijitter": "s-",
@@ -265,7 +320,9 @@ def study_convergence(args, table, summary, tmp):
                 if target:
                     e_m, t_m = float(target["relmse"]), float(target["seconds"])
                     t, extra = time_to_error([(float(x["seconds"]), float(x["relmse"])) for x in rows], e_m)
-                    ratio = f"{t / t_m:.2f}" + (" (extrapolated)" if extra else "")
+                    u = None if extra else ratio_uncertainty(rows, target)
+                    ratio = (f"{t / t_m:.2f}" + (f" ± {t / t_m * u:.2f}" if u is not None else "")
+                             + (" (extrapolated)" if extra else ""))
                 ratios.append(ratio)
             lines.append(f"| {name} | {r} | {s:.2f} | {e64:.3g} | {t64:.2f} | {1 / (e64 * t64):.3g} | "
                          + " | ".join(ratios) + " |")
@@ -416,6 +473,10 @@ def main():
     ap.add_argument("--max-spp", type=int, default=1024)
     ap.add_argument("--max-scalar-spp", type=int, default=256, help="largest spp for Mitsuba scalar_rgb (slow)")
     ap.add_argument("--headline-spp", type=int, default=256, help="the spp of llvm_ad_rgb's error the headline targets")
+    ap.add_argument("--seeds", type=int, default=4,
+                    help="convergence study: renders per renderer and spp up to --headline-spp, each "
+                         "with its own seed; relMSE is their mean (with its standard error), seconds "
+                         "their median (1: one seed, as before session 16)")
     ap.add_argument("--ref-spp", type=int, default=4096, help="spp of limn's own references (depth, rr)")
     ap.add_argument("--mitsuba-python", default=None, help="Python with Mitsuba 3 (none: limn only)")
     ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb,llvm_ad_rgb:multijitter,scalar_rgb:multijitter",
