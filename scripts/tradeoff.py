@@ -315,12 +315,14 @@ def study_convergence(args, table, summary, tmp):
             e64 = float(at64[0]["relmse"]) if at64 else float("nan")
             t64 = float(at64[0]["seconds"]) if at64 else float("nan")
             ratios = []
-            for target in goals:
+            for label, target in zip(targets, goals):
                 ratio = ""
                 if target:
                     e_m, t_m = float(target["relmse"]), float(target["seconds"])
                     t, extra = time_to_error([(float(x["seconds"]), float(x["relmse"])) for x in rows], e_m)
-                    u = None if extra else ratio_uncertainty(rows, target)
+                    # A target's own curve meets its error at its own time:
+                    # 1 exactly, with no error to give.
+                    u = None if extra or r == label else ratio_uncertainty(rows, target)
                     ratio = (f"{t / t_m:.2f}" + (f" ± {t / t_m * u:.2f}" if u is not None else "")
                              + (" (extrapolated)" if extra else ""))
                 ratios.append(ratio)
@@ -489,6 +491,8 @@ def main():
     ap.add_argument("--out", type=Path, default=ROOT / "out/tradeoff")
     ap.add_argument("--plots", type=Path, default=ROOT / "docs/images")
     args = ap.parse_args()
+    if args.seeds < 1:
+        ap.error("--seeds must be at least 1")
     args.variants = [v for v in args.variants.split(",") if v]
     args.limn_samplers = [v for v in args.limn_samplers.split(",") if v]
     args.scenes = (args.scenes.split(",") if args.scenes else
