@@ -56,6 +56,7 @@ import json
 import math
 import os
 import re
+import statistics
 import subprocess
 import sys
 import time
@@ -124,17 +125,13 @@ def over_seeds(k, render):
     relMSE is a noisy estimate of the expected error (rare bright paths
     weigh in squared), so the headline compares means over seeds."""
     runs = [render(i) for i in range(k)]
-    secs = sorted(r[0] for r in runs)
     errs = [r[1] for r in runs]
-    mean = sum(errs) / k
-    se = None
-    if k > 1 and mean > 0:
-        var = sum((e - mean) ** 2 for e in errs) / (k - 1)
-        se = math.sqrt(var / k) / mean
-    walls = sorted(r[2] for r in runs if r[2] is not None)
+    mean = statistics.fmean(errs)
+    se = statistics.stdev(errs) / math.sqrt(k) / mean if k > 1 and mean > 0 else None
+    walls = [r[2] for r in runs if r[2] is not None]
     mems = [r[3] for r in runs if r[3] is not None]
-    return (secs[len(secs) // 2] if k % 2 else 0.5 * (secs[k // 2 - 1] + secs[k // 2]), mean, se,
-            walls[len(walls) // 2] if walls else None, max(mems) if mems else None)
+    return (statistics.median(r[0] for r in runs), mean, se,
+            statistics.median(walls) if walls else None, max(mems) if mems else None)
 
 
 def spp_list(max_spp, start=1):
@@ -181,38 +178,38 @@ def fit_slope(points):
 
 
 def time_to_error(points, target):
-    """Seconds at which a (seconds, relMSE) curve reaches `target`:
-    interpolated log-log between the measurements that bracket it, or
-    extrapolated from the fitted line beyond them (flagged)."""
-    pts = sorted(points)
-    for (t0, e0), (t1, e1) in zip(pts, pts[1:]):
+    """Seconds at which a curve of (seconds, relMSE, ...) points reaches
+    `target`: interpolated log-log between the two points that bracket it
+    (returned too), or extrapolated from the fitted line beyond them
+    (bracket None)."""
+    pts = sorted(points, key=lambda p: p[0])
+    for p0, p1 in zip(pts, pts[1:]):
+        (t0, e0), (t1, e1) = p0[:2], p1[:2]
         if e0 >= target >= e1 and e0 > e1:
             f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
-            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0))), False
-    s, b = fit_slope(pts)
+            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0))), (p0, p1)
+    s, b = fit_slope([p[:2] for p in pts])
     if not (s < 0):
-        return float("nan"), True
-    return math.exp((math.log(target) - b) / s), True
+        return float("nan"), None
+    return math.exp((math.log(target) - b) / s), None
 
 
-def ratio_uncertainty(rows, target):
+def relmse_se(row):
+    """A convergence row's relative standard error of relMSE (None: one seed)."""
+    return float(row["relmse_se"]) if row.get("relmse_se") not in ("", None) else None
+
+
+def ratio_uncertainty(bracket, target_se):
     """The headline ratio's relative standard error from the seeds: the
-    target's relMSE s.e. and that of limn's bracketing measurements (the
-    larger), through the curve's local d ln t / d ln relMSE. Timing noise
-    is left out (seconds are medians). None without seeds or a bracket."""
-    def se(r):
-        return float(r["relmse_se"]) if r.get("relmse_se") not in ("", None) else None
-    pts = sorted(rows, key=lambda r: float(r["seconds"]))
-    e_m = float(target["relmse"])
-    for r0, r1 in zip(pts, pts[1:]):
-        e0, e1 = float(r0["relmse"]), float(r1["relmse"])
-        if e0 >= e_m >= e1 and e0 > e1:
-            ses = [se(target), se(r0), se(r1)]
-            if any(x is None for x in ses):
-                return None
-            k = (math.log(float(r1["seconds"])) - math.log(float(r0["seconds"]))) / (math.log(e1) - math.log(e0))
-            return abs(k) * math.sqrt(ses[0] ** 2 + max(ses[1], ses[2]) ** 2)
-    return None
+    target's relMSE s.e. and that of limn's two bracketing (seconds,
+    relMSE, s.e.) points (the larger), through the curve's local
+    d ln t / d ln relMSE there. Timing noise is left out (seconds are
+    medians). None where any of them has one seed."""
+    (t0, e0, se0), (t1, e1, se1) = bracket
+    if None in (target_se, se0, se1):
+        return None
+    k = (math.log(t1) - math.log(t0)) / (math.log(e1) - math.log(e0))
+    return abs(k) * math.sqrt(target_se ** 2 + max(se0, se1) ** 2)
 
 
 def plot(path, title, series, xlabel="seconds", ylabel="relMSE"):
@@ -319,10 +316,12 @@ def study_convergence(args, table, summary, tmp):
                 ratio = ""
                 if target:
                     e_m, t_m = float(target["relmse"]), float(target["seconds"])
-                    t, extra = time_to_error([(float(x["seconds"]), float(x["relmse"])) for x in rows], e_m)
+                    t, bracket = time_to_error(
+                        [(float(x["seconds"]), float(x["relmse"]), relmse_se(x)) for x in rows], e_m)
+                    extra = bracket is None
                     # A target's own curve meets its error at its own time:
                     # 1 exactly, with no error to give.
-                    u = None if extra or r == label else ratio_uncertainty(rows, target)
+                    u = None if extra or r == label else ratio_uncertainty(bracket, relmse_se(target))
                     ratio = (f"{t / t_m:.2f}" + (f" ± {t / t_m * u:.2f}" if u is not None else "")
                              + (" (extrapolated)" if extra else ""))
                 ratios.append(ratio)
