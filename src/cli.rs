@@ -418,10 +418,10 @@ fn write_stats(
     let secs = stats.seconds.max(1e-9);
     let json = format!(
         "{{\n  \"scene\": {:?},\n  \"output\": {:?},\n  \"seconds\": {},\n  \"samples\": {},\n  \"samples_per_second\": {},\n  \
-         \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
+         \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"light\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
          \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \"estimated_relmse\": {},\n  \
          \"settings\": {{\"width\": {}, \"height\": {}, \"spp\": {}, \"samples\": [{}, {}], \"seed\": {}, \"max_depth\": {}, \
-         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"sampler\": \"{:?}\", \"differentials\": {}, \"threads\": {}}}\n}}\n",
+         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"sampler\": \"{:?}\", \"light_paths\": {}, \"light_paths_per_sample\": {}, \"differentials\": {}, \"threads\": {}}}\n}}\n",
         job.scene.display().to_string(),
         job.output.display().to_string(),
         stats.seconds,
@@ -430,6 +430,7 @@ fn write_stats(
         stats.rays.camera,
         stats.rays.bounce,
         stats.rays.shadow,
+        stats.rays.light,
         stats.rays.total(),
         stats.dropped_samples,
         b.primitives,
@@ -451,6 +452,8 @@ fn write_stats(
         r.integrator,
         r.texture_filter,
         r.sampler,
+        r.light_paths,
+        scene.light_tracer.as_ref().map_or(0, |lt| lt.paths_per_sample),
         scene.differentials,
         job.threads.unwrap_or_else(rayon::current_num_threads),
     );
@@ -546,6 +549,15 @@ pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
         scene.bvh.node_test(),
         scene.lights.lights.len()
     );
+    let _ = match &scene.light_tracer {
+        Some(lt) => writeln!(
+            s,
+            "light tracing: {} light paths per sample index, aimed at {} mirror or glass shape(s)",
+            lt.paths_per_sample,
+            lt.targets()
+        ),
+        None => writeln!(s, "light tracing: none (render.light_paths = {}; it needs the path integrator, max_depth -1 or >= 3, an area light and a mirror or smooth glass)", scene.settings.light_paths),
+    };
     let ph = b.build_phases;
     let _ = writeln!(
         s,

@@ -24,7 +24,26 @@ fn s(p: &Path) -> &str {
 /// A small scene with a gaussian filter (whose splats cross tiles and
 /// crops) and enough going on that every pixel differs.
 fn scene(dir: &Path, filter: &str) -> PathBuf {
-    let p = dir.join(format!("scene-{filter}.toml"));
+    scene_with(dir, filter, "")
+}
+
+/// A small glass sphere under the light: the scene light-traces too
+/// (`integrator::light_tracing`), and its pieces carry light sums.
+const GLASS: &str = r#"
+[materials.glass]
+type = "dielectric"
+[[shapes]]
+type = "sphere"
+center = [-0.5, 0.3, 0.6]
+radius = 0.3
+material = "glass"
+"#;
+
+fn scene_with(dir: &Path, filter: &str, extra: &str) -> PathBuf {
+    let p = dir.join(format!(
+        "scene-{filter}{}.toml",
+        if extra.is_empty() { "" } else { "-extra" }
+    ));
     std::fs::write(
         &p,
         format!(
@@ -63,7 +82,7 @@ material = "white"
 emission = 20
 [environment]
 radiance = 0.2
-"#
+{extra}"#
         ),
     )
     .unwrap();
@@ -78,7 +97,7 @@ fn film(path: &Path) -> limn::render::film::Film {
 fn crops_merge_into_the_full_render_bit_for_bit() {
     let dir = scratch("crops");
     for filter in ["box", "gaussian"] {
-        let sc = scene(&dir, filter);
+        let sc = scene_with(&dir, filter, GLASS);
         let full = dir.join(format!("full-{filter}.exr"));
         ok(&[s(&sc), "-o", s(&full), "--keep-sums", "-q"]);
         // Four crops, cut across tiles, with uneven sizes.
@@ -105,7 +124,7 @@ fn crops_merge_into_the_full_render_bit_for_bit() {
 #[test]
 fn sample_pieces_merge_to_the_full_render_within_rounding() {
     let dir = scratch("samples");
-    let sc = scene(&dir, "gaussian");
+    let sc = scene_with(&dir, "gaussian", GLASS);
     let full = dir.join("full.exr");
     ok(&[s(&sc), "-o", s(&full), "--keep-sums", "-q"]);
     let mut pieces = vec![];
@@ -131,15 +150,21 @@ fn sample_pieces_merge_to_the_full_render_within_rounding() {
     let bound = 4.0 * f64::EPSILON;
     for (p, q) in a.pixels.iter().zip(&b.pixels) {
         assert_eq!(p.count, q.count);
+        assert_eq!(p.light_batches, q.light_batches);
         for (x, y) in [
             (p.weighted.x, q.weighted.x),
             (p.weight, q.weight),
             (p.sum_sq.y, q.sum_sq.y),
+            (p.light.z, q.light.z),
+            (p.light_sq.x, q.light_sq.x),
         ] {
             assert!((x - y).abs() <= bound * y.abs(), "{x} vs {y}");
         }
     }
     assert_ne!(a.pixels[0].weight, 0.0);
+    // The scene's glass sphere has light tracing on: its sums are there.
+    assert!(a.pixels.iter().all(|p| p.light_batches == 32));
+    assert!(a.pixels.iter().any(|p| p.light.x > 0.0));
 }
 
 #[test]
@@ -232,7 +257,7 @@ fn merging_what_does_not_belong_together_fails_clearly() {
 #[test]
 fn interrupted_render_resumes_to_the_uninterrupted_result() {
     let dir = scratch("resume");
-    let sc = scene(&dir, "gaussian");
+    let sc = scene_with(&dir, "gaussian", GLASS);
     let part = dir.join("part.exr");
     std::fs::write(&part, b"old").unwrap();
     // Ask for far more than will be rendered, and interrupt.

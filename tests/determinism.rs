@@ -40,6 +40,9 @@ fn scene(filter: FilterKind) -> limn::scene::Scene {
 
 fn render_with(threads: usize, filter: FilterKind) -> Vec<u64> {
     let sc = scene(filter);
+    // The glass sphere and the sphere light make light tracing run too:
+    // its sums are among the bits compared.
+    assert!(sc.light_tracer.is_some());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -112,6 +112,11 @@ struct Estimate {
     /// Per-sample variance of each channel, per pixel the samples fell in.
     sample_var: Vec<DVec3>,
     count: Vec<f64>,
+    /// The variance of each pixel's light-traced mean (from its batches;
+    /// zero where nothing is light-traced). Taken as independent from
+    /// pixel to pixel: exact for the box filter, where a light path adds
+    /// to one pixel, low for wider ones.
+    light_var: Vec<DVec3>,
     /// w̄ in 1D at offsets −m..=m.
     wbar: Vec<f64>,
 }
@@ -146,6 +151,11 @@ impl Estimate {
             mean: film.develop().iter().map(|v| v.as_dvec3()).collect(),
             sample_var,
             count,
+            light_var: film
+                .pixels
+                .iter()
+                .map(|p| p.light_mean_variance())
+                .collect(),
             wbar,
         }
     }
@@ -194,7 +204,10 @@ impl Estimate {
                 }
             }
         }
-        let mut var = DVec3::ZERO;
+        let mut var = (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| y * self.w + x))
+            .map(|i| self.light_var[i])
+            .fold(DVec3::ZERO, |a, b| a + b);
         for qy in gy0..gy1 {
             for qx in gx0..gx1 {
                 let aq = a[((qy - gy0) as usize) * gw + (qx - gx0) as usize];
@@ -212,6 +225,7 @@ impl Estimate {
                 let s = f(x, y);
                 e.mean[y * self.w + x] *= s;
                 e.sample_var[y * self.w + x] *= s * s;
+                e.light_var[y * self.w + x] *= s * s;
             }
         }
         e
@@ -255,6 +269,7 @@ impl Estimate {
                 e.mean[i] = self.mean[j];
                 e.sample_var[i] = self.sample_var[j];
                 e.count[i] = self.count[j];
+                e.light_var[i] = self.light_var[j];
             }
         }
         e

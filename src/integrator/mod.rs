@@ -2,6 +2,7 @@
 
 pub mod aov;
 pub mod bsdf_lanes;
+pub mod light_tracing;
 pub mod path;
 pub mod wavefront;
 
@@ -17,6 +18,9 @@ pub struct RayCounts {
     pub camera: u64,
     pub bounce: u64,
     pub shadow: u64,
+    /// Rays of light paths (`light_tracing`): from the light, along its
+    /// chain, and to the eye.
+    pub light: u64,
 }
 
 impl RayCounts {
@@ -24,10 +28,11 @@ impl RayCounts {
         self.camera += o.camera;
         self.bounce += o.bounce;
         self.shadow += o.shadow;
+        self.light += o.light;
     }
 
     pub fn total(&self) -> u64 {
-        self.camera + self.bounce + self.shadow
+        self.camera + self.bounce + self.shadow + self.light
     }
 }
 

@@ -33,6 +33,10 @@ struct PrevVertex {
     p: Vec3,
     bsdf_pdf: f32,
     delta: bool,
+    /// The path so far is the camera, a smooth first hit and delta
+    /// vertices only (this one among them, when `delta`): an emitter it
+    /// hits next completes a light-traced path (`light_tracing`).
+    light_traced: bool,
 }
 
 /// A ray from the surface toward `wi`, starting off the surface by its
@@ -240,7 +244,12 @@ impl PathState {
                     (Some(pv), Some(l)) if !pv.delta => lights.pdf(l as usize, pv.p, si.p, si.n),
                     _ => 0.0,
                 };
-                self.result += self.throughput * e * mis(&self.prev, light_pdf);
+                // The light tracer counts this path where it runs.
+                let traced = scene.light_tracer.is_some()
+                    && self.prev.is_some_and(|pv| pv.delta && pv.light_traced);
+                if !traced {
+                    self.result += self.throughput * e * mis(&self.prev, light_pdf);
+                }
             }
         }
         if settings.max_depth >= 0 && self.depth + 1 >= settings.max_depth as u32 {
@@ -338,10 +347,16 @@ impl PathState {
             _ => None,
         };
         self.ray = next;
+        let light_traced = if bs.delta {
+            self.depth > 0 && self.prev.is_some_and(|pv| pv.light_traced)
+        } else {
+            self.depth == 0
+        };
         self.prev = Some(PrevVertex {
             p: si.p,
             bsdf_pdf: bs.pdf,
             delta: bs.delta,
+            light_traced,
         });
         self.depth += 1;
 
@@ -370,6 +385,7 @@ impl PathState {
             p,
             bsdf_pdf,
             delta: false,
+            light_traced: self.depth == 0,
         });
         self.depth += 1;
     }

@@ -30,7 +30,7 @@ pub struct FilmMeta {
     pub integrator: String,
 }
 
-const SUMS: [&str; 11] = [
+const SUMS: [&str; 18] = [
     "weighted.r",
     "weighted.g",
     "weighted.b",
@@ -42,32 +42,61 @@ const SUMS: [&str; 11] = [
     "sum_sq.g",
     "sum_sq.b",
     "count",
+    "light.r",
+    "light.g",
+    "light.b",
+    "light_sq.r",
+    "light_sq.g",
+    "light_sq.b",
+    "light_batches",
 ];
 
-fn sums_of(p: &PixelSums) -> [u64; 11] {
+/// The sums every film file has; the light-tracing ones after them are
+/// written only by renders that light-trace (and read as zero where
+/// absent).
+const CAMERA_SUMS: usize = 11;
+
+fn sums_of(p: &PixelSums) -> [u64; 18] {
+    let b = |v: glam::DVec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+    let [w0, w1, w2] = b(p.weighted);
+    let [s0, s1, s2] = b(p.sum);
+    let [q0, q1, q2] = b(p.sum_sq);
+    let [l0, l1, l2] = b(p.light);
+    let [m0, m1, m2] = b(p.light_sq);
     [
-        p.weighted.x.to_bits(),
-        p.weighted.y.to_bits(),
-        p.weighted.z.to_bits(),
+        w0,
+        w1,
+        w2,
         p.weight.to_bits(),
-        p.sum.x.to_bits(),
-        p.sum.y.to_bits(),
-        p.sum.z.to_bits(),
-        p.sum_sq.x.to_bits(),
-        p.sum_sq.y.to_bits(),
-        p.sum_sq.z.to_bits(),
+        s0,
+        s1,
+        s2,
+        q0,
+        q1,
+        q2,
         p.count,
+        l0,
+        l1,
+        l2,
+        m0,
+        m1,
+        m2,
+        p.light_batches,
     ]
 }
 
-fn pixel_of(v: &[u64; 11]) -> PixelSums {
+fn pixel_of(v: &[u64; 18]) -> PixelSums {
     let f = f64::from_bits;
+    let d = |i: usize| glam::DVec3::new(f(v[i]), f(v[i + 1]), f(v[i + 2]));
     PixelSums {
-        weighted: glam::DVec3::new(f(v[0]), f(v[1]), f(v[2])),
+        weighted: d(0),
         weight: f(v[3]),
-        sum: glam::DVec3::new(f(v[4]), f(v[5]), f(v[6])),
-        sum_sq: glam::DVec3::new(f(v[7]), f(v[8]), f(v[9])),
+        sum: d(4),
+        sum_sq: d(7),
         count: v[10],
+        light: d(11),
+        light_sq: d(14),
+        light_batches: v[17],
     }
 }
 
@@ -89,8 +118,14 @@ pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) ->
         ));
     }
     if keep_sums {
-        let all: Vec<[u64; 11]> = film.pixels.iter().map(sums_of).collect();
-        for (k, name) in SUMS.iter().enumerate() {
+        let all: Vec<[u64; 18]> = film.pixels.iter().map(sums_of).collect();
+        let light_traced = film.pixels.iter().any(|p| p.light_batches > 0);
+        let kept = if light_traced {
+            SUMS.len()
+        } else {
+            CAMERA_SUMS
+        };
+        for (k, name) in SUMS.iter().enumerate().take(kept) {
             let hi = all.iter().map(|v| (v[k] >> 32) as u32).collect();
             let lo = all.iter().map(|v| v[k] as u32).collect();
             channels.push(AnyChannel::new(
@@ -236,7 +271,7 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
         ));
     }
     let n = size.area();
-    let mut all = vec![[0u64; 11]; n];
+    let mut all = vec![[0u64; 18]; n];
     for (k, name) in SUMS.iter().enumerate() {
         let find = |suffix: &str| {
             layer
@@ -246,6 +281,9 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
                 .find(|c| c.name.to_string() == format!("limn.{name}.{suffix}"))
         };
         let (Some(hi), Some(lo)) = (find("hi"), find("lo")) else {
+            if k >= CAMERA_SUMS {
+                continue;
+            }
             return Err(fail(format!(
                 "this EXR has no film sums (channel limn.{name}); render with --keep-sums to merge or resume it"
             )));

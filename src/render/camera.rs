@@ -256,6 +256,32 @@ impl Camera {
         (origin, d, shift)
     }
 
+    /// Where world point `p` appears on the film: its film position (as
+    /// `generate_ray` takes it), the cosine between the direction to it and
+    /// the optical axis, and the distance from the eye. None behind the
+    /// eye or outside the image.
+    pub fn project(&self, p: Vec3) -> Option<(Vec2, f64, f64)> {
+        let v = p.as_dvec3() - self.eye64;
+        let z = v.dot(self.forward);
+        if !(z > 0.0) {
+            return None;
+        }
+        let ndc_x = v.dot(self.right) / (z * self.tan_half.x);
+        let ndc_y = v.dot(self.up) / (z * self.tan_half.y);
+        let fx = (ndc_x + 1.0) * 0.5 * self.width as f64;
+        let fy = (1.0 - ndc_y) * 0.5 * self.height as f64;
+        if !(fx >= 0.0 && fy >= 0.0 && fx < self.width as f64 && fy < self.height as f64) {
+            return None;
+        }
+        let dist = v.length();
+        Some((Vec2::new(fx as f32, fy as f32), z / dist, dist))
+    }
+
+    /// The area of one pixel on the image plane at distance 1.
+    pub fn pixel_area(&self) -> f64 {
+        (2.0 * self.tan_half.x / self.width as f64) * (2.0 * self.tan_half.y / self.height as f64)
+    }
+
     pub fn forward(&self) -> Vec3 {
         self.forward.as_vec3()
     }

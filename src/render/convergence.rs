@@ -30,13 +30,24 @@ use crate::scene::description::SamplerKind;
 use glam::DVec3;
 use std::ops::Range;
 
+/// What a half needs of a pixel's sums: the camera samples' unweighted
+/// sum and count, and light tracing's sum and batch count.
+type HalfSums = (DVec3, u64, DVec3, u64);
+
+fn half_sums(film: &Film) -> Vec<HalfSums> {
+    film.pixels
+        .iter()
+        .map(|p| (p.sum, p.count, p.light, p.light_batches))
+        .collect()
+}
+
 /// Tracks a progressive render's estimated relMSE pass by pass.
 #[derive(Clone, Debug)]
 pub struct ConvergenceEstimate {
     sampler: SamplerKind,
     /// Every pixel's unweighted sum and count when the film held samples
     /// 0..n, n a power of two.
-    snapshot: Option<(u32, Vec<(DVec3, u64)>)>,
+    snapshot: Option<(u32, Vec<HalfSums>)>,
     /// The split estimate at the last power of two reached: (n, relMSE).
     split: Option<(u32, f64)>,
 }
@@ -64,8 +75,7 @@ impl ConvergenceEstimate {
                     self.split = Some((n, split_relmse(film, snap)));
                 }
             }
-            let sums = film.pixels.iter().map(|p| (p.sum, p.count)).collect();
-            self.snapshot = Some((n, sums));
+            self.snapshot = Some((n, half_sums(film)));
         }
         match self.split {
             Some((m, e)) if m <= n => e * m as f64 / n as f64,
@@ -85,10 +95,10 @@ impl ConvergenceEstimate {
 /// so hides its own error (the `materials` scene's estimate came out 10×
 /// low at 16 spp that way). The half without the firefly is the better
 /// guess; elsewhere the two agree to within the noise.
-fn split_relmse(film: &Film, first: &[(DVec3, u64)]) -> f64 {
+fn split_relmse(film: &Film, first: &[HalfSums]) -> f64 {
     let mut acc = 0.0;
     let mut n = 0usize;
-    for (p, &(sum_a, ca)) in film.pixels.iter().zip(first) {
+    for (p, &(sum_a, ca, light_a, la)) in film.pixels.iter().zip(first) {
         let cb = p.count.saturating_sub(ca);
         // Every sample of a half dropped (non-finite radiance): the pixel
         // says nothing about the error; the others still do.
@@ -96,8 +106,17 @@ fn split_relmse(film: &Film, first: &[(DVec3, u64)]) -> f64 {
             continue;
         }
         let (fa, fb) = (ca as f64, cb as f64);
-        let a = sum_a / fa;
-        let b = (p.sum - sum_a) / fb;
+        // Light tracing's batches, split where the camera samples are.
+        let lb = p.light_batches.saturating_sub(la);
+        let mean = |sum: DVec3, k: u64| {
+            if k > 0 {
+                sum / k as f64
+            } else {
+                DVec3::ZERO
+            }
+        };
+        let a = sum_a / fa + mean(light_a, la);
+        let b = (p.sum - sum_a) / fb + mean(p.light - light_a, lb);
         let d = a - b;
         let var = d * d * (fa * fb / ((fa + fb) * (fa + fb)));
         let low = (a * a).min(b * b);
@@ -283,7 +302,7 @@ mod tests {
     fn a_pixel_that_lost_a_half_is_left_out() {
         let mut film = Film::new(300, 1);
         add_samples(&mut film, edge, 0, 16);
-        let first: Vec<_> = film.pixels.iter().map(|p| (p.sum, p.count)).collect();
+        let first = half_sums(&film);
         add_samples(&mut film, edge, 16, 32);
         let all = split_relmse(&film, &first);
         // Pixel 0's first half all dropped (non-finite samples).
@@ -291,7 +310,7 @@ mod tests {
         lost.pixels[0].sum -= first[0].0;
         lost.pixels[0].count -= first[0].1;
         let mut lost_first = first.clone();
-        lost_first[0] = (DVec3::ZERO, 0);
+        lost_first[0] = (DVec3::ZERO, 0, DVec3::ZERO, 0);
         let without = Film {
             width: 299,
             x1: 299,

@@ -68,6 +68,13 @@ pub struct PixelSums {
     pub sum: DVec3,
     pub sum_sq: DVec3,
     pub count: u64,
+    /// Light tracing's estimates of the pixel (`integrator::light_tracing`),
+    /// one per sample index: their sum, the sum of their squares and how
+    /// many there are. The pixel's value is the camera samples' weighted
+    /// mean plus the mean of these.
+    pub light: DVec3,
+    pub light_sq: DVec3,
+    pub light_batches: u64,
 }
 
 impl PixelSums {
@@ -77,6 +84,28 @@ impl PixelSums {
         self.sum += o.sum;
         self.sum_sq += o.sum_sq;
         self.count += o.count;
+        self.light += o.light;
+        self.light_sq += o.light_sq;
+        self.light_batches += o.light_batches;
+    }
+
+    /// The mean of the light-traced estimates (zero without any).
+    pub fn light_mean(&self) -> DVec3 {
+        if self.light_batches > 0 {
+            self.light / self.light_batches as f64
+        } else {
+            DVec3::ZERO
+        }
+    }
+
+    /// The variance of `light_mean`, from the batches' spread.
+    pub fn light_mean_variance(&self) -> DVec3 {
+        if self.light_batches < 2 {
+            return DVec3::ZERO;
+        }
+        let n = self.light_batches as f64;
+        let mean = self.light / n;
+        (self.light_sq / n - mean * mean).max(DVec3::ZERO) / (n - 1.0)
     }
 }
 
@@ -222,8 +251,11 @@ impl Film {
             let c = p.count as f64;
             let mean = p.sum / c;
             let var = (p.sum_sq / c - mean * mean).max(glam::DVec3::ZERO) * (c / (c - 1.0));
+            // Light tracing's share, independent of the camera samples'.
+            let (lm, lv) = (p.light_mean(), p.light_mean_variance());
             for k in 0..3 {
-                acc += var[k] / c / (mean[k] * mean[k] + 0.01);
+                let m = mean[k] + lm[k];
+                acc += (var[k] / c + lv[k]) / (m * m + 0.01);
             }
             n += 3;
         }
@@ -239,11 +271,12 @@ impl Film {
         self.pixels
             .iter()
             .map(|s| {
-                if s.weight > 0.0 {
-                    (s.weighted / s.weight).as_vec3()
+                let camera = if s.weight > 0.0 {
+                    s.weighted / s.weight
                 } else {
-                    Vec3::ZERO
-                }
+                    DVec3::ZERO
+                };
+                (camera + s.light_mean()).as_vec3()
             })
             .collect()
     }

@@ -17,13 +17,14 @@ pub mod sampler;
 
 use crate::geometry::{Ray, RayDifferential};
 use crate::integrator::bsdf_lanes::LaneKernel;
+use crate::integrator::light_tracing::{LightSplat, LightTracer};
 use crate::integrator::path::PathState;
 use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{estimate, RayCounts};
 use crate::scene::description::IntegratorKind;
 use crate::scene::Scene;
 use film::{Film, Filter, PixelSums};
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use sampler::{PixelSampler, Sampler, FIRST_DRAWS};
 use std::cell::RefCell;
@@ -444,6 +445,10 @@ pub fn render_request(
         for (_, counts) in &results {
             rays.add(counts);
         }
+        if let Some(lt) = &scene.light_tracer {
+            let bad = light_pass(scene, lt, pass.clone(), &mut film, &mut rays);
+            dropped.fetch_add(bad, Ordering::Relaxed);
+        }
         reached = pass.end;
         let enough = after_pass
             .as_mut()
@@ -460,4 +465,65 @@ pub fn render_request(
         samples_done: req.samples.start..reached,
     };
     (film, stats)
+}
+
+/// Light paths traced in one job of `light_pass`.
+const LIGHT_CHUNK: u32 = 1024;
+
+/// The light paths of sample indices `pass` (`integrator::light_tracing`),
+/// added to `film`'s light sums: each sample index's paths make one
+/// estimate of every pixel of the window (a batch), added in sample order
+/// and, within it, in path order, whatever the thread count. A crop traces
+/// every path and keeps what lands in its window. Returns how many light
+/// paths were dropped for a value that was not finite.
+fn light_pass(
+    scene: &Scene,
+    lt: &LightTracer,
+    pass: Range<u32>,
+    film: &mut Film,
+    rays: &mut RayCounts,
+) -> u64 {
+    let m = lt.paths_per_sample;
+    let per_sample = m.div_ceil(LIGHT_CHUNK) as usize;
+    let jobs: Vec<(u32, u32)> = pass
+        .clone()
+        .flat_map(|s| (0..per_sample as u32).map(move |k| (s, k)))
+        .collect();
+    let results: Vec<(Vec<LightSplat>, RayCounts)> = jobs
+        .par_iter()
+        .map(|&(s, k)| {
+            let mut counts = RayCounts::default();
+            let splats = (k * LIGHT_CHUNK..((k + 1) * LIGHT_CHUNK).min(m))
+                .filter_map(|i| lt.trace(scene, s, i, &mut counts))
+                .collect();
+            (splats, counts)
+        })
+        .collect();
+    let window = (film.x0, film.y0, film.x1, film.y1);
+    let mut acc = vec![DVec3::ZERO; film.pixels.len()];
+    let mut touched = Vec::new();
+    let mut bad = 0;
+    for batch in results.chunks(per_sample) {
+        for (splats, counts) in batch {
+            rays.add(counts);
+            for sp in splats {
+                if sp.value.is_finite() {
+                    lt.spread(sp, window, &mut acc, &mut touched);
+                } else {
+                    bad += 1;
+                }
+            }
+        }
+        for &k in &touched {
+            let (p, v) = (&mut film.pixels[k as usize], acc[k as usize]);
+            p.light += v;
+            p.light_sq += v * v;
+            acc[k as usize] = DVec3::ZERO;
+        }
+        touched.clear();
+        for p in &mut film.pixels {
+            p.light_batches += 1;
+        }
+    }
+    bad
 }

@@ -77,6 +77,19 @@ impl Sampler {
         PixelSampler::new(kind, seed, x, y).sample(sample_index)
     }
 
+    /// The stream of light path `path` of sample index `sample_index`
+    /// (`integrator::light_tracing`): independent numbers, hashed apart
+    /// from every pixel's.
+    pub fn light_path(seed: u64, sample_index: u32, path: u32) -> Self {
+        let k = mix64(seed ^ 0x6c69_6d6e_6c69_6768);
+        Sampler {
+            kind: SamplerKind::Independent,
+            key: mix64(mix64(k ^ sample_index as u64) ^ ((path as u64) << 32 | 0x5054)),
+            index_reversed: 0,
+            dimension: 0,
+        }
+    }
+
     #[inline]
     fn dimension_hash(&mut self) -> u64 {
         let h = mix64(self.key ^ (self.dimension as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));

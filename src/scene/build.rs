@@ -12,6 +12,7 @@ use crate::accel::Bvh;
 use crate::error::{Error, Result};
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
+use crate::integrator::light_tracing::LightTracer;
 use crate::io::mesh::MeshData;
 use crate::light::{Distribution1D, Light, LightSet, NO_PRIMITIVE};
 use crate::material::{ImageTexture, Material, MipMap, Texture};
@@ -210,7 +211,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
             }
         })
         .collect();
-    Ok(Scene {
+    let mut scene = Scene {
         settings: desc.render.clone(),
         frame,
         camera,
@@ -226,7 +227,10 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         differentials,
         differential_step: differential_step(desc.render.spp),
         parametric: has_textures || differentials || desc.render.integrator == IntegratorKind::Uv,
-    })
+        light_tracer: None,
+    };
+    scene.light_tracer = LightTracer::new(&scene);
+    Ok(scene)
 }
 
 /// The film step of the offset rays, in pixels: one pixel shared among the

@@ -100,6 +100,13 @@ pub enum SamplerKind {
     Sobol,
 }
 
+/// `render.light_paths` unless a scene says otherwise (docs/scene-format.md
+/// gives the measurements behind it).
+pub const DEFAULT_LIGHT_PATHS: f64 = 0.125;
+
+/// The largest `render.light_paths` a scene may ask for.
+pub const MAX_LIGHT_PATHS: f64 = 64.0;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     pub width: u32,
@@ -117,6 +124,11 @@ pub struct RenderSettings {
     pub texture_filter: TextureFilter,
     /// limn extension `render.sampler`.
     pub sampler: SamplerKind,
+    /// limn extension `render.light_paths`: light paths traced per camera
+    /// sample for the light a camera ray's first surface receives through
+    /// mirrors and glass (`integrator::light_tracing`); 0 leaves it to the
+    /// path tracer.
+    pub light_paths: f64,
 }
 
 /// The `[render]` defaults of docs/scene-format.md (and limn's extensions).
@@ -135,6 +147,7 @@ impl Default for RenderSettings {
             light_selection: LightSelection::Uniform,
             texture_filter: DEFAULT_TEXTURE_FILTER,
             sampler: SamplerKind::Sobol,
+            light_paths: DEFAULT_LIGHT_PATHS,
         }
     }
 }

@@ -14,7 +14,7 @@ use super::description::{
     BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
     LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
     SamplerKind, SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc,
-    TextureFilter,
+    TextureFilter, MAX_LIGHT_PATHS,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -634,6 +634,14 @@ impl Ctx<'_> {
             ],
             out.sampler,
         )?;
+        if let Some(n) = &r.light_paths {
+            out.light_paths = self.number_where(
+                n,
+                &p.key("light_paths"),
+                |x| (0.0..=MAX_LIGHT_PATHS).contains(&x),
+                &format!("a number from 0 to {MAX_LIGHT_PATHS}"),
+            )?;
+        }
         Ok(out)
     }
 

@@ -100,6 +100,8 @@ pub(crate) struct Render {
     pub light_selection: Option<Node>,
     pub texture_filter: Option<Node>,
     pub sampler: Option<Node>,
+    /// limn extension.
+    pub light_paths: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]

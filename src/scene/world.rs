@@ -7,6 +7,7 @@ use crate::geometry::differentials::shading_normal_partials;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::{triangle_geometry, triangle_point};
 use crate::geometry::{Ray, SurfaceInteraction};
+use crate::integrator::light_tracing::LightTracer;
 use crate::light::LightSet;
 use crate::material::{Material, MipMap};
 use crate::render::camera::Camera;
@@ -74,6 +75,9 @@ pub struct Scene {
     /// Whether hits need uv and ∂p/∂u, ∂p/∂v (textures, differentials, the
     /// uv AOV); without, sphere hits skip their parametrization.
     pub parametric: bool,
+    /// Light tracing for the paths it takes from the path tracer, where
+    /// the scene has any (`integrator::light_tracing`).
+    pub light_tracer: Option<LightTracer>,
 }
 
 impl Scene {

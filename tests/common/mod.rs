@@ -125,6 +125,11 @@ pub fn film_bits(film: &Film) -> Vec<u64> {
                 p.weighted.y.to_bits(),
                 p.weighted.z.to_bits(),
                 p.weight.to_bits(),
+                p.light.x.to_bits(),
+                p.light.y.to_bits(),
+                p.light.z.to_bits(),
+                p.light_sq.x.to_bits(),
+                p.light_batches,
             ]
         })
         .collect()
@@ -136,7 +141,11 @@ pub fn pixel_mean_and_se(film: &Film, i: usize) -> (DVec3, DVec3) {
     let n = s.count as f64;
     let mean = s.sum / n;
     let var = (s.sum_sq / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
-    (mean, (var / n).map(f64::sqrt))
+    // Light tracing's share of the pixel, independent of the camera's.
+    (
+        mean + s.light_mean(),
+        (var / n + s.light_mean_variance()).map(f64::sqrt),
+    )
 }
 
 /// Read an RGB EXR: (width, height, pixels row by row from the top).

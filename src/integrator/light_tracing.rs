@@ -1,0 +1,465 @@
+//! Light tracing for one class of paths: light that leaves an area light,
+//! passes only mirrors and glass (delta BSDFs), and lands on the surface a
+//! camera ray hits first (E D S+ L, read from the eye: caustics seen
+//! directly). The path tracer finds these paths only when a BSDF sample
+//! from that surface happens to reach the light through the chain, which
+//! is most of the noise where a small light is seen in a mirror or through
+//! glass (92% of `scenes/materials.toml`'s error; docs/tradeoff.md,
+//! "Where materials' error is"). A light path finds them from the other
+//! end and connects its first smooth vertex to the eye.
+//!
+//! The two estimators split the paths between them: the path tracer drops
+//! exactly the emitter hits of this class (`PathState` marks them) and the
+//! light tracer counts exactly them, so there is no weighting between the
+//! two and the image they add to is the path tracer's in expectation.
+//!
+//! Light paths belong to sample indices: sample index s of a render has
+//! `paths_per_sample` light paths, each with its own hashed numbers
+//! ([`Sampler::light_path`]), so pieces (sample ranges, crops), resumed
+//! renders and any thread count give the same sums. A light path's
+//! contribution goes to the film's `light` sums (`PixelSums`), one batch
+//! per sample index.
+//!
+//! Emission is aimed at the delta shapes: a direction uniform in the cone
+//! of the bounding sphere of one of them, chosen equally, with the
+//! mixture's density. A path whose first hit is not a delta surface does
+//! not belong to the class, so no direction that could start one is left
+//! out.
+
+use super::path::spawn_ray;
+use super::RayCounts;
+use crate::geometry::primitive::Primitive;
+use crate::geometry::{offset_ray_origin, Frame, Ray, SurfaceDifferentials};
+use crate::light::{sample_triangle, sample_uniform_sphere, Distribution1D, Light};
+use crate::material::{Material, TexCoord};
+use crate::render::film::Filter;
+use crate::render::sampler::Sampler;
+use crate::scene::description::IntegratorKind;
+use crate::scene::Scene;
+use glam::{DVec3, Vec2, Vec3};
+use std::f64::consts::PI;
+
+/// The bounding sphere of a delta shape, which emission is aimed at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Target {
+    center: DVec3,
+    radius: f64,
+}
+
+/// A light path's share of the image: its film position and the radiance
+/// it adds there, before the filter spreads it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSplat {
+    pub film: Vec2,
+    pub value: Vec3,
+}
+
+/// What light tracing needs of a scene, built once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightTracer {
+    /// Indices of the finite area lights in `scene.lights.lights`.
+    lights: Vec<usize>,
+    /// Chooses among them by power.
+    choice: Distribution1D,
+    targets: Vec<Target>,
+    /// Light paths a sample index has.
+    pub paths_per_sample: u32,
+    /// The most delta vertices a path the path tracer counts can have
+    /// between the first hit and the light (`max_depth` − 2); `None`:
+    /// unbounded.
+    max_chain: Option<u32>,
+    rr_depth: u32,
+    filter: Filter,
+    /// ∫ over the image of the filter around each column and row
+    /// (pixel units): the normalization a pixel's estimate has.
+    norm_x: Vec<f64>,
+    norm_y: Vec<f64>,
+}
+
+/// No chain is followed further than this, whatever `max_depth` says: a
+/// path with more delta vertices than this in a row (total internal
+/// reflection in a mesh can keep one) is lost.
+const CHAIN_CAP: u32 = 1024;
+
+fn is_delta(m: &Material) -> bool {
+    match m {
+        Material::Dielectric { .. } => true,
+        Material::Conductor { alpha, .. } => *alpha == 0.0,
+        Material::Diffuse { .. } => false,
+    }
+}
+
+/// ∫_{lo}^{hi} of the 1D filter centred at `c`, by Simpson's rule on the
+/// filter's support (smooth there).
+fn filter_integral(filter: Filter, c: f64, lo: f64, hi: f64) -> f64 {
+    let r = filter.margin() as f64 + 0.5;
+    let (a, b) = ((c - r).max(lo), (c + r).min(hi));
+    if !(b > a) {
+        return 0.0;
+    }
+    if filter == Filter::Box {
+        let (a, b) = ((c - 0.5).max(lo), (c + 0.5).min(hi));
+        return (b - a).max(0.0);
+    }
+    let n = 2048;
+    let h = (b - a) / n as f64;
+    let f = |x: f64| filter.eval_1d((x - c) as f32) as f64;
+    let mut s = f(a) + f(b);
+    for i in 1..n {
+        s += f(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    s * h / 3.0
+}
+
+impl LightTracer {
+    /// The light tracer of `scene`, or None where the class is empty or
+    /// the scene asks for none: no finite area light, no delta shape,
+    /// `max_depth` below 3, an AOV integrator, `render.light_paths = 0`.
+    pub fn new(scene: &Scene) -> Option<LightTracer> {
+        let s = &scene.settings;
+        if s.integrator != IntegratorKind::Path
+            || !(s.light_paths > 0.0)
+            || (s.max_depth >= 0 && s.max_depth < 3)
+        {
+            return None;
+        }
+        let lights: Vec<usize> = (0..scene.lights.lights.len())
+            .filter(|&i| {
+                matches!(
+                    scene.lights.lights[i],
+                    Light::Sphere { .. } | Light::Triangles { .. }
+                ) && scene.lights.lights[i].power() > 0.0
+            })
+            .collect();
+        let weights: Vec<f64> = lights
+            .iter()
+            .map(|&i| scene.lights.lights[i].power())
+            .collect();
+        let choice = Distribution1D::new(&weights)?;
+        // Bounding spheres of the delta shapes: spheres as they are, meshes
+        // from their triangles' bounds.
+        let mut boxes: Vec<Option<(DVec3, DVec3)>> = vec![None; scene.shapes.len()];
+        let mut targets = Vec::new();
+        for prim in &scene.bvh.primitives {
+            let shape = match prim {
+                Primitive::Sphere { shape, .. } => *shape,
+                Primitive::Triangle { mesh, .. } => scene.meshes[*mesh as usize].shape,
+            };
+            let material = &scene.materials[scene.shapes[shape as usize].material as usize];
+            if !is_delta(material) {
+                continue;
+            }
+            match prim {
+                Primitive::Sphere { sphere, .. } => targets.push(Target {
+                    center: sphere.center_f64(),
+                    radius: sphere.radius_f64(),
+                }),
+                Primitive::Triangle { .. } => {
+                    let (lo, hi) = prim.bounds();
+                    let b = &mut boxes[shape as usize];
+                    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+                    *b = Some(match *b {
+                        Some((l, h)) => (l.min(lo), h.max(hi)),
+                        None => (lo, hi),
+                    });
+                }
+            }
+        }
+        for (lo, hi) in boxes.into_iter().flatten() {
+            targets.push(Target {
+                center: 0.5 * (lo + hi),
+                radius: 0.5 * (hi - lo).length(),
+            });
+        }
+        if targets.is_empty() {
+            return None;
+        }
+        // A little larger, so that rounding in the sampled direction never
+        // puts a direction that meets the shape outside its cone.
+        for t in &mut targets {
+            t.radius = t.radius * (1.0 + 1e-3) + 1e-6 * t.center.abs().max_element();
+        }
+        let (w, h) = (s.width, s.height);
+        let filter = Filter::from(s.filter);
+        let norm = |n: u32| -> Vec<f64> {
+            (0..n)
+                .map(|i| filter_integral(filter, i as f64 + 0.5, 0.0, n as f64))
+                .collect()
+        };
+        let paths = (s.light_paths * w as f64 * h as f64).round().max(1.0);
+        Some(LightTracer {
+            lights,
+            choice,
+            targets,
+            paths_per_sample: paths.min(u32::MAX as f64) as u32,
+            max_chain: (s.max_depth >= 0).then(|| s.max_depth as u32 - 2),
+            rr_depth: s.rr_depth,
+            filter,
+            norm_x: norm(w),
+            norm_y: norm(h),
+        })
+    }
+
+    /// How many shapes emission is aimed at.
+    pub fn targets(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// The density (solid angle) with which `sample_direction` picks `d`
+    /// from `p`.
+    fn direction_pdf(&self, p: DVec3, d: DVec3) -> f64 {
+        let mut pdf = 0.0;
+        for t in &self.targets {
+            let f = t.center - p;
+            let dc2 = f.length_squared();
+            let r2 = t.radius * t.radius;
+            if dc2 <= r2 {
+                pdf += 1.0 / (4.0 * PI);
+                continue;
+            }
+            let sin2 = r2 / dc2;
+            if d.dot(f) > 0.0 && d.cross(f).length_squared() <= sin2 * dc2 {
+                let omc = sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt());
+                pdf += 1.0 / (2.0 * PI * omc);
+            }
+        }
+        pdf / self.targets.len() as f64
+    }
+
+    /// A direction from `p` toward one of the targets, chosen by `u`.
+    fn sample_direction(&self, p: DVec3, u: f32, u2: Vec2) -> DVec3 {
+        let n = self.targets.len();
+        let k = ((u * n as f32) as usize).min(n - 1);
+        let t = &self.targets[k];
+        let f = t.center - p;
+        let dc2 = f.length_squared();
+        let r2 = t.radius * t.radius;
+        if dc2 <= r2 {
+            return sample_uniform_sphere(u2).as_dvec3();
+        }
+        let sin2 = r2 / dc2;
+        let omc = sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt());
+        let om = u2.x as f64 * omc;
+        let sin_t = (om * (2.0 - om)).max(0.0).sqrt();
+        let phi = 2.0 * PI * u2.y as f64;
+        let axis = f / dc2.sqrt();
+        let frame = Frame::from_normal(axis.as_vec3());
+        let local = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), 1.0 - om);
+        (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + axis * local.z).normalize()
+    }
+
+    /// Light path `path` of sample index `sample_index`: where it lands on
+    /// the film and what it adds there (already divided by
+    /// `paths_per_sample`; the caller drops a value that is not finite), if
+    /// it belongs to the class and reaches the eye.
+    pub fn trace(
+        &self,
+        scene: &Scene,
+        sample_index: u32,
+        path: u32,
+        counts: &mut RayCounts,
+    ) -> Option<LightSplat> {
+        let mut u = Sampler::light_path(scene.settings.seed, sample_index, path);
+        let (k, pmf) = self.choice.sample(u.next_1d());
+        let u_point = u.next_2d();
+        let u_choice = u.next_1d();
+        let u_dir = u.next_2d();
+        // A point on the light, uniform by area: position, error bound,
+        // outward normal, 1 / area and the emitted radiance.
+        let (p, p_error, n, pdf_area, emission) = match &scene.lights.lights[self.lights[k]] {
+            Light::Sphere {
+                sphere, emission, ..
+            } => {
+                let local = sample_uniform_sphere(u_point).as_dvec3() * sphere.radius_f64();
+                let g = sphere.point_from_local(local);
+                (g.p, g.p_error, g.n, 1.0 / sphere.area() as f64, *emission)
+            }
+            Light::Triangles {
+                triangles,
+                normals,
+                areas,
+                emission,
+                ..
+            } => {
+                let (t, _, ux) = areas.sample_remapped(u_point.x);
+                let tri = triangles[t];
+                let b = sample_triangle(Vec2::new(ux, u_point.y));
+                let q = tri[0] * b[0] + tri[1] * b[1] + tri[2] * b[2];
+                let err = crate::geometry::ray::gamma(7)
+                    * ((tri[0] * b[0]).abs() + (tri[1] * b[1]).abs() + (tri[2] * b[2]).abs());
+                (q, err, normals[t], 1.0 / areas.total(), *emission)
+            }
+            _ => return None,
+        };
+        let pd = p.as_dvec3();
+        let d64 = self.sample_direction(pd, u_choice, u_dir);
+        let cos_l = d64.dot(n.as_dvec3());
+        if !(cos_l > 0.0) {
+            return None;
+        }
+        let pdf_dir = self.direction_pdf(pd, d64);
+        if !(pdf_dir > 0.0) {
+            return None;
+        }
+        let d = d64.as_vec3();
+        let mut beta = emission * (cos_l / (pmf as f64 * pdf_area * pdf_dir)) as f32;
+        let mut ray = Ray::new(offset_ray_origin(p, p_error, n, d), d, f32::INFINITY);
+        let mut chain = 0u32;
+        let mut chain_weight = 1.0f32;
+        let (si, material) = loop {
+            counts.light += 1;
+            let si = scene.intersect(&ray)?;
+            let material = &scene.materials[scene.shapes[si.shape as usize].material as usize];
+            if !is_delta(material) {
+                break (si, material);
+            }
+            if self.max_chain.is_some_and(|m| chain >= m) || chain >= CHAIN_CAP {
+                return None;
+            }
+            let tc = TexCoord {
+                uv: si.uv,
+                footprint: None,
+            };
+            let bsdf = material.bsdf(&tc, &scene.images, scene.settings.texture_filter);
+            let frame = Frame::from_normal(si.ns);
+            let wo_w = -ray.direction;
+            let bs = bsdf.sample(frame.to_local(wo_w), u.next_2d())?;
+            let wi_w = frame.to_world(bs.wi);
+            // Light carries importance's adjoint: no compression of
+            // radiance on refraction (the sample's 1/η² undone), and the
+            // correction for shading normals that makes the light side see
+            // the BSDF the path tracer sees (pbrt-v4's importance mode).
+            let (ng, ns) = (si.n, si.ns);
+            let shading = (wo_w.dot(ns) * wi_w.dot(ng)).abs() / (wo_w.dot(ng) * wi_w.dot(ns)).abs();
+            let w = bs.weight * (bs.eta * bs.eta * shading);
+            beta *= w;
+            chain_weight *= w.max_element();
+            chain += 1;
+            if self.max_chain.is_none() && chain >= self.rr_depth {
+                let q = chain_weight.min(0.95);
+                if !(u.next_1d() < q) {
+                    return None;
+                }
+                beta /= q;
+                chain_weight /= q;
+            }
+            ray = spawn_ray(&si, wi_w);
+        };
+        if chain == 0 {
+            return None;
+        }
+        // The first smooth vertex: connect it to the eye.
+        let cam = &scene.camera;
+        let (film, cos_cam, dist) = cam.project(si.p)?;
+        let to_eye = (cam.eye_f64() - si.p.as_dvec3()) / dist;
+        let we = to_eye.as_vec3();
+        let origin = offset_ray_origin(si.p, si.p_error, si.n, we);
+        let shadow = Ray::new(origin, we, (dist * (1.0 - 1e-5)) as f32);
+        let footprint = (scene.differentials && material.uses_textures()).then(|| {
+            let (_, rd) = cam.generate_ray_differential(film, scene.differential_step);
+            let sd = SurfaceDifferentials::at_hit(&rd, si.p, si.n, si.dpdu, si.dpdv);
+            (sd.duvdx, sd.duvdy)
+        });
+        let tc = TexCoord {
+            uv: si.uv,
+            footprint,
+        };
+        let bsdf = material.bsdf(&tc, &scene.images, scene.settings.texture_filter);
+        let frame = Frame::from_normal(si.ns);
+        let wl = -ray.direction;
+        // What the path tracer computes at this vertex for a camera ray
+        // from the eye and a BSDF sample toward the light: f·|cos| to the
+        // light about the shading normal.
+        let f = bsdf.eval(frame.to_local(we), frame.to_local(wl));
+        if f.max_element() <= 0.0 {
+            return None;
+        }
+        counts.light += 1;
+        if scene.occluded(&shadow) {
+            return None;
+        }
+        // The eye's importance for a pinhole over one pixel, 1/(A cos³θ)
+        // per unit plane area, with the connection's geometry: |cos| at
+        // the surface (geometric normal) over d². The ratio of the light
+        // side's cosines (shading over geometric) is the path tracer's
+        // shading-normal cosine in place of the geometric one.
+        let cos_s = we.dot(si.n).abs() as f64;
+        let cos_in = wl.dot(si.n).abs() as f64;
+        if !(cos_in > 0.0) {
+            return None;
+        }
+        let g = cos_s
+            / cos_in
+            / (cam.pixel_area() * cos_cam * cos_cam * cos_cam * dist * dist)
+            / self.paths_per_sample as f64;
+        Some(LightSplat {
+            film,
+            value: beta * f * g as f32,
+        })
+    }
+
+    /// Add `splat` to `acc`, the pixels of window `(x0, y0, x1, y1)`, as
+    /// the filter spreads it (each pixel's weight over its normalization),
+    /// recording each pixel first touched in `touched`.
+    pub fn spread(
+        &self,
+        splat: &LightSplat,
+        (x0, y0, x1, y1): (u32, u32, u32, u32),
+        acc: &mut [DVec3],
+        touched: &mut Vec<u32>,
+    ) {
+        let m = self.filter.margin() as i64;
+        let w = self.norm_x.len() as i64;
+        let h = self.norm_y.len() as i64;
+        let px = (splat.film.x.floor() as i64).clamp(0, w - 1);
+        let py = (splat.film.y.floor() as i64).clamp(0, h - 1);
+        let v = splat.value.as_dvec3();
+        if v == DVec3::ZERO {
+            return;
+        }
+        let tw = (x1 - x0) as usize;
+        // The box filter's weight is 1 in the pixel the splat lands in
+        // (whose centre it may lie exactly half a pixel from).
+        let weight = |pos: f32, i: i64| match self.filter {
+            Filter::Box => 1.0,
+            f => f.eval_1d(pos - (i as f32 + 0.5)) as f64,
+        };
+        for y in (py - m).max(y0 as i64)..=(py + m).min(y1 as i64 - 1) {
+            let wy = weight(splat.film.y, y);
+            if wy == 0.0 {
+                continue;
+            }
+            for x in (px - m).max(x0 as i64)..=(px + m).min(x1 as i64 - 1) {
+                let wx = weight(splat.film.x, x);
+                if wx == 0.0 {
+                    continue;
+                }
+                let k = (y as u32 - y0) as usize * tw + (x as u32 - x0) as usize;
+                if acc[k] == DVec3::ZERO {
+                    touched.push(k as u32);
+                }
+                acc[k] += v * (wx * wy / (self.norm_x[x as usize] * self.norm_y[y as usize]));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn filter_integrals() {
+        // The box integrates to one pixel anywhere; the Gaussian to its
+        // full integral inside and to less at the border, where half of
+        // its support lies outside.
+        assert_eq!(filter_integral(Filter::Box, 3.5, 0.0, 8.0), 1.0);
+        let g = Filter::Gaussian;
+        let full = filter_integral(g, 4.5, 0.0, 9.0);
+        // σ = 0.5, shifted down by e^-8 over [-2, 2]: √(2π)·σ·erf(2√2) − 4e^-8.
+        let expected = (2.0 * PI).sqrt() * 0.5 * 0.999_936_657_516_333_8 - 4.0 * (-8.0f64).exp();
+        assert!((full - expected).abs() < 1e-6, "{full} vs {expected}");
+        let edge = filter_integral(g, 0.5, 0.0, 9.0);
+        assert!(edge < full && edge > 0.5 * full);
+    }
+}
