@@ -113,10 +113,15 @@ fn crops_merge_into_the_full_render_bit_for_bit() {
         args.extend(pieces.iter().map(|p| s(p)));
         args.extend(["-o", s(&merged)]);
         ok(&args);
+        let (merged, full) = (film(&merged), film(&full));
         assert_eq!(
-            film(&merged).pixels,
-            film(&full).pixels,
+            merged.pixels, full.pixels,
             "{filter}: crops merged ≠ full run"
+        );
+        assert!(!full.light.is_empty(), "{filter}: no light sums");
+        assert_eq!(
+            merged.light, full.light,
+            "{filter}: crops' light sums ≠ full run's"
         );
     }
 }
@@ -148,23 +153,24 @@ fn sample_pieces_merge_to_the_full_render_within_rounding() {
     // The sums are the same numbers added in another grouping: four pieces
     // add three roundings of at most 2⁻⁵³ relative each to every sum.
     let bound = 4.0 * f64::EPSILON;
-    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+    for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
         assert_eq!(p.count, q.count);
-        assert_eq!(p.light_batches, q.light_batches);
+        let (l, m) = (a.light_at(i), b.light_at(i));
+        assert_eq!(l.batches, m.batches);
         for (x, y) in [
             (p.weighted.x, q.weighted.x),
             (p.weight, q.weight),
             (p.sum_sq.y, q.sum_sq.y),
-            (p.light.z, q.light.z),
-            (p.light_sq.x, q.light_sq.x),
+            (l.sum.z, m.sum.z),
+            (l.sum_sq.x, m.sum_sq.x),
         ] {
             assert!((x - y).abs() <= bound * y.abs(), "{x} vs {y}");
         }
     }
     assert_ne!(a.pixels[0].weight, 0.0);
     // The scene's glass sphere has light tracing on: its sums are there.
-    assert!(a.pixels.iter().all(|p| p.light_batches == 32));
-    assert!(a.pixels.iter().any(|p| p.light.x > 0.0));
+    assert!(a.light.len() == a.pixels.len() && a.light.iter().all(|l| l.batches == 32));
+    assert!(a.light.iter().any(|l| l.sum.x > 0.0));
 }
 
 #[test]

@@ -164,7 +164,7 @@ fn block_sums(a: &Film, b: &Film) -> Vec<(f64, f64)> {
                 for x in bx * BLOCK..(bx + 1) * BLOCK {
                     let i = y * w + x;
                     d += (da[i] - db[i]).element_sum() as f64;
-                    l += b.pixels[i].light_mean().element_sum();
+                    l += b.light_at(i).mean().element_sum();
                 }
             }
             out.push((d, l));

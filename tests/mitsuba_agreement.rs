@@ -151,10 +151,8 @@ impl Estimate {
             mean: film.develop().iter().map(|v| v.as_dvec3()).collect(),
             sample_var,
             count,
-            light_var: film
-                .pixels
-                .iter()
-                .map(|p| p.light_mean_variance())
+            light_var: (0..film.pixels.len())
+                .map(|i| film.light_at(i).mean_variance())
                 .collect(),
             wbar,
         }

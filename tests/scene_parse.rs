@@ -5,7 +5,7 @@ use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
     BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc,
     MeshSource, NormalsMode, SamplerKind, SphereSampling, TextureDesc, TextureFilter,
-    DEFAULT_TEXTURE_FILTER,
+    DEFAULT_LIGHT_PATHS, DEFAULT_TEXTURE_FILTER,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
 use std::path::{Path, PathBuf};
@@ -116,6 +116,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.light_selection, LightSelection::Uniform);
     assert_eq!(r.texture_filter, DEFAULT_TEXTURE_FILTER);
     assert_eq!(r.sampler, SamplerKind::Sobol);
+    assert_eq!(r.light_paths, DEFAULT_LIGHT_PATHS);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -142,6 +143,7 @@ fn render_and_camera_keys_are_read() {
         "light_selection = \"power\"",
         "texture_filter = \"trilinear\"",
         "sampler = \"independent\"",
+        "light_paths = 0.5",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -159,6 +161,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.light_selection, LightSelection::Power);
     assert_eq!(r.texture_filter, TextureFilter::Trilinear);
     assert_eq!(r.sampler, SamplerKind::Independent);
+    assert_eq!(r.light_paths, 0.5);
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);
@@ -881,6 +884,20 @@ fn wrong_types_name_what_was_expected_and_given() {
         11,
     );
     message_has(&e, &["\"sobol\"", "\"independent\""]);
+
+    for (bad, says) in [
+        ("-0.1", "a number from 0 to 64, got -0.1"),
+        ("65", "a number from 0 to 64, got 65"),
+        ("\"many\"", "expected a number"),
+    ] {
+        let e = fails_at(
+            &doc(&["[render]", &format!("light_paths = {bad}")]),
+            "render.light_paths",
+            2,
+            15,
+        );
+        message_has(&e, &[says]);
+    }
 
     let e = fails_at(
         &doc(&["[render]", "filter = \"tent\""]),

@@ -10,7 +10,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::output::write_atomically;
-use crate::render::film::{Film, PixelSums};
+use crate::render::film::{Film, LightSums, PixelSums};
 use crate::render::Crop;
 use exr::meta::attribute::AttributeValue;
 use exr::prelude::*;
@@ -56,13 +56,13 @@ const SUMS: [&str; 18] = [
 /// absent).
 const CAMERA_SUMS: usize = 11;
 
-fn sums_of(p: &PixelSums) -> [u64; 18] {
+fn sums_of(p: &PixelSums, l: &LightSums) -> [u64; 18] {
     let b = |v: glam::DVec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
     let [w0, w1, w2] = b(p.weighted);
     let [s0, s1, s2] = b(p.sum);
     let [q0, q1, q2] = b(p.sum_sq);
-    let [l0, l1, l2] = b(p.light);
-    let [m0, m1, m2] = b(p.light_sq);
+    let [l0, l1, l2] = b(l.sum);
+    let [m0, m1, m2] = b(l.sum_sq);
     [
         w0,
         w1,
@@ -81,23 +81,27 @@ fn sums_of(p: &PixelSums) -> [u64; 18] {
         m0,
         m1,
         m2,
-        p.light_batches,
+        l.batches,
     ]
 }
 
-fn pixel_of(v: &[u64; 18]) -> PixelSums {
+fn pixel_of(v: &[u64; 18]) -> (PixelSums, LightSums) {
     let f = f64::from_bits;
     let d = |i: usize| glam::DVec3::new(f(v[i]), f(v[i + 1]), f(v[i + 2]));
-    PixelSums {
-        weighted: d(0),
-        weight: f(v[3]),
-        sum: d(4),
-        sum_sq: d(7),
-        count: v[10],
-        light: d(11),
-        light_sq: d(14),
-        light_batches: v[17],
-    }
+    (
+        PixelSums {
+            weighted: d(0),
+            weight: f(v[3]),
+            sum: d(4),
+            sum_sq: d(7),
+            count: v[10],
+        },
+        LightSums {
+            sum: d(11),
+            sum_sq: d(14),
+            batches: v[17],
+        },
+    )
 }
 
 fn text(s: &str) -> AttributeValue {
@@ -118,9 +122,10 @@ pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) ->
         ));
     }
     if keep_sums {
-        let all: Vec<[u64; 18]> = film.pixels.iter().map(sums_of).collect();
-        let light_traced = film.pixels.iter().any(|p| p.light_batches > 0);
-        let kept = if light_traced {
+        let all: Vec<[u64; 18]> = (0..film.pixels.len())
+            .map(|i| sums_of(&film.pixels[i], &film.light_at(i)))
+            .collect();
+        let kept = if !film.light.is_empty() {
             SUMS.len()
         } else {
             CAMERA_SUMS
@@ -272,6 +277,7 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
     }
     let n = size.area();
     let mut all = vec![[0u64; 18]; n];
+    let mut light_channels = 0;
     for (k, name) in SUMS.iter().enumerate() {
         let find = |suffix: &str| {
             layer
@@ -295,10 +301,24 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
         for i in 0..n {
             all[i][k] = (hi[i] as u64) << 32 | lo[i] as u64;
         }
+        if k >= CAMERA_SUMS {
+            light_channels += 1;
+        }
     }
+    let light =
+        match light_channels {
+            0 => false,
+            c if c == SUMS.len() - CAMERA_SUMS => true,
+            _ => return Err(fail(
+                "this EXR has some of the light-tracing sums (channels limn.light*) but not all"
+                    .into(),
+            )),
+        };
     let mut film = Film::window(width, height, crop.x0, crop.y0, crop.x1, crop.y1);
-    for (p, v) in film.pixels.iter_mut().zip(&all) {
-        *p = pixel_of(v);
+    let sums: Vec<(PixelSums, LightSums)> = all.iter().map(pixel_of).collect();
+    film.pixels = sums.iter().map(|s| s.0).collect();
+    if light {
+        film.light = sums.iter().map(|s| s.1).collect();
     }
     Ok((film, meta))
 }

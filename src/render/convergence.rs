@@ -37,7 +37,11 @@ type HalfSums = (DVec3, u64, DVec3, u64);
 fn half_sums(film: &Film) -> Vec<HalfSums> {
     film.pixels
         .iter()
-        .map(|p| (p.sum, p.count, p.light, p.light_batches))
+        .enumerate()
+        .map(|(i, p)| {
+            let l = film.light_at(i);
+            (p.sum, p.count, l.sum, l.batches)
+        })
         .collect()
 }
 
@@ -98,7 +102,7 @@ impl ConvergenceEstimate {
 fn split_relmse(film: &Film, first: &[HalfSums]) -> f64 {
     let mut acc = 0.0;
     let mut n = 0usize;
-    for (p, &(sum_a, ca, light_a, la)) in film.pixels.iter().zip(first) {
+    for (i, (p, &(sum_a, ca, light_a, la))) in film.pixels.iter().zip(first).enumerate() {
         let cb = p.count.saturating_sub(ca);
         // Every sample of a half dropped (non-finite radiance): the pixel
         // says nothing about the error; the others still do.
@@ -107,7 +111,8 @@ fn split_relmse(film: &Film, first: &[HalfSums]) -> f64 {
         }
         let (fa, fb) = (ca as f64, cb as f64);
         // Light tracing's batches, split where the camera samples are.
-        let lb = p.light_batches.saturating_sub(la);
+        let l = film.light_at(i);
+        let lb = l.batches.saturating_sub(la);
         let mean = |sum: DVec3, k: u64| {
             if k > 0 {
                 sum / k as f64
@@ -116,7 +121,7 @@ fn split_relmse(film: &Film, first: &[HalfSums]) -> f64 {
             }
         };
         let a = sum_a / fa + mean(light_a, la);
-        let b = (p.sum - sum_a) / fb + mean(p.light - light_a, lb);
+        let b = (p.sum - sum_a) / fb + mean(l.sum - light_a, lb);
         let d = a - b;
         let var = d * d * (fa * fb / ((fa + fb) * (fa + fb)));
         let low = (a * a).min(b * b);

@@ -68,13 +68,6 @@ pub struct PixelSums {
     pub sum: DVec3,
     pub sum_sq: DVec3,
     pub count: u64,
-    /// Light tracing's estimates of the pixel (`integrator::light_tracing`),
-    /// one per sample index: their sum, the sum of their squares and how
-    /// many there are. The pixel's value is the camera samples' weighted
-    /// mean plus the mean of these.
-    pub light: DVec3,
-    pub light_sq: DVec3,
-    pub light_batches: u64,
 }
 
 impl PixelSums {
@@ -84,28 +77,44 @@ impl PixelSums {
         self.sum += o.sum;
         self.sum_sq += o.sum_sq;
         self.count += o.count;
-        self.light += o.light;
-        self.light_sq += o.light_sq;
-        self.light_batches += o.light_batches;
+    }
+}
+
+/// Light tracing's estimates of one pixel (`integrator::light_tracing`),
+/// one per sample index: their sum, the sum of their squares and how many
+/// there are. The pixel's value is the camera samples' weighted mean plus
+/// the mean of these.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightSums {
+    pub sum: DVec3,
+    pub sum_sq: DVec3,
+    pub batches: u64,
+}
+
+impl LightSums {
+    pub fn add(&mut self, o: &LightSums) {
+        self.sum += o.sum;
+        self.sum_sq += o.sum_sq;
+        self.batches += o.batches;
     }
 
-    /// The mean of the light-traced estimates (zero without any).
-    pub fn light_mean(&self) -> DVec3 {
-        if self.light_batches > 0 {
-            self.light / self.light_batches as f64
+    /// The mean of the estimates (zero without any).
+    pub fn mean(&self) -> DVec3 {
+        if self.batches > 0 {
+            self.sum / self.batches as f64
         } else {
             DVec3::ZERO
         }
     }
 
-    /// The variance of `light_mean`, from the batches' spread.
-    pub fn light_mean_variance(&self) -> DVec3 {
-        if self.light_batches < 2 {
+    /// The variance of `mean`, from the estimates' spread.
+    pub fn mean_variance(&self) -> DVec3 {
+        if self.batches < 2 {
             return DVec3::ZERO;
         }
-        let n = self.light_batches as f64;
-        let mean = self.light / n;
-        (self.light_sq / n - mean * mean).max(DVec3::ZERO) / (n - 1.0)
+        let n = self.batches as f64;
+        let mean = self.sum / n;
+        (self.sum_sq / n - mean * mean).max(DVec3::ZERO) / (n - 1.0)
     }
 }
 
@@ -196,6 +205,9 @@ pub struct Film {
     pub x1: u32,
     pub y1: u32,
     pub pixels: Vec<PixelSums>,
+    /// Light tracing's sums, pixel by pixel as `pixels`; empty where the
+    /// render traced no light (a scene without the class costs nothing).
+    pub light: Vec<LightSums>,
 }
 
 impl Film {
@@ -213,6 +225,7 @@ impl Film {
             x1,
             y1,
             pixels: vec![PixelSums::default(); n],
+            light: Vec::new(),
         }
     }
 
@@ -220,13 +233,30 @@ impl Film {
         ((y - self.y0) * (self.x1 - self.x0) + (x - self.x0)) as usize
     }
 
+    /// Light tracing's sums of pixel `i` (of `pixels`), zero where none.
+    pub fn light_at(&self, i: usize) -> LightSums {
+        self.light.get(i).copied().unwrap_or_default()
+    }
+
+    /// Light tracing's sums, made (zero) if the film has none yet.
+    pub fn light_mut(&mut self) -> &mut [LightSums] {
+        if self.light.is_empty() {
+            self.light = vec![LightSums::default(); self.pixels.len()];
+        }
+        &mut self.light
+    }
+
     /// Add another film's sums (a tile, a pass, a piece) into this one.
     pub fn merge(&mut self, other: &Film) {
         for y in other.y0.max(self.y0)..other.y1.min(self.y1) {
             for x in other.x0.max(self.x0)..other.x1.min(self.x1) {
-                let o = other.pixels[other.index(x, y)];
-                let i = self.index(x, y);
+                let (j, i) = (other.index(x, y), self.index(x, y));
+                let o = other.pixels[j];
                 self.pixels[i].add(&o);
+                if !other.light.is_empty() {
+                    let l = other.light[j];
+                    self.light_mut()[i].add(&l);
+                }
             }
         }
     }
@@ -244,7 +274,7 @@ impl Film {
     pub fn estimated_relmse(&self) -> f64 {
         let mut acc = 0.0;
         let mut n = 0usize;
-        for p in &self.pixels {
+        for (i, p) in self.pixels.iter().enumerate() {
             if p.count < 2 {
                 return f64::INFINITY;
             }
@@ -252,7 +282,8 @@ impl Film {
             let mean = p.sum / c;
             let var = (p.sum_sq / c - mean * mean).max(glam::DVec3::ZERO) * (c / (c - 1.0));
             // Light tracing's share, independent of the camera samples'.
-            let (lm, lv) = (p.light_mean(), p.light_mean_variance());
+            let l = self.light_at(i);
+            let (lm, lv) = (l.mean(), l.mean_variance());
             for k in 0..3 {
                 let m = mean[k] + lm[k];
                 acc += (var[k] / c + lv[k]) / (m * m + 0.01);
@@ -270,13 +301,14 @@ impl Film {
     pub fn develop(&self) -> Vec<Vec3> {
         self.pixels
             .iter()
-            .map(|s| {
+            .enumerate()
+            .map(|(i, s)| {
                 let camera = if s.weight > 0.0 {
                     s.weighted / s.weight
                 } else {
                     DVec3::ZERO
                 };
-                (camera + s.light_mean()).as_vec3()
+                (camera + self.light_at(i).mean()).as_vec3()
             })
             .collect()
     }

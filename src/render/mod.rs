@@ -514,15 +514,16 @@ fn light_pass(
                 }
             }
         }
+        let light = film.light_mut();
         for &k in &touched {
-            let (p, v) = (&mut film.pixels[k as usize], acc[k as usize]);
-            p.light += v;
-            p.light_sq += v * v;
+            let (p, v) = (&mut light[k as usize], acc[k as usize]);
+            p.sum += v;
+            p.sum_sq += v * v;
             acc[k as usize] = DVec3::ZERO;
         }
         touched.clear();
-        for p in &mut film.pixels {
-            p.light_batches += 1;
+        for p in light {
+            p.batches += 1;
         }
     }
     bad

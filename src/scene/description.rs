@@ -102,7 +102,7 @@ pub enum SamplerKind {
 
 /// `render.light_paths` unless a scene says otherwise (docs/scene-format.md
 /// gives the measurements behind it).
-pub const DEFAULT_LIGHT_PATHS: f64 = 0.125;
+pub const DEFAULT_LIGHT_PATHS: f64 = 0.0625;
 
 /// The largest `render.light_paths` a scene may ask for.
 pub const MAX_LIGHT_PATHS: f64 = 64.0;

@@ -117,19 +117,19 @@ pub fn render(scene: &Scene) -> Film {
 /// The bits of every pixel's weighted sum and weight, for comparing films
 /// exactly.
 pub fn film_bits(film: &Film) -> Vec<u64> {
-    film.pixels
-        .iter()
-        .flat_map(|p| {
+    (0..film.pixels.len())
+        .flat_map(|i| {
+            let (p, l) = (film.pixels[i], film.light_at(i));
             [
                 p.weighted.x.to_bits(),
                 p.weighted.y.to_bits(),
                 p.weighted.z.to_bits(),
                 p.weight.to_bits(),
-                p.light.x.to_bits(),
-                p.light.y.to_bits(),
-                p.light.z.to_bits(),
-                p.light_sq.x.to_bits(),
-                p.light_batches,
+                l.sum.x.to_bits(),
+                l.sum.y.to_bits(),
+                l.sum.z.to_bits(),
+                l.sum_sq.x.to_bits(),
+                l.batches,
             ]
         })
         .collect()
@@ -142,9 +142,10 @@ pub fn pixel_mean_and_se(film: &Film, i: usize) -> (DVec3, DVec3) {
     let mean = s.sum / n;
     let var = (s.sum_sq / n - mean * mean).max(DVec3::ZERO) * (n / (n - 1.0).max(1.0));
     // Light tracing's share of the pixel, independent of the camera's.
+    let l = film.light_at(i);
     (
-        mean + s.light_mean(),
-        (var / n + s.light_mean_variance()).map(f64::sqrt),
+        mean + l.mean(),
+        (var / n + l.mean_variance()).map(f64::sqrt),
     )
 }
 
