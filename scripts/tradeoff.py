@@ -28,6 +28,9 @@ Studies (--study, default all):
                gltf-pillars: both have sphere emitters).
   lights       light selection, power vs uniform, on the scenes with several
                lights (one-sided-emission, gltf-pillars, checker).
+  caustics     light paths per camera sample (render.light_paths 0, 1/64,
+               1/16, 1/4, 1) on the scenes that light-trace (materials,
+               gltf-pillars).
   depth        max_depth 1, 2, 3, 4, 6, 8, 12, -1 on the Cornell box at half
                size, against a limn reference with max_depth -1 (the full
                light transport): bias against time.
@@ -390,6 +393,16 @@ def study_lights(args, table, summary, tmp):
     summary.append("## Light selection (scenes with several lights)\n\n" + knob_table(table, "lights", "light_selection"))
 
 
+def study_caustics(args, table, summary, tmp):
+    refs = manifest()
+    for scene in ["scenes/materials.toml", "scenes/gltf-pillars.toml"]:
+        log(f"light tracing: {scene}")
+        knob_sweep(args, table, "caustics", scene, refs[scene][0], [0, 0.015625, 0.0625, 0.25, 1],
+                   lambda v: ["--set", f"render.light_paths={v}"], spp_list(min(args.max_spp, 256)),
+                   "light_paths", f"{Path(scene).stem}: light paths per camera sample")
+    summary.append("## Light tracing (render.light_paths)\n\n" + knob_table(table, "caustics", "light_paths"))
+
+
 def half_box_reference(args, tmp):
     ref = tmp / "cornell-half-ref.exr"
     if not ref.exists():
@@ -462,7 +475,8 @@ def study_texture(args, table, summary, tmp):
     summary.append("## Texture filter (scenes/checker.toml)\n\n" + knob_table(table, "texture", "texture_filter"))
 
 
-STUDIES = {"convergence": study_convergence, "sphere": study_sphere, "lights": study_lights, "depth": study_depth,
+STUDIES = {"convergence": study_convergence, "sphere": study_sphere, "lights": study_lights, "caustics": study_caustics,
+           "depth": study_depth,
            "rr": study_rr, "subdivision": study_subdivision, "texture": study_texture}
 
 
