@@ -69,3 +69,54 @@ fn another_seed_gives_other_pixels() {
     s.settings.seed = 1;
     assert_ne!(a, film_bits(&render(&s)));
 }
+
+/// FNV-1a over what `Debug` writes, so that a large tree is compared
+/// without holding its text.
+struct DebugHash(u64);
+
+impl std::fmt::Write for DebugHash {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        for b in s.bytes() {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x100_0000_01b3);
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn the_bvh_is_the_same_for_any_thread_count() {
+    use limn::accel::Bvh;
+    use limn::geometry::primitive::Primitive;
+    use std::fmt::Write;
+    // Enough triangles for every parallel stage of the build (obvhs
+    // parallelizes its PLOC search from 500 000 primitives on).
+    let mut state = 11u64;
+    let mut next = || {
+        state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let prims: Vec<Primitive> = (0..600_000u32)
+        .map(|i| {
+            let c = glam::Vec3::new(next(), next(), next()) * 10.0;
+            let p = [0, 1, 2].map(|_| c + glam::Vec3::new(next(), next(), next()) * 0.05);
+            Primitive::Triangle {
+                p,
+                mesh: 0,
+                face: i,
+            }
+        })
+        .collect();
+    let tree = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let bvh = pool.install(|| Bvh::build(prims.clone()));
+        let mut h = DebugHash(0xcbf2_9ce4_8422_2325);
+        write!(h, "{:?}", bvh.nodes()).unwrap();
+        (h.0, bvh.stats().nodes)
+    };
+    let one = tree(1);
+    assert_eq!(tree(2), one);
+    assert_eq!(tree(3), one);
+}

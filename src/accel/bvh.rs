@@ -36,6 +36,7 @@ use obvhs::aabb::Aabb;
 use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::cwbvh::CwBvh;
 use obvhs::BvhBuildParams;
+use rayon::prelude::*;
 use std::time::Duration;
 
 pub struct Bvh {
@@ -106,7 +107,7 @@ impl Bvh {
             };
         }
         let aabbs: Vec<Aabb> = primitives
-            .iter()
+            .par_iter()
             .map(|p| {
                 let (lo, hi) = p.bounds();
                 Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
@@ -120,11 +121,7 @@ impl Bvh {
         let mut cwbvh = if crowded(&aabbs) {
             median_split_cwbvh(&aabbs)
         } else {
-            build_cwbvh(
-                &aabbs,
-                BvhBuildParams::medium_build(),
-                &mut Duration::default(),
-            )
+            build_cwbvh(&aabbs, build_params(), &mut Duration::default())
         };
         let mut depth = cwbvh_depth(&cwbvh);
         if depth >= MAX_DEPTH {
@@ -566,18 +563,28 @@ fn crowded(aabbs: &[Aabb]) -> bool {
         hi = hi.max(centre(a));
     }
     let scale = Vec3A::splat(65535.0) / (hi - lo).max(Vec3A::splat(f32::MIN_POSITIVE));
-    let mut cells: std::collections::HashMap<[u16; 3], u32> = std::collections::HashMap::new();
-    for a in aabbs {
-        let q = ((centre(a) - lo) * scale).clamp(Vec3A::ZERO, Vec3A::splat(65535.0));
-        let n = cells
-            .entry([q.x as u16, q.y as u16, q.z as u16])
-            .or_insert(0);
-        *n += 1;
-        if *n > 48 {
-            return true;
-        }
+    // Each centre's cell as one key; sorted, a crowd is a long run. (A
+    // hash map of counts took a third of a 1.5M-triangle build.)
+    let mut keys: Vec<u64> = aabbs
+        .par_iter()
+        .map(|a| {
+            let q = ((centre(a) - lo) * scale).clamp(Vec3A::ZERO, Vec3A::splat(65535.0));
+            (q.x as u64) << 32 | (q.y as u64) << 16 | q.z as u64
+        })
+        .collect();
+    keys.par_sort_unstable();
+    keys.chunk_by(|a, b| a == b).any(|run| run.len() > 48)
+}
+
+/// obvhs's build preset: `medium_build`, or for measurements
+/// `LIMN_BVH_BUILD=fast|medium|slow` (scripts/bvh_build.sh; the tree, not
+/// the image, depends on it).
+fn build_params() -> BvhBuildParams {
+    match std::env::var("LIMN_BVH_BUILD").as_deref() {
+        Ok("fast") => BvhBuildParams::fast_build(),
+        Ok("slow") => BvhBuildParams::slow_build(),
+        _ => BvhBuildParams::medium_build(),
     }
-    false
 }
 
 /// A binary tree by object median along the longest axis of the centres

@@ -9,6 +9,8 @@ use glam::{DVec3, Vec2, Vec3};
 /// to reach zero there.
 const GAUSSIAN_SIGMA: f32 = 0.5;
 const GAUSSIAN_RADIUS: f32 = 2.0;
+/// How many pixels beyond its own a Gaussian splat reaches.
+const GAUSSIAN_MARGIN: u32 = 2;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Filter {
@@ -30,7 +32,7 @@ impl Filter {
     pub fn margin(self) -> u32 {
         match self {
             Filter::Box => 0,
-            Filter::Gaussian => (GAUSSIAN_RADIUS - 0.5).ceil() as u32,
+            Filter::Gaussian => GAUSSIAN_MARGIN,
         }
     }
 
@@ -46,15 +48,70 @@ impl Filter {
             }
             Filter::Gaussian => {
                 let s2 = 2.0 * GAUSSIAN_SIGMA * GAUSSIAN_SIGMA;
-                let edge = (-GAUSSIAN_RADIUS * GAUSSIAN_RADIUS / s2).exp();
+                let edge = exp_neg(-GAUSSIAN_RADIUS * GAUSSIAN_RADIUS / s2);
                 if d.abs() >= GAUSSIAN_RADIUS {
                     0.0
                 } else {
-                    ((-d * d / s2).exp() - edge).max(0.0)
+                    (exp_neg(-d * d / s2) - edge).max(0.0)
                 }
             }
         }
     }
+}
+
+/// Taps of a Gaussian splat along one axis.
+const TAPS: usize = 2 * GAUSSIAN_MARGIN as usize + 1;
+
+/// The Gaussian's weights at offsets `dx`, `dx − 1`, ... and `dy`,
+/// `dy − 1`, ... from a sample to consecutive pixel centres:
+/// `Filter::eval_1d`'s values, computed in one branch-free loop over
+/// both axes (padded to a multiple of four lanes) so that it vectorizes.
+#[inline(always)]
+fn gaussian_weights(dx: f32, dy: f32) -> ([f32; TAPS], [f32; TAPS]) {
+    const LANES: usize = (2 * TAPS).div_ceil(4) * 4;
+    let s2 = 2.0 * GAUSSIAN_SIGMA * GAUSSIAN_SIGMA;
+    let edge = exp_neg(-GAUSSIAN_RADIUS * GAUSSIAN_RADIUS / s2);
+    let mut d = [GAUSSIAN_RADIUS; LANES];
+    for i in 0..TAPS {
+        d[i] = dx - i as f32;
+        d[TAPS + i] = dy - i as f32;
+    }
+    let mut w = [0.0f32; LANES];
+    for (w, &d) in w.iter_mut().zip(&d) {
+        let v = (exp_neg(-d * d / s2) - edge).max(0.0);
+        *w = if d.abs() < GAUSSIAN_RADIUS { v } else { 0.0 };
+    }
+    let mut wx = [0.0; TAPS];
+    let mut wy = [0.0; TAPS];
+    wx.copy_from_slice(&w[..TAPS]);
+    wy.copy_from_slice(&w[TAPS..2 * TAPS]);
+    (wx, wy)
+}
+
+/// 1.5 · 2²³: adding and subtracting it rounds an f32 of magnitude below
+/// 2²² to the nearest integer without `roundf`.
+const ROUND: f32 = 12_582_912.0;
+
+/// e^x for x in [−87, 0], within 2 ulp (a test checks it on a dense grid).
+/// Inline f32 arithmetic (Cody–Waite reduction by ln 2, Cephes' minimax
+/// polynomial), where glibc's `expf` is a call: the Gaussian splat needs
+/// ten of them per sample, and as calls they were a tenth of the render's
+/// time on a simple scene.
+#[inline(always)]
+fn exp_neg(x: f32) -> f32 {
+    let x = x.max(-87.0);
+    let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    // ln 2 in two parts; n·0.693359375 is exact for |n| < 2^15.
+    let r = (x - n * 0.693_359_4) - n * -2.121_944_4e-4;
+    let p = 1.987_569_1e-4;
+    let p = p * r + 1.398_199_9e-3;
+    let p = p * r + 8.333_452e-3;
+    let p = p * r + 4.166_579_6e-2;
+    let p = p * r + 1.666_666_5e-1;
+    let p = p * r + 0.5;
+    let e = p * (r * r) + r + 1.0;
+    // 2^n from its exponent bits: n ∈ [−126, 0] here, a normal float.
+    e * f32::from_bits(((n as i32 + 127) as u32) << 23)
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -174,13 +231,16 @@ pub fn splat(
             let hi_x = (qx as i64 + m).min(x1 as i64 - 1);
             let lo_y = (qy as i64 - m).max(y0 as i64);
             let hi_y = (qy as i64 + m).min(y1 as i64 - 1);
-            for y in lo_y..=hi_y {
-                let wy = filter.eval_1d(pos.y - (y as f32 + 0.5));
+            // The row and column weights once per sample, not once per
+            // pixel: the exponentials were most of a Gaussian splat's cost.
+            let (wx, wys) =
+                gaussian_weights(pos.x - (lo_x as f32 + 0.5), pos.y - (lo_y as f32 + 0.5));
+            for (&wy, y) in wys.iter().zip(lo_y..=hi_y) {
                 if wy == 0.0 {
                     continue;
                 }
-                for x in lo_x..=hi_x {
-                    let w = wy * filter.eval_1d(pos.x - (x as f32 + 0.5));
+                for (&wxi, x) in wx.iter().zip(lo_x..=hi_x) {
+                    let w = wy * wxi;
                     if w == 0.0 {
                         continue;
                     }
@@ -317,6 +377,37 @@ impl Film {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_neg_is_within_two_ulp_of_exp() {
+        let mut worst = 0.0f64;
+        for i in 0..=870_000 {
+            let x = -(i as f32) * 1e-4;
+            let exact = (x as f64).exp();
+            let ulp = (exact as f32).abs() * f32::EPSILON;
+            worst = worst.max((exp_neg(x) as f64 - exact).abs() / ulp as f64);
+        }
+        assert!(worst <= 2.0, "worst {worst} ulp");
+        assert_eq!(exp_neg(0.0), 1.0);
+    }
+
+    #[test]
+    fn gaussian_weights_are_the_filter_at_each_offset() {
+        for k in 0..=4000 {
+            let d = -2.5 + k as f32 * 1e-3;
+            let (wx, wy) = gaussian_weights(d, 0.7 - d);
+            for i in 0..TAPS {
+                let f = |d: f32| Filter::Gaussian.eval_1d(d - i as f32);
+                assert_eq!(wx[i], f(d), "d {d}, i {i}");
+                assert_eq!(wy[i], f(0.7 - d), "d {}, i {i}", 0.7 - d);
+            }
+        }
+    }
+
+    #[test]
+    fn the_margin_covers_the_radius() {
+        assert_eq!(GAUSSIAN_MARGIN, (GAUSSIAN_RADIUS - 0.5).ceil() as u32);
+    }
 
     #[test]
     fn gaussian_matches_mitsuba_shape() {

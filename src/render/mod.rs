@@ -340,6 +340,8 @@ pub fn render_request(
         })
         .collect();
     let row_len = (c.x1 - c.x0) as usize;
+    // Light tracing's batch being summed, kept from pass to pass.
+    let mut light_acc = Vec::new();
     for pass in passes {
         // The film's rows in bands of one tile row each: a tile adds its
         // sums into its band as soon as it is done, in parallel with the
@@ -446,7 +448,14 @@ pub fn render_request(
             rays.add(counts);
         }
         if let Some(lt) = &scene.light_tracer {
-            let bad = light_pass(scene, lt, pass.clone(), &mut film, &mut rays);
+            let bad = light_pass(
+                scene,
+                lt,
+                pass.clone(),
+                &mut film,
+                &mut light_acc,
+                &mut rays,
+            );
             dropped.fetch_add(bad, Ordering::Relaxed);
         }
         reached = pass.end;
@@ -470,52 +479,40 @@ pub fn render_request(
 /// Light paths traced in one job of `light_pass`.
 const LIGHT_CHUNK: u32 = 1024;
 
+/// Jobs whose splats are held at once: enough to keep any thread count
+/// busy, few enough that a scene asking for many light paths does not
+/// hold a pass's splats in memory (at most 256 × 1024 paths' worth).
+const LIGHT_WAVE: usize = 256;
+
 /// The light paths of sample indices `pass` (`integrator::light_tracing`),
 /// added to `film`'s light sums: each sample index's paths make one
 /// estimate of every pixel of the window (a batch), added in sample order
 /// and, within it, in path order, whatever the thread count. A crop traces
-/// every path and keeps what lands in its window. Returns how many light
-/// paths were dropped for a value that was not finite.
+/// every path and keeps what lands in its window. `acc` is the batch being
+/// summed (all zero between calls, kept for the next pass). Returns how
+/// many light paths were dropped for a value that was not finite.
 fn light_pass(
     scene: &Scene,
     lt: &LightTracer,
     pass: Range<u32>,
     film: &mut Film,
+    acc: &mut Vec<DVec3>,
     rays: &mut RayCounts,
 ) -> u64 {
     let m = lt.paths_per_sample;
-    let per_sample = m.div_ceil(LIGHT_CHUNK) as usize;
+    let per_sample = m.div_ceil(LIGHT_CHUNK);
     let jobs: Vec<(u32, u32)> = pass
         .clone()
-        .flat_map(|s| (0..per_sample as u32).map(move |k| (s, k)))
-        .collect();
-    let results: Vec<(Vec<LightSplat>, RayCounts)> = jobs
-        .par_iter()
-        .map(|&(s, k)| {
-            let mut counts = RayCounts::default();
-            let splats = (k * LIGHT_CHUNK..((k + 1) * LIGHT_CHUNK).min(m))
-                .filter_map(|i| lt.trace(scene, s, i, &mut counts))
-                .collect();
-            (splats, counts)
-        })
+        .flat_map(|s| (0..per_sample).map(move |k| (s, k)))
         .collect();
     let window = (film.x0, film.y0, film.x1, film.y1);
-    let mut acc = vec![DVec3::ZERO; film.pixels.len()];
+    acc.resize(film.pixels.len(), DVec3::ZERO);
     let mut touched = Vec::new();
     let mut bad = 0;
-    for batch in results.chunks(per_sample) {
-        for (splats, counts) in batch {
-            rays.add(counts);
-            for sp in splats {
-                if sp.value.is_finite() {
-                    lt.spread(sp, window, &mut acc, &mut touched);
-                } else {
-                    bad += 1;
-                }
-            }
-        }
+    // Each sample index's batch, added to the film once its last job is in.
+    let flush = |film: &mut Film, acc: &mut [DVec3], touched: &mut Vec<u32>| {
         let light = film.light_mut();
-        for &k in &touched {
+        for &k in touched.iter() {
             let (p, v) = (&mut light[k as usize], acc[k as usize]);
             p.sum += v;
             p.sum_sq += v * v;
@@ -524,6 +521,31 @@ fn light_pass(
         touched.clear();
         for p in light {
             p.batches += 1;
+        }
+    };
+    for wave in jobs.chunks(LIGHT_WAVE) {
+        let results: Vec<(Vec<LightSplat>, RayCounts)> = wave
+            .par_iter()
+            .map(|&(s, k)| {
+                let mut counts = RayCounts::default();
+                let splats = (k * LIGHT_CHUNK..((k + 1) * LIGHT_CHUNK).min(m))
+                    .filter_map(|i| lt.trace(scene, s, i, &mut counts))
+                    .collect();
+                (splats, counts)
+            })
+            .collect();
+        for (&(_, k), (splats, counts)) in wave.iter().zip(&results) {
+            rays.add(counts);
+            for sp in splats {
+                if sp.value.is_finite() {
+                    lt.spread(sp, window, acc, &mut touched);
+                } else {
+                    bad += 1;
+                }
+            }
+            if k + 1 == per_sample {
+                flush(film, acc, &mut touched);
+            }
         }
     }
     bad

@@ -4,12 +4,18 @@
 //! rather than failing hours in (or never finishing).
 
 use crate::error::{Error, Result};
-use crate::scene::description::SceneDescription;
+use crate::scene::description::{IntegratorKind, MaterialDesc, SceneDescription};
 
 /// Bytes a render holds per pixel: the film's sums (88 bytes), the tile
 /// films kept until they are merged in a fixed order (as many again), and
 /// the developed image and its encoding (about 28).
 pub const BYTES_PER_PIXEL: u64 = 2 * 88 + 28;
+
+/// Bytes a render that light-traces holds per pixel on top: the film's
+/// light sums (56 bytes) and the batch being summed (24). The splats of
+/// light paths in flight are bounded by a fixed number of paths
+/// (`render::light_pass`), whatever the image size.
+pub const LIGHT_BYTES_PER_PIXEL: u64 = 56 + 24;
 
 /// The largest film a render may need without `--allow-huge`: 16 GiB.
 pub const MAX_FILM_BYTES: u64 = 16 << 30;
@@ -48,7 +54,7 @@ pub fn check_render_budget_with(desc: &SceneDescription, allow_huge: bool) -> Re
     if allow_huge {
         return Ok(());
     }
-    let bytes = pixels * BYTES_PER_PIXEL;
+    let bytes = pixels * bytes_per_pixel(desc);
     if bytes > MAX_FILM_BYTES {
         return Err(Error::input(format!(
             "{} × {} pixels would need about {} of memory for the film, more than the {} limit; \
@@ -62,18 +68,58 @@ pub fn check_render_budget_with(desc: &SceneDescription, allow_huge: bool) -> Re
         .in_file(file)
         .at_key("render.width"));
     }
-    let samples = pixels.saturating_mul(r.spp as u64);
+    // A light path costs about what a camera sample does.
+    let per_sample = 1.0
+        + if may_light_trace(desc) {
+            r.light_paths
+        } else {
+            0.0
+        };
+    let samples = (pixels.saturating_mul(r.spp as u64) as f64 * per_sample) as u64;
     if samples > MAX_SAMPLES {
         return Err(Error::input(format!(
-            "{} × {} pixels × {} spp = {samples:.3e} samples would run for weeks \
+            "{} × {} pixels × {} spp{} = {samples:.3e} samples would run for weeks \
              (the limit is {MAX_SAMPLES:.3e}); lower render.spp (or --spp) or the image size, \
              or pass --allow-huge to render it anyway",
-            r.width, r.height, r.spp
+            r.width,
+            r.height,
+            r.spp,
+            if per_sample > 1.0 {
+                format!(" × (1 + {} light paths)", r.light_paths)
+            } else {
+                String::new()
+            }
         ))
         .in_file(file)
         .at_key("render.spp"));
     }
     Ok(())
+}
+
+/// Whether the render may trace light paths (`LightTracer::new` decides
+/// for certain once the scene is built; this errs towards yes).
+fn may_light_trace(desc: &SceneDescription) -> bool {
+    let r = &desc.render;
+    let delta = |m: &MaterialDesc| match m {
+        MaterialDesc::Dielectric { .. } => true,
+        MaterialDesc::Conductor { roughness, .. } => *roughness == 0.0,
+        MaterialDesc::Diffuse { .. } => false,
+    };
+    r.light_paths > 0.0
+        && r.integrator == IntegratorKind::Path
+        && !(0..3).contains(&r.max_depth)
+        && desc.materials.iter().any(delta)
+        && desc.shapes.iter().any(|s| s.emission.is_some())
+}
+
+/// The film's bytes per pixel for this render.
+pub fn bytes_per_pixel(desc: &SceneDescription) -> u64 {
+    BYTES_PER_PIXEL
+        + if may_light_trace(desc) {
+            LIGHT_BYTES_PER_PIXEL
+        } else {
+            0
+        }
 }
 
 fn gib(bytes: u64) -> String {
@@ -88,6 +134,20 @@ mod tests {
         let text = format!(
             "[render]\nwidth = {width}\nheight = {height}\nspp = {spp}\n\
              [camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n"
+        );
+        crate::scene::parse_scene_str(&text, std::path::Path::new("big.toml")).unwrap()
+    }
+
+    /// `desc` with a glass sphere and a sphere light: a scene that light-traces.
+    fn caustic_desc(width: u32, height: u32, spp: u32) -> SceneDescription {
+        let text = format!(
+            "[render]\nwidth = {width}\nheight = {height}\nspp = {spp}\n\
+             [camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n\
+             [materials.glass]\ntype = \"dielectric\"\n\
+             [materials.white]\ntype = \"diffuse\"\n\
+             [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"glass\"\n\
+             [[shapes]]\ntype = \"sphere\"\ncenter = [0, 2, 0]\nradius = 0.1\n\
+             material = \"white\"\nemission = 10\n"
         );
         crate::scene::parse_scene_str(&text, std::path::Path::new("big.toml")).unwrap()
     }
@@ -113,6 +173,23 @@ mod tests {
         assert!(e.to_string().contains("--allow-huge"));
         check_render_budget_with(&desc(60_000, 60_000, 1), true).unwrap();
         check_render_budget_with(&desc(4096, 4096, 1 << 20), true).unwrap();
+        // Light tracing's sums count: a film that fits without them does
+        // not fit with them, where the scene can light-trace.
+        check_render_budget(&desc(8500, 8500, 1)).unwrap();
+        let e = check_render_budget(&caustic_desc(8500, 8500, 1)).unwrap_err();
+        assert_eq!(e.place.key.as_deref(), Some("render.width"));
+        let mut d = caustic_desc(8500, 8500, 1);
+        d.render.light_paths = 0.0;
+        check_render_budget(&d).unwrap();
+        d.render.light_paths = 1.0;
+        d.render.integrator = IntegratorKind::Albedo;
+        check_render_budget(&d).unwrap();
+        // Light paths count as samples.
+        let mut d = caustic_desc(4096, 4096, 1 << 15);
+        check_render_budget(&d).unwrap();
+        d.render.light_paths = 2.0;
+        let e = check_render_budget(&d).unwrap_err();
+        assert!(e.to_string().contains("light paths"), "{e}");
         // More pixels than the film can index: refused even when allowed.
         let e = check_render_budget_with(&desc(u32::MAX, 2, 1), true).unwrap_err();
         assert!(!e.to_string().contains("pass --allow-huge"));
