@@ -312,3 +312,49 @@ fn only_scenes_with_the_class_light_trace() {
     d.render.integrator = limn::scene::description::IntegratorKind::Albedo;
     assert!(build_scene(&d).unwrap().light_tracer.is_none());
 }
+
+/// Peak memory of `render` on SPHERES at 128×96, 8 spp, with `light_paths`.
+fn peak_bytes(light_paths: f64) -> u64 {
+    let dir = scratch(&format!("light-memory-{light_paths}"));
+    let text = SPHERES
+        .replace("width = 48", "width = 128")
+        .replace("height = 36", "height = 96")
+        .replace(
+            "spp = 256",
+            &format!("spp = 8\nlight_paths = {light_paths}"),
+        );
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let stats = dir.join("stats.json");
+    let o = cli::run(&[
+        scene.to_str().unwrap(),
+        "-o",
+        dir.join("out.exr").to_str().unwrap(),
+        "--quiet",
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", cli::stderr(&o));
+    let json = std::fs::read_to_string(&stats).unwrap();
+    let line = json
+        .lines()
+        .find(|l| l.contains("\"peak_memory_bytes\""))
+        .expect("peak_memory_bytes in the stats");
+    let digits: String = line.chars().filter(|c| c.is_ascii_digit()).collect();
+    digits
+        .parse()
+        .expect("a byte count (this platform reports peak memory)")
+}
+
+#[test]
+fn light_passes_hold_a_bounded_number_of_splats() {
+    // 64 light paths per camera sample trace 6.3 million paths a pass;
+    // held all at once their splats would take some 30 MB more than one
+    // path per sample does (measured: 43.5 against 13.2 MB in all).
+    let many = peak_bytes(64.0);
+    let few = peak_bytes(1.0);
+    assert!(
+        many < few + (10 << 20),
+        "peak {many} B with 64 light paths per sample against {few} B with 1"
+    );
+}
