@@ -17,7 +17,10 @@ later process may find it there): the median is therefore given over all
 runs and over the runs after the first.
 
 Msamples/s = width * height * spp / seconds / 1e6, with the film size and
-spp of the scene (or --spp).
+the spp Mitsuba rendered: the scene's, or --spp rounded as the sampler
+requires (multijitter 32 to 35, ldsampler 1 to 4, orthogonal 16 to 25 and
+256 to 289: it needs the square of a prime). The JSON line gives that
+count as "spp" and what was asked for as "requested_spp".
 """
 
 import argparse
@@ -41,8 +44,8 @@ def main():
     ap.add_argument("--png", default=None, help="write the last run's image here (sRGB PNG preview)")
     ap.add_argument("--json", action="store_true", help="also print one JSON line with the results")
     ap.add_argument("--sampler", default=None,
-                    help="replace the scene's sampler type (e.g. multijitter, Mitsuba's best stratified "
-                         "sampler here; limn's exporter writes independent, Mitsuba's default)")
+                    help="replace the scene's sampler type (multijitter, ldsampler, orthogonal, ...; "
+                         "limn's exporter writes independent, Mitsuba's default)")
     ap.add_argument("--threads", type=int, default=None,
                     help="worker threads (Dr.Jit's pool, which both variants render with; default: all cores)")
     args = ap.parse_args()
@@ -80,17 +83,20 @@ def main():
 
     sensor = scene.sensors()[0]
     width, height = (int(v) for v in sensor.film().crop_size())
-    spp = args.spp if args.spp is not None else int(sensor.sampler().sample_count())
-    samples = width * height * spp
+    requested = args.spp if args.spp is not None else int(sensor.sampler().sample_count())
 
     times = []
     img = None
     for i in range(args.runs):
         t0 = time.perf_counter()
-        img = mi.render(scene, spp=spp, seed=args.seed)
+        img = mi.render(scene, spp=requested, seed=args.seed)
         dr.eval(img)
         dr.sync_thread()
         times.append(time.perf_counter() - t0)
+        # mi.render sets the count on the sensor's sampler, which rounds it
+        # to what it can stratify: read back what was rendered.
+        spp = int(sensor.sampler().sample_count())
+        samples = width * height * spp
         print(f"run {i + 1}/{args.runs}: {times[-1]:.3f} s  "
               f"{samples / times[-1] / 1e6:.3f} Msamples/s", flush=True)
 
@@ -99,7 +105,8 @@ def main():
 
     print(f"mitsuba {mi.__version__}  variant {args.variant}  scene {args.scene}")
     sampler = sensor.sampler().class_name()
-    print(f"{width}x{height}  spp {spp}  samples {samples}  sampler {sampler}  scene load {load_s:.3f} s")
+    rounded = f" (asked for {requested})" if spp != requested else ""
+    print(f"{width}x{height}  spp {spp}{rounded}  samples {samples}  sampler {sampler}  scene load {load_s:.3f} s")
     print(f"median over all {len(times)} runs: {med_all:.3f} s  {samples / med_all / 1e6:.3f} Msamples/s")
     if med_rest is not None:
         print(f"median without the first run ({len(times) - 1} runs): {med_rest:.3f} s  "
@@ -115,7 +122,7 @@ def main():
     if args.json:
         print(json.dumps({
             "mitsuba": mi.__version__, "variant": args.variant, "scene": args.scene,
-            "width": width, "height": height, "spp": spp, "runs": times,
+            "width": width, "height": height, "spp": spp, "requested_spp": requested, "runs": times,
             "median_s": med_all, "median_msamples_s": samples / med_all / 1e6,
             "median_rest_s": med_rest,
             "median_rest_msamples_s": samples / med_rest / 1e6 if med_rest else None,

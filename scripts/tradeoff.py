@@ -9,21 +9,33 @@ Mitsuba for the side-by-side study).
 Studies (--study, default all):
   convergence  every scene with a reference in reference_images/: limn at
                spp 1, 4, 16, ..., --max-spp with each of --limn-samplers
-               (sobol, the default, and independent); Mitsuba llvm_ad_rgb
-               and scalar_rgb as exported (independent sampler, Mitsuba's
-               default) and both with multijitter, its best stratified
-               sampler here, at the same spp (same machine, same
-               run; multijitter keeps these counts, it would round 32 to
-               35). relMSE against the
-               Mitsuba reference; the convergence slope s of relMSE ~ spp^s
+               (sobol, the default, and independent); Mitsuba (--variants)
+               llvm_ad_rgb with each of its samplers, independent (as
+               exported: Mitsuba's default), multijitter, ldsampler and
+               orthogonal, and scalar_rgb as exported, at the same spp (same
+               machine, same run). Mitsuba rounds some counts: ldsampler
+               renders 1 spp as 4, orthogonal needs a prime's square (1 ->
+               4, 16 -> 25, 64 -> 121, 256 -> 289, 1024 -> 1369); a row
+               keeps the spp it was asked for in `spp`, the count rendered
+               in `actual_spp`, and its seconds and relMSE are that render's
+               (a count two levels round to is rendered once, filed under
+               the larger level). relMSE against the Mitsuba reference; the
+               convergence slope s of relMSE ~ spp^s over the spp rendered
                (fitted where the reference's own noise is below a sixteenth
                of the error), efficiency 1/(relMSE x seconds), and the
                headline: the time limn needs to reach the error llvm_ad_rgb
-               reaches at --headline-spp, as a ratio of llvm_ad_rgb's time.
-               Up to --headline-spp every renderer renders --seeds images
-               (default 4), each with its own seed: relMSE is their mean,
-               seconds their median, and the headline carries a standard
-               error from the seeds' spread (timing noise not included).
+               reaches at --headline-spp, as a ratio of llvm_ad_rgb's time,
+               against llvm_ad_rgb as exported and against its best sampler.
+               The best sampler, per scene, is the llvm_ad_rgb sampler run
+               with the lowest relMSE x seconds at --headline-spp (the most
+               efficient there). The summary also gives the ratio against
+               each sampler, the bar (limn's time to llvm_ad_rgb's
+               as-exported error / scalar_rgb's time to it) and the
+               geometric mean of each column over the scenes. Up to
+               --headline-spp every renderer renders --seeds images (default
+               4), each with its own seed: relMSE is their mean, seconds
+               their median, and the headline carries a standard error from
+               the seeds' spread (timing noise not included).
   sphere       sphere light sampling, solid_angle vs area (materials,
                gltf-pillars: both have sphere emitters).
   lights       light selection, power vs uniform, on the scenes with several
@@ -70,7 +82,13 @@ RENDER = Path(os.environ.get("LIMN_RENDER", ROOT / "target/release/render"))
 # Seeds for Mitsuba's sweep renders: the references used seeds 0..passes-1.
 MITSUBA_SEED = 7777
 FIELDS = ["study", "scene", "renderer", "knob", "value", "spp", "seconds",
-          "wall_seconds", "relmse", "peak_memory_mib", "note", "seeds", "relmse_se"]
+          "wall_seconds", "relmse", "peak_memory_mib", "note", "seeds", "relmse_se", "actual_spp"]
+# Mitsuba's samplers, for the convergence study's "best" target: independent
+# is what the exporter writes (Mitsuba's default), the others stratify.
+MITSUBA_SAMPLERS = ["independent", "multijitter", "ldsampler", "orthogonal"]
+# The variant the headline compares against, and the one that sets the bar.
+HEADLINE_VARIANT = "llvm_ad_rgb"
+BAR_VARIANT = "scalar_rgb"
 
 
 def log(msg):
@@ -104,14 +122,14 @@ def relmse(image, reference):
 
 def mitsuba(xml, variant, spp, out, py, seed=MITSUBA_SEED):
     """Render with Mitsuba (variant, or variant:sampler); return its render
-    seconds."""
+    seconds and the spp it rendered (its sampler may round `spp` up)."""
     variant, _, sampler = variant.partition(":")
     runs = 2 if variant.startswith("llvm") else 1
     p = run([py, ROOT / "scripts/bench_mitsuba.py", xml, "--variant", variant,
              "--runs", runs, "--spp", spp, "--seed", seed, "--exr", out, "--json",
              *(["--sampler", sampler] if sampler else [])])
     res = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])
-    return res["median_rest_s"] if runs > 1 else res["median_s"]
+    return (res["median_rest_s"] if runs > 1 else res["median_s"]), int(res["spp"])
 
 
 def manifest():
@@ -246,10 +264,16 @@ def study_convergence(args, table, summary, tmp):
     py = args.mitsuba_python
     for scene in scenes:
         name = Path(scene).stem
-        ref, ref_spp = refs[scene]
+        ref = refs[scene][0]
         log(f"convergence: {name}")
         xml_dir = tmp / f"{name}-xml"
         run([RENDER, "export-mitsuba", ROOT / scene, "-o", xml_dir])
+        # The spp each Mitsuba variant has rendered in this scene: a sampler
+        # that rounds two levels to the same count (orthogonal and
+        # ldsampler render 1 spp as 4) measures that count once, filed
+        # under the larger level, the one nearer the count (so the 4-spp
+        # level, which the headline may read, has its row).
+        rendered = {v: set() for v in args.variants}
         for spp in spp_list(args.max_spp):
             # Several seeds up to the headline's spp, where the headline
             # reads the curves; one above it (the renders are long, and
@@ -263,74 +287,210 @@ def study_convergence(args, table, summary, tmp):
                 sec, err, se, wall, mem = over_seeds(k, render_limn)
                 table.add(study="convergence", scene=name, renderer=limn_label(sampler), spp=spp,
                           seconds=sec, wall_seconds=wall, relmse=err, peak_memory_mib=mem,
-                          seeds=k, relmse_se=se)
+                          seeds=k, relmse_se=se, actual_spp=spp)
             if py:
                 for variant in args.variants:
-                    if variant.startswith("scalar_rgb") and spp > args.max_scalar_spp:
+                    if variant.startswith(BAR_VARIANT) and spp > args.max_scalar_spp:
                         continue
                     def render_mitsuba(i):
                         out = tmp / f"{name}-{variant.replace(':', '-')}-{spp}-s{i}.exr"
-                        sec = mitsuba(xml_dir / "scene.xml", variant, spp, out, py, seed=MITSUBA_SEED + i)
-                        return sec, relmse(out, ref), None, None
-                    sec, err, se, _, _ = over_seeds(k, render_mitsuba)
+                        sec, done = mitsuba(xml_dir / "scene.xml", variant, spp, out, py, seed=MITSUBA_SEED + i)
+                        return sec, relmse(out, ref), None, None, done
+                    first = render_mitsuba(0)
+                    done = first[4]
+                    if done in rendered[variant]:
+                        row = table.select(study="convergence", scene=name, renderer=mitsuba_label(variant),
+                                           actual_spp=done)[0]
+                        log(f"  {mitsuba_label(variant)}: {spp} spp renders {done}, as {row['spp']} spp "
+                            f"did: its row moves to {spp} spp")
+                        row.update(spp=spp, note=(f"Mitsuba rendered {done} spp" if done != spp else ""))
+                        table.save()
+                        continue
+                    rendered[variant].add(done)
+                    sec, err, se, _, _ = over_seeds(k, lambda i: first if i == 0 else render_mitsuba(i))
                     table.add(study="convergence", scene=name, renderer=mitsuba_label(variant),
-                              spp=spp, seconds=sec, relmse=err, seeds=k, relmse_se=se)
+                              spp=spp, seconds=sec, relmse=err, seeds=k, relmse_se=se, actual_spp=done,
+                              note=(f"Mitsuba rendered {done} spp" if done != spp else ""))
         series = []
-        styles = {"limn": "o-", "limn independent": "o:", "mitsuba llvm_ad_rgb": "s--",
-                  "mitsuba scalar_rgb": "^:", "mitsuba llvm_ad_rgb multijitter": "s-",
-                  "mitsuba scalar_rgb multijitter": "^-"}
         for r in renderers(args):
             rows = table.select(study="convergence", scene=name, renderer=r)
-            series.append((r, [(float(x["seconds"]), float(x["relmse"])) for x in rows], styles.get(r, "x-")))
+            series.append((r, [(float(x["seconds"]), float(x["relmse"])) for x in rows], plot_style(r)))
         plot(args.plots / f"tradeoff-convergence-{name}.png",
              f"{name}: relMSE against render time (spp 1..{args.max_spp})", series)
+    summary.append(convergence_summary(args, table, [Path(s).stem for s in scenes],
+                                       {Path(s).stem: refs[s][1] for s in scenes}))
 
-    # The summary table: slope, efficiency, headline ratio.
+
+def actual_spp(row):
+    """The spp a convergence row rendered (rows without the column: its spp)."""
+    return int(row.get("actual_spp") or row["spp"])
+
+
+def efficiency_cost(row):
+    """relMSE x seconds: the lower, the more efficient (the best-target rule)."""
+    return float(row["relmse"]) * float(row["seconds"])
+
+
+def ratio_to(rows, target, own=False):
+    """The headline ratio of a renderer's convergence rows against a target
+    row: (time to the target's relMSE ÷ the target's seconds, its relative
+    standard error or None, extrapolated?). `own`: the rows are the
+    target's own curve, which meets its error at its own time (1 exactly,
+    with no error to give)."""
+    if own:
+        return 1.0, None, False
+    e_m, t_m = float(target["relmse"]), float(target["seconds"])
+    t, bracket = time_to_error([(float(x["seconds"]), float(x["relmse"]), relmse_se(x)) for x in rows], e_m)
+    extra = bracket is None
+    u = None if extra else ratio_uncertainty(bracket, relmse_se(target))
+    return t / t_m, u, extra
+
+
+def fmt_ratio(ratio, u=None, extra=False):
+    return (f"{ratio:.2f}" + (f" ± {ratio * u:.2f}" if u is not None else "")
+            + (" (extrapolated)" if extra else ""))
+
+
+def geomean_cell(cells):
+    """Geometric mean of (ratio, relative s.e., extrapolated) cells, the
+    scenes taken as independent for its ± (shown only when every cell has
+    one), and how many of them were extrapolated."""
+    cells = [c for c in cells if c and math.isfinite(c[0]) and c[0] > 0]
+    if not cells:
+        return ""
+    g = math.exp(statistics.fmean(math.log(c[0]) for c in cells))
+    u = (math.sqrt(sum(c[1] ** 2 for c in cells)) / len(cells)
+         if all(c[1] is not None for c in cells) else None)
+    n_extra = sum(1 for c in cells if c[2])
+    return fmt_ratio(g, u) + (f" ({n_extra} of {len(cells)} extrapolated)" if n_extra else "")
+
+
+def convergence_summary(args, table, names, ref_spp):
+    """The convergence study's tables: per renderer (slope, error, time,
+    efficiency, time to the headline targets) and the headline per scene."""
+    h = args.headline_spp
     k = min(64, args.max_spp)
-    # The headline targets: llvm_ad_rgb as exported (its default sampler)
-    # and, when it was run, llvm_ad_rgb with its best stratified sampler.
-    targets = [t for t in ["mitsuba llvm_ad_rgb", "mitsuba llvm_ad_rgb multijitter"]
-               if t in renderers(args)]
-    lines = [f"| scene | renderer | slope s | relMSE at {k} spp | seconds at {k} spp | efficiency 1/(relMSE·s) at {k} spp "
-             + "".join(f"| time to {t[len('mitsuba '):]}'s error at {args.headline_spp} spp, ÷ its time " for t in targets)
-             + "|", "|---|---|---|---|---|---|" + "---|" * len(targets)]
-    for scene in scenes:
-        name = Path(scene).stem
-        _, ref_spp = refs[scene]
-        goals = []
-        for t in targets:
-            rows = {int(r["spp"]): r for r in table.select(study="convergence", scene=name, renderer=t)}
-            goals.append(rows.get(args.headline_spp))
-        for r in renderers(args):
+    rs = renderers(args)
+    exported = mitsuba_label(HEADLINE_VARIANT)
+    candidates = [mitsuba_label(v) for v in args.variants
+                  if v.partition(":")[0] == HEADLINE_VARIANT and mitsuba_label(v) in rs]
+    bar = mitsuba_label(BAR_VARIANT)
+    ours = limn_label(args.limn_samplers[0])
+
+    def at(name, renderer, spp):
+        rows = [r for r in table.select(study="convergence", scene=name, renderer=renderer)
+                if int(r["spp"]) == spp]
+        return rows[0] if rows else None
+
+    def best_of(name):
+        """llvm_ad_rgb's most efficient sampler at the headline spp, and the
+        runner-up (label, row)."""
+        runs = sorted(((c, at(name, c, h)) for c in candidates if at(name, c, h)),
+                      key=lambda c: efficiency_cost(c[1]))
+        return runs[0] if runs else None, runs[1] if len(runs) > 1 else None
+
+    def sampler_name(label):
+        rest = label[len(exported):].strip()
+        return rest or "independent (as exported)"
+
+    lines = [f"| scene | renderer | slope s | relMSE at {k} spp | seconds at {k} spp "
+             f"| efficiency 1/(relMSE·s) at {k} spp "
+             f"| time to {HEADLINE_VARIANT}'s error at {h} spp (as exported), ÷ its time "
+             f"| time to {HEADLINE_VARIANT}'s best sampler's error at {h} spp, ÷ its time |",
+             "|---|---|---|---|---|---|---|---|"]
+    head = [f"| scene | ÷ {HEADLINE_VARIANT} as exported "
+            + "".join(f"| ÷ {HEADLINE_VARIANT} {c[len(exported):].strip()} " for c in candidates if c != exported)
+            + f"| {HEADLINE_VARIANT}'s best sampler at {h} spp | **÷ {HEADLINE_VARIANT} best** "
+            + (f"| ÷ {BAR_VARIANT} as exported, to {HEADLINE_VARIANT}'s error " if bar in rs else "") + "|"]
+    head.append("|---" * (head[0].count("|") - 1) + "|")
+    columns = {}  # headline column -> its cells over the scenes, for the geomean
+    for name in names:
+        best, runner_up = best_of(name)
+        goals = [at(name, exported, h), best[1] if best else None]
+        for r in rs:
             rows = table.select(study="convergence", scene=name, renderer=r)
             if not rows:
                 continue
             # Fit where the reference's noise (about relMSE(1 spp)/ref_spp,
-            # if it had limn's variance) is under 1/16 of the measured error.
-            one = [float(x["relmse"]) for x in rows if int(x["spp"]) == 1]
-            floor = (one[0] / ref_spp) if one else 0.0
-            pts = [(int(x["spp"]), float(x["relmse"])) for x in rows if float(x["relmse"]) > 16 * floor]
-            s, _ = fit_slope(pts)
-            at64 = [x for x in rows if int(x["spp"]) == min(64, args.max_spp)]
-            e64 = float(at64[0]["relmse"]) if at64 else float("nan")
-            t64 = float(at64[0]["seconds"]) if at64 else float("nan")
-            ratios = []
-            for label, target in zip(targets, goals):
-                ratio = ""
-                if target:
-                    e_m, t_m = float(target["relmse"]), float(target["seconds"])
-                    t, bracket = time_to_error(
-                        [(float(x["seconds"]), float(x["relmse"]), relmse_se(x)) for x in rows], e_m)
-                    extra = bracket is None
-                    # A target's own curve meets its error at its own time:
-                    # 1 exactly, with no error to give.
-                    u = None if extra or r == label else ratio_uncertainty(bracket, relmse_se(target))
-                    ratio = (f"{t / t_m:.2f}" + (f" ± {t / t_m * u:.2f}" if u is not None else "")
-                             + (" (extrapolated)" if extra else ""))
-                ratios.append(ratio)
-            lines.append(f"| {name} | {r} | {s:.2f} | {e64:.3g} | {t64:.2f} | {1 / (e64 * t64):.3g} | "
+            # if it had this renderer's variance, read off its fewest-spp
+            # row) is under 1/16 of the measured error.
+            low = min(rows, key=actual_spp)
+            floor = float(low["relmse"]) * actual_spp(low) / ref_spp[name]
+            s, _ = fit_slope([(actual_spp(x), float(x["relmse"])) for x in rows if float(x["relmse"]) > 16 * floor])
+            row64 = at(name, r, k)
+            e64 = float(row64["relmse"]) if row64 else float("nan")
+            t64 = float(row64["seconds"]) if row64 else float("nan")
+            rounded = f" ({actual_spp(row64)} spp)" if row64 and actual_spp(row64) != k else ""
+            ratios = [fmt_ratio(*ratio_to(rows, g, own=(g is goals[0] and r == exported)
+                                                       or (best and g is goals[1] and r == best[0])))
+                      if g else "" for g in goals]
+            lines.append(f"| {name} | {r} | {s:.2f} | {e64:.3g}{rounded} | {t64:.2f} | {1 / (e64 * t64):.3g} | "
                          + " | ".join(ratios) + " |")
-    summary.append("## Convergence and the headline\n\n" + "\n".join(lines) + "\n")
+        # The headline row: limn against each llvm_ad_rgb sampler's error at
+        # the headline spp, against the best of them, and the bar.
+        mine = table.select(study="convergence", scene=name, renderer=ours)
+        cells = []
+        for c in candidates:
+            g = at(name, c, h)
+            cells.append((c, ratio_to(mine, g) if g and mine else None))
+        if best:
+            margin = (f", {efficiency_cost(runner_up[1]) / efficiency_cost(best[1]):.2f}× "
+                      f"{sampler_name(runner_up[0]).split()[0]}'s efficiency" if runner_up else "")
+            best_name = f"{sampler_name(best[0])}{margin}"
+            cells.append(("best", ratio_to(mine, best[1]) if mine else None))
+        else:
+            best_name = ""
+            cells.append(("best", None))
+        if bar in rs:
+            target = goals[0]
+            bar_rows = table.select(study="convergence", scene=name, renderer=bar)
+            cell = None
+            if target and mine and bar_rows:
+                r_limn, _, x_limn = ratio_to(mine, target)
+                r_bar, _, x_bar = ratio_to(bar_rows, target)
+                cell = (r_limn / r_bar, None, x_limn or x_bar)
+            cells.append((bar, cell))
+        for label, cell in cells:
+            columns.setdefault(label, []).append(cell)
+        text = {label: fmt_ratio(*cell) if cell else "" for label, cell in cells}
+        head.append(f"| {name} | {text.get(exported, '')} "
+                    + "".join(f"| {text[c]} " for c in candidates if c != exported)
+                    + f"| {best_name} | {bold(text['best'])} "
+                    + (f"| {text[bar]} " if bar in rs else "") + "|")
+    means = {label: geomean_cell(cells) for label, cells in columns.items()}
+    head.append(f"| geomean | {means.get(exported, '')} "
+                + "".join(f"| {means[c]} " for c in candidates if c != exported)
+                + f"| | {bold(means.get('best', ''))} " + (f"| {means[bar]} " if bar in rs else "") + "|")
+    table_text = "## Convergence and the headline\n\n" + "\n".join(lines) + "\n"
+    if not candidates:
+        return table_text
+    return (table_text + "\n"
+            f"### The headline: {ours}'s time to Mitsuba's error, ÷ Mitsuba's time\n\n"
+            f"Each column's target is {HEADLINE_VARIANT}'s mean relMSE at {h} spp with that sampler "
+            f"(a sampler that rounds the count up, as orthogonal rounds to a prime's square, is "
+            f"taken at the count it rendered, with that render's seconds). "
+            f"Its best sampler, per scene, is the one of "
+            f"{', '.join(sampler_name(c).split()[0] for c in candidates)} with the lowest relMSE × seconds "
+            f"at {h} spp (the highest efficiency; beside it, how many times more efficient it was than "
+            f"the runner-up). Below 1: {ours} is faster to the same error. The bar column divides "
+            f"{ours}'s time to {HEADLINE_VARIANT}'s as-exported error by {BAR_VARIANT}'s time to it.\n\n"
+            + "\n".join(head) + "\n\n"
+            f"Geometric mean over {len(names)} scenes: ÷ {HEADLINE_VARIANT} as exported "
+            f"{means.get(exported) or 'n/a'}; ÷ {HEADLINE_VARIANT}'s best sampler {means.get('best') or 'n/a'}.\n")
+
+
+def bold(cell):
+    return f"**{cell}**" if cell else ""
+
+
+def plot_style(label):
+    """A marker and line per renderer: circles for limn, squares for
+    llvm_ad_rgb, triangles for scalar_rgb; the line by sampler."""
+    if label.startswith("limn"):
+        return "o-" if label == "limn" else "o:"
+    marker = "s" if HEADLINE_VARIANT in label else "^"
+    line = {"multijitter": "-", "ldsampler": "-.", "orthogonal": ":"}.get(label.split()[-1], "--")
+    return marker + line
 
 
 def limn_label(sampler):
@@ -491,12 +651,21 @@ def main():
     ap.add_argument("--seeds", type=int, default=4,
                     help="convergence study: renders per renderer and spp up to --headline-spp, each "
                          "with its own seed; relMSE is their mean (with its standard error), seconds "
-                         "their median (1: one seed, as before session 16)")
+                         "their median")
     ap.add_argument("--ref-spp", type=int, default=4096, help="spp of limn's own references (depth, rr)")
     ap.add_argument("--mitsuba-python", default=None, help="Python with Mitsuba 3 (none: limn only)")
-    ap.add_argument("--variants", default="llvm_ad_rgb,scalar_rgb,llvm_ad_rgb:multijitter,scalar_rgb:multijitter",
-                    help="Mitsuba variants for the convergence study; VARIANT:SAMPLER replaces the "
-                         "exported scene's sampler (the exporter writes independent, Mitsuba's default)")
+    ap.add_argument("--variants",
+                    default=",".join([HEADLINE_VARIANT] + [f"{HEADLINE_VARIANT}:{s}" for s in MITSUBA_SAMPLERS[1:]]
+                                     + [BAR_VARIANT]),
+                    help="Mitsuba variants for the convergence study (default: %(default)s); "
+                         "VARIANT:SAMPLER replaces the exported scene's sampler (the exporter writes "
+                         "independent, Mitsuba's default). The headline's best sampler is chosen among "
+                         "the llvm_ad_rgb entries given. Cost on 2 cores over the six scenes at the "
+                         "defaults (1024 spp, 4 seeds): about 10 minutes per llvm_ad_rgb sampler "
+                         "(each render is run twice, the first compiling the kernel; orthogonal "
+                         "about 12, rendering 1369 spp for 1024), 5 for scalar_rgb up to "
+                         "--max-scalar-spp 256 (add scalar_rgb:multijitter, about 6 more, for the bar "
+                         "like for like), and 5 per limn sampler: about an hour in all")
     ap.add_argument("--limn-samplers", default="sobol,independent",
                     help="limn's samplers in the convergence study (render --sampler); sobol, the "
                          "default, is labelled plain 'limn'")

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Speed against accuracy: limn over spp and its speed/error knobs, with
-# Mitsuba 3 (llvm_ad_rgb and scalar_rgb) beside it in the same run.
+# Mitsuba 3 (llvm_ad_rgb with each of its samplers, and scalar_rgb) beside
+# it in the same run.
 #
 #   scripts/tradeoff.sh [--quick] [ARGS for scripts/tradeoff.py]
 #
 # Writes out/tradeoff/tradeoff.csv and summary.md, and the plots to
-# docs/images/tradeoff-*.png (docs/tradeoff.md explains them). The full run
-# (spp up to 1024, every study) takes about an hour on 2 cores; --quick
-# (spp up to 64, limn's references at 1024 spp) about ten minutes.
+# docs/images/tradeoff-*.png (docs/tradeoff.md explains them). The
+# convergence study alone (spp up to 1024, four seeds, six scenes) takes
+# about an hour on 2 cores, before the knob studies; --quick (spp up to 64,
+# limn's references at 1024 spp) a fraction of that.
 # `scripts/tradeoff.py --help` lists the studies and options. Not a test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
