@@ -358,3 +358,15 @@ fn light_passes_hold_a_bounded_number_of_splats() {
         "peak {many} B with 64 light paths per sample against {few} B with 1"
     );
 }
+
+#[test]
+fn stratified_light_paths_agree_with_path_traced() {
+    // With Sobol', each batch's light paths are the points of scrambled
+    // sequences; the camera paths too. Each seed is still an independent
+    // estimate, so the seeds' spread gives the variance as before.
+    for (name, text) in [("spheres sobol", SPHERES), ("meshes sobol", MESHES)] {
+        let text = text.replace("sampler = \"independent\"", "sampler = \"sobol\"");
+        assert!(text.contains("sampler = \"sobol\""));
+        check(name, &text);
+    }
+}

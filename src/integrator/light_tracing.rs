@@ -259,7 +259,8 @@ impl LightTracer {
         path: u32,
         counts: &mut RayCounts,
     ) -> Option<LightSplat> {
-        let mut u = Sampler::light_path(scene.settings.seed, sample_index, path);
+        let s = &scene.settings;
+        let mut u = Sampler::light_path(s.sampler, s.seed, sample_index, path);
         let (k, pmf) = self.choice.sample(u.next_1d());
         let u_point = u.next_2d();
         let u_choice = u.next_1d();

@@ -78,15 +78,25 @@ impl Sampler {
     }
 
     /// The stream of light path `path` of sample index `sample_index`
-    /// (`integrator::light_tracing`): independent numbers, hashed apart
-    /// from every pixel's.
-    pub fn light_path(seed: u64, sample_index: u32, path: u32) -> Self {
-        let k = mix64(seed ^ 0x6c69_6d6e_6c69_6768);
-        Sampler {
-            kind: SamplerKind::Independent,
-            key: mix64(mix64(k ^ sample_index as u64) ^ ((path as u64) << 32 | 0x5054)),
-            index_reversed: 0,
-            dimension: 0,
+    /// (`integrator::light_tracing`), hashed apart from every pixel's.
+    /// With Sobol', one sample index's paths are the points of its own
+    /// scrambled sequences, so each draw is stratified over the paths of a
+    /// batch; otherwise independent numbers.
+    pub fn light_path(kind: SamplerKind, seed: u64, sample_index: u32, path: u32) -> Self {
+        let k = mix64(mix64(seed ^ 0x6c69_6d6e_6c69_6768) ^ sample_index as u64);
+        match kind {
+            SamplerKind::Independent => Sampler {
+                kind,
+                key: mix64(k ^ ((path as u64) << 32 | 0x5054)),
+                index_reversed: 0,
+                dimension: 0,
+            },
+            SamplerKind::Sobol => Sampler {
+                kind,
+                key: mix64(k ^ 0x736f_626f_6c00_5054),
+                index_reversed: path.reverse_bits(),
+                dimension: 0,
+            },
         }
     }
 
