@@ -12,7 +12,9 @@
 //! Both tests must return the same hits (checked every round).
 //!
 //! Arguments: `--rounds N` (default 9), `--threads N` (default: all
-//! cores), `--size N` (camera rays N×N, default 512), a scene path.
+//! cores), `--size N` (camera rays N×N, default 512), `--dump-rays DIR`
+//! (also write each set in scene coordinates, for tracing the same rays
+//! elsewhere: scripts/traversal_vs_embree.py), a scene path.
 
 use glam::{Vec2, Vec3};
 use limn::accel::NodeTest;
@@ -94,6 +96,27 @@ fn ray_sets(scene: &Scene, size: u32) -> RaySets {
     }
 }
 
+/// `rays` in scene coordinates, seven little-endian f32 a ray: origin,
+/// direction (unit length), t_max (infinite for closest-hit rays).
+fn dump_rays(scene: &Scene, rays: &[Ray], file: &std::path::Path) {
+    let f = &scene.frame;
+    let mut bytes = Vec::with_capacity(rays.len() * 28);
+    for r in rays {
+        let o = r.origin.as_dvec3() / f.scale + f.center;
+        let t_max = if r.t_max.is_finite() {
+            (r.t_max as f64 / f.scale) as f32
+        } else {
+            f32::INFINITY
+        };
+        let d = r.direction;
+        let v = [o.x as f32, o.y as f32, o.z as f32, d.x, d.y, d.z, t_max];
+        for x in v {
+            bytes.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    std::fs::write(file, bytes).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+}
+
 /// Seconds to trace `rays`, and a digest of the results.
 fn trace(scene: &Scene, rays: &[Ray], any_hit: bool) -> (f64, u64) {
     let start = Instant::now();
@@ -124,6 +147,7 @@ fn main() {
     let mut rounds = 9;
     let mut threads = 0;
     let mut size = 512;
+    let mut dump: Option<std::path::PathBuf> = None;
     let mut path =
         std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/scenes/bunny.toml");
     let mut args = std::env::args().skip(1);
@@ -137,6 +161,7 @@ fn main() {
             "--rounds" => rounds = num("--rounds"),
             "--threads" => threads = num("--threads"),
             "--size" => size = num("--size") as u32,
+            "--dump-rays" => dump = Some(args.next().expect("--dump-rays needs a folder").into()),
             "--bench" => {}
             p => path = p.into(),
         }
@@ -166,6 +191,16 @@ fn main() {
         ("incoherent (closest hit)", &sets.incoherent, false),
         ("shadow (any hit)", &sets.shadow, true),
     ];
+    if let Some(dir) = &dump {
+        std::fs::create_dir_all(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        for (name, rays) in [
+            ("camera", &sets.camera),
+            ("incoherent", &sets.incoherent),
+            ("shadow", &sets.shadow),
+        ] {
+            dump_rays(&scene, rays, &dir.join(format!("{name}.f32")));
+        }
+    }
     let tests = [NodeTest::Baseline, NodeTest::Avx2];
     // [set][test] -> Mrays/s per round; [set] -> avx2/baseline per round.
     let mut rates = vec![[Vec::new(), Vec::new()]; named.len()];
