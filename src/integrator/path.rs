@@ -270,18 +270,21 @@ impl PathState {
         };
         let bsdf = material.bsdf(&tc, &scene.images, settings.texture_filter);
 
-        // Emitter sampling (the sampler's dimensions are taken either way, so
-        // each bounce uses the same ones whatever the BSDF).
-        let u_light = self.sampler.next_2d();
+        // The vertex's numbers are those of its depth, whatever the path
+        // did before (`Sampler::vertex_2d`): the light sample stratified
+        // together with the draw that led here, the BSDF sample with the
+        // next vertex's light sample.
+        let (u_light, u_bsdf) = self.sampler.vertex_2d(self.depth);
         let light = if bsdf.is_delta() {
             Emitter::None
         } else {
             lights.choose(si.p, u_light)
         };
-        let u_bsdf = self.sampler.next_2d();
-        // Drawn whether or not the path survives to use it: a path that
-        // ends here never draws again, so its later numbers are the same.
-        let u_rr = self.sampler.next_1d_if(self.depth + 1 >= settings.rr_depth);
+        let u_rr = if self.depth + 1 >= settings.rr_depth {
+            self.sampler.rr_1d(self.depth)
+        } else {
+            0.0
+        };
         Some(Shading {
             si,
             bsdf,
@@ -409,10 +412,9 @@ impl PathState {
 /// textures at the first hit, and after each specular bounce, are filtered
 /// over the footprint; a diffuse or rough bounce spreads the path over far
 /// more than the footprint, so the differentials are dropped there and
-/// later hits are point-sampled (docs/textures.md). `sampler` is left
-/// after the last number the path drew (which includes the Russian
-/// roulette number of its last vertex, drawn even where the path ended
-/// before using it).
+/// later hits are point-sampled (docs/textures.md). The path's numbers
+/// are indexed by its vertices (`Sampler::vertex_2d`); `sampler`'s
+/// sequential draws are left as they were.
 pub fn li(
     scene: &Scene,
     ray: Ray,

@@ -119,8 +119,8 @@ pub fn camera_groups_of(
         let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
         if kernel == LaneKernel::Off {
             for s in samples.clone() {
-                let mut sampler = pixel.sample(s);
-                let pos = Vec2::new(qx as f32, qy as f32) + sampler.next_2d();
+                let sampler = pixel.sample(s);
+                let pos = Vec2::new(qx as f32, qy as f32) + sampler.camera_2d();
                 let ray = match step {
                     Some(step) => {
                         let (ray, rd) = scene.camera.generate_ray_differential(pos, step);

@@ -4,6 +4,18 @@
 //! is a hash of where it is used. So any thread count and tile order give
 //! the same pixels, and sample ranges rendered apart merge into exactly the
 //! full render.
+//!
+//! A path's numbers (`Sampler::camera_2d`, `Sampler::vertex_2d`,
+//! `Sampler::rr_1d`) are indexed by what they are for, not drawn in turn:
+//! vertex k always uses the same dimensions, whatever the path did before.
+//! With Sobol', the 2D draws come in 4D groups, one Owen-scrambled 4D
+//! Sobol' point per sample and group: group k holds the draw that leads to
+//! vertex k (the camera's position in the pixel for k = 0, vertex k − 1's
+//! BSDF sample after) and vertex k's light sample, so that the light
+//! sample (the light chosen, the point on it) is stratified together with
+//! where the vertex lies, not paired with it at random. The groups, and
+//! the Russian roulette numbers, are padded: each has its own index
+//! shuffle.
 
 pub use crate::scene::description::SamplerKind;
 use glam::Vec2;
@@ -135,7 +147,71 @@ impl Sampler {
             }
             SamplerKind::Sobol => {
                 let h = self.dimension_hash();
-                sobol_2d_by_table(self.index_reversed, h)
+                sobol_2d_by_table(self.index_reversed, h as u32, h)
+            }
+        }
+    }
+}
+
+/// The dimensions of the path's draws are numbered apart from the
+/// sequential ones (`next_1d`, `next_2d`): groups' parts, groups' index
+/// shuffles, Russian roulette numbers.
+const GROUP_PARTS: u64 = 0x1000_0000;
+const GROUP_SHUFFLES: u64 = 0x2000_0000;
+const RR_DIMENSIONS: u64 = 0x3000_0000;
+
+impl Sampler {
+    #[inline(always)]
+    fn hash_of(&self, dimension: u64) -> u64 {
+        mix64(self.key ^ dimension.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+    }
+
+    /// Part `part` of 4D group `group`: Sobol' dimensions 1 and 2 (part
+    /// 0) or 3 and 4 (part 1) of one point, at the index the group's
+    /// shuffle gives; each coordinate scrambled by its own seed.
+    #[inline]
+    fn group_2d(&self, group: u32, part: u32) -> Vec2 {
+        let h = self.hash_of(GROUP_PARTS + 2 * group as u64 + part as u64);
+        match self.kind {
+            SamplerKind::Independent => Vec2::new(
+                unit_f32_from_high_bits(h),
+                unit_f32_from_high_bits(mix64(h)),
+            ),
+            SamplerKind::Sobol => {
+                let shuffle = self.hash_of(GROUP_SHUFFLES + group as u64) as u32;
+                if part == 0 {
+                    sobol_2d_by_table(self.index_reversed, shuffle, h)
+                } else {
+                    sobol_34_by_table(self.index_reversed, shuffle, h)
+                }
+            }
+        }
+    }
+
+    /// The camera sample's position in its pixel (part 0 of group 0).
+    #[inline]
+    pub fn camera_2d(&self) -> Vec2 {
+        self.group_2d(0, 0)
+    }
+
+    /// The numbers of path vertex `k` (0: the camera ray's hit): its light
+    /// sample (part 1 of group k, with the draw that led to the vertex)
+    /// and its BSDF sample (part 0 of group k + 1, with the next vertex's
+    /// light sample).
+    #[inline]
+    pub fn vertex_2d(&self, k: u32) -> (Vec2, Vec2) {
+        (self.group_2d(k, 1), self.group_2d(k + 1, 0))
+    }
+
+    /// Russian roulette's number at vertex `k`: a padded 1D dimension.
+    #[inline]
+    pub fn rr_1d(&self, k: u32) -> f32 {
+        let h = self.hash_of(RR_DIMENSIONS + k as u64);
+        match self.kind {
+            SamplerKind::Independent => unit_f32_from_high_bits(h),
+            SamplerKind::Sobol => {
+                let (i, _) = shuffled_index_by_table(self.index_reversed, h as u32);
+                unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
         }
     }
@@ -146,27 +222,24 @@ pub const FIRST_DRAWS: usize = 8;
 
 impl PixelSampler {
     /// Samples `first..first + FIRST_DRAWS` of this pixel: each one's
-    /// stream after its first 2D draw, and that draw. The same values as
-    /// `sample(s)` and then `next_2d()` for each; for Sobol', whose first
-    /// draw hashes the same key for all of a pixel's samples (only the
-    /// index differs), they are computed in one loop the compiler
-    /// vectorizes.
+    /// stream and its camera draw (`Sampler::camera_2d`). For Sobol',
+    /// whose camera draw hashes the same key for all of a pixel's samples
+    /// (only the index differs), the draws are computed in one loop the
+    /// compiler vectorizes.
     #[inline(always)]
     pub fn first_draws(&self, first: u32) -> ([Sampler; FIRST_DRAWS], [Vec2; FIRST_DRAWS]) {
         let index = |l: usize| first.wrapping_add(l as u32);
-        let mut samplers = std::array::from_fn(|l| self.sample(index(l)));
+        let samplers: [Sampler; FIRST_DRAWS] = std::array::from_fn(|l| self.sample(index(l)));
         let draws = match self.kind {
-            SamplerKind::Independent => samplers.each_mut().map(|s| s.next_2d()),
+            SamplerKind::Independent => samplers.each_ref().map(|s| s.camera_2d()),
             SamplerKind::Sobol => {
-                let h = samplers[0].clone().dimension_hash();
+                let h = samplers[0].hash_of(GROUP_PARTS);
+                let shuffle = samplers[0].hash_of(GROUP_SHUFFLES) as u32;
                 let reversed: [u32; FIRST_DRAWS] = std::array::from_fn(|l| index(l).reverse_bits());
                 let (mut x, mut y) = ([0.0f32; FIRST_DRAWS], [0.0f32; FIRST_DRAWS]);
                 for l in 0..FIRST_DRAWS {
-                    let d = sobol_2d(reversed[l], h);
+                    let d = sobol_2d(reversed[l], shuffle, h);
                     (x[l], y[l]) = (d.x, d.y);
-                }
-                for s in &mut samplers {
-                    s.dimension += 1;
                 }
                 std::array::from_fn(|l| Vec2::new(x[l], y[l]))
             }
@@ -186,13 +259,14 @@ fn shuffled_index(index_reversed: u32, seed: u32) -> u32 {
 }
 
 /// The Sobol' 2D draw of the sample whose index reversed is
-/// `index_reversed`, in the dimension whose hash is `h`.
+/// `index_reversed`, at the index shuffled by `shuffle`, with the
+/// coordinates scrambled by seeds from `h`.
 #[inline(always)]
-fn sobol_2d(index_reversed: u32, h: u64) -> Vec2 {
+fn sobol_2d(index_reversed: u32, shuffle: u32, h: u64) -> Vec2 {
     // A third 32-bit seed from the same hash (its high bits times an odd
     // constant mix all of h).
     let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
-    let i = shuffled_index(index_reversed, h as u32);
+    let i = shuffled_index(index_reversed, shuffle);
     // Both coordinates Owen-scrambled, with the reversals that cancel left
     // out (tests::reference_2d spells it out).
     let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
@@ -205,12 +279,100 @@ fn sobol_2d(index_reversed: u32, h: u64) -> Vec2 {
 /// scalar draws use it; the camera's lanes keep `sobol_2d`, which the
 /// compiler vectorizes and which table lookups would break up.
 #[inline(always)]
-fn sobol_2d_by_table(index_reversed: u32, h: u64) -> Vec2 {
+fn sobol_2d_by_table(index_reversed: u32, shuffle: u32, h: u64) -> Vec2 {
     let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
-    let (i, digits) = shuffled_index_by_table(index_reversed, h as u32);
+    let (i, digits) = shuffled_index_by_table(index_reversed, shuffle);
     let x = lower_bits_hash(i, (h >> 32) as u32).reverse_bits();
     let y = lower_bits_hash(digits, seed_y).reverse_bits();
     Vec2::new(unit_f32(x), unit_f32(y))
+}
+
+/// Sobol' dimensions 3 and 4 (`sobol_2d_by_table`'s 1 and 2 of the same
+/// shuffled index), Owen-scrambled by seeds from `h`.
+#[inline(always)]
+fn sobol_34_by_table(index_reversed: u32, shuffle: u32, h: u64) -> Vec2 {
+    let seed_y = (h.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+    let r = lower_bits_hash(index_reversed, shuffle);
+    let t = &DIGITS_34_BYTES;
+    let v = t[0][(r & 0xff) as usize]
+        ^ t[1][((r >> 8) & 0xff) as usize]
+        ^ t[2][((r >> 16) & 0xff) as usize]
+        ^ t[3][(r >> 24) as usize];
+    let x = lower_bits_hash(v as u32, (h >> 32) as u32).reverse_bits();
+    let y = lower_bits_hash((v >> 32) as u32, seed_y).reverse_bits();
+    Vec2::new(unit_f32(x), unit_f32(y))
+}
+
+/// The digits (digit j after the point in bit j) of Sobol' dimension 3
+/// (low half) and 4 (high half) at index `i`.
+const fn digits_34(i: u32) -> u64 {
+    let (mut a, mut b) = (0u32, 0u32);
+    let mut k = 0;
+    while k < 32 {
+        if (i >> k) & 1 != 0 {
+            a ^= SOBOL_34_DIGITS[0][k];
+            b ^= SOBOL_34_DIGITS[1][k];
+        }
+        k += 1;
+    }
+    (b as u64) << 32 | a as u64
+}
+
+/// `INDEX_BYTES` for `digits_34` of the shuffled index: for byte k of the
+/// hashed reversed index and each value of it, what it contributes.
+static DIGITS_34_BYTES: [[u64; 256]; 4] = digits_34_bytes();
+
+const fn digits_34_bytes() -> [[u64; 256]; 4] {
+    let mut t = [[0u64; 256]; 4];
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 0;
+        while b < 256 {
+            t[k][b] = digits_34(((b as u32) << (8 * k)).reverse_bits());
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+}
+
+/// The direction numbers of Sobol' dimensions 3 and 4 (Joe and Kuo's
+/// s = 2, a = 1, m = 1, 3 and s = 3, a = 1, m = 1, 3, 1), as digits.
+const SOBOL_34_DIGITS: [[u32; 32]; 2] = [
+    direction_digits(2, 1, &[1, 3]),
+    direction_digits(3, 1, &[1, 3, 1]),
+];
+
+/// The 32 direction numbers of the Sobol' dimension with primitive
+/// polynomial degree `s`, coefficients `a` and initial numbers `m0`
+/// (Bratley and Fox's recurrence), each as digits.
+const fn direction_digits(s: usize, a: u32, m0: &[u32]) -> [u32; 32] {
+    let mut m = [0u32; 32];
+    let mut k = 0;
+    while k < 32 {
+        if k < s {
+            m[k] = m0[k];
+        } else {
+            let mut v = m[k - s] ^ (m[k - s] << s);
+            let mut j = 1;
+            while j < s {
+                if (a >> (s - 1 - j)) & 1 != 0 {
+                    v ^= m[k - j] << j;
+                }
+                j += 1;
+            }
+            m[k] = v;
+        }
+        k += 1;
+    }
+    let mut out = [0u32; 32];
+    let mut k = 0;
+    while k < 32 {
+        // v_k = m_k / 2^(k+1), as a 32-bit fraction, then as digits.
+        out[k] = (m[k] << (31 - k)).reverse_bits();
+        k += 1;
+    }
+    out
 }
 
 /// `shuffled_index` and `pascal_digits` of it, both linear over GF(2) in
@@ -345,8 +507,18 @@ mod tests {
             );
             let h2 = mix64(h);
             assert_eq!(
-                sobol_2d_by_table(index_reversed, h2),
-                sobol_2d(index_reversed, h2)
+                sobol_2d_by_table(index_reversed, h2 as u32, h2),
+                sobol_2d(index_reversed, h2 as u32, h2)
+            );
+            let i = shuffled_index(index_reversed, h2 as u32);
+            let d = digits_34(i);
+            let seed_y = (h2.wrapping_mul(0xd1b5_4a32_d192_ed03) >> 32) as u32;
+            assert_eq!(
+                sobol_34_by_table(index_reversed, h2 as u32, h2),
+                Vec2::new(
+                    unit_f32(lower_bits_hash(d as u32, (h2 >> 32) as u32).reverse_bits()),
+                    unit_f32(lower_bits_hash((d >> 32) as u32, seed_y).reverse_bits())
+                )
             );
         }
     }
@@ -361,7 +533,7 @@ mod tests {
                     let (mut samplers, draws) = pixel.first_draws(first);
                     for l in 0..FIRST_DRAWS {
                         let mut one = pixel.sample(first.wrapping_add(l as u32));
-                        assert_eq!(draws[l], one.next_2d(), "{kind:?} sample {first}+{l}");
+                        assert_eq!(draws[l], one.camera_2d(), "{kind:?} sample {first}+{l}");
                         // The streams continue alike.
                         for _ in 0..3 {
                             assert_eq!(samplers[l].next_2d(), one.next_2d());
@@ -610,6 +782,123 @@ mod tests {
             h as u32
         })) {
             assert_eq!(sobol_second(i), reference(i), "index {i}");
+        }
+    }
+
+    /// Which of the 2^a × 2^b cells (a + b = m) each point of `pts` is in.
+    fn max_in_cell(pts: &[(f32, f32)], a: u32, b: u32) -> u32 {
+        let mut hits = vec![0u32; 1 << (a + b)];
+        for &(x, y) in pts {
+            let i = (x * (1u32 << a) as f32) as usize;
+            let j = (y * (1u32 << b) as f32) as usize;
+            hits[(j << a) + i] += 1;
+        }
+        *hits.iter().max().unwrap()
+    }
+
+    #[test]
+    fn a_group_is_a_4d_net_stratified_in_every_pair_of_coordinates() {
+        // Part 0 (the camera's position, or the BSDF sample that led to a
+        // vertex) and part 1 (the vertex's light sample) of one group: the
+        // first 2^m samples put at most 2^t points in each 2^a × 2^(m−a)
+        // cell of every pair of the four coordinates, t = 0 within part 0
+        // and at most 2 otherwise (Sobol' dimensions 1-4 pairwise; 1 and 3,
+        // which choose the light against the position across the pixel,
+        // t = 1 from m = 5 on).
+        for x in 0..6 {
+            for group in [0u32, 1, 5] {
+                let pts: Vec<[f32; 4]> = (0..256)
+                    .map(|s| {
+                        let sm = sobol(x, s);
+                        let (p, q) = (sm.group_2d(group, 0), sm.group_2d(group, 1));
+                        [p.x, p.y, q.x, q.y]
+                    })
+                    .collect();
+                for m in 0..=8u32 {
+                    let n = 1usize << m;
+                    for (c0, c1) in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)] {
+                        let t = if (c0, c1) == (0, 1) { 0 } else { 2 };
+                        let pair: Vec<(f32, f32)> =
+                            pts[..n].iter().map(|p| (p[c0], p[c1])).collect();
+                        for a in 0..=m {
+                            let most = max_in_cell(&pair, a, m - a);
+                            assert!(
+                                most <= 1 << t.min(m),
+                                "pixel {x} group {group}: {n} points, coordinates {c0} {c1}, \
+                                 {a}+{} bits: {most} in a cell",
+                                m - a
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_vertex_draws_the_same_numbers_whatever_was_drawn_before() {
+        // Draws are indexed by the vertex, not taken in turn: a path that
+        // used more or fewer numbers earlier (sequential draws here) meets
+        // the same ones at vertex k.
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            let fresh = Sampler::of_kind(kind, 2, 7, 8, 13);
+            let mut used = fresh.clone();
+            for _ in 0..5 {
+                used.next_2d();
+                used.next_1d();
+            }
+            for k in 0..8 {
+                assert_eq!(fresh.vertex_2d(k), used.vertex_2d(k), "{kind:?} vertex {k}");
+                assert_eq!(fresh.rr_1d(k), used.rr_1d(k), "{kind:?} vertex {k}");
+            }
+            assert_eq!(fresh.camera_2d(), used.camera_2d());
+            // The BSDF sample of vertex k is the draw that leads to vertex
+            // k + 1: part 0 of group k + 1, as the camera's is of group 0.
+            assert_eq!(fresh.group_2d(0, 0), fresh.camera_2d());
+            assert_eq!(fresh.vertex_2d(2).1, fresh.group_2d(3, 0));
+            assert_eq!(fresh.vertex_2d(3).0, fresh.group_2d(3, 1));
+        }
+    }
+
+    #[test]
+    fn russian_roulette_numbers_are_stratified() {
+        for x in 0..8 {
+            for k in [0u32, 3] {
+                let us: Vec<f32> = (0..64).map(|s| sobol(x, s).rr_1d(k)).collect();
+                for m in 0..=6 {
+                    let n = 1usize << m;
+                    let mut hits = vec![0u8; n];
+                    for u in &us[..n] {
+                        hits[(u * n as f32) as usize] += 1;
+                    }
+                    assert!(
+                        hits.iter().all(|&h| h == 1),
+                        "pixel {x} vertex {k}, first {n}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn different_groups_are_not_stratified_against_each_other() {
+        // As `different_draws_are_not_stratified_against_each_other`, for
+        // the light samples of two vertices (parts 1 of groups 1 and 2) and
+        // for a BSDF sample against the light sample of the vertex it
+        // leaves (parts 1 and 0 of groups 1 and 2).
+        let n = 64;
+        let independent = 0.25 * 0.75 / n as f64;
+        for (g, pa, pb) in [(1, 1, 1), (1, 1, 0)] {
+            let f = |sm: &mut Sampler| {
+                let a = sm.group_2d(g, pa).x;
+                let b = sm.group_2d(g + 1, pb).x;
+                ((a < 0.5) && (b < 0.5)) as u8 as f64
+            };
+            let v = estimator_variance(SamplerKind::Sobol, n, f);
+            assert!(
+                v < 1.3 * independent,
+                "variance {v}, independent {independent}"
+            );
         }
     }
 }
