@@ -12,6 +12,7 @@ use crate::scene::description::{
 };
 use crate::scene::overrides::{load_scene_with_sets, SetFlag};
 use crate::scene::{build_scene, load_scene, Scene};
+use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -223,12 +224,110 @@ fn write_output(
     }
 }
 
+/// The files a job writes, with the flags that name them (checkpoints go
+/// to the image's own file).
+fn outputs(job: &RenderJob) -> impl Iterator<Item = (&'static str, &PathBuf)> {
+    [
+        Some(("-o", &job.output)),
+        job.stats.as_ref().map(|p| ("--stats", p)),
+    ]
+    .into_iter()
+    .flatten()
+}
+
+/// Refuse outputs that would replace a file the render reads: the scene,
+/// its meshes, glTF buffers and textures, the `--check-against` reference.
+/// (`--resume` may name the output: it is read before the output is
+/// written.)
+fn check_inputs_kept(job: &RenderJob, desc: &SceneDescription) -> Result<()> {
+    let mut inputs = vec![job.scene.clone()];
+    for f in desc.input_files() {
+        let gltf = f
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+        if gltf {
+            inputs.extend(crate::io::meshfile::buffer_files(&f));
+        }
+        inputs.push(f);
+    }
+    inputs.extend(job.check_against.as_ref().map(|(p, _)| p.clone()));
+    for (key, out) in outputs(job) {
+        let target = crate::io::output::output_target(out);
+        if let Some(input) = inputs
+            .iter()
+            .find(|i| crate::io::output::same_file(&target, i))
+        {
+            return Err(Error::input(format!(
+                "{} is {}, which the render reads; choose another output name",
+                out.display(),
+                input.display()
+            ))
+            .at_key(key));
+        }
+    }
+    Ok(())
+}
+
+/// Refuse a batch in which two jobs would write the same image or
+/// statistics file, naming both scenes.
+pub fn check_distinct_outputs(jobs: &[RenderJob]) -> Result<()> {
+    let mut seen: HashMap<PathBuf, &Path> = HashMap::new();
+    for job in jobs {
+        for (key, out) in outputs(job) {
+            let target = crate::io::output::output_target(out);
+            if let Some(other) = seen.insert(target, &job.scene) {
+                return Err(Error::input(format!(
+                    "{} and {} would both be written to {}; render them to different folders \
+                     or rename one",
+                    other.display(),
+                    job.scene.display(),
+                    out.display()
+                ))
+                .at_key(key));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The most worker threads `--threads` may ask for: more only costs
+/// memory and start-up time (each thread has its own stack).
+pub const MAX_THREADS: usize = 1024;
+
+/// The largest `--exposure` in stops either way: 2^100 still scales an f32
+/// pixel without overflow.
+pub const MAX_EXPOSURE: f32 = 100.0;
+
+/// The flags that need no scene: threads and exposure.
+fn check_flags(job: &RenderJob) -> Result<()> {
+    if let Some(n) = job.threads {
+        if n == 0 || n > MAX_THREADS {
+            return Err(Error::input(format!(
+                "must be from 1 to {MAX_THREADS} worker threads, got {n}"
+            ))
+            .at_key("--threads"));
+        }
+    }
+    if !(job.exposure.abs() <= MAX_EXPOSURE) {
+        return Err(Error::input(format!(
+            "must be a number of stops from -{MAX_EXPOSURE} to {MAX_EXPOSURE}, got {}",
+            job.exposure
+        ))
+        .at_key("--exposure"));
+    }
+    Ok(())
+}
+
 /// Load, build, render and write one scene. `stop` ends the render after
 /// the pass in flight (SIGINT/SIGTERM); the image then holds the samples
 /// it really has, with its sums, so that `--resume` can continue it.
 pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Result<RenderOutcome> {
-    // Fail on a bad output name or reference before spending time rendering.
+    // Fail on a bad output name, flag or reference before spending time rendering.
     let format = ImageFormat::from_path(&job.output)?;
+    check_flags(job)?;
+    for (key, out) in outputs(job) {
+        crate::io::output::check_output(out, key)?;
+    }
     let reference = match &job.check_against {
         Some((path, _)) => {
             Some(crate::compare::read_rgb_exr(path).map_err(|e| e.at_key("--check-against"))?)
@@ -237,6 +336,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     };
     let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
     job.overrides.apply(&mut desc)?;
+    check_inputs_kept(job, &desc)?;
     crate::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
     // Building first: it reports an unreadable mesh or texture at its key,
     // line and column in the scene; the hash then reads files that exist.
@@ -294,9 +394,6 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     }
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = job.threads {
-        if n == 0 {
-            return Err(Error::input("must be at least 1, got 0").at_key("--threads"));
-        }
         builder = builder.num_threads(n);
     }
     let pool = builder

@@ -235,6 +235,18 @@ fn main() -> ExitCode {
 static STOP: AtomicBool = AtomicBool::new(false);
 
 fn run(cli: Cli) -> ExitCode {
+    // The first SIGINT/SIGTERM finishes the pass in flight and writes what
+    // is there; a second one exits at once, wherever the process is
+    // (blocked on a file, say), removing the temporary file of a write in
+    // flight (outputs are written atomically, so nothing is left
+    // half-written).
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            limn::io::output::remove_temp_files();
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing the work in flight, then writing the image (again to quit now)");
+    });
     let printed = |r: limn::Result<String>| match r {
         Ok(s) => {
             print!("{s}");
@@ -276,15 +288,6 @@ fn run(cli: Cli) -> ExitCode {
         eprintln!("error: -o OUTPUT is required (see --help)");
         return ExitCode::from(2);
     };
-    // The first SIGINT/SIGTERM finishes the pass in flight and writes what
-    // is there; a second one exits at once (outputs are written atomically,
-    // so nothing is left half-written).
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\ninterrupted: finishing the pass in flight, then writing the image (again to quit now)");
-    });
     let many = a.scenes.len() > 1 || output.is_dir() || output.to_string_lossy().ends_with('/');
     if many {
         if let Err(e) = std::fs::create_dir_all(&output) {
@@ -330,8 +333,7 @@ fn run(cli: Cli) -> ExitCode {
     } else {
         "exr"
     };
-    let mut worst: Option<limn::Error> = None;
-    let mut failures = 0;
+    let mut jobs = Vec::new();
     for scene in &a.scenes {
         let stem = scene
             .file_stem()
@@ -378,7 +380,16 @@ fn run(cli: Cli) -> ExitCode {
             time_limit: a.time_limit,
             target_error: a.target_error,
         };
-        match render_one(&job) {
+        jobs.push(job);
+    }
+    // Two scenes writing one file would lose an image: refuse up front.
+    if let Err(e) = limn::cli::check_distinct_outputs(&jobs) {
+        return fail(&e);
+    }
+    let mut worst: Option<limn::Error> = None;
+    let mut failures = 0;
+    for job in &jobs {
+        match render_one(job) {
             Ok(true) => return ExitCode::from(130),
             Ok(false) => {}
             Err(e) => {

@@ -146,6 +146,19 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
 /// Merge and write: EXR (with sums, so it can be merged further) or PNG.
 pub fn merge_to(pieces: &[PathBuf], out: &Path) -> Result<String> {
     let format = crate::io::output::ImageFormat::from_path(out)?;
+    crate::io::output::check_output(out, "-o")?;
+    let target = crate::io::output::output_target(out);
+    if let Some(p) = pieces
+        .iter()
+        .find(|p| crate::io::output::same_file(&target, p))
+    {
+        return Err(Error::input(format!(
+            "{} is the piece {}; choose another output name",
+            out.display(),
+            p.display()
+        ))
+        .at_key("-o"));
+    }
     let (film, meta) = merge_pieces(pieces)?;
     match format {
         crate::io::output::ImageFormat::Exr => {

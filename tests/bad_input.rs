@@ -790,3 +790,406 @@ fn replay_fuzz_inputs() {
     }
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));
 }
+
+// ------------------------------------------------ hostile input ----
+
+/// Run `render` with `args`, killed after `secs` seconds: `None` if it had
+/// to be (it hung, or fell off a performance cliff).
+fn run_within(args: &[&str], secs: u64) -> Option<std::process::Output> {
+    use std::process::Stdio;
+    let mut child = common::cli::render_bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("render runs");
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs() < secs {
+        if child.try_wait().unwrap().is_some() {
+            return Some(child.wait_with_output().unwrap());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+/// Run `render` with its address space capped at `mib` MiB (`ulimit -v`),
+/// so that a file that makes it allocate what it claims fails the test
+/// (an allocation failure aborts: exit 134), not the machine.
+fn run_capped(args: &[&str], mib: u64) -> std::process::Output {
+    std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {}; exec \"$0\" \"$@\"", mib * 1024))
+        .arg(env!("CARGO_BIN_EXE_render"))
+        .args(args)
+        .output()
+        .expect("sh runs")
+}
+
+/// The address space `run_capped` allows: room for an ordinary render
+/// (threads reserve stacks and allocator arenas), far below the bombs.
+const CAP_MIB: u64 = 3072;
+
+/// Exit 2, every needle in the message, no panic.
+fn assert_refused(o: &std::process::Output, needles: &[&str]) {
+    let msg = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    for n in needles {
+        assert!(msg.contains(n), "message lacks {n:?}: {msg}");
+    }
+    assert!(!msg.contains("panicked"), "{msg}");
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn mkfifo(p: &Path) {
+    let ok = std::process::Command::new("mkfifo")
+        .arg(p)
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "mkfifo {}", p.display());
+}
+
+#[test]
+fn flags_out_of_range() {
+    let dir = scratch("flags");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("out.png");
+    std::fs::write(&out, b"precious").unwrap();
+    for (flag, value) in [
+        ("--exposure", "nan"),
+        ("--exposure", "inf"),
+        ("--exposure", "-inf"),
+        ("--exposure", "1000"),
+        ("--threads", "100000"),
+        ("--threads", "0"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let o = run(&[s(&scene), "-o", s(&out), &arg, "--quiet"]);
+        assert_refused(&o, &[flag]);
+        assert_eq!(std::fs::read(&out).unwrap(), b"precious", "{flag} {value}");
+    }
+    assert_eq!(listing(&dir), ["out.png", "scene.toml"]);
+}
+
+#[test]
+fn sample_indices_near_u32_max_finish() {
+    let dir = scratch("samples-max");
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        GOOD.replace("width = 8\nheight = 8", "width = 2\nheight = 2"),
+    )
+    .unwrap();
+    let out = dir.join("out.exr");
+    for range in ["4294967290..4294967295", "4294967287..4294967295"] {
+        let o = run_within(
+            &[s(&scene), "-o", s(&out), "--samples", range, "--quiet"],
+            30,
+        )
+        .unwrap_or_else(|| panic!("--samples {range} still running after 30 s"));
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let (film, meta) = limn::io::film_exr::read_film(&out).unwrap();
+        let (a, b) = range.split_once("..").unwrap();
+        assert_eq!(meta.samples, a.parse().unwrap()..b.parse().unwrap());
+        let n = meta.samples.len() as u64;
+        assert!(film.pixels.iter().all(|p| p.count == n));
+    }
+}
+
+/// A folder with GOOD textured by tex.png (and a glTF mesh whose buffer
+/// is buf.png), for the tests of outputs.
+fn textured_scene(name: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let png =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/images/cornell-box.png"))
+            .unwrap();
+    std::fs::write(dir.join("tex.png"), png).unwrap();
+    let mut bytes: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    bytes.extend([0u32, 1, 2].iter().flat_map(|v| v.to_le_bytes()));
+    std::fs::write(dir.join("buf.png"), bytes).unwrap();
+    std::fs::write(dir.join("m.gltf"), gltf_with_buffer_uri("buf.png", 48)).unwrap();
+    let scene = dir.join("scene.toml");
+    let text = with_texture("tex.png")
+        + "\n[[shapes]]\ntype = \"mesh\"\nfile = \"m.gltf\"\nmaterial = \"white\"\n";
+    std::fs::write(&scene, text).unwrap();
+    (dir, scene)
+}
+
+/// Every file of `dir` with its bytes, to show nothing changed.
+fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    listing(dir)
+        .into_iter()
+        .map(|f| {
+            let p = dir.join(&f);
+            let bytes = if p.is_file() {
+                std::fs::read(&p).unwrap()
+            } else {
+                vec![]
+            };
+            (f, bytes)
+        })
+        .collect()
+}
+
+#[test]
+fn outputs_that_would_replace_inputs_are_refused() {
+    let (dir, scene) = textured_scene("outputs-inputs");
+    std::os::unix::fs::symlink(dir.join("tex.png"), dir.join("link.png")).unwrap();
+    std::fs::hard_link(dir.join("tex.png"), dir.join("hard.png")).unwrap();
+    let before = contents(&dir);
+    let out = dir.join("out.exr");
+    for (args, needles) in [
+        (vec!["-o", s(&dir.join("tex.png"))], vec!["-o", "tex.png"]),
+        (vec!["-o", s(&dir.join("link.png"))], vec!["-o", "tex.png"]),
+        (vec!["-o", s(&dir.join("hard.png"))], vec!["-o", "tex.png"]),
+        (vec!["-o", s(&dir.join("buf.png"))], vec!["-o", "buf.png"]),
+        (
+            vec!["-o", s(&out), "--stats", s(&scene)],
+            vec!["--stats", "scene.toml"],
+        ),
+        (
+            vec!["-o", s(&dir.join("tex.png")), "--checkpoint-every", "0.001"],
+            vec!["-o", "tex.png"],
+        ),
+    ] {
+        let mut a = vec![s(&scene), "--quiet"];
+        a.extend(&args);
+        let o = run(&a);
+        assert_refused(&o, &needles);
+        assert_eq!(contents(&dir), before, "{args:?}");
+    }
+    // The render itself is fine.
+    let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn batch_outputs_that_collide_are_refused_up_front() {
+    let dir = scratch("batch-collide");
+    for sub in ["a", "b"] {
+        std::fs::create_dir(dir.join(sub)).unwrap();
+        std::fs::write(dir.join(sub).join("scene.toml"), GOOD).unwrap();
+    }
+    let out = dir.join("out");
+    let (a, b) = (dir.join("a/scene.toml"), dir.join("b/scene.toml"));
+    let o = run(&[s(&a), s(&b), "-o", &format!("{}/", s(&out)), "--quiet"]);
+    assert_refused(&o, &["a/scene.toml", "b/scene.toml", "scene.exr"]);
+    assert!(listing(&out).is_empty(), "{:?}", listing(&out));
+}
+
+#[test]
+fn an_output_symlink_is_written_through() {
+    let dir = scratch("output-symlink");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    std::fs::create_dir(dir.join("images")).unwrap();
+    let target = dir.join("images/target.exr");
+    std::fs::write(&target, b"old").unwrap();
+    let link = dir.join("link.exr");
+    std::os::unix::fs::symlink("images/target.exr", &link).unwrap();
+    let o = run(&[s(&scene), "-o", s(&link), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(
+        std::fs::read_link(&link).unwrap(),
+        Path::new("images/target.exr")
+    );
+    let (w, h, _) = common::read_exr(&target);
+    assert_eq!((w, h), (8, 8));
+    assert_eq!(listing(&dir), ["images", "link.exr", "scene.toml"]);
+    assert_eq!(listing(&dir.join("images")), ["target.exr"]);
+}
+
+#[test]
+fn non_regular_and_unreachable_outputs_are_refused_before_rendering() {
+    let dir = scratch("output-odd");
+    // Far more samples than a test can wait for: a refusal must come first.
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD.replace("spp = 1", "spp = 100000000")).unwrap();
+    mkfifo(&dir.join("fifo.exr"));
+    std::os::unix::fs::symlink("/dev/null", dir.join("null.exr")).unwrap();
+    let before = listing(&dir);
+    let missing = dir.join("missing/out.exr");
+    let ok_out = dir.join("out.exr");
+    for (args, needles) in [
+        (
+            vec!["-o", s(&dir.join("fifo.exr"))],
+            vec!["-o", "not a regular file"],
+        ),
+        (
+            vec!["-o", s(&dir.join("null.exr"))],
+            vec!["-o", "not a regular file"],
+        ),
+        (
+            vec!["-o", s(&missing)],
+            vec!["-o", "missing", "does not exist"],
+        ),
+        (
+            vec!["-o", s(&missing), "--checkpoint-every", "1"],
+            vec!["-o", "missing", "does not exist"],
+        ),
+        (
+            vec!["-o", s(&ok_out), "--stats", s(&dir.join("missing/s.json"))],
+            vec!["--stats", "missing", "does not exist"],
+        ),
+    ] {
+        let mut a = vec![s(&scene), "--quiet"];
+        a.extend(&args);
+        let o = run_within(&a, 30).unwrap_or_else(|| panic!("{args:?}: still rendering at 30 s"));
+        assert_refused(&o, &needles);
+        assert_eq!(listing(&dir), before, "{args:?}");
+    }
+    assert!(std::fs::symlink_metadata(dir.join("fifo.exr"))
+        .unwrap()
+        .file_type()
+        .is_fifo());
+}
+
+use std::os::unix::fs::FileTypeExt;
+
+#[test]
+fn fifos_are_never_opened() {
+    let dir = scratch("fifo-inputs");
+    mkfifo(&dir.join("f.obj"));
+    mkfifo(&dir.join("f.png"));
+    mkfifo(&dir.join("f.bin"));
+    mkfifo(&dir.join("f.toml"));
+    std::fs::write(dir.join("m.gltf"), gltf_with_buffer_uri("f.bin", 48)).unwrap();
+    let scenes = [
+        (
+            "mesh.toml",
+            with_shape("type = \"mesh\"\nfile = \"f.obj\""),
+            "f.obj",
+        ),
+        ("texture.toml", with_texture("f.png"), "f.png"),
+        (
+            "buffer.toml",
+            with_shape("type = \"mesh\"\nfile = \"m.gltf\""),
+            "f.bin",
+        ),
+    ];
+    for (name, text, _) in &scenes {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let out = dir.join("out.exr");
+    let mut cases: Vec<(PathBuf, &str)> =
+        scenes.iter().map(|(n, _, f)| (dir.join(n), *f)).collect();
+    cases.push((dir.join("f.toml"), "f.toml"));
+    for (scene, needle) in cases {
+        let o = run_within(&[s(&scene), "-o", s(&out), "--quiet"], 20)
+            .unwrap_or_else(|| panic!("{}: blocked on the FIFO", scene.display()));
+        assert_refused(&o, &[needle, "not a regular file"]);
+    }
+}
+
+#[test]
+fn a_second_signal_ends_the_process_and_leaves_no_temporary_file() {
+    let dir = scratch("two-signals");
+    let scene = dir.join("scene.toml");
+    // A render that runs far longer than the test, writing checkpoints
+    // as often as it can, so signals land in and between writes.
+    std::fs::write(
+        &scene,
+        GOOD.replace(
+            "width = 8\nheight = 8\nspp = 1",
+            "width = 256\nheight = 256\nspp = 1000000",
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out.exr");
+    for delay_ms in [300u64, 700, 1100] {
+        let child = common::cli::render_bin()
+            .args([
+                s(&scene),
+                "-o",
+                s(&out),
+                "--quiet",
+                "--checkpoint-every",
+                "0",
+            ])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        for _ in 0..2 {
+            let _ = std::process::Command::new("kill")
+                .args(["-INT", &child.id().to_string()])
+                .status();
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let start = std::time::Instant::now();
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            start.elapsed().as_secs() < 20,
+            "ran on after the second signal"
+        );
+        assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+        let left: Vec<String> = listing(&dir)
+            .into_iter()
+            .filter(|f| f.contains(".tmp-"))
+            .collect();
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
+}
+
+#[test]
+fn text_encodings() {
+    let dir = scratch("encodings");
+    let out = dir.join("out.exr");
+    // A byte order mark, a Latin-1 comment, CRLF: all render.
+    for (name, bytes) in [
+        (
+            "bom.obj",
+            b"\xef\xbb\xbfv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "latin1.obj",
+            b"# caf\xe9 cr\xe8me\nv 0 0 0\nv 1 0 0 # \xff\nv 0 1 0\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "crlf.obj",
+            b"\xef\xbb\xbfv 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n".to_vec(),
+        ),
+    ] {
+        std::fs::write(dir.join(name), bytes).unwrap();
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &scene,
+            with_shape(&format!("type = \"mesh\"\nfile = \"{name}\"")),
+        )
+        .unwrap();
+        let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+    }
+    // Outside a comment it matters: the line and column are named.
+    check(
+        "encodings",
+        vec![mesh_file(
+            "obj_latin1",
+            "l.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0 # ok \xe9\nv 0 \xe9 0\nf 1 2 3\n".to_vec(),
+            &["l.obj:4:5:", "UTF-8"],
+        )],
+    );
+    // A scene must be UTF-8 throughout (TOML is); the error has the place.
+    let scene = dir.join("latin1.toml");
+    let mut b = GOOD.as_bytes().to_vec();
+    let at = GOOD.find("[materials.white]").unwrap();
+    b.splice(at..at, b"# caf\xe9\n".iter().copied());
+    std::fs::write(&scene, b).unwrap();
+    let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+    assert_refused(&o, &["latin1.toml:11:6:", "UTF-8"]);
+}

@@ -32,15 +32,8 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
-    // A device or FIFO would be read forever.
-    match std::fs::metadata(path) {
-        Ok(m) if !m.is_file() => {
-            return Err(fail(format!(
-                "cannot read image {}: not a regular file",
-                path.display()
-            )))
-        }
-        _ => {}
+    if let Err(e) = crate::io::files::regular_file_len(path) {
+        return Err(fail(format!("cannot read image {}: {e}", path.display())));
     }
     if ext == "exr" {
         return load_exr(path)

@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::io::mesh::MeshData;
 use glam::{DMat3, DMat4, DQuat, DVec2, DVec3};
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Load a mesh file, choosing the reader by extension (`.obj`, `.gltf`, `.glb`).
 pub fn load_mesh(path: &Path) -> Result<MeshData> {
@@ -46,28 +46,7 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
         .map_err(|e| Error::input(format!("cannot read mesh file: {e}")).in_file(path))
 }
 
-/// The largest file a mesh or one of its buffers may be: 4 GiB.
-pub const MAX_FILE_BYTES: u64 = 4 << 30;
-
-/// Read a file that must be a regular file of at most `MAX_FILE_BYTES`: a
-/// path to a device (`/dev/zero`) or a FIFO would otherwise read forever.
-pub fn read_regular_file(path: &Path) -> std::io::Result<Vec<u8>> {
-    use std::io::Read;
-    let file = std::fs::File::open(path)?;
-    let meta = file.metadata()?;
-    if !meta.is_file() {
-        return Err(std::io::Error::other("not a regular file"));
-    }
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(std::io::Error::other(format!(
-            "{} bytes is larger than limn reads ({MAX_FILE_BYTES})",
-            meta.len()
-        )));
-    }
-    let mut data = Vec::with_capacity(meta.len() as usize);
-    file.take(MAX_FILE_BYTES).read_to_end(&mut data)?;
-    Ok(data)
-}
+pub use crate::io::files::{read_regular_file, MAX_FILE_BYTES};
 
 /// Merge exactly equal positions into one index (`-0.0` equals `0.0`) and
 /// drop positions no triangle uses. The kept positions stay in their
@@ -454,30 +433,40 @@ fn scan_obj(path: &Path, text: &str) -> Result<(Vec<ObjFace>, String)> {
     Ok((faces, out))
 }
 
-fn load_obj(path: &Path) -> Result<MeshData> {
-    let bytes = read_file(path)?;
-    let text = match String::from_utf8(bytes) {
-        Ok(t) => t,
-        Err(e) => {
-            let valid = e.utf8_error().valid_up_to();
-            let before = &e.as_bytes()[..valid];
-            let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-            let line_start = before
-                .iter()
-                .rposition(|&b| b == b'\n')
-                .map_or(0, |k| k + 1);
-            let column = String::from_utf8_lossy(&before[line_start..])
-                .chars()
-                .count()
-                + 1;
-            return Err(obj_error(
-                path,
-                line,
-                column,
-                "the file is not valid UTF-8 text",
-            ));
+/// The text of an OBJ file, without a UTF-8 byte order mark and without
+/// its comments, which are ignored and so may be in any encoding; the
+/// rest must be UTF-8 (an error names the line and column where not).
+fn obj_text(path: &Path, bytes: &[u8]) -> Result<String> {
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+    let mut text = String::with_capacity(bytes.len());
+    for (i, line) in bytes.split(|&b| b == b'\n').enumerate() {
+        if i > 0 {
+            text.push('\n');
         }
-    };
+        // `#` is ASCII, so never inside a multi-byte character.
+        let content = match line.iter().position(|&b| b == b'#') {
+            Some(k) => &line[..k],
+            None => line,
+        };
+        match std::str::from_utf8(content) {
+            Ok(t) => text.push_str(t),
+            Err(e) => {
+                let valid = &content[..e.valid_up_to()];
+                let column = String::from_utf8_lossy(valid).chars().count() + 1;
+                return Err(obj_error(
+                    path,
+                    i + 1,
+                    column,
+                    "the file is not valid UTF-8 text",
+                ));
+            }
+        }
+    }
+    Ok(text)
+}
+
+fn load_obj(path: &Path) -> Result<MeshData> {
+    let text = obj_text(path, &read_file(path)?)?;
     let (faces, clean) = scan_obj(path, &text)?;
 
     let options = tobj::LoadOptions {
@@ -610,6 +599,28 @@ fn percent_decode(uri: &str) -> Option<String> {
         i += 1;
     }
     String::from_utf8(out).ok()
+}
+
+/// The files a glTF file's buffers are read from (relative URIs), for
+/// checking that an output does not replace one. None for OBJ, and for a
+/// file that cannot be read (loading it reports why).
+pub fn buffer_files(path: &Path) -> Vec<PathBuf> {
+    let Ok(bytes) = read_regular_file(path) else {
+        return Vec::new();
+    };
+    let Ok(gltf) = gltf::Gltf::from_slice_without_validation(&bytes) else {
+        return Vec::new();
+    };
+    let base = path.parent().unwrap_or(Path::new("."));
+    gltf.document
+        .as_json()
+        .buffers
+        .iter()
+        .filter_map(|b| b.uri.as_deref())
+        .filter(|uri| !uri.contains(':'))
+        .filter_map(percent_decode)
+        .map(|rel| base.join(rel))
+        .collect()
 }
 
 fn load_buffers(

@@ -1,5 +1,6 @@
 //! Reading meshes and images, writing images.
 
+pub mod files;
 pub mod film_exr;
 pub mod image;
 pub mod mesh;

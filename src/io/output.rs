@@ -9,6 +9,7 @@ use glam::Vec3;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageFormat {
@@ -71,27 +72,124 @@ fn temp_path(path: &Path) -> PathBuf {
     }
 }
 
-/// Write through `f` to a temporary file, then rename it over `path`.
+/// Temporary files being written, for [`remove_temp_files`].
+static TEMP_FILES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn temp_files() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMP_FILES.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Remove the temporary files of writes in flight: for a process about to
+/// exit in the middle of one (a second SIGINT).
+pub fn remove_temp_files() {
+    for tmp in temp_files().drain(..) {
+        let _ = std::fs::remove_file(tmp);
+    }
+}
+
+/// The file a write to `path` replaces: `path` itself, or the file a
+/// symlink at `path` points to (through any chain of links), so that the
+/// link stays a link.
+pub fn output_target(path: &Path) -> PathBuf {
+    let mut target = path.to_path_buf();
+    // A bounded chain: a loop of links is left to fail at the write.
+    for _ in 0..40 {
+        match std::fs::read_link(&target) {
+            Ok(next) => {
+                target = match target.parent() {
+                    Some(dir) if next.is_relative() => dir.join(next),
+                    _ => next,
+                }
+            }
+            Err(_) => break,
+        }
+    }
+    target
+}
+
+/// Check, before any work, that `path` can be written: its folder exists
+/// and takes a new file, and it is not a device, FIFO or folder (the
+/// rename that replaces it would put a file in its place). `key` names
+/// the flag in the error.
+pub fn check_output(path: &Path, key: &str) -> Result<()> {
+    let target = output_target(path);
+    let fail =
+        |msg: String| Error::input(format!("{}: {msg}", path.display())).at_key(key.to_owned());
+    if let Ok(meta) = std::fs::metadata(&target) {
+        if !meta.is_file() {
+            return Err(fail(
+                "is not a regular file; write the image to a file and copy it".into(),
+            ));
+        }
+    }
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(fail(format!("the folder {} does not exist", dir.display())));
+    }
+    let tmp = temp_path(&target);
+    File::create(&tmp)
+        .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))?;
+    let _ = std::fs::remove_file(&tmp);
+    Ok(())
+}
+
+/// Whether `a` and `b` name the same existing file (through links, and
+/// hard links too).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+        false
+    }
+    #[cfg(not(unix))]
+    {
+        matches!(
+            (std::fs::canonicalize(a), std::fs::canonicalize(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+    }
+}
+
+/// Write through `f` to a temporary file, then rename it over `path` (or
+/// over the file a symlink at `path` points to, beside which the temporary
+/// file is made).
 pub fn write_atomically(
     path: &Path,
     f: impl FnOnce(&mut BufWriter<File>) -> std::result::Result<(), String>,
 ) -> Result<()> {
-    let tmp = temp_path(path);
+    let target = output_target(path);
+    let tmp = temp_path(&target);
     let fail = |msg: String| Error::runtime(format!("cannot write {}: {msg}", path.display()));
-    let file = File::create(&tmp).map_err(|e| fail(e.to_string()))?;
+    let forget = |tmp: &Path| {
+        let _ = std::fs::remove_file(tmp);
+        temp_files().retain(|t| t != tmp);
+    };
+    temp_files().push(tmp.clone());
+    let file = match File::create(&tmp) {
+        Ok(f) => f,
+        Err(e) => {
+            forget(&tmp);
+            return Err(fail(e.to_string()));
+        }
+    };
     let mut w = BufWriter::new(file);
     let result = f(&mut w)
         .and_then(|_| w.flush().map_err(|e| e.to_string()))
         .and_then(|_| w.get_ref().sync_all().map_err(|e| e.to_string()));
     drop(w);
     if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
+        forget(&tmp);
         return Err(fail(e));
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        fail(e.to_string())
-    })
+    let renamed = std::fs::rename(&tmp, &target);
+    forget(&tmp);
+    renamed.map_err(|e| fail(e.to_string()))
 }
 
 fn write_exr(

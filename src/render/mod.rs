@@ -319,7 +319,9 @@ pub fn render_request(
     let mut passes = Vec::new();
     let mut s = req.samples.start;
     while s < req.samples.end {
-        let e = ((s / PASS_SAMPLES + 1) * PASS_SAMPLES).min(req.samples.end);
+        // In u64: the next multiple past the last one below 2^32 is 2^32.
+        let next = (s as u64 / PASS_SAMPLES as u64 + 1) * PASS_SAMPLES as u64;
+        let e = next.min(req.samples.end as u64) as u32;
         passes.push(s..e);
         s = e;
     }

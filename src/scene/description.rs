@@ -24,6 +24,27 @@ pub struct SceneDescription {
     pub environment: Option<Rgb>,
 }
 
+impl SceneDescription {
+    /// The mesh and texture files the scene names, textures first, in the
+    /// order of the file.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let textures = self.materials.iter().filter_map(|m| match m {
+            MaterialDesc::Diffuse {
+                reflectance: TextureDesc::Image { file, .. },
+            } => Some(file.clone()),
+            _ => None,
+        });
+        let meshes = self.shapes.iter().filter_map(|s| match &s.geometry {
+            GeometryDesc::Mesh {
+                source: MeshSource::File { path, .. },
+                ..
+            } => Some(path.clone()),
+            _ => None,
+        });
+        textures.chain(meshes).collect()
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FilterKind {
     Box,

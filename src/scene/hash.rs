@@ -19,9 +19,8 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
     let mut d = desc.clone();
     d.file = PathBuf::new();
     d.render.spp = 0;
-    let mut files: Vec<PathBuf> = Vec::new();
-    let mut strip = |p: &mut PathBuf, place: &mut crate::error::Place| {
-        files.push(p.clone());
+    let files = desc.input_files();
+    let strip = |p: &mut PathBuf, place: &mut crate::error::Place| {
         *p = PathBuf::from(p.file_name().unwrap_or_default());
         *place = Default::default();
     };

@@ -124,8 +124,7 @@ pub fn parse_with_sets(text: &str, path: &Path, sets: &[SetFlag]) -> Result<Scen
 
 /// Read a scene file and apply `--set` overrides.
 pub fn load_scene_with_sets(path: &Path, sets: &[SetFlag]) -> Result<SceneDescription> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(format!("cannot read scene: {e}")).in_file(path))?;
+    let text = crate::scene::parse::read_scene_text(path)?;
     parse_with_sets(&text, path, sets)
 }
 

@@ -26,9 +26,22 @@ use std::path::{Path, PathBuf};
 
 /// Read and validate a scene file.
 pub fn load_scene(path: &Path) -> Result<SceneDescription> {
-    let text = std::fs::read_to_string(path)
+    parse_scene_str(&read_scene_text(path)?, path)
+}
+
+/// A scene file's text: a regular file, UTF-8 (an error names the line
+/// and column where it is not).
+pub fn read_scene_text(path: &Path) -> Result<String> {
+    let bytes = crate::io::files::read_regular_file(path)
         .map_err(|e| Error::input(format!("cannot read scene: {e}")).in_file(path))?;
-    parse_scene_str(&text, path)
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let (line, column) =
+            std::str::from_utf8(valid).map_or((1, 1), |v| tree::line_col(v, v.len()));
+        Error::input("cannot read scene: the file is not valid UTF-8 text")
+            .in_file(path)
+            .at_line_col(line, column)
+    })
 }
 
 /// Validate scene text; `path` names the file in messages and is the base
