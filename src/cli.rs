@@ -336,6 +336,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     };
     let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
     job.overrides.apply(&mut desc)?;
+    desc.render.allow_huge = job.allow_huge;
     check_inputs_kept(job, &desc)?;
     crate::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
     // Building first: it reports an unreadable mesh or texture at its key,

@@ -1193,3 +1193,204 @@ fn text_encodings() {
     let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
     assert_refused(&o, &["latin1.toml:11:6:", "UTF-8"]);
 }
+
+/// A valid 8-bit grey PNG of `w` × `h` black pixels, small however large
+/// it claims to be: its zlib stream is one fixed-Huffman block of a zero
+/// literal and 258-byte copies of it.
+fn black_png(w: u32, h: u32) -> Vec<u8> {
+    struct Bits {
+        out: Vec<u8>,
+        acc: u64,
+        n: u32,
+    }
+    impl Bits {
+        /// `n` bits of `v`, least significant first (deflate's order).
+        fn put(&mut self, v: u64, n: u32) {
+            self.acc |= v << self.n;
+            self.n += n;
+            while self.n >= 8 {
+                self.out.push(self.acc as u8);
+                self.acc >>= 8;
+                self.n -= 8;
+            }
+        }
+        /// A Huffman code, most significant bit first.
+        fn code(&mut self, c: u64, n: u32) {
+            let rev = (0..n).fold(0, |r, i| r | ((c >> i) & 1) << (n - 1 - i));
+            self.put(rev, n);
+        }
+    }
+    let total = (w as u64 + 1) * h as u64; // a filter byte per row
+    let mut b = Bits {
+        out: vec![0x78, 0x01],
+        acc: 0,
+        n: 0,
+    };
+    b.put(1, 1); // final block
+    b.put(1, 2); // fixed Huffman codes
+    let mut left = total;
+    while left > 0 {
+        if left < 4 {
+            b.code(0x30, 8); // literal 0
+            left -= 1;
+        } else {
+            let n = (left - 1).min(258);
+            if left == total || n < 3 {
+                b.code(0x30, 8);
+                left -= 1;
+                continue;
+            }
+            // Length n (codes 257..285), then distance 1 (code 0).
+            const BASE: [u64; 29] = [
+                3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83,
+                99, 115, 131, 163, 195, 227, 258,
+            ];
+            const EXTRA: [u32; 29] = [
+                0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5,
+                0,
+            ];
+            let k = BASE.iter().rposition(|&x| x <= n).unwrap();
+            let sym = 257 + k as u64;
+            if sym < 280 {
+                b.code(sym - 256, 7);
+            } else {
+                b.code(0xc0 + sym - 280, 8);
+            }
+            b.put(n - BASE[k], EXTRA[k]);
+            b.code(0, 5);
+            left -= n;
+        }
+    }
+    b.code(0, 7); // end of block
+    if b.n > 0 {
+        b.put(0, 8 - b.n);
+    }
+    let adler = ((total % 65521) << 16 | 1) as u32;
+    b.out.extend(adler.to_be_bytes());
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(png_chunk(b"IHDR", &ihdr));
+    png.extend(png_chunk(b"IDAT", &b.out));
+    png.extend(png_chunk(b"IEND", &[]));
+    png
+}
+
+fn png_chunk(t: &[u8], d: &[u8]) -> Vec<u8> {
+    let mut td = t.to_vec();
+    td.extend(d);
+    let mut c = 0xffff_ffffu32;
+    for &byte in &td {
+        c ^= byte as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    let mut v = (d.len() as u32).to_be_bytes().to_vec();
+    v.extend(&td);
+    v.extend((!c).to_be_bytes());
+    v
+}
+
+/// A glTF of `prims` primitives, each reading one sparse POSITION
+/// accessor of `count` elements that has no buffer view (so only zeros
+/// and one sparse value, from 16 bytes of data).
+fn sparse_gltf(prims: usize, count: u32) -> String {
+    let mut bytes = 0u32.to_le_bytes().to_vec();
+    bytes.extend([0u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()));
+    let prim = r#"{"attributes":{"POSITION":0}}"#;
+    let primitives = vec![prim; prims].join(",");
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{primitives}]}}],
+"buffers":[{{"uri":"data:application/octet-stream;base64,{}","byteLength":16}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":4}},{{"buffer":0,"byteOffset":4,"byteLength":12}}],
+"accessors":[{{"componentType":5126,"count":{count},"type":"VEC3","min":[0,0,0],"max":[0,0,0],
+"sparse":{{"count":1,"indices":{{"bufferView":0,"componentType":5125}},"values":{{"bufferView":1}}}}}}]}}"#,
+        base64(&bytes)
+    )
+}
+
+/// 2048 triangles: a 32 × 32 grid of quads.
+fn grid_mesh() -> String {
+    let n = 32;
+    let mut pos = Vec::new();
+    let mut idx = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            pos.push(format!(
+                "[{},{},0]",
+                i as f64 / n as f64,
+                j as f64 / n as f64
+            ));
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            let (b, c, d) = (a + 1, a + n + 1, a + n + 2);
+            idx.push(format!("[{a},{b},{d}]"));
+            idx.push(format!("[{a},{d},{c}]"));
+        }
+    }
+    format!(
+        "type = \"mesh\"\npositions = [{}]\nindices = [{}]",
+        pos.join(","),
+        idx.join(",")
+    )
+}
+
+#[test]
+fn memory_bombs_are_refused_before_allocating() {
+    let dir = scratch("bombs");
+    let out = dir.join("out.exr");
+    std::fs::write(&out, b"precious").unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    // The cap leaves room for an ordinary render.
+    let good = write("good.toml", GOOD);
+    let o = run_capped(
+        &[s(&good), "-o", s(&dir.join("good.exr")), "--quiet"],
+        CAP_MIB,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::write(dir.join("big.png"), black_png(16384, 16384)).unwrap();
+    std::fs::write(dir.join("sparse.gltf"), sparse_gltf(16, 16_777_215)).unwrap();
+    let cases = [
+        (
+            write("png.toml", &with_texture("big.png")),
+            vec!["png.toml:13:", "big.png", "16384 × 16384"],
+        ),
+        (
+            write(
+                "gltf.toml",
+                &with_shape("type = \"mesh\"\nfile = \"sparse.gltf\""),
+            ),
+            vec!["gltf.toml:16:", "sparse.gltf", "without buffer views"],
+        ),
+        (
+            write(
+                "levels.toml",
+                &with_shape(&(grid_mesh() + "\nsubdivision = { levels = 8 }")),
+            ),
+            vec![
+                "levels.toml",
+                "shapes[0].subdivision.levels",
+                "134217728 triangles",
+            ],
+        ),
+    ];
+    for (scene, needles) in &cases {
+        let o = run_capped(&[s(scene), "-o", s(&out), "--quiet"], CAP_MIB);
+        assert_refused(&o, needles);
+        assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+    }
+}

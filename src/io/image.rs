@@ -24,7 +24,18 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 
 /// Load a texture: 8- and 16-bit PNG and JPEG are sRGB-encoded and are
 /// decoded to linear; EXR is linear. Grey is spread to RGB, alpha ignored.
+/// At most [`MAX_TEXELS`](crate::scene::limits::MAX_TEXELS).
 pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
+    load_image_texture_within(path, place, crate::scene::limits::MAX_TEXELS)
+}
+
+/// [`load_image_texture`] of an image of at most `max_texels`, checked on
+/// the size its header claims, before anything is decoded.
+pub fn load_image_texture_within(
+    path: &Path,
+    place: &Place,
+    max_texels: u64,
+) -> Result<ImageTexture> {
     // The message names the image; the place is the scene's `file` key.
     let fail = |msg: String| Error::input(msg).in_file(path).with_place(place);
     let ext = path
@@ -36,13 +47,23 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
         return Err(fail(format!("cannot read image {}: {e}", path.display())));
     }
     if ext == "exr" {
-        return load_exr(path)
+        return load_exr(path, max_texels)
             .map_err(|e| fail(format!("cannot read EXR image {}: {e}", path.display())));
     }
-    let img = image::ImageReader::open(path)
-        .map_err(|e| fail(format!("cannot open image {}: {e}", path.display())))?
-        .with_guessed_format()
-        .map_err(|e| fail(format!("cannot read image {}: {e}", path.display())))?
+    let reader = || {
+        image::ImageReader::open(path)
+            .map_err(|e| fail(format!("cannot open image {}: {e}", path.display())))?
+            .with_guessed_format()
+            .map_err(|e| fail(format!("cannot read image {}: {e}", path.display())))
+    };
+    // Decoding allocates what the header claims, several times over (the
+    // 8-bit image, its f32 copy, the texels): check the claim first.
+    let (w, h) = reader()?
+        .into_dimensions()
+        .map_err(|e| fail(format!("cannot read image {}: {e}", path.display())))?;
+    check_texels(w as usize, h as usize, max_texels)
+        .map_err(|e| fail(format!("cannot read image {}: {e}", path.display())))?;
+    let img = reader()?
         .decode()
         .map_err(|e| fail(format!("cannot decode image {}: {e}", path.display())))?;
     let rgb = img.to_rgb32f();
@@ -67,8 +88,8 @@ pub fn load_image_texture(path: &Path, place: &Place) -> Result<ImageTexture> {
     })
 }
 
-fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
-    let (width, height, texels) = read_exr_rgb(path)?;
+fn load_exr(path: &Path, max_texels: u64) -> std::result::Result<ImageTexture, String> {
+    let (width, height, texels) = read_exr_rgb_within(path, max_texels)?;
     if texels.iter().any(|t| !t.is_finite()) {
         return Err("image has NaN or infinite texels".into());
     }
@@ -79,14 +100,27 @@ fn load_exr(path: &Path) -> std::result::Result<ImageTexture, String> {
     })
 }
 
-/// The largest EXR limn reads, in pixels (2^25, e.g. 8192 × 4096; about
-/// 400 MB once decoded), like the image crate's default limit for PNG and
-/// JPEG.
-pub const MAX_EXR_PIXELS: usize = 1 << 25;
+/// Refuse an image of more than `max` texels.
+fn check_texels(w: usize, h: usize, max: u64) -> std::result::Result<(), String> {
+    if w.checked_mul(h).is_none_or(|n| n as u64 > max) {
+        return Err(format!(
+            "{w} × {h} pixels is larger than limn reads ({max} pixels)"
+        ));
+    }
+    Ok(())
+}
 
 /// The first RGB(A) layer of an EXR file: (width, height, pixels from the
-/// top row down). Alpha is ignored; a missing channel reads as 0.
+/// top row down). Alpha is ignored; a missing channel reads as 0. At most
+/// [`MAX_TEXELS`](crate::scene::limits::MAX_TEXELS) pixels.
 pub fn read_exr_rgb(path: &Path) -> std::result::Result<(u32, u32, Vec<Vec3>), String> {
+    read_exr_rgb_within(path, crate::scene::limits::MAX_TEXELS)
+}
+
+fn read_exr_rgb_within(
+    path: &Path,
+    max_texels: u64,
+) -> std::result::Result<(u32, u32, Vec<Vec3>), String> {
     use exr::prelude::*;
     // The header's size decides the allocation below: check it first, so
     // that a (tiny, corrupt) file claiming 1e10 pixels is an error rather
@@ -94,11 +128,7 @@ pub fn read_exr_rgb(path: &Path) -> std::result::Result<(u32, u32, Vec<Vec3>), S
     let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| e.to_string())?;
     for header in &meta.headers {
         let (w, h) = (header.layer_size.width(), header.layer_size.height());
-        if w.checked_mul(h).is_none_or(|n| n > MAX_EXR_PIXELS) {
-            return Err(format!(
-                "{w} × {h} pixels is larger than limn reads ({MAX_EXR_PIXELS} pixels)"
-            ));
-        }
+        check_texels(w, h, max_texels)?;
     }
     let image = read_first_rgba_layer_from_file(
         path,

@@ -794,8 +794,69 @@ fn read_view(
     Ok(out)
 }
 
-/// The most elements read from an accessor without a buffer view.
+/// The most elements read from accessors without a buffer view, in all
+/// of a file: their zeros are backed by no bytes of it.
 const MAX_VIEWLESS_ELEMENTS: usize = 1 << 24;
+
+/// Peak bytes of a glTF vertex and index as read (f64 values, the mesh's
+/// positions, welding), for [`check_claims`].
+const BYTES_PER_GLTF_VERTEX: u64 = 128;
+const BYTES_PER_GLTF_INDEX: u64 = 32;
+
+/// Budget what the scene's primitives claim before reading any of them:
+/// accessors may be shared by many primitives and meshes by many nodes,
+/// and sparse accessors need no data at all, so a small file can claim
+/// any number of vertices. Nodes reached twice are left to the reader.
+fn check_claims(path: &Path, scene: &gltf::Scene) -> Result<()> {
+    let (mut vertices, mut indices, mut viewless) = (0u64, 0u64, 0u64);
+    let mut seen = std::collections::HashSet::new();
+    let mut stack: Vec<gltf::Node> = scene.nodes().collect();
+    while let Some(node) = stack.pop() {
+        if !seen.insert(node.index()) {
+            continue;
+        }
+        stack.extend(node.children());
+        for prim in node.mesh().iter().flat_map(|m| m.primitives()) {
+            let accessors = prim.attributes().map(|(_, a)| a).chain(prim.indices());
+            for acc in accessors {
+                if acc.view().is_none() {
+                    viewless = viewless.saturating_add(acc.count() as u64);
+                }
+            }
+            if let Some(p) = prim.get(&gltf::Semantic::Positions) {
+                vertices = vertices.saturating_add(p.count() as u64);
+            }
+            if let Some(i) = prim.indices() {
+                indices = indices.saturating_add(i.count() as u64);
+            }
+        }
+    }
+    if viewless > MAX_VIEWLESS_ELEMENTS as u64 {
+        return Err(gltf_error(
+            path,
+            format!(
+                "the scene's accessors without buffer views claim {viewless} elements \
+                 (at most {MAX_VIEWLESS_ELEMENTS} are read)"
+            ),
+        ));
+    }
+    let bytes = vertices
+        .saturating_mul(BYTES_PER_GLTF_VERTEX)
+        .saturating_add(indices.saturating_mul(BYTES_PER_GLTF_INDEX));
+    let max = crate::scene::limits::MAX_GEOMETRY_BYTES;
+    if bytes > max {
+        return Err(gltf_error(
+            path,
+            format!(
+                "the scene's primitives claim {vertices} vertices and {indices} indices, \
+                 about {} GiB once read (at most {} GiB)",
+                bytes >> 30,
+                max >> 30
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// Read an accessor as `n`-component elements in f64 (dense or sparse),
 /// with every range checked. `what` names it in messages.
@@ -973,6 +1034,7 @@ fn load_gltf(path: &Path) -> Result<MeshData> {
         .default_scene()
         .or_else(|| document.scenes().next())
         .ok_or_else(|| gltf_error(path, "the glTF file has no scene"))?;
+    check_claims(path, &scene)?;
 
     // Raw, unwelded vertices of all primitives; welded at the end.
     let mut mesh = MeshData::default();

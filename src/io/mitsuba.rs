@@ -189,8 +189,9 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         );
     }
 
+    let room = crate::scene::limits::max_triangles(desc.render.allow_huge);
     for (i, sd) in desc.shapes.iter().enumerate() {
-        let geometry = shape_geometry(sd)?;
+        let geometry = shape_geometry(sd, room)?;
         let emitter = sd
             .emission
             .filter(|e| e.max_element() > 0.0)
@@ -361,6 +362,7 @@ fn copy_texture(
 fn bounds(desc: &SceneDescription) -> Result<(DVec3, DVec3)> {
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    let room = crate::scene::limits::max_triangles(desc.render.allow_huge);
     for sd in &desc.shapes {
         match &sd.geometry {
             GeometryDesc::Sphere { center, radius } => {
@@ -368,7 +370,7 @@ fn bounds(desc: &SceneDescription) -> Result<(DVec3, DVec3)> {
                 hi = hi.max(*center + *radius);
             }
             _ => {
-                if let WorldGeometry::Mesh(md) = shape_geometry(sd)? {
+                if let WorldGeometry::Mesh(md) = shape_geometry(sd, room)? {
                     for p in &md.positions {
                         lo = lo.min(*p);
                         hi = hi.max(*p);

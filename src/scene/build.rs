@@ -25,11 +25,20 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
-    let geometries = desc
-        .shapes
-        .iter()
-        .map(shape_geometry)
-        .collect::<Result<Vec<_>>>()?;
+    // The meshes' triangles against the memory budget, shape by shape,
+    // each before it is subdivided.
+    let mut room = crate::scene::limits::max_triangles(desc.render.allow_huge);
+    let mut geometries = Vec::with_capacity(desc.shapes.len());
+    for sd in &desc.shapes {
+        let g = shape_geometry(sd, room).map_err(|mut e| {
+            e.place.file.get_or_insert_with(|| desc.file.clone());
+            e
+        })?;
+        if let WorldGeometry::Mesh(md) = &g {
+            room = room.saturating_sub(md.triangles.len() as u64);
+        }
+        geometries.push(g);
+    }
     for (sd, g) in desc.shapes.iter().zip(&geometries) {
         if let WorldGeometry::Mesh(md) = g {
             if let Some(p) = md.positions.iter().find(|p| !p.is_finite()) {
@@ -46,13 +55,14 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let s = frame.scale;
     check_frame(desc, &frame)?;
 
+    let max_texels = crate::scene::limits::max_texels(desc.render.allow_huge);
     let mut images = Vec::new();
     let mut image_index: HashMap<PathBuf, u32> = HashMap::new();
     let mut materials = Vec::with_capacity(desc.materials.len());
     for m in &desc.materials {
         materials.push(match m {
             MaterialDesc::Diffuse { reflectance } => Material::Diffuse {
-                reflectance: texture(reflectance, &mut images, &mut image_index)?,
+                reflectance: texture(reflectance, &mut images, &mut image_index, max_texels)?,
             },
             MaterialDesc::Conductor { eta, k, roughness } => Material::Conductor {
                 eta: eta.as_vec3(),
@@ -246,6 +256,7 @@ fn texture(
     t: &TextureDesc,
     images: &mut Vec<ImageTexture>,
     index: &mut HashMap<PathBuf, u32>,
+    max_texels: u64,
 ) -> Result<Texture> {
     Ok(match t {
         TextureDesc::Constant(c) => Texture::Constant(c.as_vec3()),
@@ -262,7 +273,7 @@ fn texture(
             let image = match index.get(file) {
                 Some(&i) => i,
                 None => {
-                    let img = crate::io::image::load_image_texture(file, place)?;
+                    let img = crate::io::image::load_image_texture_within(file, place, max_texels)?;
                     images.push(img);
                     let i = images.len() as u32 - 1;
                     index.insert(file.clone(), i);

@@ -150,6 +150,9 @@ pub struct RenderSettings {
     /// mirrors and glass (`integrator::light_tracing`); 0 leaves it to the
     /// path tracer.
     pub light_paths: f64,
+    /// Not a scene key: `--allow-huge`, which lifts the memory limits of
+    /// `scene::limits` (the film, the geometry, textures).
+    pub allow_huge: bool,
 }
 
 /// The `[render]` defaults of docs/scene-format.md (and limn's extensions).
@@ -169,6 +172,7 @@ impl Default for RenderSettings {
             texture_filter: DEFAULT_TEXTURE_FILTER,
             sampler: SamplerKind::Sobol,
             light_paths: DEFAULT_LIGHT_PATHS,
+            allow_huge: false,
         }
     }
 }

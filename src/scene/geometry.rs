@@ -3,7 +3,7 @@
 //! the render frame; the Mitsuba exporter writes it out as it is, so both
 //! see exactly the same geometry.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::mesh::MeshData;
 use crate::scene::description::*;
 use glam::{DMat3, DMat4, DVec3};
@@ -17,8 +17,10 @@ pub enum WorldGeometry {
     Mesh(MeshData),
 }
 
-/// Load and place a shape's geometry in scene coordinates (f64).
-pub fn shape_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
+/// Load and place a shape's geometry in scene coordinates (f64). A mesh
+/// may have at most `room` triangles once subdivided: the estimate is
+/// checked before subdividing.
+pub fn shape_geometry(sd: &ShapeDesc, room: u64) -> Result<WorldGeometry> {
     match &sd.geometry {
         GeometryDesc::Sphere { center, radius } => Ok(WorldGeometry::Sphere {
             center: *center,
@@ -74,12 +76,26 @@ pub fn shape_geometry(sd: &ShapeDesc) -> Result<WorldGeometry> {
                 MeshSource::Inline(md) => md.clone(),
             };
             let mut md = transform_mesh(md, transform);
+            let levels = subdivision.as_ref().map_or(0, |s| s.levels);
+            let key = match subdivision {
+                Some(_) => format!("{}.subdivision.levels", sd.name),
+                None => format!("{}.file", sd.name),
+            };
+            crate::scene::limits::check_triangles(subdivided_triangles(&md, levels), room)
+                .map_err(|m| Error::input(format!("shape '{}': {m}", sd.name)).at_key(key))?;
             if let Some(sub) = subdivision {
                 md = subdivided(md, sub, sd, source)?;
             }
             Ok(WorldGeometry::Mesh(with_normals(md, *normals)))
         }
     }
+}
+
+/// The triangles `levels` of Loop subdivision make of `md` (each level
+/// splits a triangle in four), saturating.
+pub fn subdivided_triangles(md: &MeshData, levels: u32) -> u64 {
+    let factor = 4u64.checked_pow(levels).unwrap_or(u64::MAX);
+    (md.triangles.len() as u64).saturating_mul(factor)
 }
 
 /// How many triangles a mesh source has as loaded (for `render info`).

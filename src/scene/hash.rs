@@ -19,6 +19,7 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
     let mut d = desc.clone();
     d.file = PathBuf::new();
     d.render.spp = 0;
+    d.render.allow_huge = false;
     let files = desc.input_files();
     let strip = |p: &mut PathBuf, place: &mut crate::error::Place| {
         *p = PathBuf::from(p.file_name().unwrap_or_default());

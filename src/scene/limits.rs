@@ -76,6 +76,55 @@ pub fn check_render_budget_with(desc: &SceneDescription, allow_huge: bool) -> Re
     Ok(())
 }
 
+/// The most memory a scene's geometry may take without `--allow-huge`
+/// (meshes as loaded and subdivided, and the BVH over them): 16 GiB, as
+/// for the film.
+pub const MAX_GEOMETRY_BYTES: u64 = 16 << 30;
+
+/// Peak bytes a triangle takes from loading to the built BVH (measured:
+/// about 450 for subdivided meshes of 2 and 8 million triangles).
+pub const BYTES_PER_TRIANGLE: u64 = 512;
+
+/// The most texels one image texture may have without `--allow-huge`:
+/// 2^25 (8192 × 4096), about 1.5 GiB once decoded to f32 and mip-mapped.
+pub const MAX_TEXELS: u64 = 1 << 25;
+
+/// With `--allow-huge`, what a texture's texel count may still not
+/// exceed: more than the texture's 32-bit texel indices reach.
+pub const MAX_TEXELS_ALLOWED_HUGE: u64 = u32::MAX as u64;
+
+/// The most triangles a scene may hold (after subdivision).
+pub fn max_triangles(allow_huge: bool) -> u64 {
+    if allow_huge {
+        u64::MAX
+    } else {
+        MAX_GEOMETRY_BYTES / BYTES_PER_TRIANGLE
+    }
+}
+
+/// The most texels one image texture may have.
+pub fn max_texels(allow_huge: bool) -> u64 {
+    if allow_huge {
+        MAX_TEXELS_ALLOWED_HUGE
+    } else {
+        MAX_TEXELS
+    }
+}
+
+/// Refuse `triangles` more than `room` (what is left of
+/// [`max_triangles`]), saying what they would take.
+pub fn check_triangles(triangles: u64, room: u64) -> std::result::Result<(), String> {
+    if triangles <= room {
+        return Ok(());
+    }
+    Err(format!(
+        "{triangles} triangles would need about {} of memory, more than the {} the scene's \
+         geometry may take (pass --allow-huge to render it anyway)",
+        gib(triangles.saturating_mul(BYTES_PER_TRIANGLE)),
+        gib(MAX_GEOMETRY_BYTES)
+    ))
+}
+
 fn gib(bytes: u64) -> String {
     format!("{:.1} GiB", bytes as f64 / (1u64 << 30) as f64)
 }
