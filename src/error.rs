@@ -105,6 +105,25 @@ impl Error {
     }
 }
 
+/// The most bytes a message quotes of one name, key or value from a file,
+/// and of a whole message: an input chooses their length, a message must
+/// stay readable.
+pub const MAX_QUOTED: usize = 200;
+pub const MAX_MESSAGE: usize = 4096;
+
+/// `s`, cut to at most `max` bytes (at a character boundary) with an
+/// ellipsis and the full length if it was longer.
+pub fn clip(s: &str, max: usize) -> std::borrow::Cow<'_, str> {
+    if s.len() <= max {
+        return s.into();
+    }
+    let mut end = max;
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}... ({} bytes)", &s[..end], s.len()).into()
+}
+
 impl fmt::Display for Error {
     /// `file:line:column: key: message`, with the parts that are known.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -130,13 +149,13 @@ impl fmt::Display for Error {
             if wrote {
                 write!(f, ": ")?;
             }
-            write!(f, "{key}")?;
+            write!(f, "{}", clip(key, MAX_QUOTED))?;
             wrote = true;
         }
         if wrote {
             write!(f, ": ")?;
         }
-        write!(f, "{}", self.message)
+        write!(f, "{}", clip(&self.message, MAX_MESSAGE))
     }
 }
 

@@ -1394,3 +1394,76 @@ fn memory_bombs_are_refused_before_allocating() {
         assert_eq!(std::fs::read(&out).unwrap(), b"precious");
     }
 }
+
+/// Time limits for inputs that once fell off a performance cliff: each
+/// takes a second or two now, and minutes without the fix.
+const CLIFF_SECONDS: u64 = 25;
+
+#[test]
+fn a_fan_of_triangles_builds_its_bvh_in_time() {
+    // 2·10^5 triangles around one apex: every box overlaps every other.
+    let n = 200_000;
+    let mut obj = String::from("v 0 0 0\n");
+    for i in 0..=n {
+        let a = std::f64::consts::TAU * i as f64 / (n + 1) as f64;
+        obj += &format!("v {} {} 0\n", a.cos(), a.sin());
+    }
+    for i in 0..n {
+        obj += &format!("f 1 {} {}\n", i + 2, i + 3);
+    }
+    let dir = scratch("cliff-fan");
+    std::fs::write(dir.join("fan.obj"), obj).unwrap();
+    let scene = dir.join("fan.toml");
+    std::fs::write(&scene, with_shape("type = \"mesh\"\nfile = \"fan.obj\"")).unwrap();
+    let o = run_within(
+        &[s(&scene), "-o", s(&dir.join("out.exr")), "--quiet"],
+        CLIFF_SECONDS,
+    )
+    .unwrap_or_else(|| panic!("a fan of {n} triangles took over {CLIFF_SECONDS} s"));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn many_materials_parse_in_time_and_long_names_are_clipped() {
+    let dir = scratch("cliff-materials");
+    let n = 100_000;
+    let mut text = GOOD.replace("material = \"white\"", "material = \"absent\"");
+    for i in 0..n {
+        text += &format!("\n[materials.m{i}]\ntype = \"diffuse\"\n");
+    }
+    let scene = dir.join("many.toml");
+    std::fs::write(&scene, text).unwrap();
+    let o = run_within(
+        &[s(&scene), "-o", s(&dir.join("out.exr")), "--quiet"],
+        CLIFF_SECONDS,
+    )
+    .unwrap_or_else(|| panic!("{n} materials took over {CLIFF_SECONDS} s to parse"));
+    assert_refused(&o, &["many.toml:18:", "absent", "\"m0\"", "more"]);
+    assert!(o.stderr.len() < 1000, "{} bytes of message", o.stderr.len());
+    // A 10 MiB key, name or number is quoted in part.
+    let long = "k".repeat(10 << 20);
+    for (name, text) in [
+        (
+            "key",
+            GOOD.replace("spp = 1", &format!("spp = 1\n{long} = 2")),
+        ),
+        (
+            "material",
+            GOOD.replace("material = \"white\"", &format!("material = \"{long}\"")),
+        ),
+        (
+            "number",
+            GOOD.replace("radius = 1", &format!("radius = 1{}", "0".repeat(10 << 20))),
+        ),
+    ] {
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let o = run(&[s(&scene), "-o", s(&dir.join("out.exr")), "--quiet"]);
+        assert_refused(&o, &[&format!("{name}.toml:")]);
+        assert!(
+            o.stderr.len() < 1000,
+            "{name}: {} bytes of message",
+            o.stderr.len()
+        );
+    }
+}

@@ -116,8 +116,10 @@ impl Bvh {
         // (duplicated geometry) into a chain: depth ~n/7, quadratic build
         // time, and more depth than its 32-entry traversal stack holds (its
         // push then overwrites the top: subtrees are silently skipped). Such
-        // scenes get a balanced median-split tree instead.
-        let mut cwbvh = if crowded(&aabbs) {
+        // scenes get a balanced median-split tree instead. So do boxes that
+        // all overlap (a fan of triangles around one apex): PLOC then merges
+        // few pairs per pass, and its passes take quadratic time.
+        let mut cwbvh = if crowded(&aabbs) || overlapping(&aabbs) {
             median_split_cwbvh(&aabbs)
         } else {
             build_cwbvh(
@@ -578,6 +580,23 @@ fn crowded(aabbs: &[Aabb]) -> bool {
         }
     }
     false
+}
+
+/// Whether the boxes cover the scene's bounds more than 256 times over
+/// on average (by surface area), with enough of them for a quadratic
+/// build to matter: the input on which PLOC's passes merge few pairs.
+/// Meshes of any density cover their bounds a few times over.
+fn overlapping(aabbs: &[Aabb]) -> bool {
+    if aabbs.len() <= 4096 {
+        return false;
+    }
+    let mut bounds = Aabb::empty();
+    let mut total = 0.0f64;
+    for a in aabbs {
+        bounds = bounds.union(a);
+        total += a.half_area() as f64;
+    }
+    total > 256.0 * bounds.half_area() as f64
 }
 
 /// A binary tree by object median along the longest axis of the centres

@@ -18,7 +18,7 @@ use super::description::{
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
-use crate::error::{Error, ErrorKind, Place, Result};
+use crate::error::{clip, Error, ErrorKind, Place, Result, MAX_QUOTED};
 use crate::io::mesh::MeshData;
 use glam::{DMat4, DQuat, DVec2, DVec3};
 use std::ops::Range;
@@ -79,10 +79,16 @@ fn syntax_error(text: &str, file: &Path, e: &toml::de::Error) -> Error {
     }
     let message = match token {
         Some(t) if is_overflowing_float(t) => {
-            format!("number {t} is out of range: every number must be finite")
+            format!(
+                "number {} is out of range: every number must be finite",
+                clip(t, MAX_QUOTED)
+            )
         }
         Some(t) if raw.contains("too large") => {
-            format!("integer {t} is out of range: integers must fit in 64 bits")
+            format!(
+                "integer {} is out of range: integers must fit in 64 bits",
+                clip(t, MAX_QUOTED)
+            )
         }
         _ => format!("invalid TOML: {raw}"),
     };
@@ -300,7 +306,7 @@ impl Ctx<'_> {
                     key.span.as_ref(),
                     format!(
                         "`{}` is not a key of {what}; its keys are: {}",
-                        key.name,
+                        clip(&key.name, MAX_QUOTED),
                         allowed.join(", ")
                     ),
                 ));
@@ -952,19 +958,16 @@ impl Ctx<'_> {
                 let known = if materials.is_empty() {
                     "the scene defines no materials".to_owned()
                 } else {
-                    format!(
-                        "the scene's materials are: {}",
-                        materials
-                            .iter()
-                            .map(|m| format!("{m:?}"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
+                    format!("the scene's materials are: {}", listed(materials))
                 };
                 self.error_at(
                     mat_node,
                     &mat_key,
-                    format!("shape `{name}` uses the unknown material {mat_name:?}; {known}"),
+                    format!(
+                        "shape `{}` uses the unknown material {:?}; {known}",
+                        clip(&name, MAX_QUOTED),
+                        clip(mat_name, MAX_QUOTED)
+                    ),
                 )
             })?;
         let emission = s
@@ -1390,6 +1393,20 @@ impl Ctx<'_> {
 
 // ------------------------------------------------------------- helpers ----
 
+/// The first few of `names`, quoted and clipped, and how many more.
+fn listed(names: &[String]) -> String {
+    const SHOWN: usize = 10;
+    let mut s: Vec<String> = names
+        .iter()
+        .take(SHOWN)
+        .map(|n| format!("{:?}", clip(n, MAX_QUOTED)))
+        .collect();
+    if names.len() > SHOWN {
+        s.push(format!("and {} more", names.len() - SHOWN));
+    }
+    s.join(", ")
+}
+
 /// `"a"`, `"a" or "b"`, `one of "a", "b", "c"`.
 fn one_of<'a>(names: impl Iterator<Item = &'a str>) -> String {
     let quoted: Vec<String> = names.map(|n| format!("{n:?}")).collect();
@@ -1417,8 +1434,12 @@ fn rewrite_serde_message(m: &str) -> String {
     if m.contains(tree::DATETIME_FIELD) {
         return "expected a number, string, array or table, got a date-time".to_owned();
     }
-    if let Some(rest) = m.strip_prefix("unknown field ") {
-        return format!("unknown key {rest}");
+    if let Some(rest) = m.strip_prefix("unknown field `") {
+        let (name, expected) = rest.split_once("`, ").unwrap_or((rest, ""));
+        let name = clip(name.trim_end_matches('`'), MAX_QUOTED);
+        return format!("unknown key `{name}`, {expected}")
+            .trim_end_matches(", ")
+            .to_owned();
     }
     if let Some(rest) = m.strip_prefix("invalid type: ") {
         if let Some(i) = rest.rfind(", expected ") {

@@ -40,8 +40,27 @@ pub(crate) enum Value {
     Str(String),
     Datetime(String),
     Array(Vec<Node>),
-    /// Entries in document order.
-    Table(Vec<(Key, Node)>),
+    Table(Table),
+}
+
+/// A table's entries in document order, with an index by name: the parser
+/// looks up every key it reads, and a table may have 10^5 of them (one per
+/// material).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Table {
+    pub entries: Vec<(Key, Node)>,
+    index: std::collections::HashMap<String, usize>,
+}
+
+impl Table {
+    fn new(entries: Vec<(Key, Node)>) -> Self {
+        let index = entries
+            .iter()
+            .enumerate()
+            .map(|(i, (k, _))| (k.name.clone(), i))
+            .collect();
+        Table { entries, index }
+    }
 }
 
 /// A table key and its byte span.
@@ -59,16 +78,17 @@ impl Node {
     /// The entries of a table, or none.
     pub fn entries(&self) -> &[(Key, Node)] {
         match &self.value {
-            Value::Table(t) => t,
+            Value::Table(t) => &t.entries,
             _ => &[],
         }
     }
 
     pub fn get(&self, key: &str) -> Option<(&Key, &Node)> {
-        self.entries()
-            .iter()
-            .find(|(k, _)| k.name == key)
-            .map(|(k, v)| (k, v))
+        let Value::Table(t) = &self.value else {
+            return None;
+        };
+        let (k, v) = &t.entries[*t.index.get(key)?];
+        Some((k, v))
     }
 }
 
@@ -168,7 +188,7 @@ fn rest_of_table<'de, A: MapAccess<'de>>(
     mut map: A,
 ) -> Result<Value, A::Error> {
     let Some(first) = first else {
-        return Ok(Value::Table(Vec::new()));
+        return Ok(Value::Table(Table::default()));
     };
     if first.span.is_none() && first.name == DATETIME_FIELD {
         return Ok(Value::Datetime(map.next_value::<String>()?));
@@ -178,7 +198,7 @@ fn rest_of_table<'de, A: MapAccess<'de>>(
         let value = map.next_value::<Node>()?;
         entries.push((key, value));
     }
-    Ok(Value::Table(entries))
+    Ok(Value::Table(Table::new(entries)))
 }
 
 struct NodeVisitor;
@@ -344,8 +364,8 @@ pub(crate) fn path_at(root: &Node, offset: usize) -> Option<KeyPath> {
     }
     fn walk(node: &Node, path: &mut KeyPath, offset: usize, best: &mut Best) {
         match &node.value {
-            Value::Table(entries) => {
-                for (key, value) in entries {
+            Value::Table(t) => {
+                for (key, value) in &t.entries {
                     path.0.push(Seg::Key(key.name.clone()));
                     if contains(&key.span, offset) {
                         consider(best, true, path);
@@ -421,7 +441,7 @@ pub(crate) fn path_of_span(root: &Node, span: &Range<usize>) -> Option<KeyPath> 
             return Some(path.clone());
         }
         let found = match &node.value {
-            Value::Table(entries) => entries.iter().find_map(|(key, value)| {
+            Value::Table(t) => t.entries.iter().find_map(|(key, value)| {
                 path.0.push(Seg::Key(key.name.clone()));
                 let found = walk(value, path, span);
                 path.0.pop();
