@@ -1467,3 +1467,61 @@ fn many_materials_parse_in_time_and_long_names_are_clipped() {
         );
     }
 }
+
+#[test]
+fn crafted_pieces_are_refused_with_the_file_named() {
+    use limn::io::film_exr::{read_film, write_film};
+    let dir = scratch("pieces");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let good = dir.join("good.exr");
+    let o = run(&[s(&scene), "-o", s(&good), "--samples", "0..4", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let other = dir.join("other.exr");
+    let o = run(&[s(&scene), "-o", s(&other), "--samples", "4..8", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (film, meta) = read_film(&good).unwrap();
+    type Edit = fn(&mut limn::io::film_exr::FilmMeta);
+    let edits: [(&str, Edit, &str); 5] = [
+        (
+            "wide.exr",
+            |m| (m.width, m.height) = (65536, 65537),
+            "limn:frame",
+        ),
+        (
+            "huge.exr",
+            |m| (m.width, m.height) = (20000, 20000),
+            "limn:frame",
+        ),
+        (
+            "widest.exr",
+            |m| (m.width, m.height) = (u32::MAX, u32::MAX),
+            "limn:frame",
+        ),
+        (
+            "seconds.exr",
+            |m| m.seconds = f64::NAN,
+            "limn:render_seconds",
+        ),
+        ("samples.exr", |m| m.samples = 4..4, "limn:samples"),
+    ];
+    let merged = dir.join("merged.exr");
+    std::fs::write(&merged, b"precious").unwrap();
+    for (name, edit, needle) in edits {
+        let mut m = meta.clone();
+        edit(&mut m);
+        let piece = dir.join(name);
+        write_film(&piece, &film, &m, true).unwrap();
+        for pieces in [vec![s(&piece)], vec![s(&other), s(&piece)]] {
+            let mut args = vec!["merge"];
+            args.extend(&pieces);
+            args.extend(["-o", s(&merged)]);
+            let o = run_capped(&args, CAP_MIB);
+            assert_refused(&o, &[name, needle]);
+            assert_eq!(std::fs::read(&merged).unwrap(), b"precious");
+        }
+    }
+    // The untouched pieces merge.
+    let o = run(&["merge", s(&good), s(&other), "-o", s(&merged)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

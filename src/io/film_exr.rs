@@ -194,10 +194,36 @@ pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) ->
     })
 }
 
+/// Refuse a film frame (or an EXR data window) that would not fit the
+/// film's memory budget (`scene::limits`), or is empty.
+fn check_film_size(width: u64, height: u64) -> std::result::Result<(), String> {
+    use crate::scene::limits::{BYTES_PER_PIXEL, MAX_FILM_BYTES, MAX_PIXELS};
+    let pixels = width * height;
+    if pixels == 0 {
+        return Err("the image is empty".into());
+    }
+    if pixels > MAX_PIXELS || pixels * BYTES_PER_PIXEL > MAX_FILM_BYTES {
+        return Err(format!(
+            "{pixels} pixels is more than a film may hold ({} pixels)",
+            (MAX_FILM_BYTES / BYTES_PER_PIXEL).min(MAX_PIXELS)
+        ));
+    }
+    Ok(())
+}
+
 /// Read a film written with its sums: the film (its window the crop) and
-/// what it holds.
+/// what it holds. Every attribute is checked against the data window and
+/// the film's memory budget.
 pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
     let fail = |m: String| Error::input(m).in_file(path);
+    // The data window decides what the reader allocates: check it first.
+    let header = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| fail(format!("cannot read EXR: {e}")))?;
+    for h in &header.headers {
+        let size = h.layer_size;
+        check_film_size(size.width() as u64, size.height() as u64)
+            .map_err(|e| fail(format!("its data window: {e}")))?;
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -252,6 +278,17 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
         Some(AttributeValue::F32(s)) => *s as f64,
         _ => 0.0,
     };
+    if !(seconds >= 0.0 && seconds.is_finite()) {
+        return Err(bad("limn:render_seconds", &seconds.to_string()));
+    }
+    if samples.start >= samples.end {
+        return Err(bad(
+            "limn:samples",
+            &format!("{}..{}", samples.start, samples.end),
+        ));
+    }
+    check_film_size(width as u64, height as u64)
+        .map_err(|e| fail(format!("attribute limn:frame {width}x{height}: {e}")))?;
     let integrator = get_text("limn:integrator").unwrap_or_default();
     let meta = FilmMeta {
         width,
@@ -298,6 +335,11 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
         else {
             return Err(fail(format!("channel limn.{name} is not u32")));
         };
+        if hi.len() != n || lo.len() != n {
+            return Err(fail(format!(
+                "channel limn.{name} does not hold one value a pixel"
+            )));
+        }
         for i in 0..n {
             all[i][k] = (hi[i] as u64) << 32 | lo[i] as u64;
         }
