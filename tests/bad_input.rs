@@ -1525,3 +1525,57 @@ fn crafted_pieces_are_refused_with_the_file_named() {
     let o = run(&["merge", s(&good), s(&other), "-o", s(&merged)]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+#[test]
+fn degenerate_cameras_render_as_at_unit_scale() {
+    let dir = scratch("cameras");
+    let render = |name: &str, text: String| {
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let out = dir.join(format!("{name}.exr"));
+        let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+        common::read_exr(&out).2
+    };
+    // The sphere ahead of an eye at the origin, looking down -z.
+    let ahead = GOOD
+        .replace("eye = [0, 0, 5]", "eye = [0, 0, 1e-200]")
+        .replace("center = [0, 0, 0]", "center = [0, 0, -5]");
+    let unit = render(
+        "unit",
+        ahead.replace("look_at = [0, 0, 0]", "look_at = [0, 0, -1]"),
+    );
+    assert!(
+        unit.iter().any(|p| p[0] > 0.0),
+        "the reference sees the sphere"
+    );
+    let near = render("near", ahead.clone());
+    assert_eq!(near, unit, "look_at 1e-200 from the eye");
+    let up = render(
+        "up",
+        ahead.replace("fov = 40", "fov = 40\nup = [0, 1e-200, 0]"),
+    );
+    assert_eq!(up, unit, "up = [0, 1e-200, 0]");
+}
+
+#[test]
+fn shapes_the_render_frame_cannot_hold_are_refused() {
+    let huge = |r: &str| {
+        GOOD.to_string()
+            + &format!(
+                "\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, {r}]\nradius = {r}\nmaterial = \"white\"\n"
+            )
+    };
+    check(
+        "frame",
+        vec![
+            case("r3e38", huge("3e38"), &["r3e38.toml", "shapes[1].radius"]),
+            case("r1e45", huge("1e45"), &["r1e45.toml", "shapes[1].radius"]),
+            case(
+                "r1e300",
+                huge("1e300"),
+                &["r1e300.toml", "shapes[1].radius"],
+            ),
+        ],
+    );
+}

@@ -54,6 +54,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let (frame, (lo, hi)) = render_frame(&geometries, desc.camera.eye);
     let s = frame.scale;
     check_frame(desc, &frame)?;
+    check_shape_sizes(desc, &geometries)?;
 
     let max_texels = crate::scene::limits::max_texels(desc.render.allow_huge);
     let mut images = Vec::new();
@@ -192,8 +193,17 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
 
     let cam = &desc.camera;
     let eye = frame.to_render(cam.eye);
-    let forward = (cam.look_at - cam.eye).normalize();
-    let up = cam.up.normalize();
+    // Scale-free: look_at 1e-200 from the eye, or an up of length 1e-200,
+    // would underflow a plain normalize to NaN (a black image).
+    let unit = |v: DVec3, key: &str| {
+        crate::scene::parse::direction(v).ok_or_else(|| {
+            Error::input("gives no direction (zero or not finite)")
+                .in_file(&desc.file)
+                .at_key(key.to_owned())
+        })
+    };
+    let forward = unit(cam.look_at - cam.eye, "camera.look_at")?;
+    let up = unit(cam.up, "camera.up")?;
     let half =
         image_plane_half_extents(cam.fov, cam.fov_axis, desc.render.width, desc.render.height);
     let (rlo, rhi) = (frame.to_render(lo), frame.to_render(hi));
@@ -298,22 +308,7 @@ fn texture(
 /// steps are 0.06 units), while a scene far from the camera (a telephoto
 /// view) is still resolved relative to its own size.
 fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> (RenderFrame, (DVec3, DVec3)) {
-    let mut lo = DVec3::splat(f64::INFINITY);
-    let mut hi = DVec3::splat(f64::NEG_INFINITY);
-    for g in geometries {
-        match g {
-            WorldGeometry::Sphere { center, radius } => {
-                lo = lo.min(*center - *radius);
-                hi = hi.max(*center + *radius);
-            }
-            WorldGeometry::Mesh(md) => {
-                for p in &md.positions {
-                    lo = lo.min(*p);
-                    hi = hi.max(*p);
-                }
-            }
-        }
-    }
+    let (lo, hi) = union(geometries.iter().map(shape_bounds));
     if !(lo.x <= hi.x) {
         return (
             RenderFrame {
@@ -335,6 +330,60 @@ fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> (RenderFrame, (DVec
         0.5 * (lo + hi)
     };
     (RenderFrame { center, scale }, (lo, hi))
+}
+
+/// A shape's bounds in scene coordinates (empty for a mesh without
+/// positions: lo above hi).
+fn shape_bounds(g: &WorldGeometry) -> (DVec3, DVec3) {
+    match g {
+        WorldGeometry::Sphere { center, radius } => (*center - *radius, *center + *radius),
+        WorldGeometry::Mesh(md) => union(md.positions.iter().map(|&p| (p, p))),
+    }
+}
+
+fn union(boxes: impl Iterator<Item = (DVec3, DVec3)>) -> (DVec3, DVec3) {
+    let empty = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    boxes.fold(empty, |(lo, hi), (a, b)| (lo.min(a), hi.max(b)))
+}
+
+/// How many times larger than the rest of the scene one shape may be: the
+/// render frame scales the whole scene to unit size, and beyond this the
+/// rest shrinks towards f32's smallest numbers (a sphere of radius 3e38
+/// behind the camera changed the image; from 1e45 it was black).
+pub const MAX_SHAPE_RATIO: f64 = 1e12;
+
+/// Refuse a scene whose largest shape dwarfs the rest beyond
+/// [`MAX_SHAPE_RATIO`], naming its radius (or its transform).
+fn check_shape_sizes(desc: &SceneDescription, geometries: &[WorldGeometry]) -> Result<()> {
+    let bounds: Vec<(DVec3, DVec3)> = geometries.iter().map(shape_bounds).collect();
+    let extent = |b: &(DVec3, DVec3)| (b.1 - b.0).max_element();
+    let Some(big) =
+        (0..bounds.len()).max_by(|&a, &b| extent(&bounds[a]).total_cmp(&extent(&bounds[b])))
+    else {
+        return Ok(());
+    };
+    let rest = union(
+        bounds
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| i != big)
+            .map(|(_, b)| *b),
+    );
+    let ratio = extent(&bounds[big]) / extent(&rest);
+    if !(extent(&rest) > 0.0) || ratio <= MAX_SHAPE_RATIO {
+        return Ok(());
+    }
+    let sd = &desc.shapes[big];
+    let key = match sd.geometry {
+        GeometryDesc::Sphere { .. } => format!("{}.radius", sd.name),
+        _ => format!("{}.transform", sd.name),
+    };
+    Err(Error::input(format!(
+        "the shape is {ratio:.3e} times the size of the rest of the scene; the render frame \
+         holds shapes at most {MAX_SHAPE_RATIO:e} times the rest's size"
+    ))
+    .in_file(&desc.file)
+    .at_key(key))
 }
 
 /// How far (in scene sizes) the eye may be from the scene: camera rays are

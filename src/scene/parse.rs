@@ -1457,7 +1457,7 @@ fn rewrite_serde_message(m: &str) -> String {
 
 /// The unit vector along `v`, computed without overflow or underflow;
 /// `None` for the zero vector or a non-finite one.
-fn direction(v: DVec3) -> Option<DVec3> {
+pub(crate) fn direction(v: DVec3) -> Option<DVec3> {
     let m = v.abs().max_element();
     if !(m > 0.0 && m.is_finite()) {
         return None;
