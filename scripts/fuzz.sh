@@ -6,7 +6,8 @@
 #
 #   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]
 #
-# Default: 120 s for each of scene, obj, gltf, image. With a nightly
+# Default: 120 s for each of scene, obj, gltf, image, each run within
+# LIMN_FUZZ_RSS_MB (default 2048) of memory. With a nightly
 # toolchain and cargo-fuzz (`cargo install cargo-fuzz`) it runs libFuzzer
 # (fuzz/); otherwise the stable mutation fuzzer in examples/fuzz.rs, which
 # runs the same harness (fuzz/harness.rs).
@@ -14,6 +15,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-120}"; shift || true
 targets=("$@"); [ ${#targets[@]} -gt 0 ] || targets=(scene obj gltf image)
+# Memory per run: a file that makes a loader allocate what it claims,
+# past this, is a finding (LIMN_FUZZ_RSS_MB to change it).
+rss_mb="${LIMN_FUZZ_RSS_MB:-2048}"
 
 # Seeds: the repository's own scenes, meshes and images, and the inputs
 # found before.
@@ -60,12 +64,15 @@ if rustup toolchain list 2>/dev/null | grep -q nightly && cargo fuzz --version >
   for t in "${targets[@]}"; do
     seed "$t"
     mkdir -p "fuzz/artifacts/$t"
-    dict=(); [ "$t" = scene ] && dict=(-dict=scene.dict)
+    # Dictionaries: the scene format's words, PNG/JPEG/EXR headers, glTF's
+    # keys and GLB header.
+    dict=(); [ -f "fuzz/$t.dict" ] && dict=(-dict="$t.dict")
     echo "== $t"
     # -timeout: a run longer than 10 s is a hang; -rss_limit_mb: memory
     # blow-ups are findings too. Failures do not stop the other targets.
     (cd fuzz && cargo +nightly fuzz run -O "$t" "corpus/$t" -- \
-        -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+        -max_total_time="$secs" -timeout=10 -rss_limit_mb="$rss_mb" -malloc_limit_mb="$rss_mb" \
+        -print_final_stats=1 \
         ${dict[@]+"${dict[@]}"} -artifact_prefix="artifacts/$t/") || true
     for a in fuzz/artifacts/"$t"/*; do
       [ -f "$a" ] || continue
@@ -83,7 +90,9 @@ else
     seed "$t"
     mkdir -p "fuzz/artifacts/$t"
     echo "== $t"
-    if ! ./target/release/examples/fuzz "$t" "fuzz/corpus/$t" "fuzz/artifacts/$t" "$secs"; then
+    # The same memory limit, as an address-space cap (allocation past it
+    # aborts the run, which keeps the input as a finding).
+    if ! (ulimit -v $((rss_mb * 1024)); exec ./target/release/examples/fuzz "$t" "fuzz/corpus/$t" "fuzz/artifacts/$t" "$secs"); then
       # It aborted (or timed out): the input it was running is .last.
       [ -f "fuzz/artifacts/$t/.last" ] && mv "fuzz/artifacts/$t/.last" "fuzz/artifacts/$t/aborted"
     fi

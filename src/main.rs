@@ -152,10 +152,11 @@ struct RenderArgs {
     /// (overrides their `levels`; 0 to 8).
     #[arg(long)]
     subdiv_levels: Option<u32>,
-    /// Worker threads (default: all cores). The image does not depend on it.
+    /// Worker threads, 1 to 1024 (default: all cores). The image does not
+    /// depend on it.
     #[arg(long)]
     threads: Option<usize>,
-    /// Exposure in stops for PNG output (EXR is always unscaled).
+    /// Exposure in stops for PNG output, -100 to 100 (EXR is always unscaled).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
     /// No progress bar, no log lines, no summary.
