@@ -252,18 +252,7 @@ fn check_inputs_kept(job: &RenderJob, desc: &SceneDescription) -> Result<()> {
     }
     inputs.extend(job.check_against.as_ref().map(|(p, _)| p.clone()));
     for (key, out) in outputs(job) {
-        let target = crate::io::output::output_target(out);
-        if let Some(input) = inputs
-            .iter()
-            .find(|i| crate::io::output::same_file(&target, i))
-        {
-            return Err(Error::input(format!(
-                "{} is {}, which the render reads; choose another output name",
-                out.display(),
-                input.display()
-            ))
-            .at_key(key));
-        }
+        crate::io::output::check_not_an_input(out, &inputs, key)?;
     }
     Ok(())
 }

@@ -147,18 +147,7 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
 pub fn merge_to(pieces: &[PathBuf], out: &Path) -> Result<String> {
     let format = crate::io::output::ImageFormat::from_path(out)?;
     crate::io::output::check_output(out, "-o")?;
-    let target = crate::io::output::output_target(out);
-    if let Some(p) = pieces
-        .iter()
-        .find(|p| crate::io::output::same_file(&target, p))
-    {
-        return Err(Error::input(format!(
-            "{} is the piece {}; choose another output name",
-            out.display(),
-            p.display()
-        ))
-        .at_key("-o"));
-    }
+    crate::io::output::check_not_an_input(out, pieces, "-o")?;
     let (film, meta) = merge_pieces(pieces)?;
     match format {
         crate::io::output::ImageFormat::Exr => {

@@ -1521,6 +1521,10 @@ fn crafted_pieces_are_refused_with_the_file_named() {
             assert_eq!(std::fs::read(&merged).unwrap(), b"precious");
         }
     }
+    // Nor may the merged image replace a piece.
+    let o = run(&["merge", s(&good), s(&other), "-o", s(&good)]);
+    assert_refused(&o, &["-o", "good.exr"]);
+    assert_eq!(read_film(&good).unwrap().1, meta);
     // The untouched pieces merge.
     let o = run(&["merge", s(&good), s(&other), "-o", s(&merged)]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

@@ -136,6 +136,21 @@ pub fn check_output(path: &Path, key: &str) -> Result<()> {
     Ok(())
 }
 
+/// Refuse to write `path` where that would replace one of `inputs`
+/// (through symlinks, and hard links too), naming it. `key` names the flag.
+pub fn check_not_an_input(path: &Path, inputs: &[PathBuf], key: &str) -> Result<()> {
+    let target = output_target(path);
+    match inputs.iter().find(|i| same_file(&target, i)) {
+        Some(input) => Err(Error::input(format!(
+            "{} is {}, which this command reads; choose another output name",
+            path.display(),
+            input.display()
+        ))
+        .at_key(key.to_owned())),
+        None => Ok(()),
+    }
+}
+
 /// Whether `a` and `b` name the same existing file (through links, and
 /// hard links too).
 pub fn same_file(a: &Path, b: &Path) -> bool {

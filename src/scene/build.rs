@@ -348,8 +348,8 @@ fn union(boxes: impl Iterator<Item = (DVec3, DVec3)>) -> (DVec3, DVec3) {
 
 /// How many times larger than the rest of the scene one shape may be: the
 /// render frame scales the whole scene to unit size, and beyond this the
-/// rest shrinks towards f32's smallest numbers (a sphere of radius 3e38
-/// behind the camera changed the image; from 1e45 it was black).
+/// rest shrinks towards f32's smallest numbers (beside a unit scene, a
+/// sphere of radius 3e38 changes the image, and one of 1e45 blacks it out).
 pub const MAX_SHAPE_RATIO: f64 = 1e12;
 
 /// Refuse a scene whose largest shape dwarfs the rest beyond
