@@ -234,7 +234,7 @@ fn bad_flags_exit_2() {
 }
 
 #[test]
-fn good_run_replaces_output_and_unwritable_output_exits_1() {
+fn good_run_replaces_output_and_an_output_in_a_missing_folder_is_refused() {
     let dir = scratch("write");
     let s = scene_file(&dir, "good.toml", &good());
     let out = dir.join("out.exr");
@@ -254,7 +254,9 @@ fn good_run_replaces_output_and_unwritable_output_exits_1() {
         "-o",
         dir.join("no/such/dir/out.exr").to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    // Refused before rendering, as a bad -o.
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 }
 
 #[test]

@@ -483,10 +483,10 @@ fn obj_malformed_statements() {
     obj_err("v 0 0 0\nvn inf 0 0\n", 2, Some(4));
     obj_err("v 1 0 0 0\n", 1, Some(9)); // zero weight
     obj_err("v 0 0 0\r\nv 0 0\r\n", 2, Some(1)); // CRLF line ends
-                                                 // Not UTF-8.
-    let path = write_temp("latin1.obj", b"v 0 0 0\nv 1 0 0\n# caf\xe9\n");
+                                                 // Not UTF-8 outside a comment (comments may hold any bytes).
+    let path = write_temp("latin1.obj", b"v 0 0 0\n# caf\xe9\nv 1 \xe9 0\n");
     let e = load_mesh(&path).unwrap_err();
-    assert_eq!((e.place.line, e.place.column), (Some(3), Some(6)), "{e}");
+    assert_eq!((e.place.line, e.place.column), (Some(3), Some(5)), "{e}");
 }
 
 #[test]
