@@ -152,10 +152,11 @@ struct RenderArgs {
     /// (overrides their `levels`; 0 to 8).
     #[arg(long)]
     subdiv_levels: Option<u32>,
-    /// Worker threads (default: all cores). The image does not depend on it.
+    /// Worker threads, 1 to 1024 (default: all cores). The image does not
+    /// depend on it.
     #[arg(long)]
     threads: Option<usize>,
-    /// Exposure in stops for PNG output (EXR is always unscaled).
+    /// Exposure in stops for PNG output, -100 to 100 (EXR is always unscaled).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
     /// No progress bar, no log lines, no summary.
@@ -235,6 +236,18 @@ fn main() -> ExitCode {
 static STOP: AtomicBool = AtomicBool::new(false);
 
 fn run(cli: Cli) -> ExitCode {
+    // The first SIGINT/SIGTERM finishes the pass in flight and writes what
+    // is there; a second one exits at once, wherever the process is
+    // (blocked on a file, say), removing the temporary file of a write in
+    // flight (outputs are written atomically, so nothing is left
+    // half-written).
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            limn::io::output::remove_temp_files();
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing the work in flight, then writing the image (again to quit now)");
+    });
     let printed = |r: limn::Result<String>| match r {
         Ok(s) => {
             print!("{s}");
@@ -276,15 +289,6 @@ fn run(cli: Cli) -> ExitCode {
         eprintln!("error: -o OUTPUT is required (see --help)");
         return ExitCode::from(2);
     };
-    // The first SIGINT/SIGTERM finishes the pass in flight and writes what
-    // is there; a second one exits at once (outputs are written atomically,
-    // so nothing is left half-written).
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\ninterrupted: finishing the pass in flight, then writing the image (again to quit now)");
-    });
     let many = a.scenes.len() > 1 || output.is_dir() || output.to_string_lossy().ends_with('/');
     if many {
         if let Err(e) = std::fs::create_dir_all(&output) {
@@ -330,8 +334,7 @@ fn run(cli: Cli) -> ExitCode {
     } else {
         "exr"
     };
-    let mut worst: Option<limn::Error> = None;
-    let mut failures = 0;
+    let mut jobs = Vec::new();
     for scene in &a.scenes {
         let stem = scene
             .file_stem()
@@ -378,7 +381,16 @@ fn run(cli: Cli) -> ExitCode {
             time_limit: a.time_limit,
             target_error: a.target_error,
         };
-        match render_one(&job) {
+        jobs.push(job);
+    }
+    // Two scenes writing one file would lose an image: refuse up front.
+    if let Err(e) = limn::cli::check_distinct_outputs(&jobs) {
+        return fail(&e);
+    }
+    let mut worst: Option<limn::Error> = None;
+    let mut failures = 0;
+    for job in &jobs {
+        match render_one(job) {
             Ok(true) => return ExitCode::from(130),
             Ok(false) => {}
             Err(e) => {

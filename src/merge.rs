@@ -146,6 +146,8 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
 /// Merge and write: EXR (with sums, so it can be merged further) or PNG.
 pub fn merge_to(pieces: &[PathBuf], out: &Path) -> Result<String> {
     let format = crate::io::output::ImageFormat::from_path(out)?;
+    crate::io::output::check_output(out, "-o")?;
+    crate::io::output::check_not_an_input(out, pieces, "-o")?;
     let (film, meta) = merge_pieces(pieces)?;
     match format {
         crate::io::output::ImageFormat::Exr => {

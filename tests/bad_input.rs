@@ -790,3 +790,796 @@ fn replay_fuzz_inputs() {
     }
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));
 }
+
+// ------------------------------------------------ hostile input ----
+
+/// Run `render` with `args`, killed after `secs` seconds: `None` if it had
+/// to be (it hung, or fell off a performance cliff).
+fn run_within(args: &[&str], secs: u64) -> Option<std::process::Output> {
+    use std::process::Stdio;
+    let mut child = common::cli::render_bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("render runs");
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs() < secs {
+        if child.try_wait().unwrap().is_some() {
+            return Some(child.wait_with_output().unwrap());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+/// Run `render` with its address space capped at `mib` MiB (`ulimit -v`),
+/// so that a file that makes it allocate what it claims fails the test
+/// (an allocation failure aborts: exit 134), not the machine.
+fn run_capped(args: &[&str], mib: u64) -> std::process::Output {
+    std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {}; exec \"$0\" \"$@\"", mib * 1024))
+        .arg(env!("CARGO_BIN_EXE_render"))
+        .args(args)
+        .output()
+        .expect("sh runs")
+}
+
+/// The address space `run_capped` allows: room for an ordinary render
+/// (threads reserve stacks and allocator arenas), far below the bombs.
+const CAP_MIB: u64 = 3072;
+
+/// Exit 2, every needle in the message, no panic.
+fn assert_refused(o: &std::process::Output, needles: &[&str]) {
+    let msg = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    for n in needles {
+        assert!(msg.contains(n), "message lacks {n:?}: {msg}");
+    }
+    assert!(!msg.contains("panicked"), "{msg}");
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn mkfifo(p: &Path) {
+    let ok = std::process::Command::new("mkfifo")
+        .arg(p)
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "mkfifo {}", p.display());
+}
+
+#[test]
+fn flags_out_of_range() {
+    let dir = scratch("flags");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let out = dir.join("out.png");
+    std::fs::write(&out, b"precious").unwrap();
+    for (flag, value) in [
+        ("--exposure", "nan"),
+        ("--exposure", "inf"),
+        ("--exposure", "-inf"),
+        ("--exposure", "1000"),
+        ("--threads", "100000"),
+        ("--threads", "0"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let o = run(&[s(&scene), "-o", s(&out), &arg, "--quiet"]);
+        assert_refused(&o, &[flag]);
+        assert_eq!(std::fs::read(&out).unwrap(), b"precious", "{flag} {value}");
+    }
+    assert_eq!(listing(&dir), ["out.png", "scene.toml"]);
+}
+
+#[test]
+fn sample_indices_near_u32_max_finish() {
+    let dir = scratch("samples-max");
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        GOOD.replace("width = 8\nheight = 8", "width = 2\nheight = 2"),
+    )
+    .unwrap();
+    let out = dir.join("out.exr");
+    for range in ["4294967290..4294967295", "4294967287..4294967295"] {
+        let o = run_within(
+            &[s(&scene), "-o", s(&out), "--samples", range, "--quiet"],
+            30,
+        )
+        .unwrap_or_else(|| panic!("--samples {range} still running after 30 s"));
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let (film, meta) = limn::io::film_exr::read_film(&out).unwrap();
+        let (a, b) = range.split_once("..").unwrap();
+        assert_eq!(meta.samples, a.parse().unwrap()..b.parse().unwrap());
+        let n = meta.samples.len() as u64;
+        assert!(film.pixels.iter().all(|p| p.count == n));
+    }
+}
+
+/// A folder with GOOD textured by tex.png (and a glTF mesh whose buffer
+/// is buf.png), for the tests of outputs.
+fn textured_scene(name: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let png =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/images/cornell-box.png"))
+            .unwrap();
+    std::fs::write(dir.join("tex.png"), png).unwrap();
+    let mut bytes: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    bytes.extend([0u32, 1, 2].iter().flat_map(|v| v.to_le_bytes()));
+    std::fs::write(dir.join("buf.png"), bytes).unwrap();
+    std::fs::write(dir.join("m.gltf"), gltf_with_buffer_uri("buf.png", 48)).unwrap();
+    let scene = dir.join("scene.toml");
+    let text = with_texture("tex.png")
+        + "\n[[shapes]]\ntype = \"mesh\"\nfile = \"m.gltf\"\nmaterial = \"white\"\n";
+    std::fs::write(&scene, text).unwrap();
+    (dir, scene)
+}
+
+/// Every file of `dir` with its bytes, to show nothing changed.
+fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    listing(dir)
+        .into_iter()
+        .map(|f| {
+            let p = dir.join(&f);
+            let bytes = if p.is_file() {
+                std::fs::read(&p).unwrap()
+            } else {
+                vec![]
+            };
+            (f, bytes)
+        })
+        .collect()
+}
+
+#[test]
+fn outputs_that_would_replace_inputs_are_refused() {
+    let (dir, scene) = textured_scene("outputs-inputs");
+    std::os::unix::fs::symlink(dir.join("tex.png"), dir.join("link.png")).unwrap();
+    std::fs::hard_link(dir.join("tex.png"), dir.join("hard.png")).unwrap();
+    let before = contents(&dir);
+    let out = dir.join("out.exr");
+    for (args, needles) in [
+        (vec!["-o", s(&dir.join("tex.png"))], vec!["-o", "tex.png"]),
+        (vec!["-o", s(&dir.join("link.png"))], vec!["-o", "tex.png"]),
+        (vec!["-o", s(&dir.join("hard.png"))], vec!["-o", "tex.png"]),
+        (vec!["-o", s(&dir.join("buf.png"))], vec!["-o", "buf.png"]),
+        (
+            vec!["-o", s(&out), "--stats", s(&scene)],
+            vec!["--stats", "scene.toml"],
+        ),
+        (
+            vec!["-o", s(&dir.join("tex.png")), "--checkpoint-every", "0.001"],
+            vec!["-o", "tex.png"],
+        ),
+    ] {
+        let mut a = vec![s(&scene), "--quiet"];
+        a.extend(&args);
+        let o = run(&a);
+        assert_refused(&o, &needles);
+        assert_eq!(contents(&dir), before, "{args:?}");
+    }
+    // The render itself is fine.
+    let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn batch_outputs_that_collide_are_refused_up_front() {
+    let dir = scratch("batch-collide");
+    for sub in ["a", "b"] {
+        std::fs::create_dir(dir.join(sub)).unwrap();
+        std::fs::write(dir.join(sub).join("scene.toml"), GOOD).unwrap();
+    }
+    let out = dir.join("out");
+    let (a, b) = (dir.join("a/scene.toml"), dir.join("b/scene.toml"));
+    let o = run(&[s(&a), s(&b), "-o", &format!("{}/", s(&out)), "--quiet"]);
+    assert_refused(&o, &["a/scene.toml", "b/scene.toml", "scene.exr"]);
+    assert!(listing(&out).is_empty(), "{:?}", listing(&out));
+}
+
+#[test]
+fn an_output_symlink_is_written_through() {
+    let dir = scratch("output-symlink");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    std::fs::create_dir(dir.join("images")).unwrap();
+    let target = dir.join("images/target.exr");
+    std::fs::write(&target, b"old").unwrap();
+    let link = dir.join("link.exr");
+    std::os::unix::fs::symlink("images/target.exr", &link).unwrap();
+    let o = run(&[s(&scene), "-o", s(&link), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(
+        std::fs::read_link(&link).unwrap(),
+        Path::new("images/target.exr")
+    );
+    let (w, h, _) = common::read_exr(&target);
+    assert_eq!((w, h), (8, 8));
+    assert_eq!(listing(&dir), ["images", "link.exr", "scene.toml"]);
+    assert_eq!(listing(&dir.join("images")), ["target.exr"]);
+}
+
+#[test]
+fn non_regular_and_unreachable_outputs_are_refused_before_rendering() {
+    let dir = scratch("output-odd");
+    // Far more samples than a test can wait for: a refusal must come first.
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD.replace("spp = 1", "spp = 100000000")).unwrap();
+    mkfifo(&dir.join("fifo.exr"));
+    std::os::unix::fs::symlink("/dev/null", dir.join("null.exr")).unwrap();
+    let before = listing(&dir);
+    let missing = dir.join("missing/out.exr");
+    let ok_out = dir.join("out.exr");
+    for (args, needles) in [
+        (
+            vec!["-o", s(&dir.join("fifo.exr"))],
+            vec!["-o", "not a regular file"],
+        ),
+        (
+            vec!["-o", s(&dir.join("null.exr"))],
+            vec!["-o", "not a regular file"],
+        ),
+        (
+            vec!["-o", s(&missing)],
+            vec!["-o", "missing", "does not exist"],
+        ),
+        (
+            vec!["-o", s(&missing), "--checkpoint-every", "1"],
+            vec!["-o", "missing", "does not exist"],
+        ),
+        (
+            vec!["-o", s(&ok_out), "--stats", s(&dir.join("missing/s.json"))],
+            vec!["--stats", "missing", "does not exist"],
+        ),
+    ] {
+        let mut a = vec![s(&scene), "--quiet"];
+        a.extend(&args);
+        let o = run_within(&a, 30).unwrap_or_else(|| panic!("{args:?}: still rendering at 30 s"));
+        assert_refused(&o, &needles);
+        assert_eq!(listing(&dir), before, "{args:?}");
+    }
+    assert!(std::fs::symlink_metadata(dir.join("fifo.exr"))
+        .unwrap()
+        .file_type()
+        .is_fifo());
+}
+
+use std::os::unix::fs::FileTypeExt;
+
+#[test]
+fn fifos_are_never_opened() {
+    let dir = scratch("fifo-inputs");
+    mkfifo(&dir.join("f.obj"));
+    mkfifo(&dir.join("f.png"));
+    mkfifo(&dir.join("f.bin"));
+    mkfifo(&dir.join("f.toml"));
+    std::fs::write(dir.join("m.gltf"), gltf_with_buffer_uri("f.bin", 48)).unwrap();
+    let scenes = [
+        (
+            "mesh.toml",
+            with_shape("type = \"mesh\"\nfile = \"f.obj\""),
+            "f.obj",
+        ),
+        ("texture.toml", with_texture("f.png"), "f.png"),
+        (
+            "buffer.toml",
+            with_shape("type = \"mesh\"\nfile = \"m.gltf\""),
+            "f.bin",
+        ),
+    ];
+    for (name, text, _) in &scenes {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let out = dir.join("out.exr");
+    let mut cases: Vec<(PathBuf, &str)> =
+        scenes.iter().map(|(n, _, f)| (dir.join(n), *f)).collect();
+    cases.push((dir.join("f.toml"), "f.toml"));
+    for (scene, needle) in cases {
+        let o = run_within(&[s(&scene), "-o", s(&out), "--quiet"], 20)
+            .unwrap_or_else(|| panic!("{}: blocked on the FIFO", scene.display()));
+        assert_refused(&o, &[needle, "not a regular file"]);
+    }
+}
+
+#[test]
+fn a_second_signal_ends_the_process_and_leaves_no_temporary_file() {
+    let dir = scratch("two-signals");
+    let scene = dir.join("scene.toml");
+    // A render that runs far longer than the test, writing checkpoints
+    // as often as it can, so signals land in and between writes.
+    std::fs::write(
+        &scene,
+        GOOD.replace(
+            "width = 8\nheight = 8\nspp = 1",
+            "width = 256\nheight = 256\nspp = 1000000",
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out.exr");
+    for delay_ms in [300u64, 700, 1100] {
+        let child = common::cli::render_bin()
+            .args([
+                s(&scene),
+                "-o",
+                s(&out),
+                "--quiet",
+                "--checkpoint-every",
+                "0",
+            ])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        for _ in 0..2 {
+            let _ = std::process::Command::new("kill")
+                .args(["-INT", &child.id().to_string()])
+                .status();
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        let start = std::time::Instant::now();
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            start.elapsed().as_secs() < 20,
+            "ran on after the second signal"
+        );
+        assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+        let left: Vec<String> = listing(&dir)
+            .into_iter()
+            .filter(|f| f.contains(".tmp-"))
+            .collect();
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
+}
+
+#[test]
+fn text_encodings() {
+    let dir = scratch("encodings");
+    let out = dir.join("out.exr");
+    // A byte order mark, a Latin-1 comment, CRLF: all render.
+    for (name, bytes) in [
+        (
+            "bom.obj",
+            b"\xef\xbb\xbfv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "latin1.obj",
+            b"# caf\xe9 cr\xe8me\nv 0 0 0\nv 1 0 0 # \xff\nv 0 1 0\nf 1 2 3\n".to_vec(),
+        ),
+        (
+            "crlf.obj",
+            b"\xef\xbb\xbfv 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n".to_vec(),
+        ),
+    ] {
+        std::fs::write(dir.join(name), bytes).unwrap();
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &scene,
+            with_shape(&format!("type = \"mesh\"\nfile = \"{name}\"")),
+        )
+        .unwrap();
+        let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+    }
+    // Outside a comment it matters: the line and column are named.
+    check(
+        "encodings",
+        vec![mesh_file(
+            "obj_latin1",
+            "l.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0 # ok \xe9\nv 0 \xe9 0\nf 1 2 3\n".to_vec(),
+            &["l.obj:4:5:", "UTF-8"],
+        )],
+    );
+    // A scene must be UTF-8 throughout (TOML is); the error has the place.
+    let scene = dir.join("latin1.toml");
+    let mut b = GOOD.as_bytes().to_vec();
+    let at = GOOD.find("[materials.white]").unwrap();
+    b.splice(at..at, b"# caf\xe9\n".iter().copied());
+    std::fs::write(&scene, b).unwrap();
+    let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+    assert_refused(&o, &["latin1.toml:11:6:", "UTF-8"]);
+}
+
+/// A valid 8-bit grey PNG of `w` × `h` black pixels, small however large
+/// it claims to be: its zlib stream is one fixed-Huffman block of a zero
+/// literal and 258-byte copies of it.
+fn black_png(w: u32, h: u32) -> Vec<u8> {
+    struct Bits {
+        out: Vec<u8>,
+        acc: u64,
+        n: u32,
+    }
+    impl Bits {
+        /// `n` bits of `v`, least significant first (deflate's order).
+        fn put(&mut self, v: u64, n: u32) {
+            self.acc |= v << self.n;
+            self.n += n;
+            while self.n >= 8 {
+                self.out.push(self.acc as u8);
+                self.acc >>= 8;
+                self.n -= 8;
+            }
+        }
+        /// A Huffman code, most significant bit first.
+        fn code(&mut self, c: u64, n: u32) {
+            let rev = (0..n).fold(0, |r, i| r | ((c >> i) & 1) << (n - 1 - i));
+            self.put(rev, n);
+        }
+    }
+    let total = (w as u64 + 1) * h as u64; // a filter byte per row
+    let mut b = Bits {
+        out: vec![0x78, 0x01],
+        acc: 0,
+        n: 0,
+    };
+    b.put(1, 1); // final block
+    b.put(1, 2); // fixed Huffman codes
+    let mut left = total;
+    while left > 0 {
+        if left < 4 {
+            b.code(0x30, 8); // literal 0
+            left -= 1;
+        } else {
+            let n = (left - 1).min(258);
+            if left == total || n < 3 {
+                b.code(0x30, 8);
+                left -= 1;
+                continue;
+            }
+            // Length n (codes 257..285), then distance 1 (code 0).
+            const BASE: [u64; 29] = [
+                3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83,
+                99, 115, 131, 163, 195, 227, 258,
+            ];
+            const EXTRA: [u32; 29] = [
+                0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5,
+                0,
+            ];
+            let k = BASE.iter().rposition(|&x| x <= n).unwrap();
+            let sym = 257 + k as u64;
+            if sym < 280 {
+                b.code(sym - 256, 7);
+            } else {
+                b.code(0xc0 + sym - 280, 8);
+            }
+            b.put(n - BASE[k], EXTRA[k]);
+            b.code(0, 5);
+            left -= n;
+        }
+    }
+    b.code(0, 7); // end of block
+    if b.n > 0 {
+        b.put(0, 8 - b.n);
+    }
+    let adler = ((total % 65521) << 16 | 1) as u32;
+    b.out.extend(adler.to_be_bytes());
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(png_chunk(b"IHDR", &ihdr));
+    png.extend(png_chunk(b"IDAT", &b.out));
+    png.extend(png_chunk(b"IEND", &[]));
+    png
+}
+
+fn png_chunk(t: &[u8], d: &[u8]) -> Vec<u8> {
+    let mut td = t.to_vec();
+    td.extend(d);
+    let mut c = 0xffff_ffffu32;
+    for &byte in &td {
+        c ^= byte as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    let mut v = (d.len() as u32).to_be_bytes().to_vec();
+    v.extend(&td);
+    v.extend((!c).to_be_bytes());
+    v
+}
+
+/// A glTF of `prims` primitives, each reading one sparse POSITION
+/// accessor of `count` elements that has no buffer view (so only zeros
+/// and one sparse value, from 16 bytes of data).
+fn sparse_gltf(prims: usize, count: u32) -> String {
+    let mut bytes = 0u32.to_le_bytes().to_vec();
+    bytes.extend([0u32, 0, 0].iter().flat_map(|v| v.to_le_bytes()));
+    let prim = r#"{"attributes":{"POSITION":0}}"#;
+    let primitives = vec![prim; prims].join(",");
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{primitives}]}}],
+"buffers":[{{"uri":"data:application/octet-stream;base64,{}","byteLength":16}}],
+"bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":4}},{{"buffer":0,"byteOffset":4,"byteLength":12}}],
+"accessors":[{{"componentType":5126,"count":{count},"type":"VEC3","min":[0,0,0],"max":[0,0,0],
+"sparse":{{"count":1,"indices":{{"bufferView":0,"componentType":5125}},"values":{{"bufferView":1}}}}}}]}}"#,
+        base64(&bytes)
+    )
+}
+
+/// 2048 triangles: a 32 × 32 grid of quads.
+fn grid_mesh() -> String {
+    let n = 32;
+    let mut pos = Vec::new();
+    let mut idx = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            pos.push(format!(
+                "[{},{},0]",
+                i as f64 / n as f64,
+                j as f64 / n as f64
+            ));
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * (n + 1) + i;
+            let (b, c, d) = (a + 1, a + n + 1, a + n + 2);
+            idx.push(format!("[{a},{b},{d}]"));
+            idx.push(format!("[{a},{d},{c}]"));
+        }
+    }
+    format!(
+        "type = \"mesh\"\npositions = [{}]\nindices = [{}]",
+        pos.join(","),
+        idx.join(",")
+    )
+}
+
+#[test]
+fn memory_bombs_are_refused_before_allocating() {
+    let dir = scratch("bombs");
+    let out = dir.join("out.exr");
+    std::fs::write(&out, b"precious").unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    // The cap leaves room for an ordinary render.
+    let good = write("good.toml", GOOD);
+    let o = run_capped(
+        &[s(&good), "-o", s(&dir.join("good.exr")), "--quiet"],
+        CAP_MIB,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::write(dir.join("big.png"), black_png(16384, 16384)).unwrap();
+    std::fs::write(dir.join("sparse.gltf"), sparse_gltf(16, 16_777_215)).unwrap();
+    let cases = [
+        (
+            write("png.toml", &with_texture("big.png")),
+            vec!["png.toml:13:", "big.png", "16384 × 16384"],
+        ),
+        (
+            write(
+                "gltf.toml",
+                &with_shape("type = \"mesh\"\nfile = \"sparse.gltf\""),
+            ),
+            vec!["gltf.toml:16:", "sparse.gltf", "without buffer views"],
+        ),
+        (
+            write(
+                "levels.toml",
+                &with_shape(&(grid_mesh() + "\nsubdivision = { levels = 8 }")),
+            ),
+            vec![
+                "levels.toml",
+                "shapes[0].subdivision.levels",
+                "134217728 triangles",
+            ],
+        ),
+    ];
+    for (scene, needles) in &cases {
+        let o = run_capped(&[s(scene), "-o", s(&out), "--quiet"], CAP_MIB);
+        assert_refused(&o, needles);
+        assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+    }
+}
+
+/// Time limits for inputs that once fell off a performance cliff: each
+/// takes a second or two now, and minutes without the fix.
+const CLIFF_SECONDS: u64 = 25;
+
+#[test]
+fn a_fan_of_triangles_builds_its_bvh_in_time() {
+    // 2·10^5 triangles around one apex: every box overlaps every other.
+    let n = 200_000;
+    let mut obj = String::from("v 0 0 0\n");
+    for i in 0..=n {
+        let a = std::f64::consts::TAU * i as f64 / (n + 1) as f64;
+        obj += &format!("v {} {} 0\n", a.cos(), a.sin());
+    }
+    for i in 0..n {
+        obj += &format!("f 1 {} {}\n", i + 2, i + 3);
+    }
+    let dir = scratch("cliff-fan");
+    std::fs::write(dir.join("fan.obj"), obj).unwrap();
+    let scene = dir.join("fan.toml");
+    std::fs::write(&scene, with_shape("type = \"mesh\"\nfile = \"fan.obj\"")).unwrap();
+    let o = run_within(
+        &[s(&scene), "-o", s(&dir.join("out.exr")), "--quiet"],
+        CLIFF_SECONDS,
+    )
+    .unwrap_or_else(|| panic!("a fan of {n} triangles took over {CLIFF_SECONDS} s"));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn many_materials_parse_in_time_and_long_names_are_clipped() {
+    let dir = scratch("cliff-materials");
+    let n = 100_000;
+    let mut text = GOOD.replace("material = \"white\"", "material = \"absent\"");
+    for i in 0..n {
+        text += &format!("\n[materials.m{i}]\ntype = \"diffuse\"\n");
+    }
+    let scene = dir.join("many.toml");
+    std::fs::write(&scene, text).unwrap();
+    let o = run_within(
+        &[s(&scene), "-o", s(&dir.join("out.exr")), "--quiet"],
+        CLIFF_SECONDS,
+    )
+    .unwrap_or_else(|| panic!("{n} materials took over {CLIFF_SECONDS} s to parse"));
+    assert_refused(&o, &["many.toml:18:", "absent", "\"m0\"", "more"]);
+    assert!(o.stderr.len() < 1000, "{} bytes of message", o.stderr.len());
+    // A 10 MiB key, name or number is quoted in part.
+    let long = "k".repeat(10 << 20);
+    for (name, text) in [
+        (
+            "key",
+            GOOD.replace("spp = 1", &format!("spp = 1\n{long} = 2")),
+        ),
+        (
+            "material",
+            GOOD.replace("material = \"white\"", &format!("material = \"{long}\"")),
+        ),
+        (
+            "number",
+            GOOD.replace("radius = 1", &format!("radius = 1{}", "0".repeat(10 << 20))),
+        ),
+    ] {
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let o = run(&[s(&scene), "-o", s(&dir.join("out.exr")), "--quiet"]);
+        assert_refused(&o, &[&format!("{name}.toml:")]);
+        assert!(
+            o.stderr.len() < 1000,
+            "{name}: {} bytes of message",
+            o.stderr.len()
+        );
+    }
+}
+
+#[test]
+fn crafted_pieces_are_refused_with_the_file_named() {
+    use limn::io::film_exr::{read_film, write_film};
+    let dir = scratch("pieces");
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, GOOD).unwrap();
+    let good = dir.join("good.exr");
+    let o = run(&[s(&scene), "-o", s(&good), "--samples", "0..4", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let other = dir.join("other.exr");
+    let o = run(&[s(&scene), "-o", s(&other), "--samples", "4..8", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (film, meta) = read_film(&good).unwrap();
+    type Edit = fn(&mut limn::io::film_exr::FilmMeta);
+    let edits: [(&str, Edit, &str); 5] = [
+        (
+            "wide.exr",
+            |m| (m.width, m.height) = (65536, 65537),
+            "limn:frame",
+        ),
+        (
+            "huge.exr",
+            |m| (m.width, m.height) = (20000, 20000),
+            "limn:frame",
+        ),
+        (
+            "widest.exr",
+            |m| (m.width, m.height) = (u32::MAX, u32::MAX),
+            "limn:frame",
+        ),
+        (
+            "seconds.exr",
+            |m| m.seconds = f64::NAN,
+            "limn:render_seconds",
+        ),
+        ("samples.exr", |m| m.samples = 4..4, "limn:samples"),
+    ];
+    let merged = dir.join("merged.exr");
+    std::fs::write(&merged, b"precious").unwrap();
+    for (name, edit, needle) in edits {
+        let mut m = meta.clone();
+        edit(&mut m);
+        let piece = dir.join(name);
+        write_film(&piece, &film, &m, true).unwrap();
+        for pieces in [vec![s(&piece)], vec![s(&other), s(&piece)]] {
+            let mut args = vec!["merge"];
+            args.extend(&pieces);
+            args.extend(["-o", s(&merged)]);
+            let o = run_capped(&args, CAP_MIB);
+            assert_refused(&o, &[name, needle]);
+            assert_eq!(std::fs::read(&merged).unwrap(), b"precious");
+        }
+    }
+    // Nor may the merged image replace a piece.
+    let o = run(&["merge", s(&good), s(&other), "-o", s(&good)]);
+    assert_refused(&o, &["-o", "good.exr"]);
+    assert_eq!(read_film(&good).unwrap().1, meta);
+    // The untouched pieces merge.
+    let o = run(&["merge", s(&good), s(&other), "-o", s(&merged)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn degenerate_cameras_render_as_at_unit_scale() {
+    let dir = scratch("cameras");
+    let render = |name: &str, text: String| {
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let out = dir.join(format!("{name}.exr"));
+        let o = run(&[s(&scene), "-o", s(&out), "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+        common::read_exr(&out).2
+    };
+    // The sphere ahead of an eye at the origin, looking down -z.
+    let ahead = GOOD
+        .replace("eye = [0, 0, 5]", "eye = [0, 0, 1e-200]")
+        .replace("center = [0, 0, 0]", "center = [0, 0, -5]");
+    let unit = render(
+        "unit",
+        ahead.replace("look_at = [0, 0, 0]", "look_at = [0, 0, -1]"),
+    );
+    assert!(
+        unit.iter().any(|p| p[0] > 0.0),
+        "the reference sees the sphere"
+    );
+    let near = render("near", ahead.clone());
+    assert_eq!(near, unit, "look_at 1e-200 from the eye");
+    let up = render(
+        "up",
+        ahead.replace("fov = 40", "fov = 40\nup = [0, 1e-200, 0]"),
+    );
+    assert_eq!(up, unit, "up = [0, 1e-200, 0]");
+}
+
+#[test]
+fn shapes_the_render_frame_cannot_hold_are_refused() {
+    let huge = |r: &str| {
+        GOOD.to_string()
+            + &format!(
+                "\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, {r}]\nradius = {r}\nmaterial = \"white\"\n"
+            )
+    };
+    check(
+        "frame",
+        vec![
+            case("r3e38", huge("3e38"), &["r3e38.toml", "shapes[1].radius"]),
+            case("r1e45", huge("1e45"), &["r1e45.toml", "shapes[1].radius"]),
+            case(
+                "r1e300",
+                huge("1e300"),
+                &["r1e300.toml", "shapes[1].radius"],
+            ),
+        ],
+    );
+}

@@ -24,6 +24,27 @@ pub struct SceneDescription {
     pub environment: Option<Rgb>,
 }
 
+impl SceneDescription {
+    /// The mesh and texture files the scene names, textures first, in the
+    /// order of the file.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let textures = self.materials.iter().filter_map(|m| match m {
+            MaterialDesc::Diffuse {
+                reflectance: TextureDesc::Image { file, .. },
+            } => Some(file.clone()),
+            _ => None,
+        });
+        let meshes = self.shapes.iter().filter_map(|s| match &s.geometry {
+            GeometryDesc::Mesh {
+                source: MeshSource::File { path, .. },
+                ..
+            } => Some(path.clone()),
+            _ => None,
+        });
+        textures.chain(meshes).collect()
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FilterKind {
     Box,
@@ -129,6 +150,9 @@ pub struct RenderSettings {
     /// mirrors and glass (`integrator::light_tracing`); 0 leaves it to the
     /// path tracer.
     pub light_paths: f64,
+    /// Not a scene key: `--allow-huge`, which lifts the memory limits of
+    /// `scene::limits` (the film, the geometry, textures).
+    pub allow_huge: bool,
 }
 
 /// The `[render]` defaults of docs/scene-format.md (and limn's extensions).
@@ -148,6 +172,7 @@ impl Default for RenderSettings {
             texture_filter: DEFAULT_TEXTURE_FILTER,
             sampler: SamplerKind::Sobol,
             light_paths: DEFAULT_LIGHT_PATHS,
+            allow_huge: false,
         }
     }
 }

@@ -18,7 +18,7 @@ use super::description::{
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
-use crate::error::{Error, ErrorKind, Place, Result};
+use crate::error::{clip, Error, ErrorKind, Place, Result, MAX_QUOTED};
 use crate::io::mesh::MeshData;
 use glam::{DMat4, DQuat, DVec2, DVec3};
 use std::ops::Range;
@@ -26,9 +26,22 @@ use std::path::{Path, PathBuf};
 
 /// Read and validate a scene file.
 pub fn load_scene(path: &Path) -> Result<SceneDescription> {
-    let text = std::fs::read_to_string(path)
+    parse_scene_str(&read_scene_text(path)?, path)
+}
+
+/// A scene file's text: a regular file, UTF-8 (an error names the line
+/// and column where it is not).
+pub fn read_scene_text(path: &Path) -> Result<String> {
+    let bytes = crate::io::files::read_regular_file(path)
         .map_err(|e| Error::input(format!("cannot read scene: {e}")).in_file(path))?;
-    parse_scene_str(&text, path)
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let (line, column) =
+            std::str::from_utf8(valid).map_or((1, 1), |v| tree::line_col(v, v.len()));
+        Error::input("cannot read scene: the file is not valid UTF-8 text")
+            .in_file(path)
+            .at_line_col(line, column)
+    })
 }
 
 /// Validate scene text; `path` names the file in messages and is the base
@@ -66,10 +79,16 @@ fn syntax_error(text: &str, file: &Path, e: &toml::de::Error) -> Error {
     }
     let message = match token {
         Some(t) if is_overflowing_float(t) => {
-            format!("number {t} is out of range: every number must be finite")
+            format!(
+                "number {} is out of range: every number must be finite",
+                clip(t, MAX_QUOTED)
+            )
         }
         Some(t) if raw.contains("too large") => {
-            format!("integer {t} is out of range: integers must fit in 64 bits")
+            format!(
+                "integer {} is out of range: integers must fit in 64 bits",
+                clip(t, MAX_QUOTED)
+            )
         }
         _ => format!("invalid TOML: {raw}"),
     };
@@ -287,7 +306,7 @@ impl Ctx<'_> {
                     key.span.as_ref(),
                     format!(
                         "`{}` is not a key of {what}; its keys are: {}",
-                        key.name,
+                        clip(&key.name, MAX_QUOTED),
                         allowed.join(", ")
                     ),
                 ));
@@ -939,19 +958,16 @@ impl Ctx<'_> {
                 let known = if materials.is_empty() {
                     "the scene defines no materials".to_owned()
                 } else {
-                    format!(
-                        "the scene's materials are: {}",
-                        materials
-                            .iter()
-                            .map(|m| format!("{m:?}"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
+                    format!("the scene's materials are: {}", listed(materials))
                 };
                 self.error_at(
                     mat_node,
                     &mat_key,
-                    format!("shape `{name}` uses the unknown material {mat_name:?}; {known}"),
+                    format!(
+                        "shape `{}` uses the unknown material {:?}; {known}",
+                        clip(&name, MAX_QUOTED),
+                        clip(mat_name, MAX_QUOTED)
+                    ),
                 )
             })?;
         let emission = s
@@ -1377,6 +1393,20 @@ impl Ctx<'_> {
 
 // ------------------------------------------------------------- helpers ----
 
+/// The first few of `names`, quoted and clipped, and how many more.
+fn listed(names: &[String]) -> String {
+    const SHOWN: usize = 10;
+    let mut s: Vec<String> = names
+        .iter()
+        .take(SHOWN)
+        .map(|n| format!("{:?}", clip(n, MAX_QUOTED)))
+        .collect();
+    if names.len() > SHOWN {
+        s.push(format!("and {} more", names.len() - SHOWN));
+    }
+    s.join(", ")
+}
+
 /// `"a"`, `"a" or "b"`, `one of "a", "b", "c"`.
 fn one_of<'a>(names: impl Iterator<Item = &'a str>) -> String {
     let quoted: Vec<String> = names.map(|n| format!("{n:?}")).collect();
@@ -1404,8 +1434,12 @@ fn rewrite_serde_message(m: &str) -> String {
     if m.contains(tree::DATETIME_FIELD) {
         return "expected a number, string, array or table, got a date-time".to_owned();
     }
-    if let Some(rest) = m.strip_prefix("unknown field ") {
-        return format!("unknown key {rest}");
+    if let Some(rest) = m.strip_prefix("unknown field `") {
+        let (name, expected) = rest.split_once("`, ").unwrap_or((rest, ""));
+        let name = clip(name.trim_end_matches('`'), MAX_QUOTED);
+        return format!("unknown key `{name}`, {expected}")
+            .trim_end_matches(", ")
+            .to_owned();
     }
     if let Some(rest) = m.strip_prefix("invalid type: ") {
         if let Some(i) = rest.rfind(", expected ") {
@@ -1423,7 +1457,7 @@ fn rewrite_serde_message(m: &str) -> String {
 
 /// The unit vector along `v`, computed without overflow or underflow;
 /// `None` for the zero vector or a non-finite one.
-fn direction(v: DVec3) -> Option<DVec3> {
+pub(crate) fn direction(v: DVec3) -> Option<DVec3> {
     let m = v.abs().max_element();
     if !(m > 0.0 && m.is_finite()) {
         return None;
