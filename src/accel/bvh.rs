@@ -565,8 +565,8 @@ fn crowded(aabbs: &[Aabb]) -> bool {
         hi = hi.max(centre(a));
     }
     let scale = Vec3A::splat(65535.0) / (hi - lo).max(Vec3A::splat(f32::MIN_POSITIVE));
-    // Each centre's cell as one key; sorted, a crowd is a long run. (A
-    // hash map of counts took a third of a 1.5M-triangle build.)
+    // Each centre's cell as one key; sorted, a crowd is a long run (a
+    // hash map of counts costs a third of a 1.5M-triangle build).
     let mut keys: Vec<u64> = aabbs
         .par_iter()
         .map(|a| {
