@@ -71,6 +71,9 @@ def main():
                     help="what the manifest records as the Mitsuba scene (default: the XML's path)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the first pass (default 0)")
     ap.add_argument("--exr", required=True)
+    ap.add_argument("--variance", default=None,
+                    help="also write each pixel's variance as an estimate of the mean (from the spread "
+                         "of the passes; needs 2 or more) to this EXR, and name it in the manifest")
     ap.add_argument("--png", default=None)
     ap.add_argument("--manifest", default=None)
     ap.add_argument("--note", default=None, help="free text recorded in the manifest entry")
@@ -94,21 +97,31 @@ def main():
         ap.error("--spp must be a multiple of --pass-spp")
     passes = args.spp // args.pass_spp
 
+    if args.variance and passes < 2:
+        ap.error("--variance needs 2 or more passes (a smaller --pass-spp)")
     acc = np.zeros((height, width, 3), dtype=np.float64)
+    acc2 = np.zeros((height, width, 3), dtype=np.float64)
     t0 = time.perf_counter()
     for i in range(passes):
         img = mi.render(scene, spp=args.pass_spp, seed=args.seed + i)
-        acc += np.array(img, dtype=np.float64)
+        a = np.array(img, dtype=np.float64)[..., :3]
+        acc += a
+        acc2 += a * a
         done = time.perf_counter() - t0
         print(f"pass {i + 1}/{passes}  {done:.1f} s", file=sys.stderr, flush=True)
     seconds = time.perf_counter() - t0
     acc /= passes
     img = acc.astype(np.float32)
+    # The passes are independent estimates of the pixel: the variance of
+    # their mean is their sample variance over the number of passes.
+    var = np.maximum(acc2 / passes - acc * acc, 0.0) / (passes - 1) if passes > 1 else None
 
     for path in (args.exr, args.png, args.manifest):
         if path and os.path.dirname(path):
             os.makedirs(os.path.dirname(path), exist_ok=True)
     mi.Bitmap(img, pixel_format=mi.Bitmap.PixelFormat.RGB).write(args.exr)
+    if args.variance:
+        mi.Bitmap(var.astype(np.float32), pixel_format=mi.Bitmap.PixelFormat.RGB).write(args.variance)
     if args.png:
         mi.util.write_bitmap(args.png, img)
     print(f"{args.name}: {width}x{height} spp {args.spp} ({passes} passes of {args.pass_spp}) "
@@ -129,6 +142,8 @@ def main():
             "seconds": seconds,
             "date": datetime.date.today().isoformat(),
         }
+        if args.variance:
+            entry["variance"] = os.path.relpath(args.variance, os.path.dirname(os.path.abspath(args.manifest)))
         if args.note:
             entry["note"] = args.note.replace("\\", "\\\\").replace('"', '\\"')
         write_manifest(args.manifest, args.name, entry)

@@ -11,11 +11,14 @@
 # 3. renders it with scripts/mitsuba_reference.py at SPP samples per pixel:
 #    variant llvm_ad_rgb when Dr.Jit has LLVM >= 16, else scalar_rgb
 #    (--variant overrides),
-# 4. writes reference_images/NAME.exr (NAME = the scene file's stem) and
-#    its entry in reference_images/manifest.toml: scene, Mitsuba version and
-#    variant, spp, seconds, date, and --note.
+# 4. writes reference_images/NAME.exr (NAME = the scene file's stem), the
+#    variance of each of its pixels (NAME.variance.exr, from the spread of
+#    the passes; tests/mitsuba_agreement.rs weighs the reference's noise by
+#    it) and its entry in reference_images/manifest.toml: scene, Mitsuba
+#    version and variant, spp, seconds, date, and --note.
 #
-# With --exr the image goes there instead and the manifest is left alone
+# With --exr the image goes there instead (its variance beside it as
+# OUT.variance.exr) and the manifest is left alone
 # (for a render at another seed, e.g. Mitsuba's own error at a given spp).
 # --seed is the first pass's sampler seed (default 0). --png also writes an
 # sRGB preview. The exported XML is kept in the temporary folder's place
@@ -23,7 +26,7 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-usage() { sed -n '2,22p' "$0" >&2; exit 2; }
+usage() { sed -n '2,25p' "$0" >&2; exit 2; }
 [ $# -ge 2 ] || usage
 SCENE="$1"; SPP="$2"; shift 2
 VARIANT=""; NOTE=""; SEED=0; EXR=""; PNG=""
@@ -81,9 +84,10 @@ ARGS=("$TMP/$NAME/scene.xml" --name "$NAME" --scene "$SCENE_REL" --spp "$SPP"
       --variant "$VARIANT" --seed "$SEED" --pass-spp 0
       --mitsuba-scene "render export-mitsuba $SCENE_REL")
 if [ -n "$EXR" ]; then
-    ARGS+=(--exr "$EXR")
+    ARGS+=(--exr "$EXR" --variance "${EXR%.exr}.variance.exr")
 else
-    ARGS+=(--exr "$ROOT/reference_images/$NAME.exr" --manifest "$ROOT/reference_images/manifest.toml")
+    ARGS+=(--exr "$ROOT/reference_images/$NAME.exr" --variance "$ROOT/reference_images/$NAME.variance.exr"
+           --manifest "$ROOT/reference_images/manifest.toml")
 fi
 [ -n "$PNG" ] && ARGS+=(--png "$PNG")
 [ -n "$NOTE" ] && ARGS+=(--note "$NOTE")

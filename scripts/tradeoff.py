@@ -545,9 +545,10 @@ def study_sphere(args, table, summary, tmp):
 
 def study_lights(args, table, summary, tmp):
     refs = manifest()
-    for scene in ["tests/scenes/one-sided-emission.toml", "scenes/gltf-pillars.toml", "scenes/checker.toml"]:
+    for scene in ["tests/scenes/one-sided-emission.toml", "scenes/gltf-pillars.toml", "scenes/checker.toml",
+                  "scenes/mesh-knot.toml", "scenes/subdivision.toml"]:
         log(f"light selection: {scene}")
-        knob_sweep(args, table, "lights", scene, refs[scene][0], ["power", "uniform"],
+        knob_sweep(args, table, "lights", scene, refs[scene][0], ["spatial", "power", "uniform"],
                    lambda v: ["--set", f"render.light_selection={v}"], spp_list(min(args.max_spp, 256)),
                    "light_selection", f"{Path(scene).stem}: choosing among lights")
     summary.append("## Light selection (scenes with several lights)\n\n" + knob_table(table, "lights", "light_selection"))

@@ -546,8 +546,15 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
             "--stats",
             s(&stats),
         ];
+        // The Sobol' check needs a scene where stratification lowers the
+        // error well below what the variance predicts. Here that is so
+        // with lights chosen uniformly; the default spatial choice leaves
+        // the environment to BSDF sampling, which lowers this scene's
+        // error 1.7× at 32 spp and leaves stratification less to gain.
+        let uniform = ["--set", "render.light_selection=uniform"];
+        let large_args = [&size[..], &uniform[..]].concat();
         let (b, extra) = if sampler == "sobol" {
-            (&b_large, &size[..])
+            (&b_large, &large_args[..])
         } else {
             (&b, &[][..])
         };

@@ -4,7 +4,7 @@
 
 use glam::{Vec2, Vec3};
 use limn::geometry::sphere::Sphere;
-use limn::light::{Distribution1D, Light, LightSet, NO_PRIMITIVE};
+use limn::light::{Distribution1D, Light, LightSampleContext, LightSet, NO_PRIMITIVE};
 use limn::render::sampler::Sampler;
 use limn::scene::description::{LightSelection, SphereSampling};
 use std::f64::consts::PI;
@@ -14,19 +14,20 @@ mod common;
 /// Monte Carlo irradiance at `p` with normal `n`: (mean, standard error).
 fn irradiance(set: &LightSet, p: Vec3, n: Vec3, samples: u32) -> (f64, f64) {
     let (mut s, mut s2) = (0.0f64, 0.0f64);
+    let ctx = LightSampleContext::new(p, n);
     for i in 0..samples {
         let mut sm = Sampler::new(7, i, 0, 0);
         let u = sm.next_2d();
-        let v = match set.sample(p, u) {
+        let v = match set.sample(&ctx, u) {
             Some(ls) => {
                 let cos = n.dot(ls.wi).max(0.0);
                 if !ls.delta {
                     // The density a sample reports is the one pdf() gives.
                     let light = (0..set.lights.len())
-                        .find(|&l| set.selection_pmf(l) > 0.0 && matches_target(set, l, &ls))
+                        .find(|&l| set.selection_pmf(l, &ctx) > 0.0 && matches_target(set, l, &ls))
                         .unwrap();
                     let (q, qn) = ls.target.map_or((Vec3::ZERO, Vec3::ZERO), |t| (t.p, t.n));
-                    let pdf = set.pdf(light, p, q, qn);
+                    let pdf = set.pdf(light, &ctx, q, qn);
                     assert!(
                         (pdf - ls.pdf).abs() <= 2e-3 * ls.pdf,
                         "pdf {pdf} vs sample {}",
@@ -53,7 +54,15 @@ fn matches_target(set: &LightSet, l: usize, ls: &limn::light::LightSample) -> bo
         (Light::Sphere { sphere, .. }, Some(t)) => {
             ((t.p - sphere.center).length() - sphere.radius).abs() < 1e-4
         }
-        (Light::Triangles { .. }, Some(t)) => t.n != Vec3::ZERO,
+        (
+            Light::Triangles {
+                triangles, normals, ..
+            },
+            Some(t),
+        ) => triangles
+            .iter()
+            .zip(normals)
+            .any(|(tri, n)| t.n.dot(*n) > 0.9999 && n.dot(t.p - tri[0]).abs() < 1e-4),
         _ => false,
     }
 }
@@ -139,23 +148,7 @@ fn polygon_irradiance(verts: &[Vec3], p: Vec3, n: Vec3, l: f64) -> f64 {
 }
 
 fn quad_light(verts: [Vec3; 4], l: f32) -> LightSet {
-    let tris = vec![
-        [verts[0], verts[1], verts[2]],
-        [verts[0], verts[2], verts[3]],
-    ];
-    let areas: Vec<f64> = tris
-        .iter()
-        .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64)
-        .collect();
-    LightSet::new(
-        vec![Light::triangles(
-            0,
-            tris,
-            Distribution1D::new(&areas).unwrap(),
-            Vec3::splat(l),
-        )],
-        SphereSampling::SolidAngle,
-    )
+    LightSet::new(vec![quad(verts, l, 0)], SphereSampling::SolidAngle)
 }
 
 #[test]
@@ -275,10 +268,11 @@ fn uniform_selection_chooses_every_light_equally_and_stays_unbiased() {
     let (uniform, exact_u) = two_spheres(LightSelection::Uniform);
     assert_eq!(exact, exact_u);
     // Power: the bright sphere (power 20·0.09 against 0.2·0.04) nearly always.
-    let p0 = power.selection_pmf(0) as f64;
+    let o = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    let p0 = power.selection_pmf(0, &o) as f64;
     assert!((p0 - 1.8 / (1.8 + 0.008)).abs() < 1e-5, "{p0}");
-    assert_eq!(uniform.selection_pmf(0), 0.5);
-    assert_eq!(uniform.selection_pmf(1), 0.5);
+    assert_eq!(uniform.selection_pmf(0, &o), 0.5);
+    assert_eq!(uniform.selection_pmf(1, &o), 0.5);
     // Both estimate the same irradiance (a sphere is sampled only inside
     // its cone, so each light's share needs its own choices: checks pdf too).
     check(&power, Vec3::ZERO, Vec3::Z, exact);
@@ -304,9 +298,10 @@ fn uniform_selection_ignores_lights_that_emit_nothing() {
         SphereSampling::SolidAngle,
         LightSelection::Uniform,
     );
-    assert_eq!(set.selection_pmf(0), 0.0);
-    assert_eq!(set.selection_pmf(1), 0.5);
-    assert_eq!(set.selection_pmf(2), 0.5);
+    let o = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    assert_eq!(set.selection_pmf(0, &o), 0.0);
+    assert_eq!(set.selection_pmf(1, &o), 0.5);
+    assert_eq!(set.selection_pmf(2, &o), 0.5);
 }
 
 /// Shadow rays skip the sphere light they end on (`LightPoint::primitive`):
@@ -429,7 +424,7 @@ fn sphere_cone_samples_end_on_the_near_side_within_their_bound() {
             for j in 0..64u32 {
                 let u = Vec2::new((i as f32 + 0.5) / 64.0, (j as f32 + 0.5) / 64.0);
                 let ls = set
-                    .sample(p32, u)
+                    .sample(&LightSampleContext::point(p32), u)
                     .expect("a sample from outside the sphere");
                 let wi = ls.wi.as_dvec3();
                 assert!((wi.length() - 1.0).abs() < 1e-6, "wi {wi}");
@@ -458,4 +453,198 @@ fn sphere_cone_samples_end_on_the_near_side_within_their_bound() {
             }
         }
     }
+}
+
+/// A quad light (two triangles, `verts` in order) of radiance `l`.
+fn quad(verts: [Vec3; 4], l: f32, shape: u32) -> Light {
+    let tris = vec![
+        [verts[0], verts[1], verts[2]],
+        [verts[0], verts[2], verts[3]],
+    ];
+    let areas: Vec<f64> = tris
+        .iter()
+        .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64)
+        .collect();
+    Light::triangles(
+        shape,
+        tris,
+        Distribution1D::new(&areas).unwrap(),
+        Vec3::splat(l),
+    )
+}
+
+/// A quad centred at `c`, of half-size `h`, facing `n`.
+fn facing_quad(c: Vec3, n: Vec3, h: f32) -> [Vec3; 4] {
+    let f = limn::geometry::Frame::from_normal(n.normalize());
+    let (a, b) = (f.to_world(Vec3::X) * h, f.to_world(Vec3::Y) * h);
+    // Wound so that the front (the side `n` points to) is the one lit.
+    [c - a - b, c + a - b, c + a + b, c - a + b]
+}
+
+#[test]
+fn spatial_selection_sums_every_kind_of_light() {
+    // A sphere, a quad facing down and a point light, all above the
+    // receiver's horizon; the choice now depends on the point.
+    let center = Vec3::new(0.4, 0.2, 1.5);
+    let quad_verts = facing_quad(Vec3::new(-0.5, 0.3, 1.2), Vec3::new(0.2, -0.1, -1.0), 0.2);
+    let pos = Vec3::new(0.3, -0.4, 2.0);
+    let set = LightSet::with_selection(
+        vec![
+            Light::Sphere {
+                shape: 0,
+                sphere: Sphere::new(center, 0.3),
+                emission: Vec3::splat(2.0),
+                primitive: NO_PRIMITIVE,
+            },
+            quad(quad_verts, 3.0, 1),
+            Light::Point {
+                position: pos,
+                intensity: Vec3::splat(0.4),
+            },
+        ],
+        SphereSampling::SolidAngle,
+        LightSelection::Spatial,
+    );
+    assert!(set.is_spatial());
+    let d = center.length() as f64;
+    let exact = PI * 2.0 * (0.3 / d).powi(2) * (center.z as f64 / d)
+        + polygon_irradiance(&quad_verts, Vec3::ZERO, Vec3::Z, 3.0)
+        + 0.4 * (pos.z as f64 / pos.length() as f64) / pos.length_squared() as f64;
+    check(&set, Vec3::ZERO, Vec3::Z, exact);
+    // The three shares are not the fixed power shares.
+    let o = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    let spatial: Vec<f32> = (0..3).map(|i| set.selection_pmf(i, &o)).collect();
+    let total: f32 = spatial.iter().sum();
+    assert!((total - 1.0).abs() < 1e-5, "{spatial:?}");
+}
+
+#[test]
+fn spatial_selection_skips_lights_that_cannot_reach_the_point() {
+    // A quad lighting the floor from above and one whose back faces the
+    // receiver: the back-facing one is never chosen, and the estimate
+    // is still the front one's irradiance.
+    let front = facing_quad(Vec3::new(0.1, 0.0, 1.0), -Vec3::Z, 0.3);
+    let back = facing_quad(Vec3::new(-0.6, 0.2, 0.8), Vec3::new(0.1, 0.0, 1.0), 0.3);
+    let set = LightSet::with_selection(
+        vec![quad(front, 1.0, 0), quad(back, 50.0, 1)],
+        SphereSampling::SolidAngle,
+        LightSelection::Spatial,
+    );
+    let o = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    assert_eq!(set.selection_pmf(1, &o), 0.0);
+    assert_eq!(set.selection_pmf(0, &o), 1.0);
+    check(
+        &set,
+        Vec3::ZERO,
+        Vec3::Z,
+        polygon_irradiance(&front, Vec3::ZERO, Vec3::Z, 1.0),
+    );
+    // Below a receiver facing down, the front quad is out of reach too:
+    // with nothing left the power shares take over.
+    let down = LightSampleContext::new(Vec3::ZERO, -Vec3::Z);
+    assert_eq!(
+        set.selection_pmf(0, &down) + set.selection_pmf(1, &down),
+        1.0
+    );
+    assert!((set.selection_pmf(0, &down) - 1.0 / 51.0).abs() < 1e-6);
+}
+
+#[test]
+fn spatial_importance_is_zero_only_where_no_point_of_the_light_reaches() {
+    // Random quads, receivers and normals: wherever the estimate is zero,
+    // no point of a 24×24 grid on the quad is both in front of the quad
+    // and above the receiver's horizon. Both cases must occur, or the
+    // check says nothing.
+    use limn::light::LightBounds;
+    let mut g = Sampler::new(11, 0, 0, 0);
+    let dir = |g: &mut Sampler| limn::light::sample_uniform_sphere(g.next_2d());
+    let (mut zeros, mut nonzeros) = (0, 0);
+    for _ in 0..4000 {
+        let c = dir(&mut g) * (0.2 + 3.0 * g.next_2d().x);
+        let verts = facing_quad(c, dir(&mut g), 0.05 + g.next_2d().x);
+        let light = quad(verts, 1.0, 0);
+        let n = dir(&mut g);
+        let ctx = LightSampleContext::new(Vec3::ZERO, n);
+        let imp = LightBounds::of(&light).importance(&ctx);
+        assert!(imp.is_finite() && imp >= 0.0);
+        if imp > 0.0 {
+            nonzeros += 1;
+            continue;
+        }
+        zeros += 1;
+        let ln = (verts[1] - verts[0]).cross(verts[2] - verts[0]).normalize();
+        for i in 0..24 {
+            for j in 0..24 {
+                let (s, t) = ((i as f32 + 0.5) / 24.0, (j as f32 + 0.5) / 24.0);
+                let q = verts[0] + (verts[1] - verts[0]) * s + (verts[3] - verts[0]) * t;
+                let to_q = q.normalize();
+                assert!(
+                    !(to_q.dot(n) > 0.0 && ln.dot(-to_q) > 0.0),
+                    "importance 0 but {q} on the quad lights the point (n {n})"
+                );
+            }
+        }
+    }
+    assert!(
+        zeros > 400 && nonzeros > 400,
+        "{zeros} zeros, {nonzeros} not"
+    );
+}
+
+#[test]
+fn spatial_selection_lowers_variance_where_one_light_dominates() {
+    // Two equal quads, one close above the point and one far off to the
+    // side: uniform choice spends half its samples on the far one.
+    let near = facing_quad(Vec3::new(0.0, 0.0, 0.8), -Vec3::Z, 0.2);
+    let far = facing_quad(Vec3::new(6.0, 0.0, 3.0), Vec3::new(-2.0, 0.0, -1.0), 0.2);
+    let make = |sel| {
+        LightSet::with_selection(
+            vec![quad(near, 1.0, 0), quad(far, 1.0, 1)],
+            SphereSampling::SolidAngle,
+            sel,
+        )
+    };
+    let exact = polygon_irradiance(&near, Vec3::ZERO, Vec3::Z, 1.0)
+        + polygon_irradiance(&far, Vec3::ZERO, Vec3::Z, 1.0);
+    let spatial = make(LightSelection::Spatial);
+    let o = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    assert!(
+        spatial.selection_pmf(0, &o) > 0.95,
+        "{}",
+        spatial.selection_pmf(0, &o)
+    );
+    let (mean, se_spatial) = irradiance(&spatial, Vec3::ZERO, Vec3::Z, 50_000);
+    assert!(
+        (mean - exact).abs() < 4.5 * se_spatial,
+        "{mean} ± {se_spatial} vs {exact}"
+    );
+    let (_, se_uniform) = irradiance(&make(LightSelection::Uniform), Vec3::ZERO, Vec3::Z, 50_000);
+    assert!(
+        se_spatial < 0.5 * se_uniform,
+        "{se_spatial} vs {se_uniform}"
+    );
+}
+
+#[test]
+fn spatial_selection_leaves_a_constant_environment_to_bsdf_sampling() {
+    // With a finite light in reach, the environment gets a small share
+    // (BSDF sampling finds it as well); where the light cannot reach, all
+    // of them. The estimate is unbiased either way.
+    let front = facing_quad(Vec3::new(0.1, 0.0, 1.0), -Vec3::Z, 0.3);
+    let set = LightSet::with_selection(
+        vec![
+            quad(front, 1.0, 0),
+            Light::Environment {
+                radiance: Vec3::splat(0.5),
+            },
+        ],
+        SphereSampling::SolidAngle,
+        LightSelection::Spatial,
+    );
+    let up = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    let env_up = set.selection_pmf(1, &up);
+    assert!(env_up > 0.0 && env_up < 0.05, "{env_up}");
+    let down = LightSampleContext::new(Vec3::ZERO, -Vec3::Z);
+    assert_eq!(set.selection_pmf(1, &down), 1.0);
+    check(&set, Vec3::ZERO, -Vec3::Z, PI * 0.5);
 }

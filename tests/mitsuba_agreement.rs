@@ -19,9 +19,17 @@
 //! pixel q, w̄_pq (exact for the box filter, where w̄_pq = δ_pq), the sum of
 //! the image over a region S is Σ_q a_q Σ_{s∈q} L_s with
 //! a_q = Σ_{p∈S} w̄_pq / W_p, W_p = Σ_q n_q w̄_pq, so its variance is
-//! Σ_q a_q² n_q σ_q². The reference at M spp is assumed to have the same
-//! per-sample variance: its variance is that times n/M, and the difference's
-//! is (1 + n/M) times ours.
+//! Σ_q a_q² n_q σ_q². The reference's own noise is taken as the larger of
+//! two figures: ours times n/M (the same per-sample variance at its M spp),
+//! and, where the reference comes with one (`variance` in the manifest, from
+//! the spread of its passes), the sum of its pixels' variances over the
+//! region. The second matters where limn's noise per sample is well below
+//! Mitsuba's (its spatial light selection, its light tracing): there the
+//! first figure understates the reference's noise, and the χ² would grow
+//! with n on a reference that is right. With the box filter a pixel's
+//! samples count for it alone, so the sum is the region's variance; with
+//! other filters neighbouring pixels share samples and the sum is a lower
+//! bound, which the first figure covers as before.
 //!
 //! Three checks, all of which must pass:
 //! - χ² over the per-channel means of small blocks (4×4 px for the
@@ -279,15 +287,32 @@ struct Reference {
     h: usize,
     spp: f64,
     pixels: Vec<DVec3>,
+    /// Each pixel's variance, where the manifest names an image of it.
+    variance: Option<Vec<DVec3>>,
 }
 
 impl Reference {
     fn region(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> DVec3 {
-        (y0..y1)
-            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
-            .map(|(x, y)| self.pixels[y * self.w + x])
-            .fold(DVec3::ZERO, |a, b| a + b)
+        sum_region(&self.pixels, self.w, x0, y0, x1, y1)
     }
+
+    /// The variance of the reference's sum over a region, given ours
+    /// (`var`, at `spp`): the larger of ours scaled to the reference's spp
+    /// and the sum of its own pixels' variances.
+    fn noise(&self, var: DVec3, spp: f64, x0: usize, y0: usize, x1: usize, y1: usize) -> DVec3 {
+        let scaled = var * (spp / self.spp);
+        match &self.variance {
+            Some(v) => scaled.max(sum_region(v, self.w, x0, y0, x1, y1)),
+            None => scaled,
+        }
+    }
+}
+
+fn sum_region(px: &[DVec3], w: usize, x0: usize, y0: usize, x1: usize, y1: usize) -> DVec3 {
+    (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+        .map(|(x, y)| px[y * w + x])
+        .fold(DVec3::ZERO, |a, b| a + b)
 }
 
 /// Load the reference of scene `name` with its spp from the manifest;
@@ -317,14 +342,33 @@ fn reference(name: &str, scene: &Path) -> Result<Reference, String> {
         return Err(format!("{name}: {} is missing; {make}", path.display()));
     }
     let (w, h, px) = read_exr(&path);
+    let to_f64 = |px: Vec<[f32; 3]>| -> Vec<DVec3> {
+        px.iter()
+            .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            .collect()
+    };
+    let variance = match entry.get("variance").and_then(|v| v.as_str()) {
+        None => None,
+        Some(file) => {
+            let path = root().join("reference_images").join(file);
+            if !path.exists() {
+                return Err(format!("{name}: {} is missing; {make}", path.display()));
+            }
+            let (vw, vh, v) = read_exr(&path);
+            assert_eq!(
+                (vw, vh),
+                (w, h),
+                "{name}: the variance image's size differs"
+            );
+            Some(to_f64(v))
+        }
+    };
     Ok(Reference {
         w,
         h,
         spp: spp as f64,
-        pixels: px
-            .iter()
-            .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-            .collect(),
+        pixels: to_f64(px),
+        variance,
     })
 }
 
@@ -399,7 +443,7 @@ fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
         (r.w, r.h),
         "image size differs from the reference"
     );
-    let inflate = 1.0 + ours.spp / r.spp;
+    let spp = ours.spp;
     let ours = &ours.floored(r);
     let (w, h) = (ours.w, ours.h);
     // χ² over small blocks, per channel.
@@ -411,9 +455,10 @@ fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
             let (x1, y1) = ((x0 + chi_block).min(w), (y0 + chi_block).min(h));
             let (s, var) = ours.region(x0, y0, x1, y1);
             let t = r.region(x0, y0, x1, y1);
+            let var_ref = r.noise(var, spp, x0, y0, x1, y1);
             for c in 0..3 {
                 // A floor for float rounding where neither image has noise.
-                let v = var[c] * inflate + (1e-5 * t[c].abs()).powi(2) + 1e-12;
+                let v = var[c] + var_ref[c] + (1e-5 * t[c].abs()).powi(2) + 1e-12;
                 if var[c] == 0.0 && (s[c] - t[c]).abs() <= 1e-5 * t[c].abs() + 1e-9 {
                     continue; // both exact (black, or a flat emitter): no term
                 }
@@ -432,7 +477,7 @@ fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
     let (s, var) = ours.region(0, 0, w, h);
     let t = sum3(r.region(0, 0, w, h));
     let global_bias = (sum3(s) - t) / t;
-    let global_margin = Z * sd3(var * inflate) / t + 1e-5;
+    let global_margin = Z * sd3(var + r.noise(var, spp, 0, 0, w, h)) / t + 1e-5;
 
     let mean_block = t / (GRID * GRID) as f64;
     let mut blocks = Vec::new();
@@ -444,7 +489,8 @@ fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
             let tb = sum3(r.region(x0, y0, x1, y1));
             let dark = tb < DARK_BLOCK_FLOOR * mean_block;
             let d = tb.max(DARK_BLOCK_FLOOR * mean_block);
-            blocks.push(((sum3(s) - tb) / d, Z * sd3(var * inflate) / d + 1e-5, dark));
+            let v = var + r.noise(var, spp, x0, y0, x1, y1);
+            blocks.push(((sum3(s) - tb) / d, Z * sd3(v) / d + 1e-5, dark));
         }
     }
     Agreement {

@@ -113,7 +113,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.filter, FilterKind::Box);
     assert_eq!(r.integrator, IntegratorKind::Path);
     assert_eq!(r.sphere_sampling, SphereSampling::SolidAngle);
-    assert_eq!(r.light_selection, LightSelection::Uniform);
+    assert_eq!(r.light_selection, LightSelection::Spatial);
     assert_eq!(r.texture_filter, DEFAULT_TEXTURE_FILTER);
     assert_eq!(r.sampler, SamplerKind::Sobol);
     assert_eq!(r.light_paths, DEFAULT_LIGHT_PATHS);

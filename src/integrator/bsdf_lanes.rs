@@ -527,6 +527,7 @@ impl<B: LaneBsdf> BsdfLanes<B> {
             if more {
                 paths[i as usize].continue_smooth(
                     self.p.get(k),
+                    self.ns.get(k),
                     Ray::new(self.next_origin.get(k), self.next_dir.get(k), f32::INFINITY),
                     self.next_throughput.get(k),
                     self.bsdf_pdf[k],

@@ -9,7 +9,7 @@ use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
-use crate::light::{Emitter, LightSample, NO_PRIMITIVE};
+use crate::light::{Emitter, LightSample, LightSampleContext, NO_PRIMITIVE};
 use crate::material::{Bsdf, Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
@@ -30,13 +30,33 @@ pub(super) fn power_heuristic(a: f32, b: f32) -> f32 {
 /// The vertex a BSDF-sampled ray left from, for weighting an emitter it hits.
 #[derive(Clone, Copy, Debug)]
 struct PrevVertex {
-    p: Vec3,
+    /// The vertex as emitter sampling saw it, for the density with which
+    /// it would have chosen a light the BSDF's ray hit.
+    ctx: LightSampleContext,
     bsdf_pdf: f32,
     delta: bool,
     /// The path so far is the camera, a smooth first hit and delta
     /// vertices only (this one among them, when `delta`): an emitter it
     /// hits next completes a light-traced path (`light_tracing`).
     light_traced: bool,
+}
+
+/// `ns` turned to the side a ray along `d` arrives from.
+#[inline(always)]
+fn facing(ns: Vec3, d: Vec3) -> Vec3 {
+    if ns.dot(d) > 0.0 {
+        -ns
+    } else {
+        ns
+    }
+}
+
+/// The hit `si` of a ray along `d` as emitter sampling sees it: every
+/// BSDF with a smooth lobe here reflects only, to the side the ray came
+/// from (about the shading normal, as `Bsdf::eval` measures it).
+#[inline(always)]
+fn light_context(si: &SurfaceInteraction, d: Vec3) -> LightSampleContext {
+    LightSampleContext::new(si.p, facing(si.ns, d))
 }
 
 /// A ray from the surface toward `wi`, starting off the surface by its
@@ -229,7 +249,9 @@ impl PathState {
         let Some(si) = si else {
             if let Some(env) = scene.environment {
                 let light_pdf = match &self.prev {
-                    Some(pv) if !pv.delta => lights.pdf(env as usize, pv.p, Vec3::ZERO, Vec3::ZERO),
+                    Some(pv) if !pv.delta => {
+                        lights.pdf(env as usize, &pv.ctx, Vec3::ZERO, Vec3::ZERO)
+                    }
                     _ => 0.0,
                 };
                 self.result +=
@@ -241,7 +263,7 @@ impl PathState {
         if let Some(e) = shape.emission {
             if si.n.dot(ray.direction) < 0.0 {
                 let light_pdf = match (&self.prev, shape.light) {
-                    (Some(pv), Some(l)) if !pv.delta => lights.pdf(l as usize, pv.p, si.p, si.n),
+                    (Some(pv), Some(l)) if !pv.delta => lights.pdf(l as usize, &pv.ctx, si.p, si.n),
                     _ => 0.0,
                 };
                 // The light tracer counts this path where it runs.
@@ -278,7 +300,7 @@ impl PathState {
         let light = if bsdf.is_delta() {
             Emitter::None
         } else {
-            lights.choose(si.p, u_light)
+            lights.choose(&light_context(&si, ray.direction), u_light)
         };
         let u_rr = if self.depth + 1 >= settings.rr_depth {
             self.sampler.rr_1d(self.depth)
@@ -356,7 +378,7 @@ impl PathState {
             self.depth == 0
         };
         self.prev = Some(PrevVertex {
-            p: si.p,
+            ctx: light_context(si, ray.direction),
             bsdf_pdf: bs.pdf,
             delta: bs.delta,
             light_traced,
@@ -380,12 +402,20 @@ impl PathState {
     /// What `finish_vertex` leaves after a diffuse or rough conductor
     /// vertex at `p` that the path survives (`bsdf_lanes` computed the
     /// rest).
-    pub(super) fn continue_smooth(&mut self, p: Vec3, next: Ray, throughput: Vec3, bsdf_pdf: f32) {
+    pub(super) fn continue_smooth(
+        &mut self,
+        p: Vec3,
+        ns: Vec3,
+        next: Ray,
+        throughput: Vec3,
+        bsdf_pdf: f32,
+    ) {
+        let ctx = LightSampleContext::new(p, facing(ns, self.ray.direction));
         self.ray = next;
         self.rd = None;
         self.throughput = throughput;
         self.prev = Some(PrevVertex {
-            p,
+            ctx,
             bsdf_pdf,
             delta: false,
             light_traced: self.depth == 0,

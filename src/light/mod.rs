@@ -1,9 +1,12 @@
 //! Lights: area lights on spheres and triangles, point lights, a constant
-//! environment; chosen in proportion to their power.
+//! environment; chosen per shading point by the irradiance each gives it,
+//! equally, or by power (`render.light_selection`).
 
 pub mod distribution;
+pub mod importance;
 
 pub use distribution::Distribution1D;
+pub use importance::{LightBounds, LightSampleContext};
 
 use crate::geometry::sphere::Sphere;
 use crate::geometry::trig::sin_cos;
@@ -221,13 +224,26 @@ impl TrianglePick {
     }
 }
 
-/// All lights and the power distribution that chooses among them.
+/// The most lights `LightSelection::Spatial` weighs at every shading
+/// point (its cost grows with their number); with more, lights are chosen
+/// by power.
+pub const MAX_SPATIAL_LIGHTS: usize = 32;
+
+/// All lights and the distribution that chooses among them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LightSet {
     pub lights: Vec<Light>,
+    /// The choice where it does not depend on the point (and the fallback
+    /// of the spatial one where every estimate is zero).
     choice: Option<Distribution1D>,
+    /// Each light's bounds, where the choice is spatial.
+    bounds: Vec<LightBounds>,
     pub sphere_sampling: SphereSampling,
 }
+
+/// A light chosen from a distribution: its index, probability and the
+/// number that chose it, rescaled to [0, 1) within the light's share.
+type Choice = (usize, f32, f32);
 
 impl LightSet {
     /// Finite lights are chosen in proportion to their power. An
@@ -275,15 +291,33 @@ impl LightSet {
                 l => l.power(),
             })
             .map(|w| match selection {
-                LightSelection::Power => w,
+                LightSelection::Power | LightSelection::Spatial => w,
                 LightSelection::Uniform if w.is_finite() && w > 0.0 => 1.0,
                 LightSelection::Uniform => 0.0,
             })
             .collect();
         let choice = Distribution1D::new(&weights);
+        let spatial = selection == LightSelection::Spatial
+            && lights.len() > 1
+            && lights.len() <= MAX_SPATIAL_LIGHTS;
+        let bounds = if spatial {
+            // A light the power rule never picks (it emits nothing) the
+            // spatial one does not pick either.
+            lights
+                .iter()
+                .enumerate()
+                .map(|(i, l)| match &choice {
+                    Some(c) if c.pmf(i) > 0.0 => LightBounds::of(l),
+                    _ => LightBounds::Dark,
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         LightSet {
             lights,
             choice,
+            bounds,
             sphere_sampling,
         }
     }
@@ -292,8 +326,61 @@ impl LightSet {
         self.choice.is_none()
     }
 
-    pub fn selection_pmf(&self, light: usize) -> f32 {
+    /// Whether the choice depends on the shading point.
+    pub fn is_spatial(&self) -> bool {
+        !self.bounds.is_empty()
+    }
+
+    /// The probability of choosing `light` from `ctx`.
+    pub fn selection_pmf(&self, light: usize, ctx: &LightSampleContext) -> f32 {
+        if self.is_spatial() {
+            let mut w = [0.0f32; MAX_SPATIAL_LIGHTS];
+            let total = self.importances(ctx, &mut w);
+            if total > 0.0 {
+                return w[light] / total;
+            }
+        }
         self.choice.as_ref().map_or(0.0, |c| c.pmf(light))
+    }
+
+    /// Each light's importance at `ctx` into `w`, and their sum (zero, or
+    /// not finite: use the fixed choice instead).
+    #[inline]
+    fn importances(&self, ctx: &LightSampleContext, w: &mut [f32; MAX_SPATIAL_LIGHTS]) -> f32 {
+        let mut total = 0.0f32;
+        for (wi, b) in w.iter_mut().zip(&self.bounds) {
+            *wi = b.importance(ctx);
+            total += *wi;
+        }
+        if total.is_finite() {
+            total
+        } else {
+            0.0
+        }
+    }
+
+    /// The light `u` chooses from `ctx`.
+    #[inline]
+    fn choose_light(&self, ctx: &LightSampleContext, u: f32) -> Option<Choice> {
+        if self.is_spatial() {
+            let mut w = [0.0f32; MAX_SPATIAL_LIGHTS];
+            let total = self.importances(ctx, &mut w);
+            if total > 0.0 {
+                let n = self.bounds.len();
+                let target = u * total;
+                let (mut i, mut below) = (0, 0.0f32);
+                // The last light with any importance takes what rounding
+                // leaves above the sum.
+                let last = (0..n).rev().find(|&k| w[k] > 0.0).unwrap_or(0);
+                while i < last && below + w[i] <= target {
+                    below += w[i];
+                    i += 1;
+                }
+                let ux = ((target - below) / w[i]).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+                return Some((i, w[i] / total, ux));
+            }
+        }
+        self.choice.as_ref().map(|c| c.sample_remapped(u))
     }
 
     /// Choose a light and sample a direction to it from `p`. `u.x` makes
@@ -301,8 +388,8 @@ impl LightSet {
     /// point on it too (as Mitsuba does): so the stratification of the 2D
     /// draw carries over to each light's share of it, which an independent
     /// 1D number for the choice would break up.
-    pub fn sample(&self, p: Vec3, u: Vec2) -> Option<LightSample> {
-        self.choose(p, u).sample(p)
+    pub fn sample(&self, ctx: &LightSampleContext, u: Vec2) -> Option<LightSample> {
+        self.choose(ctx, u).sample(ctx.p)
     }
 
     /// The first half of [`sample`](Self::sample): the light chosen, and for
@@ -310,11 +397,11 @@ impl LightSet {
     /// everything after to [`Emitter::sample`] (whose triangle part,
     /// [`TrianglePick::sample`], the BSDF lanes run eight at a time).
     #[inline]
-    pub fn choose(&self, p: Vec3, u: Vec2) -> Emitter {
-        let Some(choice) = self.choice.as_ref() else {
+    pub fn choose(&self, ctx: &LightSampleContext, u: Vec2) -> Emitter {
+        let Some((i, pmf, ux)) = self.choose_light(ctx, u.x) else {
             return Emitter::None;
         };
-        let (i, pmf, ux) = choice.sample_remapped(u.x);
+        let p = ctx.p;
         if let Light::Triangles {
             triangles,
             normals,
@@ -401,12 +488,14 @@ impl LightSet {
     }
 
     /// Solid-angle density with which `sample` (selection included) picks
-    /// the direction from `p` to `q` on light `i`, whose normal there is `n`.
-    pub fn pdf(&self, i: usize, p: Vec3, q: Vec3, n: Vec3) -> f32 {
-        let sel = self.selection_pmf(i);
+    /// the direction from `ctx` to `q` on light `i`, whose normal there is
+    /// `n`.
+    pub fn pdf(&self, i: usize, ctx: &LightSampleContext, q: Vec3, n: Vec3) -> f32 {
+        let sel = self.selection_pmf(i, ctx);
         if sel == 0.0 {
             return 0.0;
         }
+        let p = ctx.p;
         sel * match &self.lights[i] {
             Light::Point { .. } => 0.0,
             Light::Environment { .. } => 1.0 / (4.0 * PI),

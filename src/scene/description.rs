@@ -108,6 +108,10 @@ pub enum LightSelection {
     Power,
     /// Every light equally often, as Mitsuba 3's path tracer does.
     Uniform,
+    /// At each shading point, in proportion to an estimate of the
+    /// irradiance each light gives it (`light::importance`); by power
+    /// beyond `light::MAX_SPATIAL_LIGHTS` lights.
+    Spatial,
 }
 
 /// How a pixel's samples are placed (extension `render.sampler`).
@@ -168,7 +172,7 @@ impl Default for RenderSettings {
             filter: FilterKind::Box,
             integrator: IntegratorKind::Path,
             sphere_sampling: SphereSampling::SolidAngle,
-            light_selection: LightSelection::Uniform,
+            light_selection: LightSelection::Spatial,
             texture_filter: DEFAULT_TEXTURE_FILTER,
             sampler: SamplerKind::Sobol,
             light_paths: DEFAULT_LIGHT_PATHS,

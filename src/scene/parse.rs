@@ -628,6 +628,7 @@ impl Ctx<'_> {
             &r.light_selection,
             &p.key("light_selection"),
             &[
+                ("spatial", LightSelection::Spatial),
                 ("power", LightSelection::Power),
                 ("uniform", LightSelection::Uniform),
             ],
