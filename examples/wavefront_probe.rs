@@ -2,7 +2,7 @@
 //! work be as a wavefront, its shading 8 paths at a time in AVX2, with the
 //! traversal left as it is (one ray at a time through limn's BVH, as
 //! Embree does for the incoherent packets Mitsuba's `llvm_ad_rgb` hands
-//! it)? docs/performance.md ("Session 7") has the numbers and what they
+//! it)? docs/performance.md ("The wavefront probe") has the numbers and what they
 //! mean for issue 7's goal.
 //!
 //! It renders scenes with only constant-reflectance diffuse materials,

@@ -87,7 +87,7 @@ impl ShearedRay {
 /// A ray's `ShearedRay`, made the first time a triangle test asks for
 /// it: a ray that meets only spheres, or nothing (a camera ray into the
 /// sky), never pays for its three divisions (docs/performance.md,
-/// "Session 12").
+/// "Where the time goes": the per-sample floor).
 pub struct LazySheared<'a> {
     ray: &'a Ray,
     sheared: Option<ShearedRay>,

@@ -4,8 +4,8 @@
 //! directly). The path tracer finds these paths only when a BSDF sample
 //! from that surface happens to reach the light through the chain, which
 //! is most of the noise where a small light is seen in a mirror or through
-//! glass (92% of `scenes/materials.toml`'s error; docs/tradeoff.md,
-//! "Where materials' error is"). A light path finds them from the other
+//! glass (60% of `scenes/materials.toml`'s error without it;
+//! docs/tradeoff.md, "Light tracing"). A light path finds them from the other
 //! end and connects its first smooth vertex to the eye.
 //!
 //! The two estimators split the paths between them: the path tracer drops

@@ -126,7 +126,7 @@ fn specular_differential(
 /// group hands over, is a field of its own: in Rust's order it followed
 /// `prev`'s padding, and a new path's ray was copied together with those
 /// bytes, through a store-forwarding stall (docs/performance.md,
-/// "Session 13").
+/// "The wavefront and SIMD lanes").
 #[derive(Clone, Debug)]
 #[repr(C)]
 pub struct PathState {

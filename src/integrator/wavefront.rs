@@ -9,8 +9,8 @@
 //! [`bsdf_lanes`](super::bsdf_lanes)), so the
 //! radiance is the same to the bit; only the order in which rays meet the
 //! BVH and the shading changes. Each phase is one tight loop over the batch
-//! instead of the whole path loop per ray (docs/performance.md, "Session 8"
-//! and "Session 9").
+//! instead of the whole path loop per ray (docs/performance.md,
+//! "The wavefront and SIMD lanes").
 
 use super::bsdf_lanes::{ConductorLanes, DiffuseLanes, LaneKernel};
 use super::path::{PathState, ShadowTest};

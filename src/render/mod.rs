@@ -40,7 +40,7 @@ pub const PASS_SAMPLES: u32 = 8;
 
 /// Paths in one wavefront. A tile's paths are traced in batches of this
 /// many: a whole 16×16 tile pass (2048) was 4% slower, 128 and 256 up
-/// to 4% slower (docs/performance.md, "Session 8").
+/// to 4% slower (docs/performance.md, "The wavefront and SIMD lanes").
 const BATCH_PATHS: usize = 512;
 
 /// A camera sample's pixel and film position.
@@ -101,8 +101,8 @@ pub struct CameraGroup<'a> {
 /// either way). Slices let the wavefront copy a group into its paths in
 /// one `extend`: pushed one by one, each path was assembled on the stack
 /// and copied through loads that waited on its stores (docs/performance.md,
-/// "Session 12"). With `PathState` in declaration order the ray, too, is
-/// copied straight from the group into the path ("Session 13").
+/// "Where the time goes"). With `PathState` in declaration order the ray,
+/// too, is copied straight from the group into the path.
 #[inline]
 pub fn camera_groups_of(
     scene: &Scene,
@@ -164,7 +164,7 @@ type CameraLanes = (
 /// Samples `first..first + FIRST_DRAWS` of pixel (qx, qy), in lanes: the
 /// same bits as one at a time (`PixelSampler::first_draws`,
 /// `Camera::generate_rays`), and less render time, most where paths are
-/// short (docs/performance.md, "Session 10", measures it). Compiled for
+/// short (docs/performance.md, "The wavefront and SIMD lanes", measures it). Compiled for
 /// the baseline target only: an AVX2 copy, called per group, was 1–6%
 /// slower.
 #[inline(always)]
@@ -192,7 +192,7 @@ pub struct Crop {
 
 /// How the path tracer's samples are run. Both give the same bits
 /// (`tests/wavefront.rs`); the wavefront is faster (docs/performance.md,
-/// "Session 8"), one at a time is the reference it is checked against.
+/// "The wavefront and SIMD lanes"), one at a time is the reference it is checked against.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PathEngine {
     /// Batches of paths, bounce by bounce (`integrator::wavefront`).

@@ -97,7 +97,7 @@ impl Scene {
     /// The surface interaction of `hit`, the closest hit of `ray` (as
     /// `intersect_for` gives it). Inlined: returned through memory, its
     /// fields were read back in other widths than they were written, and
-    /// each read waited for the stores (docs/performance.md, "Session 10").
+    /// each read waited for the stores (docs/performance.md, "The wavefront and SIMD lanes").
     #[inline(always)]
     pub fn interaction_for(&self, ray: &Ray, hit: &Hit, differentials: bool) -> SurfaceInteraction {
         self.interaction(
