@@ -505,6 +505,7 @@ fn main() {
         scene_hash: 0,
         seconds: secs,
         integrator: "wavefront_probe".into(),
+        footprint_spp: None,
     };
     limn::io::film_exr::write_film(out.as_ref(), &film, &meta, false)
         .unwrap_or_else(|e| panic!("{e}"));

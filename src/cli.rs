@@ -194,6 +194,9 @@ fn meta_for(scene: &Scene, film: &Film, samples: Range<u32>, seconds: f64, hash:
         scene_hash: hash,
         seconds,
         integrator: format!("{:?}", scene.settings.integrator).to_lowercase(),
+        footprint_spp: scene
+            .differentials
+            .then(|| scene.settings.footprint_spp.unwrap_or(scene.settings.spp)),
     }
 }
 
@@ -362,6 +365,15 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     if let Some(partial) = &job.resume {
         let (film, meta) = read_film(partial).map_err(|e| e.at_key("--resume"))?;
         let fail = |m: String| Error::input(m).in_file(partial).at_key("--resume");
+        if let (Some(f), Some(g)) = (meta.footprint_spp, desc.footprint_spp()) {
+            if f != g {
+                return Err(fail(format!(
+                    "the partial render filtered textures over footprints sized for {f} spp, \
+                     this render would size them for {g}: add --set render.footprint_spp={f} \
+                     to continue it with the same footprints"
+                )));
+            }
+        }
         if meta.scene_hash != hash {
             return Err(fail(
                 "the partial render is of another scene (or other settings)".into(),

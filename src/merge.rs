@@ -37,6 +37,14 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
         if m.integrator != first.integrator {
             return differ("integrators");
         }
+        if m.footprint_spp != first.footprint_spp {
+            return differ(&format!(
+                "texture footprints (sized for {} and {} spp: render each piece with the same \
+                 --spp, or the same render.footprint_spp)",
+                show_spp(first.footprint_spp),
+                show_spp(m.footprint_spp)
+            ));
+        }
         if m.scene_hash != first.scene_hash {
             return differ("scenes or render settings (scene hash)");
         }
@@ -139,6 +147,7 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
         scene_hash: first.scene_hash,
         seconds,
         integrator: first.integrator.clone(),
+        footprint_spp: first.footprint_spp,
     };
     Ok((merged, meta))
 }
@@ -176,4 +185,9 @@ pub fn merge_to(pieces: &[PathBuf], out: &Path) -> Result<String> {
         meta.height,
         out.display()
     ))
+}
+
+/// A film's footprint spp for a message.
+fn show_spp(f: Option<u32>) -> String {
+    f.map_or("no".to_owned(), |f| f.to_string())
 }

@@ -338,6 +338,114 @@ fn interrupted_render_resumes_to_the_uninterrupted_result() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// A checkerboard floor that is filtered over each sample's footprint.
+const CHECKER_FLOOR: &str = r#"
+[materials.checks]
+type = "diffuse"
+reflectance = { texture = "checkerboard", color0 = [0.8, 0.8, 0.8], color1 = [0.1, 0.1, 0.1], scale = [40, 40] }
+[[shapes]]
+type = "rectangle"
+material = "checks"
+transform = { scale = 20, rotate = { axis = [1, 0, 0], angle = -90 }, translate = [0, 0.01, 0] }
+"#;
+
+#[test]
+fn textured_renders_resume_and_merge_only_with_the_same_footprint() {
+    // The texture footprint is sized by render.spp: a render resumed to
+    // more samples would filter its new samples differently from its old
+    // ones. It is refused with the fix in the message, and the fix gives
+    // the straight render with that footprint, bit for bit.
+    let dir = scratch("footprint");
+    let sc = scene_with(&dir, "box", CHECKER_FLOOR);
+    let part = dir.join("part.exr");
+    // A partial of whole passes (PASS_SAMPLES = 8), so that the sums
+    // group as a straight render's do.
+    ok(&[s(&sc), "-o", s(&part), "--spp", "8", "--keep-sums", "-q"]);
+    let resumed = dir.join("resumed.exr");
+    let base = [
+        s(&sc),
+        "-o",
+        s(&resumed),
+        "--spp",
+        "16",
+        "-q",
+        "--resume",
+        s(&part),
+    ];
+    let o = run(&base);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--set render.footprint_spp=8"), "{err}");
+    ok(&[&base[..], &["--set", "render.footprint_spp=8"][..]].concat());
+    let straight = dir.join("straight.exr");
+    let footprint = ["--set", "render.footprint_spp=8"];
+    ok(&[
+        &[
+            s(&sc),
+            "-o",
+            s(&straight),
+            "--spp",
+            "16",
+            "--keep-sums",
+            "-q",
+        ][..],
+        &footprint[..],
+    ]
+    .concat());
+    assert_eq!(film(&resumed).pixels, film(&straight).pixels);
+    // And the footprint matters: the default 16-spp render differs.
+    let own = dir.join("own.exr");
+    ok(&[s(&sc), "-o", s(&own), "--spp", "16", "--keep-sums", "-q"]);
+    assert_ne!(film(&own).pixels, film(&straight).pixels);
+    // Sample pieces asked with different --spp do not merge...
+    let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
+    ok(&[s(&sc), "-o", s(&a), "--spp", "8", "--samples", "0..4", "-q"]);
+    ok(&[
+        s(&sc),
+        "-o",
+        s(&b),
+        "--spp",
+        "16",
+        "--samples",
+        "4..8",
+        "-q",
+    ]);
+    let o = run(&["merge", s(&a), s(&b), "-o", s(&dir.join("m.exr"))]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("texture footprints"), "{err}");
+    // ...unless they share the footprint.
+    ok(&[
+        &[
+            s(&sc),
+            "-o",
+            s(&b),
+            "--spp",
+            "16",
+            "--samples",
+            "4..8",
+            "-q",
+        ][..],
+        &["--set", "render.footprint_spp=8"][..],
+    ]
+    .concat());
+    ok(&["merge", s(&a), s(&b), "-o", s(&dir.join("m.exr"))]);
+    // An untextured scene resumes to more samples as before.
+    let plain = scene(&dir, "box");
+    let p4 = dir.join("p4.exr");
+    ok(&[s(&plain), "-o", s(&p4), "--spp", "4", "--keep-sums", "-q"]);
+    ok(&[
+        s(&plain),
+        "-o",
+        s(&dir.join("p8.exr")),
+        "--spp",
+        "8",
+        "-q",
+        "--resume",
+        s(&p4),
+    ]);
+}
+
 #[test]
 fn checkpoints_hold_the_samples_so_far() {
     let dir = scratch("checkpoint");

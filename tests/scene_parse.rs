@@ -117,6 +117,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.texture_filter, DEFAULT_TEXTURE_FILTER);
     assert_eq!(r.sampler, SamplerKind::Sobol);
     assert_eq!(r.light_paths, DEFAULT_LIGHT_PATHS);
+    assert_eq!(r.footprint_spp, None);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -144,6 +145,7 @@ fn render_and_camera_keys_are_read() {
         "texture_filter = \"trilinear\"",
         "sampler = \"independent\"",
         "light_paths = 0.5",
+        "footprint_spp = 256",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -162,6 +164,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.texture_filter, TextureFilter::Trilinear);
     assert_eq!(r.sampler, SamplerKind::Independent);
     assert_eq!(r.light_paths, 0.5);
+    assert_eq!(r.footprint_spp, Some(256));
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);

@@ -28,6 +28,9 @@ pub struct FilmMeta {
     pub scene_hash: u64,
     pub seconds: f64,
     pub integrator: String,
+    /// The spp texture footprints were sized for, where the render
+    /// filtered textures over one (`SceneDescription::footprint_spp`).
+    pub footprint_spp: Option<u32>,
 }
 
 const SUMS: [&str; 18] = [
@@ -175,6 +178,9 @@ pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) ->
         AttributeValue::F64(meta.seconds),
     );
     o.insert(Text::from("limn:integrator"), text(&meta.integrator));
+    if let Some(f) = meta.footprint_spp {
+        o.insert(Text::from("limn:footprint_spp"), text(&f.to_string()));
+    }
     o.insert(
         Text::from("limn:has_sums"),
         AttributeValue::I32(keep_sums as i32),
@@ -290,6 +296,15 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
     check_film_size(width as u64, height as u64)
         .map_err(|e| fail(format!("attribute limn:frame {width}x{height}: {e}")))?;
     let integrator = get_text("limn:integrator").unwrap_or_default();
+    let footprint_spp = match get_text("limn:footprint_spp") {
+        Ok(s) => Some(
+            s.parse::<u32>()
+                .ok()
+                .filter(|&f| f >= 1)
+                .ok_or_else(|| bad("limn:footprint_spp", &s))?,
+        ),
+        Err(_) => None,
+    };
     let meta = FilmMeta {
         width,
         height,
@@ -299,6 +314,7 @@ pub fn read_film(path: &Path) -> Result<(Film, FilmMeta)> {
         scene_hash,
         seconds,
         integrator,
+        footprint_spp,
     };
     if crop.x1 > width || crop.y1 > height {
         return Err(fail(format!(

@@ -245,7 +245,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         environment_radiance,
         has_textures,
         differentials,
-        differential_step: differential_step(desc.render.spp),
+        differential_step: differential_step(desc.footprint_spp().unwrap_or(desc.render.spp)),
         parametric: has_textures || differentials || desc.render.integrator == IntegratorKind::Uv,
         light_tracer: None,
     };
@@ -256,8 +256,9 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
 /// The film step of the offset rays, in pixels: one pixel shared among the
 /// spp samples a pixel gets, `1/√spp`, so that a filtered render tends to
 /// the unfiltered pixel integral as spp grows (the footprint shrinks with
-/// the samples' spacing). It follows `render.spp`, not the piece rendered,
-/// so pieces of one render agree.
+/// the samples' spacing). It follows `render.spp` (or
+/// `render.footprint_spp`), not the piece rendered, so pieces of one render
+/// agree; the scene hash includes it where textures are filtered.
 pub fn differential_step(spp: u32) -> f32 {
     1.0 / (spp.max(1) as f32).sqrt()
 }

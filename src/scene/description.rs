@@ -25,6 +25,19 @@ pub struct SceneDescription {
 }
 
 impl SceneDescription {
+    /// The spp texture footprints are sized for, where the render filters
+    /// textures over a footprint (`render.footprint_spp`, else `spp`);
+    /// None where it does not, so that spp changes no pixel's filtering.
+    pub fn footprint_spp(&self) -> Option<u32> {
+        let textured = self.materials.iter().any(|m| {
+            matches!(m, MaterialDesc::Diffuse { reflectance } if !matches!(reflectance, TextureDesc::Constant(_)))
+        });
+        let r = &self.render;
+        let used = (textured && r.texture_filter.uses_footprint())
+            || r.integrator == IntegratorKind::Footprint;
+        used.then(|| r.footprint_spp.unwrap_or(r.spp))
+    }
+
     /// The mesh and texture files the scene names, textures first, in the
     /// order of the file.
     pub fn input_files(&self) -> Vec<PathBuf> {
@@ -154,6 +167,11 @@ pub struct RenderSettings {
     /// mirrors and glass (`integrator::light_tracing`); 0 leaves it to the
     /// path tracer.
     pub light_paths: f64,
+    /// limn extension `render.footprint_spp`: the spp a texture footprint
+    /// is sized for (None: `spp`). A render resumed to more samples, or a
+    /// piece rendered with another `--spp`, keeps the footprint of the
+    /// render it continues by giving that render's spp here.
+    pub footprint_spp: Option<u32>,
     /// Not a scene key: `--allow-huge`, which lifts the memory limits of
     /// `scene::limits` (the film, the geometry, textures).
     pub allow_huge: bool,
@@ -176,6 +194,7 @@ impl Default for RenderSettings {
             texture_filter: DEFAULT_TEXTURE_FILTER,
             sampler: SamplerKind::Sobol,
             light_paths: DEFAULT_LIGHT_PATHS,
+            footprint_spp: None,
             allow_huge: false,
         }
     }

@@ -1,8 +1,9 @@
 //! A hash of what a scene renders, so that pieces rendered apart (sample
 //! ranges, crops, resumed renders) can be checked to belong together.
 //! It ignores what may differ between pieces (the spp asked for, where the
-//! files lie) and includes what may not (every other setting, and the bytes
-//! of every mesh and texture file).
+//! files lie) and includes what may not (every other setting, the spp a
+//! texture footprint is sized for where textures are filtered over one,
+//! and the bytes of every mesh and texture file).
 
 use crate::error::{Error, Result};
 use crate::scene::description::*;
@@ -19,6 +20,7 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
     let mut d = desc.clone();
     d.file = PathBuf::new();
     d.render.spp = 0;
+    d.render.footprint_spp = desc.footprint_spp();
     d.render.allow_huge = false;
     let files = desc.input_files();
     let strip = |p: &mut PathBuf, place: &mut crate::error::Place| {
@@ -35,11 +37,19 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
     }
     for s in &mut d.shapes {
         if let GeometryDesc::Mesh {
-            source: MeshSource::File { path, place },
+            source,
+            subdivision,
             ..
         } = &mut s.geometry
         {
-            strip(path, place);
+            if let MeshSource::File { path, place } = source {
+                strip(path, place);
+            }
+            // Where a crease is written in the file (which `--set`
+            // rewrites) is not what it means.
+            for c in subdivision.iter_mut().flat_map(|s| s.creases.iter_mut()) {
+                c.place = Default::default();
+            }
         }
     }
     let mut h = 0xcbf2_9ce4_8422_2325u64;

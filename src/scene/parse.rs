@@ -654,6 +654,9 @@ impl Ctx<'_> {
             ],
             out.sampler,
         )?;
+        if let Some(n) = &r.footprint_spp {
+            out.footprint_spp = Some(self.count(n, &p.key("footprint_spp"), 1)?);
+        }
         if let Some(n) = &r.light_paths {
             out.light_paths = self.number_where(
                 n,

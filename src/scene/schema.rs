@@ -102,6 +102,8 @@ pub(crate) struct Render {
     pub sampler: Option<Node>,
     /// limn extension.
     pub light_paths: Option<Node>,
+    /// limn extension.
+    pub footprint_spp: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]
