@@ -403,7 +403,7 @@ pub fn render_request(
                                 // A literal None without differentials:
                                 // copying the group's None would copy its
                                 // undefined payload too (1.02-1.03x the
-                                // time without this, session 12).
+                                // time without this; docs/performance.md).
                                 wf.paths.extend(g.rays.iter().zip(g.samplers).map(
                                     |(&(ray, rd), sampler)| {
                                         let rd = if scene.differentials { rd } else { None };
