@@ -648,3 +648,65 @@ fn spatial_selection_leaves_a_constant_environment_to_bsdf_sampling() {
     assert_eq!(set.selection_pmf(1, &down), 1.0);
     check(&set, Vec3::ZERO, -Vec3::Z, PI * 0.5);
 }
+
+#[test]
+fn the_sum_a_choice_keeps_gives_the_densities_of_recomputing_it() {
+    // The path tracer keeps the importance sum of each vertex's light
+    // choice for the MIS density of an emitter its BSDF-sampled ray hits.
+    // At random points and normals, that density must be the one
+    // computed from scratch, for every light, and the chosen light's
+    // selection probability must be its share of that sum.
+    let front = facing_quad(Vec3::new(0.1, 0.0, 1.0), -Vec3::Z, 0.3);
+    let set = LightSet::with_selection(
+        vec![
+            quad(front, 2.0, 0),
+            Light::Sphere {
+                shape: 1,
+                sphere: Sphere::new(Vec3::new(-0.8, 0.4, 1.2), 0.2),
+                emission: Vec3::splat(3.0),
+                primitive: NO_PRIMITIVE,
+            },
+            Light::Point {
+                position: Vec3::new(0.5, -0.7, 0.9),
+                intensity: Vec3::splat(0.6),
+            },
+            Light::Environment {
+                radiance: Vec3::splat(0.2),
+            },
+        ],
+        SphereSampling::SolidAngle,
+        LightSelection::Spatial,
+    );
+    assert!(set.is_spatial());
+    let mut g = Sampler::new(5, 0, 0, 0);
+    for _ in 0..2000 {
+        let p = (Vec3::new(g.next_1d(), g.next_1d(), g.next_1d()) - 0.5) * 4.0;
+        let n = limn::light::sample_uniform_sphere(g.next_2d());
+        let ctx = LightSampleContext::new(p, n);
+        let (_, sum) = set.choose(&ctx, g.next_2d());
+        assert_eq!(sum, set.importance_sum(&ctx));
+        // The environment counts everywhere, so the choice is spatial at
+        // every point.
+        assert!(sum.0 > 0.0);
+        let q = Vec3::new(0.1, 0.05, 1.0);
+        for i in 0..4 {
+            assert_eq!(
+                set.selection_pmf_given(i, &ctx, sum).to_bits(),
+                set.selection_pmf(i, &ctx).to_bits()
+            );
+            assert_eq!(
+                set.pdf_given(i, &ctx, sum, q, -Vec3::Z).to_bits(),
+                set.pdf(i, &ctx, q, -Vec3::Z).to_bits()
+            );
+        }
+    }
+    // A sum that is not the one at the point gives another density: the
+    // check above would see a stale sum.
+    let ctx = LightSampleContext::new(Vec3::ZERO, Vec3::Z);
+    let sum = set.importance_sum(&ctx);
+    let stale = limn::light::ImportanceSum(sum.0 * 1.5);
+    assert_ne!(
+        set.selection_pmf_given(0, &ctx, stale),
+        set.selection_pmf(0, &ctx)
+    );
+}

@@ -9,7 +9,7 @@ use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
     offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
 };
-use crate::light::{Emitter, LightSample, LightSampleContext, NO_PRIMITIVE};
+use crate::light::{Emitter, ImportanceSum, LightSample, LightSampleContext, NO_PRIMITIVE};
 use crate::material::{Bsdf, Material, TexCoord};
 use crate::render::sampler::Sampler;
 use crate::scene::Scene;
@@ -33,6 +33,8 @@ struct PrevVertex {
     /// The vertex as emitter sampling saw it, for the density with which
     /// it would have chosen a light the BSDF's ray hit.
     ctx: LightSampleContext,
+    /// The lights' importance sum at `ctx`, from its light choice.
+    importance_sum: ImportanceSum,
     bsdf_pdf: f32,
     delta: bool,
     /// The path so far is the camera, a smooth first hit and delta
@@ -141,6 +143,9 @@ pub struct PathState {
     pub(super) eta: f32,
     pub(super) depth: u32,
     prev: Option<PrevVertex>,
+    /// The importance sum of the current vertex's light choice, for the
+    /// `PrevVertex` it becomes.
+    importance_sum: ImportanceSum,
 }
 
 /// A vertex between [`PathState::begin_vertex`] and
@@ -203,6 +208,7 @@ impl PathState {
             eta: 1.0,
             depth: 0,
             prev: None,
+            importance_sum: ImportanceSum(0.0),
         }
     }
 
@@ -249,9 +255,13 @@ impl PathState {
         let Some(si) = si else {
             if let Some(env) = scene.environment {
                 let light_pdf = match &self.prev {
-                    Some(pv) if !pv.delta => {
-                        lights.pdf(env as usize, &pv.ctx, Vec3::ZERO, Vec3::ZERO)
-                    }
+                    Some(pv) if !pv.delta => lights.pdf_given(
+                        env as usize,
+                        &pv.ctx,
+                        pv.importance_sum,
+                        Vec3::ZERO,
+                        Vec3::ZERO,
+                    ),
                     _ => 0.0,
                 };
                 self.result +=
@@ -263,7 +273,9 @@ impl PathState {
         if let Some(e) = shape.emission {
             if si.n.dot(ray.direction) < 0.0 {
                 let light_pdf = match (&self.prev, shape.light) {
-                    (Some(pv), Some(l)) if !pv.delta => lights.pdf(l as usize, &pv.ctx, si.p, si.n),
+                    (Some(pv), Some(l)) if !pv.delta => {
+                        lights.pdf_given(l as usize, &pv.ctx, pv.importance_sum, si.p, si.n)
+                    }
                     _ => 0.0,
                 };
                 // The light tracer counts this path where it runs.
@@ -298,9 +310,12 @@ impl PathState {
         // next vertex's light sample.
         let (u_light, u_bsdf) = self.sampler.vertex_2d(self.depth);
         let light = if bsdf.is_delta() {
+            self.importance_sum = ImportanceSum(0.0);
             Emitter::None
         } else {
-            lights.choose(&light_context(&si, ray.direction), u_light)
+            let (light, sum) = lights.choose(&light_context(&si, ray.direction), u_light);
+            self.importance_sum = sum;
+            light
         };
         let u_rr = if self.depth + 1 >= settings.rr_depth {
             self.sampler.rr_1d(self.depth)
@@ -379,6 +394,7 @@ impl PathState {
         };
         self.prev = Some(PrevVertex {
             ctx: light_context(si, ray.direction),
+            importance_sum: self.importance_sum,
             bsdf_pdf: bs.pdf,
             delta: bs.delta,
             light_traced,
@@ -416,6 +432,7 @@ impl PathState {
         self.throughput = throughput;
         self.prev = Some(PrevVertex {
             ctx,
+            importance_sum: self.importance_sum,
             bsdf_pdf,
             delta: false,
             light_traced: self.depth == 0,

@@ -34,6 +34,13 @@ impl LightSampleContext {
     }
 }
 
+/// The sum of every light's importance at one shading point, as the light
+/// choice there computed it; 0 where the choice there is the fixed one.
+/// Kept with the vertex, so that the density of a light its BSDF-sampled
+/// ray hits needs that one light's importance only.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImportanceSum(pub f32);
+
 /// What the estimate needs of one light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightBounds {
@@ -44,14 +51,16 @@ pub enum LightBounds {
     /// A point light of intensity luminance `lum`.
     Point { position: Vec3, lum: f32 },
     /// An area light inside the sphere (`center`, `radius`), whose normals
-    /// lie within `cos_o` of `axis` (`cos_o` = −1: any normal), emitting
-    /// luminance `lum` from one side, with `area` as seen face-on.
+    /// lie within the angle (`cos_o`, `sin_o`) of `axis` (`cos_o` = −1: any
+    /// normal), emitting luminance `lum` from one side, `power` = `lum` ×
+    /// its area as seen face-on.
     Area {
         center: Vec3,
         radius: f32,
         axis: Vec3,
         cos_o: f32,
-        area: f32,
+        sin_o: f32,
+        power: f32,
         lum: f32,
     },
 }
@@ -64,16 +73,6 @@ fn cos_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
         1.0
     } else {
         cos_a * cos_b + sin_a * sin_b
-    }
-}
-
-/// sin(a − b) likewise, clamped to 0 where a ≤ b.
-#[inline(always)]
-fn sin_sub_clamped(sin_a: f32, cos_a: f32, sin_b: f32, cos_b: f32) -> f32 {
-    if cos_a >= cos_b {
-        0.0
-    } else {
-        sin_a * cos_b - cos_a * sin_b
     }
 }
 
@@ -190,32 +189,36 @@ impl LightBounds {
                 radius,
                 axis,
                 cos_o,
-                area,
+                sin_o,
+                power,
                 lum,
             } => {
                 let d = center - ctx.p;
                 let d2 = d.length_squared();
-                let r2 = radius * radius;
                 // Irradiance from a source of radiance L never exceeds πL.
                 let cap = PI * lum;
-                if !(d2 > r2) {
+                if !(d2 > radius * radius) {
                     return cap;
                 }
-                let wi = d / d2.sqrt();
+                let inv_d = 1.0 / d2.sqrt();
+                let wi = d * inv_d;
                 // The half-angle of the cone the bounding sphere subtends.
-                let sin_b = (r2 / d2).sqrt();
+                let sin_b = (radius * inv_d).min(1.0);
                 let cos_b = sin_from_cos(sin_b);
                 // At the light: the smallest angle between a normal in the
                 // cone and the direction to the point, over the sphere.
                 let cos_l = if cos_o <= -1.0 {
                     1.0
                 } else {
-                    let cos_w = axis.dot(-wi);
-                    let sin_w = sin_from_cos(cos_w);
-                    let sin_o = sin_from_cos(cos_o);
-                    let cos_x = cos_sub_clamped(sin_w, cos_w, sin_o, cos_o);
-                    let sin_x = sin_sub_clamped(sin_w, cos_w, sin_o, cos_o);
-                    cos_sub_clamped(sin_x, cos_x, sin_b, cos_b)
+                    let cos_w = -axis.dot(wi);
+                    if cos_w >= cos_o {
+                        1.0
+                    } else {
+                        let sin_w = sin_from_cos(cos_w);
+                        let cos_x = cos_w * cos_o + sin_w * sin_o;
+                        let sin_x = sin_w * cos_o - cos_w * sin_o;
+                        cos_sub_clamped(sin_x, cos_x, sin_b, cos_b)
+                    }
                 };
                 if cos_l <= -ZERO_MARGIN {
                     return 0.0;
@@ -230,7 +233,7 @@ impl LightBounds {
                 if cos_r <= -ZERO_MARGIN {
                     return 0.0;
                 }
-                let e = lum * area * cos_l.max(ZERO_MARGIN) * cos_r.max(ZERO_MARGIN) / d2;
+                let e = power * cos_l.max(ZERO_MARGIN) * cos_r.max(ZERO_MARGIN) * (inv_d * inv_d);
                 e.min(cap)
             }
         }
@@ -254,7 +257,8 @@ fn area_or_dark(
         radius,
         axis,
         cos_o,
-        area,
+        sin_o: sin_from_cos(cos_o),
+        power: lum * area,
         lum,
     }
 }

@@ -6,7 +6,7 @@ pub mod distribution;
 pub mod importance;
 
 pub use distribution::Distribution1D;
-pub use importance::{LightBounds, LightSampleContext};
+pub use importance::{ImportanceSum, LightBounds, LightSampleContext};
 
 use crate::geometry::sphere::Sphere;
 use crate::geometry::trig::sin_cos;
@@ -333,12 +333,32 @@ impl LightSet {
 
     /// The probability of choosing `light` from `ctx`.
     pub fn selection_pmf(&self, light: usize, ctx: &LightSampleContext) -> f32 {
-        if self.is_spatial() {
-            let mut w = [0.0f32; MAX_SPATIAL_LIGHTS];
-            let total = self.importances(ctx, &mut w);
-            if total > 0.0 {
-                return w[light] / total;
-            }
+        self.selection_pmf_given(light, ctx, self.importance_sum(ctx))
+    }
+
+    /// The sum of every light's importance at `ctx`, as the choice there
+    /// computes it (0 where the choice does not depend on the point, or
+    /// falls back to the fixed one).
+    pub fn importance_sum(&self, ctx: &LightSampleContext) -> ImportanceSum {
+        if !self.is_spatial() {
+            return ImportanceSum(0.0);
+        }
+        let mut w = [0.0f32; MAX_SPATIAL_LIGHTS];
+        ImportanceSum(self.importances(ctx, &mut w))
+    }
+
+    /// [`selection_pmf`](Self::selection_pmf) with the importance sum at
+    /// `ctx` already known (from [`choose`](Self::choose) there): one
+    /// light's importance to evaluate instead of every light's.
+    #[inline]
+    pub fn selection_pmf_given(
+        &self,
+        light: usize,
+        ctx: &LightSampleContext,
+        sum: ImportanceSum,
+    ) -> f32 {
+        if sum.0 > 0.0 && self.is_spatial() {
+            return self.bounds[light].importance(ctx) / sum.0;
         }
         self.choice.as_ref().map_or(0.0, |c| c.pmf(light))
     }
@@ -359,9 +379,9 @@ impl LightSet {
         }
     }
 
-    /// The light `u` chooses from `ctx`.
+    /// The light `u` chooses from `ctx`, and the importance sum there.
     #[inline]
-    fn choose_light(&self, ctx: &LightSampleContext, u: f32) -> Option<Choice> {
+    fn choose_light(&self, ctx: &LightSampleContext, u: f32) -> (Option<Choice>, ImportanceSum) {
         if self.is_spatial() {
             let mut w = [0.0f32; MAX_SPATIAL_LIGHTS];
             let total = self.importances(ctx, &mut w);
@@ -377,10 +397,13 @@ impl LightSet {
                     i += 1;
                 }
                 let ux = ((target - below) / w[i]).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
-                return Some((i, w[i] / total, ux));
+                return (Some((i, w[i] / total, ux)), ImportanceSum(total));
             }
         }
-        self.choice.as_ref().map(|c| c.sample_remapped(u))
+        (
+            self.choice.as_ref().map(|c| c.sample_remapped(u)),
+            ImportanceSum(0.0),
+        )
     }
 
     /// Choose a light and sample a direction to it from `p`. `u.x` makes
@@ -389,17 +412,20 @@ impl LightSet {
     /// draw carries over to each light's share of it, which an independent
     /// 1D number for the choice would break up.
     pub fn sample(&self, ctx: &LightSampleContext, u: Vec2) -> Option<LightSample> {
-        self.choose(ctx, u).sample(ctx.p)
+        self.choose(ctx, u).0.sample(ctx.p)
     }
 
     /// The first half of [`sample`](Self::sample): the light chosen, and for
     /// a light made of triangles, the triangle, leaving the point on it and
     /// everything after to [`Emitter::sample`] (whose triangle part,
     /// [`TrianglePick::sample`], the BSDF lanes run eight at a time).
+    /// Also the importance sum at `ctx`, for
+    /// [`pdf_given`](Self::pdf_given) at the same point.
     #[inline]
-    pub fn choose(&self, ctx: &LightSampleContext, u: Vec2) -> Emitter {
-        let Some((i, pmf, ux)) = self.choose_light(ctx, u.x) else {
-            return Emitter::None;
+    pub fn choose(&self, ctx: &LightSampleContext, u: Vec2) -> (Emitter, ImportanceSum) {
+        let (choice, sum) = self.choose_light(ctx, u.x);
+        let Some((i, pmf, ux)) = choice else {
+            return (Emitter::None, sum);
         };
         let p = ctx.p;
         if let Light::Triangles {
@@ -412,15 +438,17 @@ impl LightSet {
         {
             // One number picks the triangle and, rescaled, the point.
             let lists = (&triangles[..], &normals[..], areas);
-            return Emitter::Triangle(TrianglePick::new(lists, *emission, Vec2::new(ux, u.y), pmf));
+            let pick = TrianglePick::new(lists, *emission, Vec2::new(ux, u.y), pmf);
+            return (Emitter::Triangle(pick), sum);
         }
-        match self
+        let emitter = match self
             .sample_light(i, p, Vec2::new(ux, u.y))
             .and_then(|s| with_selection(s, pmf))
         {
             Some(s) => Emitter::Sampled(s),
             None => Emitter::None,
-        }
+        };
+        (emitter, sum)
     }
 
     /// Sample light `i` from `p`; pdf without the selection probability.
@@ -491,7 +519,19 @@ impl LightSet {
     /// the direction from `ctx` to `q` on light `i`, whose normal there is
     /// `n`.
     pub fn pdf(&self, i: usize, ctx: &LightSampleContext, q: Vec3, n: Vec3) -> f32 {
-        let sel = self.selection_pmf(i, ctx);
+        self.pdf_given(i, ctx, self.importance_sum(ctx), q, n)
+    }
+
+    /// [`pdf`](Self::pdf) with the importance sum at `ctx` already known.
+    pub fn pdf_given(
+        &self,
+        i: usize,
+        ctx: &LightSampleContext,
+        sum: ImportanceSum,
+        q: Vec3,
+        n: Vec3,
+    ) -> f32 {
+        let sel = self.selection_pmf_given(i, ctx, sum);
         if sel == 0.0 {
             return 0.0;
         }
