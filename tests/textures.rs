@@ -13,7 +13,7 @@ use limn::geometry::differentials::{shading_normal_partials, SpecularVertex};
 use limn::geometry::sphere::Sphere;
 use limn::geometry::triangle::{intersect_triangle, triangle_geometry};
 use limn::geometry::{Ray, RayDifferential, SurfaceDifferentials};
-use limn::material::checker::checker_box_average;
+use limn::material::checker::{checker_box_average, checker_footprint_average};
 use limn::material::{ImageTexture, MipMap, TexCoord, Texture};
 use limn::scene::description::*;
 
@@ -449,50 +449,105 @@ fn the_analytic_checker_filter_equals_a_numerical_integral() {
     }
 }
 
+/// The fraction of the parallelogram `c ± ½a ± ½b` (in squares) that is
+/// color1, by the midpoint rule on an n × n grid of the parallelogram's own
+/// coordinates.
+fn parallelogram_average(c: [f64; 2], a: [f64; 2], b: [f64; 2], n: usize) -> f64 {
+    let mut odd = 0usize;
+    for j in 0..n {
+        let y = (j as f64 + 0.5) / n as f64 - 0.5;
+        for i in 0..n {
+            let x = (i as f64 + 0.5) / n as f64 - 0.5;
+            let s = c[0] + x * a[0] + y * b[0];
+            let t = c[1] + x * a[1] + y * b[1];
+            odd += ((s.floor() as i64 + t.floor() as i64).rem_euclid(2) == 1) as usize;
+        }
+    }
+    odd as f64 / (n * n) as f64
+}
+
 #[test]
-fn the_filtered_checkerboard_texture_averages_its_footprints_box() {
+fn the_checker_footprint_filter_follows_the_parallelogram_not_its_bounding_box() {
+    // Long thin footprints at random angles, one to three squares long
+    // and 4–8 times as long as wide: the usual footprint on a plane seen
+    // at a grazing angle. Slicing must bring the error against the exact
+    // parallelogram average well below the bounding box's, and stay small.
+    let mut rng = Lcg(77);
+    let (mut err_slices, mut err_box, mut count) = (0.0f64, 0.0f64, 0);
+    for _ in 0..300 {
+        let c = [(rng.next() - 0.5) * 40.0, (rng.next() - 0.5) * 40.0];
+        let angle = rng.next() * std::f64::consts::PI;
+        let len = 1.0 + 2.0 * rng.next();
+        let wide = len / (4.0 + 4.0 * rng.next());
+        let (ca, sa) = (angle.cos(), angle.sin());
+        let a = [len * ca, len * sa];
+        let b = [-wide * sa, wide * ca];
+        let exact = parallelogram_average(c, a, b, 300);
+        let sliced = checker_footprint_average(c, a, b);
+        let half = [
+            0.5 * (a[0].abs() + b[0].abs()),
+            0.5 * (a[1].abs() + b[1].abs()),
+        ];
+        let boxed = checker_box_average(
+            c[0] - half[0],
+            c[0] + half[0],
+            c[1] - half[1],
+            c[1] + half[1],
+        );
+        err_slices += (sliced - exact).powi(2);
+        err_box += (boxed - exact).powi(2);
+        count += 1;
+    }
+    let (rms_slices, rms_box) = (
+        (err_slices / count as f64).sqrt(),
+        (err_box / count as f64).sqrt(),
+    );
+    assert!(
+        rms_slices < 0.4 * rms_box && rms_slices < 0.05,
+        "rms error against the parallelogram: slices {rms_slices}, bounding box {rms_box}"
+    );
+}
+
+#[test]
+fn the_filtered_checkerboard_texture_averages_its_footprint() {
     let tex = Texture::Checkerboard {
         color0: Vec3::new(1.0, 0.0, 0.0),
         color1: Vec3::new(0.0, 0.0, 1.0),
         scale: Vec2::new(10.0, 4.0),
     };
+    let scale = [10.0f64, 4.0];
     let mut rng = Lcg(9);
     for filter in [TextureFilter::Trilinear, TextureFilter::Ewa] {
-        for _ in 0..50 {
+        for k in 0..100 {
             let uv = Vec2::new(rng.next() as f32, rng.next() as f32);
-            let dx = Vec2::new(
-                (rng.next() - 0.5) as f32 * 0.3,
-                (rng.next() - 0.5) as f32 * 0.3,
-            );
-            let dy = Vec2::new(
-                (rng.next() - 0.5) as f32 * 0.3,
-                (rng.next() - 0.5) as f32 * 0.3,
-            );
+            let mut r = || (rng.next() - 0.5) as f32 * 0.3;
+            let (mut dx, mut dy) = (Vec2::new(r(), r()), Vec2::new(r(), r()));
+            if k % 2 == 0 {
+                // Lined up with the squares: the box is the parallelogram,
+                // and the filter is exact.
+                (dx.y, dy.x) = (0.0, 0.0);
+            }
             let tc = TexCoord {
                 uv,
                 footprint: Some((dx, dy)),
             };
             let v = tex.eval_filtered(&tc, &[], filter);
-            // The box: the bounding box of the parallelogram ±½ dx ± ½ dy,
-            // in squares; numerically on a grid.
-            let half = (dx.abs() + dy.abs()) * 0.5;
-            let (lo, hi) = (
-                (uv - half) * Vec2::new(10.0, 4.0),
-                (uv + half) * Vec2::new(10.0, 4.0),
-            );
+            let sq = |p: Vec2| [p.x as f64 * scale[0], p.y as f64 * scale[1]];
+            let (c, a, b) = (sq(uv), sq(dx), sq(dy));
             let n = 400;
-            let mut odd = 0;
-            for j in 0..n {
-                let t = lo.y as f64 + (hi.y - lo.y) as f64 * (j as f64 + 0.5) / n as f64;
-                for i in 0..n {
-                    let s = lo.x as f64 + (hi.x - lo.x) as f64 * (i as f64 + 0.5) / n as f64;
-                    odd += ((s.floor() as i64 + t.floor() as i64).rem_euclid(2) == 1) as usize;
-                }
-            }
-            let w1 = odd as f32 / (n * n) as f32;
-            let edges = (hi.x.floor() - lo.x.floor()) + (hi.y.floor() - lo.y.floor());
+            let reach = (a[0].abs() + b[0].abs()) + (a[1].abs() + b[1].abs());
+            let (w1, tol) = if k % 2 == 0 {
+                // Each square edge the footprint crosses costs the grid at
+                // most a cell row.
+                let w = parallelogram_average(c, a, b, n) as f32;
+                (w, (reach as f32 + 2.0) / n as f32 + 1e-5)
+            } else {
+                // Any other footprint: the slices, in squares (the test
+                // above measures how close they come).
+                (checker_footprint_average(c, a, b) as f32, 1e-5)
+            };
             assert!(
-                (v.z - w1).abs() <= edges / n as f32 + 1e-5,
+                (v.z - w1).abs() <= tol,
                 "{filter:?} at {uv}: {} vs {w1}",
                 v.z
             );

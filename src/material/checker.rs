@@ -10,17 +10,34 @@
 
 /// `x mod 2` in [0, 2), by floor: `rem_euclid` is a call to fmod, several
 /// times slower, and this runs at every filtered hit.
+#[inline]
 fn mod2(x: f64) -> f64 {
-    x - 2.0 * (0.5 * x).floor()
+    x - 2.0 * floor(0.5 * x)
+}
+
+/// `f64::floor` by truncation to an integer: the baseline x86-64 target
+/// has no rounding instruction, so `floor` there is a call into libm, and
+/// a footprint's slices take eight of them each. Exact: every f64 of
+/// magnitude 2⁵² or more is an integer already.
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = x as i64 as f64;
+        t - (t > x) as u8 as f64
+    } else {
+        x
+    }
 }
 
 /// ∫₀ˣ (−1)^⌊ξ⌋ dξ.
+#[inline]
 fn triangle_wave(x: f64) -> f64 {
     1.0 - (mod2(x) - 1.0).abs()
 }
 
 /// The average of the square wave over [a, b]; its value at the midpoint
 /// when the interval is too short to divide by.
+#[inline]
 fn square_wave_average(a: f64, b: f64) -> f64 {
     let w = b - a;
     if w > 1e-9 * (1.0 + a.abs().max(b.abs())) {
@@ -32,8 +49,71 @@ fn square_wave_average(a: f64, b: f64) -> f64 {
     }
 }
 
+/// [`square_wave_average`] over [x − h, x + h] with 1 / 2h given (0: too
+/// short to divide by, the value at `x`).
+#[inline(always)]
+fn square_wave_average_given(x: f64, h: f64, inv_width: f64) -> f64 {
+    if inv_width > 0.0 {
+        (triangle_wave(x + h) - triangle_wave(x - h)) * inv_width
+    } else if mod2(x) < 1.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
 /// The fraction of the box [s0, s1] × [t0, t1] (in checker squares: square
 /// (i, j) is color0 when i + j is even) that is color1.
+#[inline]
 pub fn checker_box_average(s0: f64, s1: f64, t0: f64, t1: f64) -> f64 {
     (1.0 - square_wave_average(s0, s1) * square_wave_average(t0, t1)) * 0.5
+}
+
+/// The most slices [`checker_footprint_average`] cuts a footprint into.
+pub const MAX_FOOTPRINT_SLICES: usize = 4;
+
+/// The fraction of the parallelogram `c ± ½a ± ½b` (in checker squares)
+/// that is color1, approximately: the parallelogram is cut across its
+/// longer side into slices about as long as the shorter side is wide (at
+/// most [`MAX_FOOTPRINT_SLICES`]), and each slice counts with its bounding
+/// box's exact average. One box over the whole parallelogram would blur a
+/// long diagonal footprint, the usual one on a plane seen at a grazing
+/// angle, over a square as wide as it is long.
+pub fn checker_footprint_average(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let len2 = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
+    let (long, short) = if len2(a) >= len2(b) { (a, b) } else { (b, a) };
+    // As many slices as the bounding box is larger than the parallelogram
+    // (rounded): none where the footprint lines up with the squares, as
+    // many as it is long for wide where it runs diagonally.
+    let bbox = (a[0].abs() + b[0].abs()) * (a[1].abs() + b[1].abs());
+    let area = (a[0] * b[1] - a[1] * b[0]).abs();
+    let mut n = 1;
+    while n < MAX_FOOTPRINT_SLICES && !(bbox < (n as f64 + 0.5) * area) {
+        n += 1;
+    }
+    let step = [long[0] / n as f64, long[1] / n as f64];
+    let half = [
+        0.5 * (step[0].abs() + short[0].abs()),
+        0.5 * (step[1].abs() + short[1].abs()),
+    ];
+    // Every slice's box has the same sides: one division each.
+    let reach = |i: usize| c[i].abs() + 0.5 * long[i].abs() + half[i];
+    let inv = |i: usize| {
+        let w = 2.0 * half[i];
+        if w > 1e-9 * (1.0 + reach(i)) {
+            1.0 / w
+        } else {
+            0.0
+        }
+    };
+    let (inv_s, inv_t) = (inv(0), inv(1));
+    let mut sum = 0.0;
+    for k in 0..n {
+        let f = (k as f64 + 0.5) - 0.5 * n as f64;
+        let (s, t) = (c[0] + f * step[0], c[1] + f * step[1]);
+        let gs = square_wave_average_given(s, half[0], inv_s);
+        let gt = square_wave_average_given(t, half[1], inv_t);
+        sum += (1.0 - gs * gt) * 0.5;
+    }
+    sum / n as f64
 }

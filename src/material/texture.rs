@@ -1,6 +1,6 @@
 //! Textures: functions of the surface coordinates (u, v).
 
-use crate::material::checker::checker_box_average;
+use crate::material::checker::checker_footprint_average;
 use crate::material::mipmap::MipMap;
 use crate::scene::description::TextureFilter;
 use glam::{Vec2, Vec3};
@@ -97,12 +97,11 @@ impl Texture {
                 TextureFilter::Trilinear | TextureFilter::Ewa,
                 Some((dx, dy)),
             ) => {
-                // The box is the bounding box of the footprint's
-                // parallelogram (±½ of each side about the hit), in squares.
+                // The footprint's parallelogram (±½ of each side about the
+                // hit), in squares.
                 let s = (tc.uv * *scale).as_dvec2();
-                let half = ((dx * *scale).abs() + (dy * *scale).abs()).as_dvec2() * 0.5;
-                let w1 =
-                    checker_box_average(s.x - half.x, s.x + half.x, s.y - half.y, s.y + half.y);
+                let (a, b) = ((dx * *scale).as_dvec2(), (dy * *scale).as_dvec2());
+                let w1 = checker_footprint_average(s.into(), a.into(), b.into());
                 color0.lerp(*color1, w1 as f32)
             }
             _ => self.eval(tc.uv, images),
