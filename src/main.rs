@@ -60,9 +60,23 @@ enum Command {
         /// The pieces (EXR files written by render with --samples/--crop).
         #[arg(required = true)]
         pieces: Vec<PathBuf>,
-        /// The merged image (.exr keeps the sums, so it can be merged again).
-        #[arg(short, long)]
-        output: PathBuf,
+        /// The merged image: EXR or PNG, the image a full render of the same
+        /// samples writes.
+        #[arg(short, long, required_unless_present = "check")]
+        output: Option<PathBuf>,
+        /// Keep the film's exact sums in the merged EXR, so that it can be
+        /// merged with more pieces or resumed.
+        #[arg(long)]
+        keep_sums: bool,
+        /// Merge nothing: list what the pieces lack of a render of --spp
+        /// samples, one line each ("missing samples A..B crop X0,Y0,X1,Y1",
+        /// or "complete"). Exit 0 whenever the pieces could be read and
+        /// belong together; farm scripts re-run what it lists.
+        #[arg(long, requires = "spp", conflicts_with = "output")]
+        check: bool,
+        /// With --check: the samples every pixel must have (0..SPP).
+        #[arg(long)]
+        spp: Option<u32>,
     },
     /// Compare image A with the reference B (both EXR): MSE, relMSE
     /// ((a−b)²/(b²+0.01), averaged), mean bias, worst 4×4 block bias, PSNR.
@@ -279,8 +293,19 @@ fn run(cli: Cli) -> ExitCode {
             heatmap,
             json,
         }) => return printed(compare_images(&a, &b, heatmap.as_deref(), json)),
-        Some(Command::Merge { pieces, output }) => {
-            return printed(limn::merge::merge_to(&pieces, &output))
+        Some(Command::Merge {
+            pieces,
+            output,
+            keep_sums,
+            check,
+            spp,
+        }) => {
+            return printed(match (check, spp, output) {
+                (true, Some(spp), _) => limn::merge::check_pieces(&pieces, spp),
+                (_, _, Some(out)) => limn::merge::merge_to(&pieces, &out, keep_sums),
+                // clap requires -o unless --check, and --spp with --check.
+                _ => Err(limn::error::Error::input("-o OUTPUT is required")),
+            });
         }
         None => {}
     }

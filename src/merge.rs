@@ -8,18 +8,19 @@ use crate::render::film::Film;
 use crate::render::Crop;
 use std::path::{Path, PathBuf};
 
-/// Read and merge `pieces`: the merged film and its metadata.
-pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
+type Piece = (PathBuf, Film, FilmMeta);
+
+/// Read `pieces` and check that they are pieces of one render.
+fn read_pieces(pieces: &[PathBuf]) -> Result<Vec<Piece>> {
     if pieces.is_empty() {
         return Err(Error::input("no pieces to merge"));
     }
-    let mut films: Vec<(PathBuf, Film, FilmMeta)> = Vec::new();
+    let mut films: Vec<Piece> = Vec::new();
     for p in pieces {
         let (f, m) = read_film(p)?;
         films.push((p.clone(), f, m));
     }
     let (first_path, _, first) = &films[0];
-    let first = first.clone();
     for (p, _, m) in &films[1..] {
         let differ = |what: &str| {
             Err(Error::input(format!(
@@ -49,7 +50,11 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
             return differ("scenes or render settings (scene hash)");
         }
     }
-    // Group by crop; within a crop, sample ranges must chain without gaps.
+    Ok(films)
+}
+
+/// The pieces' indices grouped by crop, in the order crops first appear.
+fn by_crop(films: &[Piece]) -> Vec<(Crop, Vec<usize>)> {
     let mut groups: Vec<(Crop, Vec<usize>)> = Vec::new();
     for (i, (_, _, m)) in films.iter().enumerate() {
         match groups.iter_mut().find(|(c, _)| *c == m.crop) {
@@ -57,24 +62,181 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
             None => groups.push((m.crop, vec![i])),
         }
     }
+    for (_, idx) in &mut groups {
+        idx.sort_by_key(|&i| films[i].2.samples.start);
+    }
+    groups
+}
+
+/// How many crops cover each pixel of the frame.
+fn coverage(groups: &[(Crop, Vec<usize>)], w: u32, h: u32) -> Vec<u8> {
+    let mut cover = vec![0u8; (w * h) as usize];
+    for (crop, _) in groups {
+        for y in crop.y0..crop.y1.min(h) {
+            for x in crop.x0..crop.x1.min(w) {
+                let c = &mut cover[(y * w + x) as usize];
+                *c = c.saturating_add(1);
+            }
+        }
+    }
+    cover
+}
+
+/// The bounding box of the pixels whose coverage `pred` accepts.
+fn bbox(cover: &[u8], w: u32, h: u32, pred: &dyn Fn(u8) -> bool) -> Option<Crop> {
+    let mut b: Option<Crop> = None;
+    for y in 0..h {
+        for x in 0..w {
+            if pred(cover[(y * w + x) as usize]) {
+                b = Some(match b {
+                    None => Crop {
+                        x0: x,
+                        y0: y,
+                        x1: x + 1,
+                        y1: y + 1,
+                    },
+                    Some(c) => Crop {
+                        x0: c.x0.min(x),
+                        y0: c.y0.min(y),
+                        x1: c.x1.max(x + 1),
+                        y1: c.y1.max(y + 1),
+                    },
+                });
+            }
+        }
+    }
+    b
+}
+
+/// The uncovered pixels as disjoint rectangles: from each uncovered pixel
+/// not yet taken, in raster order, as far right as the row stays
+/// uncovered, then as far down as whole rows of that span do.
+fn uncovered_rectangles(cover: &[u8], w: u32, h: u32) -> Vec<Crop> {
+    let mut taken = vec![false; cover.len()];
+    let free = |x: u32, y: u32, taken: &[bool]| {
+        let i = (y * w + x) as usize;
+        cover[i] == 0 && !taken[i]
+    };
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if !free(x, y, &taken) {
+                continue;
+            }
+            let mut x1 = x + 1;
+            while x1 < w && free(x1, y, &taken) {
+                x1 += 1;
+            }
+            let mut y1 = y + 1;
+            while y1 < h && (x..x1).all(|xx| free(xx, y1, &taken)) {
+                y1 += 1;
+            }
+            for yy in y..y1 {
+                for xx in x..x1 {
+                    taken[(yy * w + xx) as usize] = true;
+                }
+            }
+            out.push(Crop {
+                x0: x,
+                y0: y,
+                x1,
+                y1,
+            });
+        }
+    }
+    out
+}
+
+fn show_crop(c: &Crop) -> String {
+    format!("{},{},{},{}", c.x0, c.y0, c.x1, c.y1)
+}
+
+/// `render merge --check`: what `pieces` lack of a render of samples
+/// 0..`spp` over the whole frame, one line per missing part, or
+/// "complete". Pieces that do not belong together, overlap, or hold
+/// samples past `spp` are errors, as for a merge.
+pub fn check_pieces(pieces: &[PathBuf], spp: u32) -> Result<String> {
+    let films = read_pieces(pieces)?;
+    let (w, h) = (films[0].2.width, films[0].2.height);
+    let groups = by_crop(&films);
+    let mut missing = Vec::new();
+    for (crop, idx) in &groups {
+        let mut next = 0u32;
+        for &i in idx {
+            let (p, _, m) = &films[i];
+            if m.samples.start < next {
+                return Err(Error::input(format!(
+                    "samples {}..{} of crop {} are given twice (at {})",
+                    m.samples.start,
+                    next.min(m.samples.end),
+                    show_crop(crop),
+                    p.display()
+                )));
+            }
+            if m.samples.end > spp {
+                return Err(Error::input(format!(
+                    "{} holds samples {}..{}, past --spp {spp}",
+                    p.display(),
+                    m.samples.start,
+                    m.samples.end
+                )));
+            }
+            if m.samples.start > next {
+                missing.push((next..m.samples.start, *crop));
+            }
+            next = m.samples.end;
+        }
+        if next < spp {
+            missing.push((next..spp, *crop));
+        }
+    }
+    let cover = coverage(&groups, w, h);
+    if let Some(b) = bbox(&cover, w, h, &|c| c > 1) {
+        return Err(Error::input(format!(
+            "crops overlap (within pixels {})",
+            show_crop(&b)
+        )));
+    }
+    for r in uncovered_rectangles(&cover, w, h) {
+        missing.push((0..spp, r));
+    }
+    if missing.is_empty() {
+        return Ok("complete\n".to_owned());
+    }
+    Ok(missing
+        .iter()
+        .map(|(s, c)| {
+            format!(
+                "missing samples {}..{} crop {}\n",
+                s.start,
+                s.end,
+                show_crop(c)
+            )
+        })
+        .collect())
+}
+
+/// Read and merge `pieces`: the merged film and its metadata.
+pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
+    let films = read_pieces(pieces)?;
+    let first = films[0].2.clone();
+    // Group by crop; within a crop, sample ranges must chain without gaps.
+    let groups = by_crop(&films);
     let mut range: Option<std::ops::Range<u32>> = None;
     let (w, h) = (first.width, first.height);
     let mut merged = Film::new(w, h);
-    let mut cover = vec![0u8; (w * h) as usize];
     let mut seconds = 0.0;
     for (crop, idx) in &groups {
-        let mut idx = idx.clone();
-        idx.sort_by_key(|&i| films[i].2.samples.start);
         let mut group = Film::window(w, h, crop.x0, crop.y0, crop.x1, crop.y1);
         let mut next = films[idx[0]].2.samples.start;
-        for &i in &idx {
+        for &i in idx {
             let (p, f, m) = &films[i];
             if m.samples.start != next {
                 return Err(Error::input(format!(
-                    "samples {}..{} of crop {:?} are {} (at {})",
+                    "samples {}..{} of crop {} are {} (at {})",
                     next.min(m.samples.start),
                     next.max(m.samples.start),
-                    crop,
+                    show_crop(crop),
                     if m.samples.start > next {
                         "missing"
                     } else {
@@ -92,45 +254,26 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
             None => range = Some(got),
             Some(r) if *r != got => {
                 return Err(Error::input(format!(
-                    "crop {crop:?} holds samples {got:?} but others hold {r:?}: every crop needs the same samples"
+                    "crop {} holds samples {got:?} but others hold {r:?}: every crop needs the same samples",
+                    show_crop(crop)
                 )))
             }
             _ => {}
         }
-        for y in crop.y0..crop.y1 {
-            for x in crop.x0..crop.x1 {
-                cover[(y * w + x) as usize] += 1;
-            }
-        }
         merged.merge(&group);
     }
-    let bbox = |pred: &dyn Fn(u8) -> bool| {
-        let mut b: Option<(u32, u32, u32, u32)> = None;
-        for y in 0..h {
-            for x in 0..w {
-                if pred(cover[(y * w + x) as usize]) {
-                    b = Some(match b {
-                        None => (x, y, x + 1, y + 1),
-                        Some((a, c, d, e)) => (a.min(x), c.min(y), d.max(x + 1), e.max(y + 1)),
-                    });
-                }
-            }
-        }
-        b
-    };
-    if let Some(b) = bbox(&|c| c > 1) {
+    let cover = coverage(&groups, w, h);
+    if let Some(b) = bbox(&cover, w, h, &|c| c > 1) {
         return Err(Error::input(format!(
-            "crops overlap (within pixels {},{},{},{})",
-            b.0, b.1, b.2, b.3
+            "crops overlap (within pixels {})",
+            show_crop(&b)
         )));
     }
     let range = range.unwrap_or(0..0);
-    if let Some(b) = bbox(&|c| c == 0) {
-        // A partial frame is still a valid piece: say what is missing and
-        // return the covered window when it is a rectangle.
+    if let Some(b) = bbox(&cover, w, h, &|c| c == 0) {
         return Err(Error::input(format!(
-            "the pieces do not cover the {w}x{h} image: pixels within {},{},{},{} are missing",
-            b.0, b.1, b.2, b.3
+            "the pieces do not cover the {w}x{h} image: pixels within {} are missing",
+            show_crop(&b)
         )));
     }
     let meta = FilmMeta {
@@ -152,15 +295,16 @@ pub fn merge_pieces(pieces: &[PathBuf]) -> Result<(Film, FilmMeta)> {
     Ok((merged, meta))
 }
 
-/// Merge and write: EXR (with sums, so it can be merged further) or PNG.
-pub fn merge_to(pieces: &[PathBuf], out: &Path) -> Result<String> {
+/// Merge and write: EXR (with the sums when `keep_sums`, so it can be
+/// merged further or resumed) or PNG.
+pub fn merge_to(pieces: &[PathBuf], out: &Path, keep_sums: bool) -> Result<String> {
     let format = crate::io::output::ImageFormat::from_path(out)?;
     crate::io::output::check_output(out, "-o")?;
     crate::io::output::check_not_an_input(out, pieces, "-o")?;
     let (film, meta) = merge_pieces(pieces)?;
     match format {
         crate::io::output::ImageFormat::Exr => {
-            crate::io::film_exr::write_film(out, &film, &meta, true)?
+            crate::io::film_exr::write_film(out, &film, &meta, keep_sums)?
         }
         crate::io::output::ImageFormat::Png => {
             let px = film.develop();

@@ -109,7 +109,7 @@ fn crops_merge_into_the_full_render_bit_for_bit() {
             pieces.push(p);
         }
         let merged = dir.join(format!("merged-{filter}.exr"));
-        let mut args = vec!["merge"];
+        let mut args = vec!["merge", "--keep-sums"];
         args.extend(pieces.iter().map(|p| s(p)));
         args.extend(["-o", s(&merged)]);
         ok(&args);
@@ -142,6 +142,7 @@ fn sample_pieces_merge_to_the_full_render_within_rounding() {
     let merged = dir.join("merged.exr");
     ok(&[
         "merge",
+        "--keep-sums",
         s(&pieces[2]),
         s(&pieces[0]),
         s(&pieces[3]),
@@ -717,4 +718,114 @@ fn huge_renders_are_refused_unless_allowed() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("render.spp"));
     assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+}
+
+#[test]
+fn merge_check_lists_every_missing_part_and_the_merged_image_is_plain() {
+    let dir = scratch("check");
+    let sc = scene(&dir, "box");
+    let crops = ["0,0,20,30", "20,0,40,30"];
+    let ranges = ["0..4", "4..8", "8..16"];
+    let piece = |c: usize, r: usize| dir.join(format!("p{c}-{r}.exr"));
+    for (c, crop) in crops.iter().enumerate() {
+        for (r, range) in ranges.iter().enumerate() {
+            ok(&[
+                s(&sc),
+                "-o",
+                s(&piece(c, r)),
+                "--crop",
+                crop,
+                "--samples",
+                range,
+                "-q",
+                "--spp",
+                "16",
+            ]);
+        }
+    }
+    let check = |files: &[PathBuf]| {
+        let mut args = vec!["merge", "--check", "--spp", "16"];
+        args.extend(files.iter().map(|p| s(p)));
+        String::from_utf8_lossy(&ok(&args).stdout).into_owned()
+    };
+    let all: Vec<PathBuf> = (0..2)
+        .flat_map(|c| (0..3).map(move |r| (c, r)))
+        .map(|(c, r)| piece(c, r))
+        .collect();
+    assert_eq!(check(&all), "complete\n");
+    // A sample piece gone from the left crop, and the whole right crop.
+    let some = vec![piece(0, 0), piece(0, 2)];
+    assert_eq!(
+        check(&some),
+        "missing samples 4..8 crop 0,0,20,30\nmissing samples 0..16 crop 20,0,40,30\n"
+    );
+    // The last samples of every crop: only --spp says they are missing.
+    let short: Vec<PathBuf> = (0..2).flat_map(|c| [piece(c, 0), piece(c, 1)]).collect();
+    assert_eq!(
+        check(&short),
+        "missing samples 8..16 crop 0,0,20,30\nmissing samples 8..16 crop 20,0,40,30\n"
+    );
+    // Samples past --spp, and a piece given twice, are errors.
+    let o = run(&[
+        "merge",
+        "--check",
+        "--spp",
+        "8",
+        s(&piece(0, 0)),
+        s(&piece(0, 2)),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("past --spp 8"));
+    let o = run(&[
+        "merge",
+        "--check",
+        "--spp",
+        "16",
+        s(&piece(0, 0)),
+        s(&piece(0, 0)),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"));
+    // --check needs --spp.
+    assert_eq!(
+        run(&["merge", "--check", s(&piece(0, 0))]).status.code(),
+        Some(2)
+    );
+
+    // The merged EXR is what a full render writes (no sums) unless
+    // --keep-sums, and its pixels are the full render's.
+    let full = dir.join("full.exr");
+    ok(&[s(&sc), "-o", s(&full), "-q", "--spp", "16"]);
+    let plain = dir.join("merged.exr");
+    let kept = dir.join("merged-sums.exr");
+    for (out, keep) in [(&plain, false), (&kept, true)] {
+        let mut args = vec!["merge", "-o", s(out)];
+        if keep {
+            args.push("--keep-sums");
+        }
+        args.extend(all.iter().map(|p| s(p)));
+        ok(&args);
+    }
+    let channels = |p: &Path| {
+        let img = exr::prelude::read_all_data_from_file(p).unwrap();
+        let mut names: Vec<String> = img.layer_data[0]
+            .channel_data
+            .list
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
+        names.sort();
+        names
+    };
+    assert_eq!(channels(&plain), channels(&full));
+    assert!(channels(&kept).iter().any(|c| c.starts_with("limn.")));
+    let o = ok(&["compare", s(&plain), s(&full), "--json"]);
+    let j = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        j.contains("\"mse\": 0e0"),
+        "merged crops differ from the full render: {j}"
+    );
+    // A plain merged image cannot be merged or resumed further: it says so.
+    let o = run(&["merge", s(&plain), "-o", s(&dir.join("again.exr"))]);
+    assert_eq!(o.status.code(), Some(2));
 }
