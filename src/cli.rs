@@ -331,6 +331,18 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     desc.render.allow_huge = job.allow_huge;
     check_inputs_kept(job, &desc)?;
     crate::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
+    // A piece's samples are indices among the render's spp: past them it
+    // would be another render (and, with textures, filter for the wrong
+    // spp). Samples cost time, not memory, so the size budget has no say.
+    if let Some(r) = &job.samples {
+        if r.end > desc.render.spp {
+            return Err(Error::input(format!(
+                "--samples {}..{} reaches past the render's {} spp (give --spp {} or more)",
+                r.start, r.end, desc.render.spp, r.end
+            ))
+            .at_key("--samples"));
+        }
+    }
     // Building first: it reports an unreadable mesh or texture at its key,
     // line and column in the scene; the hash then reads files that exist.
     let scene = build_scene(&desc)?;
@@ -442,7 +454,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
                 .is_some_and(|t| t0.elapsed().as_secs_f64() >= t)
     };
     let (film, stats) =
-        pool.install(|| render_request(&scene, &req, start, progress, stop, Some(&mut after)));
+        pool.install(|| render_request(&scene, &req, start, progress, stop, Some(&mut after)))?;
     if let Some(e) = checkpoint_error {
         return Err(e);
     }
@@ -503,6 +515,57 @@ pub fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// The `--stats` file (docs/ci.md).
+#[derive(serde::Serialize)]
+struct StatsJson {
+    scene: String,
+    output: String,
+    seconds: f64,
+    samples: u64,
+    samples_per_second: f64,
+    rays: RaysJson,
+    dropped_samples: u64,
+    bvh: BvhJson,
+    peak_memory_bytes: Option<u64>,
+    estimated_relmse: Option<f64>,
+    settings: SettingsJson,
+}
+
+#[derive(serde::Serialize)]
+struct RaysJson {
+    camera: u64,
+    bounce: u64,
+    shadow: u64,
+    light: u64,
+    total: u64,
+}
+
+#[derive(serde::Serialize)]
+struct BvhJson {
+    primitives: u64,
+    nodes: u64,
+    bytes: u64,
+}
+
+#[derive(serde::Serialize)]
+struct SettingsJson {
+    width: u32,
+    height: u32,
+    spp: u32,
+    samples: [u32; 2],
+    seed: u64,
+    max_depth: i64,
+    rr_depth: i64,
+    filter: String,
+    integrator: String,
+    texture_filter: String,
+    sampler: String,
+    light_paths: f64,
+    light_paths_per_sample: u64,
+    differentials: bool,
+    threads: u64,
+}
+
 fn write_stats(
     path: &Path,
     job: &RenderJob,
@@ -515,47 +578,51 @@ fn write_stats(
     let r = &scene.settings;
     let b = scene.bvh.stats();
     let secs = stats.seconds.max(1e-9);
-    let json = format!(
-        "{{\n  \"scene\": {:?},\n  \"output\": {:?},\n  \"seconds\": {},\n  \"samples\": {},\n  \"samples_per_second\": {},\n  \
-         \"rays\": {{\"camera\": {}, \"bounce\": {}, \"shadow\": {}, \"light\": {}, \"total\": {}}},\n  \"dropped_samples\": {},\n  \
-         \"bvh\": {{\"primitives\": {}, \"nodes\": {}, \"bytes\": {}}},\n  \"peak_memory_bytes\": {},\n  \"estimated_relmse\": {},\n  \
-         \"settings\": {{\"width\": {}, \"height\": {}, \"spp\": {}, \"samples\": [{}, {}], \"seed\": {}, \"max_depth\": {}, \
-         \"rr_depth\": {}, \"filter\": \"{:?}\", \"integrator\": \"{:?}\", \"texture_filter\": \"{:?}\", \"sampler\": \"{:?}\", \"light_paths\": {}, \"light_paths_per_sample\": {}, \"differentials\": {}, \"threads\": {}}}\n}}\n",
-        job.scene.display().to_string(),
-        job.output.display().to_string(),
-        stats.seconds,
-        stats.samples,
-        stats.samples as f64 / secs,
-        stats.rays.camera,
-        stats.rays.bounce,
-        stats.rays.shadow,
-        stats.rays.light,
-        stats.rays.total(),
-        stats.dropped_samples,
-        b.primitives,
-        b.nodes,
-        b.bytes,
-        peak_memory_bytes().map_or("null".to_string(), |m| m.to_string()),
-        estimated_relmse
-            .filter(|e| e.is_finite())
-            .map_or("null".to_string(), |e| e.to_string()),
-        r.width,
-        r.height,
-        r.spp,
-        held.start,
-        held.end,
-        r.seed,
-        r.max_depth,
-        r.rr_depth,
-        r.filter,
-        r.integrator,
-        r.texture_filter,
-        r.sampler,
-        r.light_paths,
-        scene.light_tracer.as_ref().map_or(0, |lt| lt.paths_per_sample),
-        scene.differentials,
-        job.threads.unwrap_or_else(rayon::current_num_threads),
-    );
+    let stats_json = StatsJson {
+        scene: job.scene.display().to_string(),
+        output: job.output.display().to_string(),
+        seconds: stats.seconds,
+        samples: stats.samples,
+        samples_per_second: stats.samples as f64 / secs,
+        rays: RaysJson {
+            camera: stats.rays.camera,
+            bounce: stats.rays.bounce,
+            shadow: stats.rays.shadow,
+            light: stats.rays.light,
+            total: stats.rays.total(),
+        },
+        dropped_samples: stats.dropped_samples,
+        bvh: BvhJson {
+            primitives: b.primitives as u64,
+            nodes: b.nodes as u64,
+            bytes: b.bytes as u64,
+        },
+        peak_memory_bytes: peak_memory_bytes(),
+        estimated_relmse: estimated_relmse.filter(|e| e.is_finite()),
+        settings: SettingsJson {
+            width: r.width,
+            height: r.height,
+            spp: r.spp,
+            samples: [held.start, held.end],
+            seed: r.seed,
+            max_depth: r.max_depth as i64,
+            rr_depth: r.rr_depth as i64,
+            filter: format!("{:?}", r.filter),
+            integrator: format!("{:?}", r.integrator),
+            texture_filter: format!("{:?}", r.texture_filter),
+            sampler: format!("{:?}", r.sampler),
+            light_paths: r.light_paths,
+            light_paths_per_sample: scene
+                .light_tracer
+                .as_ref()
+                .map_or(0, |lt| lt.paths_per_sample) as u64,
+            differentials: scene.differentials,
+            threads: job.threads.unwrap_or_else(rayon::current_num_threads) as u64,
+        },
+    };
+    let mut json = serde_json::to_string_pretty(&stats_json)
+        .map_err(|e| Error::runtime(format!("--stats: {e}")))?;
+    json.push('\n');
     crate::io::output::write_atomically(path, |w| {
         w.write_all(json.as_bytes()).map_err(|e| e.to_string())
     })

@@ -421,8 +421,10 @@ fn run(cli: Cli) -> ExitCode {
             Err(e) => {
                 eprintln!("error: {e}");
                 failures += 1;
-                // Report the most serious kind: bad input, then a failed
-                // check, then other failures.
+                // Report the most serious kind (docs/ci.md): a failure of
+                // the run itself (I/O, internal) over bad input, and bad
+                // input over a failed --check-against, which at least
+                // rendered.
                 let rank = |k: limn::ErrorKind| match k {
                     limn::ErrorKind::Runtime => 3,
                     limn::ErrorKind::Input => 2,
@@ -514,12 +516,23 @@ fn render_one(job: &RenderJob) -> limn::Result<bool> {
         }
     }
     if outcome.interrupted {
-        eprintln!(
-            "interrupted: {} holds {} spp; continue with --resume {}",
-            job.output.display(),
-            outcome.spp,
-            job.output.display()
-        );
+        let resumable = limn::io::output::ImageFormat::from_path(&job.output)
+            .is_ok_and(|f| f == limn::io::output::ImageFormat::Exr);
+        if resumable {
+            eprintln!(
+                "interrupted: {} holds {} spp; continue with --resume {}",
+                job.output.display(),
+                outcome.spp,
+                job.output.display()
+            );
+        } else {
+            eprintln!(
+                "interrupted: {} holds {} spp; a PNG keeps no sums, so it cannot be resumed \
+                 (render to .exr to resume an interrupted render)",
+                job.output.display(),
+                outcome.spp
+            );
+        }
     }
     Ok(outcome.interrupted)
 }

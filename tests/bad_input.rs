@@ -890,7 +890,16 @@ fn sample_indices_near_u32_max_finish() {
     let out = dir.join("out.exr");
     for range in ["4294967290..4294967295", "4294967287..4294967295"] {
         let o = run_within(
-            &[s(&scene), "-o", s(&out), "--samples", range, "--quiet"],
+            &[
+                s(&scene),
+                "-o",
+                s(&out),
+                "--samples",
+                range,
+                "--spp",
+                "4294967295",
+                "--quiet",
+            ],
             30,
         )
         .unwrap_or_else(|| panic!("--samples {range} still running after 30 s"));
@@ -901,6 +910,20 @@ fn sample_indices_near_u32_max_finish() {
         let n = meta.samples.len() as u64;
         assert!(film.pixels.iter().all(|p| p.count == n));
     }
+    // Past the render's spp, a range is refused, naming the flag.
+    std::fs::write(&out, b"precious").unwrap();
+    let o = run(&[
+        s(&scene),
+        "-o",
+        s(&out),
+        "--samples",
+        "4..9",
+        "--spp",
+        "8",
+        "--quiet",
+    ]);
+    assert_refused(&o, &["--samples 4..9", "8 spp"]);
+    assert_eq!(std::fs::read(&out).unwrap(), b"precious");
 }
 
 /// A folder with GOOD textured by tex.png (and a glTF mesh whose buffer
@@ -1475,10 +1498,28 @@ fn crafted_pieces_are_refused_with_the_file_named() {
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, GOOD).unwrap();
     let good = dir.join("good.exr");
-    let o = run(&[s(&scene), "-o", s(&good), "--samples", "0..4", "--quiet"]);
+    let o = run(&[
+        s(&scene),
+        "-o",
+        s(&good),
+        "--samples",
+        "0..4",
+        "--spp",
+        "8",
+        "--quiet",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let other = dir.join("other.exr");
-    let o = run(&[s(&scene), "-o", s(&other), "--samples", "4..8", "--quiet"]);
+    let o = run(&[
+        s(&scene),
+        "-o",
+        s(&other),
+        "--samples",
+        "4..8",
+        "--spp",
+        "8",
+        "--quiet",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let (film, meta) = read_film(&good).unwrap();
     type Edit = fn(&mut limn::io::film_exr::FilmMeta);

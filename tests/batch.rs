@@ -490,10 +490,12 @@ fn several_scenes_into_a_folder_with_stats_and_sets() {
         let (w, h, _) = read_exr(&out.join(format!("{name}.exr")));
         assert_eq!((w, h), (40, 30));
         let js = std::fs::read_to_string(dir.join(format!("stats-{name}.json"))).unwrap();
-        assert!(js.contains("\"spp\": 3"), "{js}");
-        assert!(js.contains("\"samples\": 3600"), "{js}");
-        assert!(js.contains("peak_memory_bytes"));
-        assert!(js.contains("\"nodes\""));
+        let v: serde_json::Value =
+            serde_json::from_str(&js).unwrap_or_else(|e| panic!("{e}: {js}"));
+        assert_eq!(v["settings"]["spp"], 3, "{js}");
+        assert_eq!(v["samples"], 3600, "{js}");
+        assert!(v["peak_memory_bytes"].is_u64(), "{js}");
+        assert!(v["bvh"]["nodes"].is_u64(), "{js}");
     }
     // One bad scene among good ones: the good ones are written, exit 2.
     let bad = dir.join("bad.toml");
@@ -580,9 +582,10 @@ fn time_limit_and_target_error_stop_early_with_the_spp_reached() {
     // The estimate a render's --stats JSON reports.
     let estimate = |js: &Path| -> f64 {
         let js = std::fs::read_to_string(js).unwrap();
-        js.lines()
-            .find_map(|l| l.trim().strip_prefix("\"estimated_relmse\": "))
-            .and_then(|v| v.trim_end_matches(',').parse().ok())
+        let v: serde_json::Value =
+            serde_json::from_str(&js).unwrap_or_else(|e| panic!("{e}: {js}"));
+        v["estimated_relmse"]
+            .as_f64()
             .unwrap_or_else(|| panic!("{js}"))
     };
     // Resumed from 64 spp to 128, the estimate is the one of a render
@@ -828,4 +831,108 @@ fn merge_check_lists_every_missing_part_and_the_merged_image_is_plain() {
     // A plain merged image cannot be merged or resumed further: it says so.
     let o = run(&["merge", s(&plain), "-o", s(&dir.join("again.exr"))]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn an_interrupted_png_render_says_it_cannot_be_resumed() {
+    let dir = scratch("resume-png");
+    let sc = scene(&dir, "box");
+    for (name, resumable) in [("part.png", false), ("part.exr", true)] {
+        let out = dir.join(name);
+        let child = render_bin()
+            .args([
+                s(&sc),
+                "-o",
+                s(&out),
+                "--spp",
+                "10000000",
+                "-q",
+                "--threads",
+                "1",
+            ])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(600));
+        let _ = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(130));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(out.is_file(), "{name}: {err}");
+        assert_eq!(
+            err.contains("continue with --resume"),
+            resumable,
+            "{name}: {err}"
+        );
+        assert_eq!(
+            err.contains("cannot be resumed"),
+            !resumable,
+            "{name}: {err}"
+        );
+    }
+}
+
+#[test]
+fn a_batch_exits_with_its_most_serious_failure() {
+    // Bad input (2) outranks a failed check (3), whatever the order.
+    let dir = scratch("ranking");
+    let sc = scene(&dir, "box");
+    let good = dir.join("good.toml");
+    std::fs::copy(&sc, &good).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[render]\nwidth = -3\n").unwrap();
+    let refs = dir.join("refs");
+    std::fs::create_dir_all(&refs).unwrap();
+    ok(&[
+        s(&good),
+        "-o",
+        s(&refs.join("good.exr")),
+        "-q",
+        "--spp",
+        "16",
+        "--seed",
+        "5",
+    ]);
+    let out = dir.join("out/");
+    let check = ["--check-against", s(&refs), "--max-relmse", "1e-9", "-q"];
+    let o = run(&[&[s(&good), "-o", s(&out)][..], &check[..]].concat());
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for order in [[s(&good), s(&bad)], [s(&bad), s(&good)]] {
+        let o = run(&[&order[..], &["-o", s(&out)][..], &check[..]].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{order:?}: {err}");
+        assert!(err.contains("2 of 2 scenes failed"), "{err}");
+    }
+}
+
+#[test]
+fn stats_json_stays_json_whatever_the_paths_hold() {
+    // Names with characters that Rust's Debug escapes in ways JSON does
+    // not accept (a control character, DEL, a quote, a backslash).
+    let dir = scratch("stats-json");
+    let sc = scene(&dir, "box");
+    let odd = dir.join("odd \u{1}\u{7f}\"q\\ é.toml");
+    std::fs::copy(&sc, &odd).unwrap();
+    let stats = dir.join("s.json");
+    ok(&[
+        s(&odd),
+        "-o",
+        s(&dir.join("o.exr")),
+        "-q",
+        "--spp",
+        "2",
+        "--stats",
+        s(&stats),
+    ]);
+    let js = std::fs::read_to_string(&stats).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&js).unwrap_or_else(|e| panic!("{e}: {js}"));
+    assert_eq!(v["scene"].as_str(), Some(s(&odd)), "{js}");
+    assert_eq!(v["settings"]["samples"], serde_json::json!([0, 2]), "{js}");
 }

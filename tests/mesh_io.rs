@@ -1,10 +1,11 @@
 //! Mesh file loading: OBJ and glTF into `MeshData`.
 
+mod common;
 use glam::{DVec2, DVec3};
 use limn::io::mesh::MeshData;
 use limn::io::meshfile::load_mesh;
 use limn::{Error, ErrorKind};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 // ------------------------------------------------------------ helpers ----
@@ -732,15 +733,7 @@ fn corrupted_files_never_panic() {
 // --------------------------------------------------- shared test models --
 
 fn shared_mesh(name: &str) -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
-    if !dir.is_dir() {
-        println!(
-            "skipping: {} is absent, so {name} is not tested",
-            dir.display()
-        );
-        return None;
-    }
-    Some(dir.join(name))
+    common::shared_meshes().map(|d| d.join(name))
 }
 
 #[test]

@@ -603,6 +603,20 @@ fn check_all(dir: &str, chi_block: usize) {
     let mut files = scene_files(dir);
     assert!(!files.is_empty(), "no scenes in {dir}");
     if let Ok(only) = std::env::var("LIMN_AGREEMENT_ONLY") {
+        // A name that matches no scene anywhere is a typo, not a pass.
+        let known: Vec<String> = ["scenes", "tests/scenes"]
+            .iter()
+            .flat_map(|d| scene_files(d))
+            .map(|p| stem(&p))
+            .collect();
+        let unknown: Vec<&str> = only
+            .split(',')
+            .filter(|n| !known.iter().any(|k| k == n))
+            .collect();
+        assert!(
+            unknown.is_empty(),
+            "LIMN_AGREEMENT_ONLY names no scene called {unknown:?} (scenes: {known:?})"
+        );
         files.retain(|p| only.split(',').any(|n| n == stem(p)));
     }
     let fails: Vec<String> = files

@@ -5,6 +5,8 @@
 // Index loops read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+use common::shared_meshes;
 use glam::{DMat3, DMat4, DVec3};
 use limn::io::mesh::MeshData;
 use limn::scene::description::{BetaRule, Crease, SubdivisionDesc};
@@ -45,16 +47,6 @@ fn run(mesh: &MeshData, d: &SubdivisionDesc) -> MeshData {
 
 fn manifest() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn shared_meshes() -> Option<PathBuf> {
-    let p = manifest().join("../shared/meshes");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipping: {} is absent", p.display());
-        None
-    }
 }
 
 fn load(path: &Path) -> MeshData {

@@ -444,7 +444,8 @@ fn film_bits(scene: &Scene, req: &RenderRequest) -> (Vec<[u64; 11]>, u64, u64) {
         &|_, _, _| {},
         &AtomicBool::new(false),
         None,
-    );
+    )
+    .unwrap();
     let bits = film
         .pixels
         .iter()
@@ -532,4 +533,43 @@ fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
             assert!(wavefront.1 > 0);
         }
     }
+}
+
+#[test]
+fn a_start_film_of_another_window_is_an_error_not_dropped() {
+    let desc = limn::scene::parse::parse_scene_str(
+        "[render]\nwidth = 8\nheight = 6\nspp = 2\n[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n",
+        std::path::Path::new("start.toml"),
+    )
+    .unwrap();
+    let scene = limn::scene::build_scene(&desc).unwrap();
+    let mut req = RenderRequest::full(&scene);
+    req.crop = limn::render::Crop {
+        x0: 0,
+        y0: 0,
+        x1: 4,
+        y1: 6,
+    };
+    let other = limn::render::film::Film::window(8, 6, 4, 0, 8, 6);
+    let err = render_request(
+        &scene,
+        &req,
+        Some(other),
+        &|_, _, _| {},
+        &AtomicBool::new(false),
+        None,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("covers pixels 4,0,8,6"), "{err}");
+    // The same window continues.
+    let same = limn::render::film::Film::window(8, 6, 0, 0, 4, 6);
+    assert!(render_request(
+        &scene,
+        &req,
+        Some(same),
+        &|_, _, _| {},
+        &AtomicBool::new(false),
+        None
+    )
+    .is_ok());
 }

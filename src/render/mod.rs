@@ -268,7 +268,11 @@ pub type AfterPass<'a> = &'a mut dyn FnMut(&Film, Range<u32>) -> bool;
 pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, RenderStats) {
     let mut req = RenderRequest::full(scene);
     req.samples = samples;
-    render_request(scene, &req, None, progress, &AtomicBool::new(false), None)
+    // No start film: nothing to mismatch.
+    match render_request(scene, &req, None, progress, &AtomicBool::new(false), None) {
+        Ok(r) => r,
+        Err(e) => unreachable!("{e}"),
+    }
 }
 
 fn tile_size(filter: Filter) -> u32 {
@@ -290,9 +294,10 @@ fn tile_size(filter: Filter) -> u32 {
 }
 
 /// Render `req`, continuing the sums in `start` when given (a resumed or
-/// progressive render: `start` holds samples before `req.samples`). When
-/// `stop` becomes true, the pass in flight is finished and the render ends
-/// there. `after_pass` is called with the film after every pass.
+/// progressive render: `start` holds samples before `req.samples`, over
+/// `req.crop`; another window is an error). When `stop` becomes true, the
+/// pass in flight is finished and the render ends there. `after_pass` is
+/// called with the film after every pass.
 pub fn render_request(
     scene: &Scene,
     req: &RenderRequest,
@@ -300,7 +305,7 @@ pub fn render_request(
     progress: Progress,
     stop: &AtomicBool,
     mut after_pass: Option<AfterPass>,
-) -> (Film, RenderStats) {
+) -> crate::error::Result<(Film, RenderStats)> {
     let start_time = Instant::now();
     let (w, h) = (scene.settings.width, scene.settings.height);
     let c = req.crop;
@@ -313,7 +318,13 @@ pub fn render_request(
         .collect();
     let mut film = match start {
         Some(f) if (f.x0, f.y0, f.x1, f.y1) == (c.x0, c.y0, c.x1, c.y1) => f,
-        _ => Film::window(w, h, c.x0, c.y0, c.x1, c.y1),
+        Some(f) => {
+            return Err(crate::error::Error::input(format!(
+            "the film to continue covers pixels {},{},{},{}, but the render asks for {},{},{},{}",
+            f.x0, f.y0, f.x1, f.y1, c.x0, c.y0, c.x1, c.y1
+        )))
+        }
+        None => Film::window(w, h, c.x0, c.y0, c.x1, c.y1),
     };
     // Pass boundaries at absolute multiples of PASS_SAMPLES.
     let mut passes = Vec::new();
@@ -475,7 +486,7 @@ pub fn render_request(
         dropped_samples: dropped.load(Ordering::Relaxed),
         samples_done: req.samples.start..reached,
     };
-    (film, stats)
+    Ok((film, stats))
 }
 
 /// Light paths traced in one job of `light_pass`.

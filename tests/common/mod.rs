@@ -178,3 +178,26 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// `../shared/meshes`, the public meshes the tests read. Absent, the tests
+/// that need it fail, naming it, unless `LIMN_NO_SHARED_MESHES` is set:
+/// then they say loudly that they are skipped (`.ci/run` sets it only where
+/// the folder is missing, and prints that it did).
+pub fn shared_meshes() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    if std::env::var_os("LIMN_NO_SHARED_MESHES").is_some() {
+        eprintln!(
+            "*** SKIPPED: {} is absent and LIMN_NO_SHARED_MESHES is set ***",
+            dir.display()
+        );
+        return None;
+    }
+    panic!(
+        "{} is absent: this test reads the shared meshes there (set LIMN_NO_SHARED_MESHES=1 \
+         to skip such tests knowingly)",
+        dir.display()
+    );
+}
