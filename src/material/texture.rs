@@ -123,8 +123,7 @@ impl Texture {
         }
     }
 
-    /// The texture at `uv`, point-sampled: bilinear for images (limn's
-    /// lookup before filtering existed, kept bit for bit).
+    /// The texture at `uv`, point-sampled: bilinear for images.
     pub fn eval(&self, uv: Vec2, images: &[MipMap]) -> Vec3 {
         match self {
             Texture::Constant(c) => *c,
