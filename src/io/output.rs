@@ -60,15 +60,38 @@ pub fn write_image(path: &Path, image: &Image, meta: &ImageMeta, exposure: f32) 
     })
 }
 
-fn temp_path(path: &Path) -> PathBuf {
+/// The `attempt`-th temporary name for a write to `path`, in its folder
+/// (so that the rename stays within one file system).
+fn temp_path(path: &Path, attempt: u32) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = format!(".{name}.tmp-{}", std::process::id());
+    let tmp = format!(".{name}.tmp-{}-{attempt}", std::process::id());
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp),
         _ => PathBuf::from(tmp),
+    }
+}
+
+/// A new temporary file for a write to `target`, created exclusively: a
+/// name another writer holds (another render, or this one's other thread)
+/// is skipped, never truncated.
+fn create_temp(target: &Path) -> std::io::Result<(PathBuf, File)> {
+    let mut attempt = 0;
+    loop {
+        let tmp = temp_path(target, attempt);
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((tmp, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && attempt < 1000 => {
+                attempt += 1
+            }
+            Err(e) => return Err(e),
+        }
     }
 }
 
@@ -129,8 +152,7 @@ pub fn check_output(path: &Path, key: &str) -> Result<()> {
     if !dir.is_dir() {
         return Err(fail(format!("the folder {} does not exist", dir.display())));
     }
-    let tmp = temp_path(&target);
-    File::create(&tmp)
+    let (tmp, _) = create_temp(&target)
         .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))?;
     let _ = std::fs::remove_file(&tmp);
     Ok(())
@@ -179,18 +201,21 @@ pub fn write_atomically(
     f: impl FnOnce(&mut BufWriter<File>) -> std::result::Result<(), String>,
 ) -> Result<()> {
     let target = output_target(path);
-    let tmp = temp_path(&target);
     let fail = |msg: String| Error::runtime(format!("cannot write {}: {msg}", path.display()));
     let forget = |tmp: &Path| {
         let _ = std::fs::remove_file(tmp);
         temp_files().retain(|t| t != tmp);
     };
-    temp_files().push(tmp.clone());
-    let file = match File::create(&tmp) {
-        Ok(f) => f,
-        Err(e) => {
-            forget(&tmp);
-            return Err(fail(e.to_string()));
+    // Registered while the lock is held, so that a second SIGINT between
+    // the file's creation and its registration cannot leave it behind.
+    let (tmp, file) = {
+        let mut held = temp_files();
+        match create_temp(&target) {
+            Ok((tmp, file)) => {
+                held.push(tmp.clone());
+                (tmp, file)
+            }
+            Err(e) => return Err(fail(e.to_string())),
         }
     };
     let mut w = BufWriter::new(file);
@@ -204,7 +229,17 @@ pub fn write_atomically(
     }
     let renamed = std::fs::rename(&tmp, &target);
     forget(&tmp);
-    renamed.map_err(|e| fail(e.to_string()))
+    renamed.map_err(|e| fail(e.to_string()))?;
+    // The rename is durable once the folder is: a crash just after it must
+    // not bring the old file back.
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if let Ok(d) = File::open(&dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 fn write_exr(
@@ -269,4 +304,31 @@ fn write_png(
         image::RgbImage::from_raw(image.width, image.height, bytes).ok_or("bad image size")?;
     buf.write_to(w, image::ImageFormat::Png)
         .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    #[test]
+    fn a_temporary_name_another_writer_holds_is_skipped_not_truncated() {
+        let dir = std::env::temp_dir().join(format!("limn-output-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let target = dir.join("out.txt");
+        // Another writer's file at this process's first temporary name.
+        let held = temp_path(&target, 0);
+        std::fs::write(&held, b"another writer").unwrap();
+        write_atomically(&target, |w| w.write_all(b"ours").map_err(|e| e.to_string())).unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"ours");
+        assert_eq!(std::fs::read(&held).unwrap(), b"another writer");
+        // Ours is gone: only the held one and the output remain.
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names.len(), 2, "{names:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
