@@ -198,9 +198,11 @@ fn ground_scene() -> Scene {
             up: DVec3::Y,
             fov: 60.0,
             fov_axis: FovAxis::X,
+            clip: None,
         },
         materials: vec![MaterialDesc::Diffuse {
             reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+            one_sided: false,
         }],
         shapes,
         point_lights: vec![],

@@ -94,9 +94,11 @@ fn mesh_file(data: &[u8], ext: &str) {
             up: DVec3::Y,
             fov: 40.0,
             fov_axis: FovAxis::X,
+            clip: None,
         },
         materials: vec![MaterialDesc::Diffuse {
             reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+            one_sided: false,
         }],
         shapes: vec![ShapeDesc {
             name: "fuzzed".into(),

@@ -29,7 +29,7 @@ while [ $# -gt 0 ]; do
 done
 [ ${#scenes[@]} -eq 0 ] && scenes=(scenes/cornell-box.toml)
 eval "$(scripts/mitsuba_env.sh)"
-py="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}/bin/python"
+py="${LIMN_MITSUBA_VENV:-$(dirname "$PWD")/mitsuba-scratch/venv}/bin/python"
 [ $build = 1 ] && cargo build --release --quiet
 bin=./target/release/render
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT

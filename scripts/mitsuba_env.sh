@@ -5,7 +5,8 @@
 #   scripts/mitsuba_env.sh --check            # also render a tiny scene with
 #                                             # scalar_rgb and llvm_ad_rgb
 #
-# - A Python venv at $LIMN_MITSUBA_VENV (default /work/mitsuba-scratch/venv)
+# - A Python venv at $LIMN_MITSUBA_VENV (default: ../mitsuba-scratch/venv
+#   beside the repository, so that every clone on a machine shares one)
 #   with mitsuba 3.9.* (and numpy) from PyPI.
 # - The llvm_* variants need LLVM >= 16 through Dr.Jit; the system's LLVM 15
 #   crashes them. On Debian 12 libllvm19 is in the main archive: it is
@@ -15,7 +16,8 @@
 # Progress goes to stderr; stdout carries only the export lines.
 set -euo pipefail
 
-VENV="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}"
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+VENV="${LIMN_MITSUBA_VENV:-$(dirname "$ROOT")/mitsuba-scratch/venv}"
 MITSUBA_SPEC="mitsuba==3.9.*"
 CHECK=0
 for arg in "$@"; do

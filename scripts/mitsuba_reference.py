@@ -77,6 +77,9 @@ def main():
     ap.add_argument("--png", default=None)
     ap.add_argument("--manifest", default=None)
     ap.add_argument("--note", default=None, help="free text recorded in the manifest entry")
+    ap.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
+                    help="a scene parameter ($NAME in the XML), as Mitsuba's -D and limn's --define; "
+                         "recorded in the manifest")
     args = ap.parse_args()
     if args.spp < 1 or args.pass_spp < 0:
         ap.error("--spp must be >= 1 and --pass-spp >= 0")
@@ -85,7 +88,13 @@ def main():
     import mitsuba as mi
 
     mi.set_variant(args.variant)
-    scene = mi.load_file(args.xml)
+    defines = {}
+    for d in args.define:
+        if "=" not in d:
+            ap.error(f"--define {d}: expected NAME=VALUE")
+        k, v = d.split("=", 1)
+        defines[k] = v
+    scene = mi.load_file(args.xml, **defines)
     sensor = scene.sensors()[0]
     width, height = (int(v) for v in sensor.film().crop_size())
     if args.pass_spp == 0:
@@ -142,6 +151,8 @@ def main():
             "seconds": seconds,
             "date": datetime.date.today().isoformat(),
         }
+        if defines:
+            entry["defines"] = " ".join(f"{k}={v}" for k, v in defines.items())
         if args.variance:
             entry["variance"] = os.path.relpath(args.variance, os.path.dirname(os.path.abspath(args.manifest)))
         if args.note:

@@ -54,7 +54,7 @@ if ENV_LINES="$("$ROOT/scripts/mitsuba_env.sh")"; then
 else
     # mitsuba_env.sh fails when LLVM >= 16 cannot be installed (not root):
     # scalar_rgb needs no LLVM, so go on with the venv if it is there.
-    export LIMN_MITSUBA_VENV="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}"
+    export LIMN_MITSUBA_VENV="${LIMN_MITSUBA_VENV:-$(dirname "$ROOT")/mitsuba-scratch/venv}"
     unset DRJIT_LIBLLVM_PATH
     [ -x "$LIMN_MITSUBA_VENV/bin/python" ] || { echo "mitsuba_reference.sh: no Mitsuba venv" >&2; exit 1; }
 fi

@@ -70,7 +70,7 @@ done
 echo "(median of $runs runs, $spp spp; $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg); $(date -u +%Y-%m-%dT%H:%MZ))" \
   | tee docs/data/scaling-conditions.txt
 
-py="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}/bin/python"
+py="${LIMN_MITSUBA_VENV:-$(dirname "$PWD")/mitsuba-scratch/venv}/bin/python"
 if [ -x "$py" ]; then
   "$py" scripts/scaling_plots.py
 else

@@ -20,7 +20,8 @@ of --repeats runs, as a ratio to "bilinear" (no differentials) measured in
 the same run.
 
 usage: texture_sweep.py [--out DIR] [--ref-spp N] [--repeats N] [--bin PATH]
-Needs numpy and matplotlib (e.g. /work/mitsuba-scratch/venv/bin/python).
+Needs numpy and matplotlib (e.g. the Mitsuba venv's python: eval "$(scripts/mitsuba_env.sh)", then
+$LIMN_MITSUBA_VENV/bin/python).
 """
 
 import argparse

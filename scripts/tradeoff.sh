@@ -23,7 +23,7 @@ if env_lines="$(scripts/mitsuba_env.sh 2>/dev/null)"; then
   mpy=(--mitsuba-python "$py")
 else
   echo "tradeoff.sh: no Mitsuba venv (scripts/mitsuba_env.sh failed): limn only" >&2
-  py="${LIMN_MITSUBA_VENV:-/work/mitsuba-scratch/venv}/bin/python"
+  py="${LIMN_MITSUBA_VENV:-$(dirname "$PWD")/mitsuba-scratch/venv}/bin/python"
   [ -x "$py" ] || py=python3
 fi
 "$py" -c 'import matplotlib' 2>/dev/null || "$py" -m pip install --quiet matplotlib

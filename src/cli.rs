@@ -10,7 +10,7 @@ use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
 use crate::scene::description::{
     GeometryDesc, IntegratorKind, SamplerKind, SceneDescription, SphereSampling, TextureFilter,
 };
-use crate::scene::overrides::{load_scene_with_sets, SetFlag};
+use crate::scene::overrides::SetFlag;
 use crate::scene::{build_scene, load_scene, Scene};
 use std::collections::HashMap;
 use std::ops::Range;
@@ -101,6 +101,20 @@ impl Overrides {
 }
 
 /// Parse `START..END` (sample indices, END exclusive).
+/// `--define NAME=VALUE`.
+pub fn parse_define(s: &str) -> std::result::Result<(String, String), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got {s:?}"))?;
+    let k = k.trim();
+    if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        return Err(format!(
+            "a parameter name is letters, digits and `_`, got {k:?}"
+        ));
+    }
+    Ok((k.to_string(), v.to_string()))
+}
+
 pub fn parse_samples(s: &str) -> std::result::Result<Range<u32>, String> {
     let (a, b) = s
         .split_once("..")
@@ -143,6 +157,8 @@ pub struct RenderJob {
     pub output: PathBuf,
     pub overrides: Overrides,
     pub sets: Vec<SetFlag>,
+    /// `--define NAME=VALUE`: a Mitsuba scene's parameters.
+    pub defines: Vec<(String, String)>,
     pub threads: Option<usize>,
     pub exposure: f32,
     pub quiet: bool,
@@ -326,7 +342,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         }
         None => None,
     };
-    let mut desc = load_scene_with_sets(&job.scene, &job.sets)?;
+    let mut desc = crate::scene::load_scene_with(&job.scene, &job.sets, &job.defines)?;
     job.overrides.apply(&mut desc)?;
     desc.render.allow_huge = job.allow_huge;
     check_inputs_kept(job, &desc)?;

@@ -3,7 +3,8 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use limn::cli::{
-    compare_images, parse_crop, parse_samples, run_render, scene_info, Overrides, RenderJob,
+    compare_images, parse_crop, parse_define, parse_samples, run_render, scene_info, Overrides,
+    RenderJob,
 };
 use limn::scene::description::{IntegratorKind, SamplerKind, SphereSampling, TextureFilter};
 use limn::scene::overrides::SetFlag;
@@ -139,6 +140,10 @@ struct RenderArgs {
     /// --set render.spp=256 --set camera.fov=40 --set 'shapes[0].radius=2'.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<SetFlag>,
+    /// Set a Mitsuba XML scene's parameter ($NAME in the file), in place
+    /// of its <default>, as Mitsuba's -D does: --define spp=64 --define res=128.
+    #[arg(long = "define", short = 'D', value_name = "NAME=VALUE", value_parser = parse_define)]
+    defines: Vec<(String, String)>,
     /// Render only these sample indices of every pixel (END exclusive), a
     /// piece that `render merge` combines with the others.
     #[arg(long, value_name = "START..END", value_parser = parse_samples)]
@@ -392,6 +397,7 @@ fn run(cli: Cli) -> ExitCode {
             output: out,
             overrides: overrides.clone(),
             sets: a.sets.clone(),
+            defines: a.defines.clone(),
             threads: a.threads,
             exposure: a.exposure,
             quiet: a.quiet,

@@ -23,6 +23,7 @@ fn scene(filter: FilterKind) -> limn::scene::Scene {
             eta: DVec3::splat(0.2),
             k: DVec3::splat(3.0),
             roughness: 0.2,
+            one_sided: false,
         },
     );
     d.shapes.push(rectangle(

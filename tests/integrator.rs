@@ -124,6 +124,7 @@ fn aovs_report_the_first_hit() {
             color1: DVec3::new(0.9, 0.8, 0.7),
             scale: glam::DVec2::new(2.0, 2.0),
         },
+        one_sided: false,
     };
     let m = add_material(&mut d, checker);
     d.shapes.push(rectangle(DMat4::IDENTITY, m, None));

@@ -501,18 +501,23 @@ fn obj_without_faces_is_an_error() {
 
 #[test]
 fn missing_file_and_unknown_extension() {
-    for name in ["absent.obj", "absent.gltf", "absent.glb"] {
+    for name in ["absent.obj", "absent.gltf", "absent.glb", "absent.ply"] {
         let path = temp_path(name);
         let e = load_mesh(&path).unwrap_err();
         assert_eq!(e.kind, ErrorKind::Input);
         assert_eq!(e.place.file.as_deref(), Some(path.as_path()));
         assert!(e.message.contains("cannot read"), "{e}");
     }
-    let path = write_temp("mesh.ply", b"ply\n");
+    let path = write_temp("mesh.stl", b"solid\n");
     let e = load_mesh(&path).unwrap_err();
     assert_eq!(e.kind, ErrorKind::Input);
     assert_eq!(e.place.file.as_deref(), Some(path.as_path()));
     assert!(e.message.contains(".obj"), "{e}");
+    // A PLY without a header is refused as one.
+    let path = write_temp("mesh.ply", b"ply\n");
+    let e = load_mesh(&path).unwrap_err();
+    assert_eq!(e.place.file.as_deref(), Some(path.as_path()));
+    assert!(e.message.contains("end_header"), "{e}");
     // Extensions are matched case-insensitively.
     let m = load_mesh(&write_temp(
         "UPPER.OBJ",

@@ -105,6 +105,9 @@ fn test_spp(name: &str) -> u32 {
         "filter-box" | "filter-gaussian" => 512,
         "one-sided-emission" => 256,
         "two-sided-diffuse" => 128,
+        "mi-cbox" => 128,
+        "tut-cbox" => 1024,
+        "tut-simple" => 256,
         _ => 64,
     }
 }
@@ -127,6 +130,30 @@ struct Estimate {
     light_var: Vec<DVec3>,
     /// w̄ in 1D at offsets −m..=m.
     wbar: Vec<f64>,
+}
+
+/// How much a region's light-traced variance exceeds the sum of its pixels'
+/// variances, for a region much larger than the filter. A light path adds
+/// to the pixels its filter reaches (weights w_i summing to 1), wholly
+/// correlated: inside a region it counts with (Σw_i)² = 1, where pixel by
+/// pixel it counts Σw_i². Per axis the mean of Σw_i² over where in its
+/// pixel a splat lands is E (1 for the box, 2/3 for the tent), so the
+/// factor is 1/E².
+fn light_correlation(filter: Filter) -> DVec3 {
+    let m = filter.margin() as i64;
+    let n = 1024;
+    let e: f64 = (0..n)
+        .map(|k| {
+            let f = (k as f64 + 0.5) / n as f64;
+            let w: Vec<f64> = (-m..=m)
+                .map(|i| filter.eval_1d((f - 0.5 - i as f64) as f32) as f64)
+                .collect();
+            let total: f64 = w.iter().sum();
+            w.iter().map(|x| (x / total) * (x / total)).sum::<f64>()
+        })
+        .sum::<f64>()
+        / n as f64;
+    DVec3::splat(1.0 / (e * e))
 }
 
 impl Estimate {
@@ -160,7 +187,7 @@ impl Estimate {
             sample_var,
             count,
             light_var: (0..film.pixels.len())
-                .map(|i| film.light_at(i).mean_variance())
+                .map(|i| film.light_at(i).mean_variance() * light_correlation(filter))
                 .collect(),
             wbar,
         }
@@ -282,6 +309,7 @@ impl Estimate {
     }
 }
 
+#[derive(Clone)]
 struct Reference {
     w: usize,
     h: usize,
@@ -532,8 +560,19 @@ fn check_scene(path: &Path, chi_block: usize) -> Vec<String> {
         Ok(r) => r,
         Err(e) => return vec![e],
     };
-    let mut desc = load_scene(path).unwrap();
-    desc.render.spp = test_spp(&name);
+    let desc = load_scene(path).unwrap();
+    check_desc(&name, desc, &r, chi_block)
+}
+
+/// `check_scene` on a scene already read (`desc`), against `r`.
+fn check_desc(
+    name: &str,
+    mut desc: SceneDescription,
+    r: &Reference,
+    chi_block: usize,
+) -> Vec<String> {
+    let r = r.clone();
+    desc.render.spp = test_spp(name);
     desc.render.seed = 1_000_003;
     let t0 = std::time::Instant::now();
     let ours = render_estimate(&desc);
@@ -608,6 +647,7 @@ fn check_all(dir: &str, chi_block: usize) {
             .iter()
             .flat_map(|d| scene_files(d))
             .map(|p| stem(&p))
+            .chain(PUBLIC_SCENES.iter().map(|s| s.0.to_string()))
             .collect();
         let unknown: Vec<&str> = only
             .split(',')
@@ -634,6 +674,89 @@ fn check_all(dir: &str, chi_block: usize) {
 #[test]
 fn every_scene_in_scenes_agrees_with_its_mitsuba_reference() {
     check_all("scenes", 16);
+}
+
+/// The public Mitsuba 3 scenes limn imports (../shared/mitsuba-scenes),
+/// each at a reduced film through its own parameters, against Mitsuba
+/// rendering the original XML with the same parameters (the manifest
+/// records them).
+/// (name, path under ../shared/mitsuba-scenes, --define parameters).
+type PublicScene = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+);
+
+const PUBLIC_SCENES: &[PublicScene] = &[
+    (
+        "mi-cbox",
+        "mi-cbox/scenes/cbox/cbox-rgb.xml",
+        &[("res", "128")],
+    ),
+    ("tut-cbox", "tut-cbox/cbox.xml", &[("res", "128")]),
+    ("tut-simple", "tut-simple/simple.xml", &[("res", "128")]),
+];
+
+/// A public scene read by the importer, with its test parameters.
+fn public_scene(name: &str) -> Option<(SceneDescription, Reference)> {
+    let dir = shared_mitsuba_scenes()?;
+    let (_, rel, defines) = PUBLIC_SCENES.iter().find(|s| s.0 == name).unwrap();
+    let path = dir.join(rel);
+    let r = reference(name, &path).unwrap_or_else(|e| panic!("{e}"));
+    let defines: Vec<(String, String)> = defines
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let (desc, _) =
+        limn::scene::mitsuba::load_mitsuba_scene(&path, &defines).unwrap_or_else(|e| panic!("{e}"));
+    Some((desc, r))
+}
+
+#[test]
+fn an_imported_scene_three_percent_brighter_is_rejected() {
+    let Some((mut desc, r)) = public_scene("mi-cbox") else {
+        return;
+    };
+    desc.render.spp = test_spp("mi-cbox");
+    desc.render.seed = 1_000_003;
+    for s in &mut desc.shapes {
+        if let Some(e) = &mut s.emission {
+            *e *= 1.03;
+        }
+    }
+    let ours = render_estimate(&desc);
+    let a = agreement(&ours, &r, 8);
+    eprintln!("mi-cbox, emission × 1.03: {}", a.summary());
+    assert!(
+        !a.passes(),
+        "mi-cbox with emission × 1.03 passed: {}",
+        a.summary()
+    );
+}
+
+#[test]
+fn every_imported_mitsuba_scene_agrees_with_mitsuba_reading_it() {
+    if shared_mitsuba_scenes().is_none() {
+        return;
+    }
+    let only = std::env::var("LIMN_AGREEMENT_ONLY").ok();
+    let mut fails = Vec::new();
+    for (name, _, _) in PUBLIC_SCENES {
+        if only
+            .as_ref()
+            .is_some_and(|o| !o.split(',').any(|n| n == *name))
+        {
+            continue;
+        }
+        let (desc, r) = public_scene(name).unwrap();
+        fails.extend(check_desc(name, desc, &r, 8));
+    }
+    assert!(
+        fails.is_empty(),
+        "{} problem(s):\n{}",
+        fails.len(),
+        fails.join("\n")
+    );
 }
 
 #[test]

@@ -194,7 +194,8 @@ fn material_and_shape_defaults() {
     assert_eq!(
         s.materials[0],
         MaterialDesc::Diffuse {
-            reflectance: TextureDesc::Constant(DVec3::splat(0.5))
+            reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+            one_sided: false,
         }
     );
     assert_eq!(
@@ -202,7 +203,8 @@ fn material_and_shape_defaults() {
         MaterialDesc::Conductor {
             eta: DVec3::new(0.2, 0.9, 1.1),
             k: DVec3::splat(3.0),
-            roughness: 0.0
+            roughness: 0.0,
+            one_sided: false,
         }
     );
     assert_eq!(
@@ -289,7 +291,8 @@ fn example_scene_from_the_spec_parses() {
         s.materials,
         vec![
             MaterialDesc::Diffuse {
-                reflectance: TextureDesc::Constant(DVec3::splat(0.8))
+                reflectance: TextureDesc::Constant(DVec3::splat(0.8)),
+                one_sided: false,
             },
             MaterialDesc::Dielectric {
                 ior: 1.5,
@@ -361,7 +364,8 @@ fn single_number_colours_spread_to_rgb() {
     assert_eq!(
         s.materials[0],
         MaterialDesc::Diffuse {
-            reflectance: TextureDesc::Constant(DVec3::new(0.25, 0.25, 0.25))
+            reflectance: TextureDesc::Constant(DVec3::new(0.25, 0.25, 0.25)),
+            one_sided: false,
         }
     );
     assert_eq!(s.shapes[0].emission, Some(DVec3::new(3.0, 3.0, 3.0)));
@@ -507,12 +511,14 @@ fn textures_are_read() {
                 color0: DVec3::splat(0.1),
                 color1: DVec3::new(0.9, 0.8, 0.7),
                 scale: DVec2::new(4.0, 2.0)
-            }
+            },
+            one_sided: false,
         }
     );
     match &s.materials[1] {
         MaterialDesc::Diffuse {
             reflectance: TextureDesc::Image { file, place, scale },
+            one_sided: false,
         } => {
             assert_eq!(file, &PathBuf::from("scenes/tex/wood.png"));
             assert_eq!(*scale, DVec2::ONE);
@@ -903,12 +909,12 @@ fn wrong_types_name_what_was_expected_and_given() {
     }
 
     let e = fails_at(
-        &doc(&["[render]", "filter = \"tent\""]),
+        &doc(&["[render]", "filter = \"mitchell\""]),
         "render.filter",
         2,
         10,
     );
-    message_has(&e, &["\"box\" or \"gaussian\"", "got \"tent\""]);
+    message_has(&e, &["\"box\", \"gaussian\", \"tent\"", "got \"mitchell\""]);
 
     let e = fails_at(&rectangle_with("7"), "shapes[0].transform", 10, 13);
     message_has(&e, &["expected a transform table", "got integer `7`"]);

@@ -577,6 +577,7 @@ fn textureless_scene(filter: TextureFilter) -> SceneDescription {
             eta: DVec3::splat(0.2),
             k: DVec3::splat(3.0),
             roughness: 0.0,
+            one_sided: false,
         },
     );
     d.shapes
@@ -625,6 +626,7 @@ fn differentials_are_made_only_for_filters_that_read_them() {
             color1: DVec3::ONE,
             scale: glam::DVec2::splat(8.0),
         },
+        one_sided: false,
     };
     for (filter, on) in [
         (TextureFilter::None, false),
@@ -660,6 +662,7 @@ fn facing_checker(k: f64, offset: DVec3, spp: u32) -> SceneDescription {
                 color1: DVec3::ONE,
                 scale: glam::DVec2::new(40.0, 40.0),
             },
+            one_sided: false,
         },
     );
     let t = glam::DMat4::from_translation(offset)

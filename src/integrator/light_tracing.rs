@@ -310,9 +310,13 @@ impl LightTracer {
         let (si, material) = loop {
             counts.light += 1;
             let si = scene.intersect(&ray)?;
-            let material = &scene.materials[scene.shapes[si.shape as usize].material as usize];
+            let shape = &scene.shapes[si.shape as usize];
+            let material = &scene.materials[shape.material as usize];
             if !is_delta(material) {
                 break (si, material);
+            }
+            if shape.one_sided && si.ns.dot(ray.direction) >= 0.0 {
+                return None;
             }
             if self.max_chain.is_some_and(|m| chain >= m) || chain >= CHAIN_CAP {
                 return None;
@@ -354,6 +358,9 @@ impl LightTracer {
         let (film, cos_cam, dist) = cam.project(si.p)?;
         let to_eye = (cam.eye_f64() - si.p.as_dvec3()) / dist;
         let we = to_eye.as_vec3();
+        if scene.shapes[si.shape as usize].one_sided && we.dot(si.ns) <= 0.0 {
+            return None;
+        }
         let origin = offset_ray_origin(si.p, si.p_error, si.n, we);
         let shadow = Ray::new(origin, we, (dist * (1.0 - 1e-5)) as f32);
         let footprint = (scene.differentials && material.uses_textures()).then(|| {

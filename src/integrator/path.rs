@@ -289,6 +289,9 @@ impl PathState {
         if settings.max_depth >= 0 && self.depth + 1 >= settings.max_depth as u32 {
             return None;
         }
+        if shape.one_sided && si.ns.dot(ray.direction) >= 0.0 {
+            return None;
+        }
 
         let material = &scene.materials[shape.material as usize];
         // The footprint where a texture is filtered over it here; a

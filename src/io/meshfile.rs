@@ -25,7 +25,8 @@ use glam::{DMat3, DMat4, DQuat, DVec2, DVec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Load a mesh file, choosing the reader by extension (`.obj`, `.gltf`, `.glb`).
+/// Load a mesh file, choosing the reader by extension (`.obj`, `.ply`,
+/// `.gltf`, `.glb`).
 pub fn load_mesh(path: &Path) -> Result<MeshData> {
     let ext = path
         .extension()
@@ -34,10 +35,11 @@ pub fn load_mesh(path: &Path) -> Result<MeshData> {
     match ext.as_deref() {
         Some("obj") => load_obj(path),
         Some("gltf") | Some("glb") => load_gltf(path),
-        _ => Err(
-            Error::input("unsupported mesh file type: expected a .obj, .gltf or .glb file")
-                .in_file(path),
-        ),
+        Some("ply") => crate::io::ply::load_ply(path, &read_file(path)?),
+        _ => Err(Error::input(
+            "unsupported mesh file type: expected a .obj, .ply, .gltf or .glb file",
+        )
+        .in_file(path)),
     }
 }
 

@@ -94,8 +94,9 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         }
     }
 
-    // The camera has no clipping planes; Mitsuba's near_clip defaults to
-    // 0.01, which would cut into a small scene.
+    // Without clipping planes of its own, the camera gets ones outside
+    // the scene: Mitsuba's near_clip defaults to 0.01, which would cut
+    // into a small scene.
     let (lo, hi) = bounds(desc)?;
     let extent = (hi - lo)
         .max_element()
@@ -115,12 +116,16 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
     let _ = writeln!(
         xml,
         "        <float name=\"near_clip\" value=\"{}\"/>",
-        extent * 1e-6
+        c.clip
+            .map_or(extent * 1e-6, |(near, _)| near.max(extent * 1e-6))
     );
     let _ = writeln!(
         xml,
         "        <float name=\"far_clip\" value=\"{}\"/>",
-        far.max(extent * 10.0)
+        c.clip
+            .map(|(_, f)| f)
+            .filter(|f| f.is_finite())
+            .unwrap_or(far.max(extent * 10.0))
     );
     let _ = writeln!(xml, "        <transform name=\"to_world\">");
     let _ = writeln!(
@@ -175,6 +180,12 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         }
         FilterKind::Gaussian => {
             let _ = writeln!(xml, "            <rfilter type=\"gaussian\"><float name=\"stddev\" value=\"0.5\"/></rfilter>");
+        }
+        FilterKind::Tent => {
+            let _ = writeln!(
+                xml,
+                "            <rfilter type=\"tent\"><float name=\"radius\" value=\"1\"/></rfilter>"
+            );
         }
     }
     let _ = writeln!(xml, "        </film>");
@@ -263,7 +274,10 @@ fn material_xml(
     textures: &mut HashMap<PathBuf, String>,
 ) -> Result<String> {
     let inner = match m {
-        MaterialDesc::Diffuse { reflectance } => {
+        MaterialDesc::Diffuse {
+            reflectance,
+            one_sided,
+        } => {
             let refl = match reflectance {
                 TextureDesc::Constant(c) => {
                     format!("<rgb name=\"reflectance\" value=\"{}\"/>", rgb(*c))
@@ -308,28 +322,32 @@ fn material_xml(
                     )
                 }
             };
-            format!(
-                "<bsdf type=\"twosided\" id=\"mat{i}\"><bsdf type=\"diffuse\">{refl}</bsdf></bsdf>"
-            )
+            sided(i, *one_sided, &format!("type=\"diffuse\">{refl}"))
         }
-        MaterialDesc::Conductor { eta, k, roughness } => {
-            if *roughness == 0.0 {
+        MaterialDesc::Conductor {
+            eta,
+            k,
+            roughness,
+            one_sided,
+        } => {
+            let body = if *roughness == 0.0 {
                 format!(
-                    "<bsdf type=\"twosided\" id=\"mat{i}\"><bsdf type=\"conductor\">\
-                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/></bsdf></bsdf>",
+                    "type=\"conductor\">\
+                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>",
                     rgb(*eta),
                     rgb(*k)
                 )
             } else {
                 format!(
-                    "<bsdf type=\"twosided\" id=\"mat{i}\"><bsdf type=\"roughconductor\">\
+                    "type=\"roughconductor\">\
                      <string name=\"distribution\" value=\"ggx\"/><float name=\"alpha\" value=\"{roughness}\"/>\
                      <boolean name=\"sample_visible\" value=\"true\"/>\
-                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/></bsdf></bsdf>",
+                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>",
                     rgb(*eta),
                     rgb(*k)
                 )
-            }
+            };
+            sided(i, *one_sided, &body)
         }
         MaterialDesc::Dielectric { ior, ext_ior } => format!(
             "<bsdf type=\"dielectric\" id=\"mat{i}\"><float name=\"int_ior\" value=\"{ior}\"/>\
@@ -337,6 +355,16 @@ fn material_xml(
         ),
     };
     Ok(format!("    {inner}"))
+}
+
+/// BSDF `body` (its type attribute, `>` and children) as material `i`:
+/// bare where it is one-sided, as Mitsuba's BSDFs are, else in `twosided`.
+fn sided(i: usize, one_sided: bool, body: &str) -> String {
+    if one_sided {
+        format!("<bsdf id=\"mat{i}\" {body}</bsdf>")
+    } else {
+        format!("<bsdf type=\"twosided\" id=\"mat{i}\"><bsdf {body}</bsdf></bsdf>")
+    }
 }
 
 fn copy_texture(

@@ -7,3 +7,4 @@ pub mod mesh;
 pub mod meshfile;
 pub mod mitsuba;
 pub mod output;
+pub mod ply;

@@ -25,6 +25,9 @@ pub struct Camera {
     /// The scene's bounding sphere, if the eye is far enough outside it
     /// for rays to start on it.
     entry: Option<SceneEntry>,
+    /// Near and far clipping distances along `forward`, if the scene has
+    /// them: a ray starts on the near plane and ends on the far one.
+    clip: Option<(f64, f64)>,
 }
 
 /// What the entry distance needs of the scene's bounding sphere (centre
@@ -109,7 +112,15 @@ impl Camera {
             width,
             height,
             entry: None,
+            clip: None,
         }
+    }
+
+    /// Clip to distances [`near`, `far`] along the view direction, as
+    /// Mitsuba's perspective camera does.
+    pub fn with_clip(mut self, clip: Option<(f64, f64)>) -> Self {
+        self.clip = clip;
+        self
     }
 
     /// Let rays from an eye outside the sphere (`center`, `radius`), which
@@ -139,8 +150,8 @@ impl Camera {
     /// The ray through film position `film` in pixels: x to the right from
     /// the left edge, y down from the top edge (row 0 is the top row).
     pub fn generate_ray(&self, film: Vec2) -> Ray {
-        let (origin, d, _) = self.ray_f64(film);
-        Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY)
+        let (origin, d, _, t_max) = self.ray_f64(film);
+        Ray::new(origin.as_vec3(), d.as_vec3(), t_max)
     }
 
     /// `generate_ray` for each of `films` or, with `step`,
@@ -154,9 +165,10 @@ impl Camera {
         films: &[Vec2; N],
         step: Option<f32>,
     ) -> [(Ray, Option<RayDifferential>); N] {
-        if self.entry.is_some() {
-            // Rays start on the scene's sphere: one at a time (a far eye
-            // is rare, and its origins need a branch a lane).
+        if self.entry.is_some() || self.clip.is_some() {
+            // Rays start on the scene's sphere or the near plane: one at a
+            // time (a far eye and clipping are rare, and their origins need
+            // a branch a lane).
             return films.map(|film| match step {
                 Some(step) => {
                     let (ray, rd) = self.generate_ray_differential(film, step);
@@ -222,12 +234,12 @@ impl Camera {
     /// their directions as the main ray does, so all three come from the
     /// eye.
     pub fn generate_ray_differential(&self, film: Vec2, step: f32) -> (Ray, RayDifferential) {
-        let (origin, d, shift) = self.ray_f64(film);
+        let (origin, d, shift, t_max) = self.ray_f64(film);
         let dx = self.direction(film + Vec2::new(step, 0.0));
         let dy = self.direction(film + Vec2::new(0.0, step));
         let from_eye = |d: DVec3| (self.eye64 + d * shift).as_vec3();
         (
-            Ray::new(origin.as_vec3(), d.as_vec3(), f32::INFINITY),
+            Ray::new(origin.as_vec3(), d.as_vec3(), t_max),
             RayDifferential {
                 rx_origin: from_eye(dx),
                 rx_direction: dx.as_vec3(),
@@ -237,8 +249,9 @@ impl Camera {
         )
     }
 
-    /// Origin, direction and the distance from the eye to the origin.
-    fn ray_f64(&self, film: Vec2) -> (DVec3, DVec3, f64) {
+    /// Origin, direction, the distance from the eye to the origin and the
+    /// ray's length from there.
+    fn ray_f64(&self, film: Vec2) -> (DVec3, DVec3, f64, f32) {
         let d = self.direction(film);
         let mut shift = 0.0;
         let mut origin = self.eye64;
@@ -253,7 +266,19 @@ impl Camera {
                 origin = self.eye64 + d * shift;
             }
         }
-        (origin, d, shift)
+        let mut t_max = f32::INFINITY;
+        if let Some((near, far)) = self.clip {
+            // Distances along the view direction become distances along
+            // the ray by 1 / cos.
+            let inv_cos = 1.0 / d.dot(self.forward);
+            let t_near = near * inv_cos;
+            if t_near > shift {
+                shift = t_near;
+                origin = self.eye64 + d * shift;
+            }
+            t_max = ((far * inv_cos - shift).max(0.0)) as f32;
+        }
+        (origin, d, shift, t_max)
     }
 
     /// Where world point `p` appears on the film: its film position (as
@@ -263,7 +288,7 @@ impl Camera {
     pub fn project(&self, p: Vec3) -> Option<(Vec2, f64, f64)> {
         let v = p.as_dvec3() - self.eye64;
         let z = v.dot(self.forward);
-        if !(z > 0.0) {
+        if !(z > 0.0) || self.clip.is_some_and(|(near, far)| z < near || z > far) {
             return None;
         }
         let ndc_x = v.dot(self.right) / (z * self.tan_half.x);
@@ -340,6 +365,27 @@ mod tests {
         assert!(top.direction.y > 0.4 * top.direction.length());
         let centre = cam.generate_ray(Vec2::new(50.0, 50.0));
         assert!((centre.direction - -Vec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn clipped_rays_run_from_the_near_plane_to_the_far_one() {
+        let eye = Vec3::new(0.5, -1.0, 2.0);
+        let fwd = Vec3::new(0.2, 0.1, -1.0).normalize();
+        let cam = Camera::new(eye, fwd, Vec3::Y, (0.6, 0.45), 64, 48).with_clip(Some((2.0, 5.0)));
+        for film in [Vec2::ZERO, Vec2::new(64.0, 48.0), Vec2::new(31.5, 7.25)] {
+            let r = cam.generate_ray(film);
+            let along = |p: Vec3| (p - eye).dot(fwd);
+            assert!((along(r.origin) - 2.0).abs() < 1e-5, "{}", along(r.origin));
+            let end = r.origin + r.direction * r.t_max;
+            assert!((along(end) - 5.0).abs() < 1e-5, "{}", along(end));
+            // The lanes give the same rays.
+            let lanes = cam.generate_rays(&[film; 8], None);
+            assert_eq!(bits(&lanes[3]), bits(&(r, None)));
+        }
+        // What lies before the near plane or past the far one projects nowhere.
+        assert!(cam.project(eye + fwd * 1.5).is_none());
+        assert!(cam.project(eye + fwd * 5.5).is_none());
+        assert!(cam.project(eye + fwd * 3.0).is_some());
     }
 
     /// Bits of a ray and its differentials, for exact comparison (NaN

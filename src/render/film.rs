@@ -16,6 +16,8 @@ const GAUSSIAN_MARGIN: u32 = 2;
 pub enum Filter {
     Box,
     Gaussian,
+    /// Mitsuba's `tent` rfilter: 1 − |d| out to radius 1 px, per axis.
+    Tent,
 }
 
 impl From<FilterKind> for Filter {
@@ -23,6 +25,7 @@ impl From<FilterKind> for Filter {
         match k {
             FilterKind::Box => Filter::Box,
             FilterKind::Gaussian => Filter::Gaussian,
+            FilterKind::Tent => Filter::Tent,
         }
     }
 }
@@ -33,6 +36,7 @@ impl Filter {
         match self {
             Filter::Box => 0,
             Filter::Gaussian => GAUSSIAN_MARGIN,
+            Filter::Tent => 1,
         }
     }
 
@@ -55,8 +59,21 @@ impl Filter {
                     (exp_neg(-d * d / s2) - edge).max(0.0)
                 }
             }
+            Filter::Tent => (1.0 - d.abs()).max(0.0),
         }
     }
+}
+
+/// The tent's weights at the offsets `gaussian_weights` takes.
+#[inline(always)]
+fn tent_weights(dx: f32, dy: f32) -> ([f32; TAPS], [f32; TAPS]) {
+    let mut wx = [0.0; TAPS];
+    let mut wy = [0.0; TAPS];
+    for i in 0..TAPS {
+        wx[i] = (1.0 - (dx - i as f32).abs()).max(0.0);
+        wy[i] = (1.0 - (dy - i as f32).abs()).max(0.0);
+    }
+    (wx, wy)
 }
 
 /// Taps of a Gaussian splat along one axis.
@@ -225,7 +242,7 @@ pub fn splat(
                 s.weight += 1.0;
             }
         }
-        Filter::Gaussian => {
+        Filter::Gaussian | Filter::Tent => {
             let m = filter.margin() as i64;
             let lo_x = (qx as i64 - m).max(x0 as i64);
             let hi_x = (qx as i64 + m).min(x1 as i64 - 1);
@@ -233,8 +250,12 @@ pub fn splat(
             let hi_y = (qy as i64 + m).min(y1 as i64 - 1);
             // The row and column weights once per sample, not once per
             // pixel: the exponentials were most of a Gaussian splat's cost.
-            let (wx, wys) =
-                gaussian_weights(pos.x - (lo_x as f32 + 0.5), pos.y - (lo_y as f32 + 0.5));
+            let (dx, dy) = (pos.x - (lo_x as f32 + 0.5), pos.y - (lo_y as f32 + 0.5));
+            let (wx, wys) = if filter == Filter::Tent {
+                tent_weights(dx, dy)
+            } else {
+                gaussian_weights(dx, dy)
+            };
             for (&wy, y) in wys.iter().zip(lo_y..=hi_y) {
                 if wy == 0.0 {
                     continue;
@@ -417,6 +438,35 @@ mod tests {
         assert!((f.eval_1d(0.5) - ((-0.5f32).exp() - edge)).abs() < 1e-6);
         assert_eq!(f.eval_1d(2.0), 0.0);
         assert_eq!(f.eval_1d(-2.5), 0.0);
+    }
+
+    #[test]
+    fn tent_splats_are_the_tent_and_sum_to_one() {
+        // Mitsuba's tent: 1 − |d| within one pixel, so a sample anywhere
+        // adds weights summing to 1 over the pixels around it, and the
+        // weight of a pixel is the tent at its centre.
+        let f = Filter::Tent;
+        assert_eq!(
+            (f.eval_1d(0.0), f.eval_1d(0.25), f.eval_1d(-1.0)),
+            (1.0, 0.75, 0.0)
+        );
+        let mut sums = vec![PixelSums::default(); 25];
+        for k in 0..64 {
+            let pos = Vec2::new(2.0 + (k % 8) as f32 / 8.0, 2.0 + (k / 8) as f32 / 8.0);
+            let before: f64 = sums.iter().map(|s| s.weight).sum();
+            splat(f, &mut sums, (0, 0, 5, 5), (2, 2), true, pos, Vec3::ONE);
+            let added: f64 = sums.iter().map(|s| s.weight).sum::<f64>() - before;
+            assert!((added - 1.0).abs() < 1e-6, "{pos}: {added}");
+        }
+        // Nothing reaches past the neighbours.
+        for (i, s) in sums.iter().enumerate() {
+            let (x, y) = (i % 5, i / 5);
+            assert_eq!(
+                s.weight > 0.0,
+                (1..=3).contains(&x) && (1..=3).contains(&y),
+                "{x},{y}"
+            );
+        }
     }
 
     #[test]

@@ -289,7 +289,7 @@ fn tile_size(filter: Filter) -> u32 {
     // keep that overhead small ((32+4)²/32² ≈ 1.27).
     match filter {
         Filter::Box => 16,
-        Filter::Gaussian => 32,
+        Filter::Gaussian | Filter::Tent => 32,
     }
 }
 

@@ -62,10 +62,12 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     let mut materials = Vec::with_capacity(desc.materials.len());
     for m in &desc.materials {
         materials.push(match m {
-            MaterialDesc::Diffuse { reflectance } => Material::Diffuse {
+            MaterialDesc::Diffuse { reflectance, .. } => Material::Diffuse {
                 reflectance: texture(reflectance, &mut images, &mut image_index, max_texels)?,
             },
-            MaterialDesc::Conductor { eta, k, roughness } => Material::Conductor {
+            MaterialDesc::Conductor {
+                eta, k, roughness, ..
+            } => Material::Conductor {
                 eta: eta.as_vec3(),
                 k: k.as_vec3(),
                 alpha: *roughness as f32,
@@ -140,11 +142,22 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
                 meshes.push(mesh);
             }
         }
+        let one_sided = matches!(
+            desc.materials[sd.material],
+            MaterialDesc::Diffuse {
+                one_sided: true,
+                ..
+            } | MaterialDesc::Conductor {
+                one_sided: true,
+                ..
+            }
+        );
         shapes.push(Shape {
             name: sd.name.clone(),
             material: sd.material as u32,
             emission,
             light,
+            one_sided,
         });
     }
     for pl in &desc.point_lights {
@@ -215,7 +228,9 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         desc.render.width,
         desc.render.height,
     )
-    .with_scene_sphere(0.5 * (rlo + rhi), 0.5 * (rhi - rlo).length() * 1.01 + 1e-9);
+    .with_scene_sphere(0.5 * (rlo + rhi), 0.5 * (rhi - rlo).length() * 1.01 + 1e-9)
+    // The render frame scales distances by s.
+    .with_clip(cam.clip.map(|(near, far)| (near * s, far * s)));
     let has_textures = materials.iter().any(|m| m.uses_textures());
     // Differentials only where something reads them: a filter over a
     // footprint with a texture to filter, or the footprint AOV.

@@ -30,7 +30,7 @@ impl SceneDescription {
     /// None where it does not, so that spp changes no pixel's filtering.
     pub fn footprint_spp(&self) -> Option<u32> {
         let textured = self.materials.iter().any(|m| {
-            matches!(m, MaterialDesc::Diffuse { reflectance } if !matches!(reflectance, TextureDesc::Constant(_)))
+            matches!(m, MaterialDesc::Diffuse { reflectance, .. } if !matches!(reflectance, TextureDesc::Constant(_)))
         });
         let r = &self.render;
         let used = (textured && r.texture_filter.uses_footprint())
@@ -44,6 +44,7 @@ impl SceneDescription {
         let textures = self.materials.iter().filter_map(|m| match m {
             MaterialDesc::Diffuse {
                 reflectance: TextureDesc::Image { file, .. },
+                ..
             } => Some(file.clone()),
             _ => None,
         });
@@ -62,6 +63,8 @@ impl SceneDescription {
 pub enum FilterKind {
     Box,
     Gaussian,
+    /// Mitsuba's `tent` (limn extension `filter = "tent"`).
+    Tent,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -217,6 +220,10 @@ pub struct CameraDesc {
     /// Degrees, in (0, 180).
     pub fov: f64,
     pub fov_axis: FovAxis,
+    /// Clipping planes (limn extension `camera.near_clip`, `camera.far_clip`;
+    /// Mitsuba's meaning): nothing nearer than `near` or farther than `far`,
+    /// measured along the view direction, is seen. None: no clipping.
+    pub clip: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -239,12 +246,17 @@ pub enum TextureDesc {
 pub enum MaterialDesc {
     Diffuse {
         reflectance: TextureDesc,
+        /// Black from behind, as Mitsuba's BSDFs are unless wrapped in
+        /// `twosided` (limn extension `two_sided = false`).
+        one_sided: bool,
     },
     Conductor {
         eta: Rgb,
         k: Rgb,
         /// GGX alpha; 0 is a perfect mirror.
         roughness: f64,
+        /// As for `Diffuse`.
+        one_sided: bool,
     },
     Dielectric {
         ior: f64,
@@ -267,6 +279,11 @@ pub enum NormalsMode {
     Auto,
     Flat,
     Smooth,
+    /// The file's vertex normals where it has any, else normals computed
+    /// per vertex weighted by the corners' angles (what Mitsuba 3 does
+    /// for a mesh without `face_normals`; limn extension
+    /// `normals = "file-or-angle-weighted"`).
+    FileElseAngleWeighted,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -158,6 +158,11 @@ fn with_normals(mut md: MeshData, mode: NormalsMode) -> MeshData {
             md.normals = n;
             md.normal_triangles = t;
         }
+        NormalsMode::FileElseAngleWeighted if md.normals.is_empty() => {
+            md.normals = angle_weighted_normals(&md);
+            md.normal_triangles = md.triangles.iter().map(|&t| Some(t)).collect();
+        }
+        NormalsMode::FileElseAngleWeighted => {}
     }
     md
 }
@@ -174,6 +179,28 @@ fn transform_mesh(mut md: MeshData, m: &DMat4) -> MeshData {
         *n = nm * *n;
     }
     md
+}
+
+/// Vertex normals as the sum of the unit face normals around each
+/// position, each weighted by the triangle's angle at that corner
+/// (Thürmer and Wüthrich's rule, which Mitsuba 3 uses); degenerate
+/// triangles count for nothing.
+fn angle_weighted_normals(md: &MeshData) -> Vec<DVec3> {
+    let mut sums = vec![DVec3::ZERO; md.positions.len()];
+    for t in &md.triangles {
+        let p = t.map(|i| md.positions[i as usize]);
+        let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        if n == DVec3::ZERO {
+            continue;
+        }
+        for k in 0..3 {
+            let a = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
+            let b = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
+            let angle = a.dot(b).clamp(-1.0, 1.0).acos();
+            sums[t[k] as usize] += n * angle;
+        }
+    }
+    sums.iter().map(|n| n.normalize_or_zero()).collect()
 }
 
 /// Vertex normals as the sum of the unnormalized face normals around each

@@ -30,6 +30,7 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
     for m in &mut d.materials {
         if let MaterialDesc::Diffuse {
             reflectance: TextureDesc::Image { file, place, .. },
+            ..
         } = m
         {
             strip(file, place);

@@ -5,6 +5,7 @@ pub mod description;
 pub mod geometry;
 pub mod hash;
 pub mod limits;
+pub mod mitsuba;
 pub mod overrides;
 pub mod parse;
 mod schema;
@@ -13,5 +14,46 @@ pub mod world;
 
 pub use build::build_scene;
 pub use description::SceneDescription;
-pub use parse::{load_scene, parse_scene_str};
+pub use parse::parse_scene_str;
 pub use world::Scene;
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// Read a scene file: a Mitsuba 3 XML scene (`.xml`) through the importer,
+/// any other through the TOML reader. The importer's warnings go to
+/// standard error.
+pub fn load_scene(path: &Path) -> Result<SceneDescription> {
+    load_scene_with(path, &[], &[])
+}
+
+/// [`load_scene`] with `--set` overrides (TOML scenes) and `--define`
+/// parameters (Mitsuba scenes, in place of their `<default>`s).
+pub fn load_scene_with(
+    path: &Path,
+    sets: &[overrides::SetFlag],
+    defines: &[(String, String)],
+) -> Result<SceneDescription> {
+    if mitsuba::is_mitsuba_scene(path) {
+        if let Some(s) = sets.first() {
+            return Err(Error::input(
+                "--set changes TOML scene keys; a Mitsuba scene takes --define NAME=VALUE for its parameters",
+            )
+            .at_key(format!("--set {}", s.key))
+            .in_file(path));
+        }
+        let (desc, warnings) = mitsuba::load_mitsuba_scene(path, defines)?;
+        for w in warnings {
+            eprintln!("warning: {}: {w}", path.display());
+        }
+        return Ok(desc);
+    }
+    if let Some((k, _)) = defines.first() {
+        return Err(Error::input(
+            "--define sets a Mitsuba XML scene's parameters; a TOML scene takes --set KEY=VALUE",
+        )
+        .at_key(format!("--define {k}"))
+        .in_file(path));
+    }
+    overrides::load_scene_with_sets(path, sets)
+}

@@ -599,7 +599,11 @@ impl Ctx<'_> {
         out.filter = self.optional_choice(
             &r.filter,
             &p.key("filter"),
-            &[("box", FilterKind::Box), ("gaussian", FilterKind::Gaussian)],
+            &[
+                ("box", FilterKind::Box),
+                ("gaussian", FilterKind::Gaussian),
+                ("tent", FilterKind::Tent),
+            ],
             out.filter,
         )?;
         out.integrator = self.optional_choice(
@@ -707,6 +711,25 @@ impl Ctx<'_> {
             ],
             FovAxis::X,
         )?;
+        let clip = match (&c.near_clip, &c.far_clip) {
+            (None, None) => None,
+            (near, far) => {
+                let near = match near {
+                    Some(n) => self.number_where(n, &p.key("near_clip"), |x| x >= 0.0, ">= 0")?,
+                    None => 0.0,
+                };
+                let far = match far {
+                    Some(n) => self.number_where(
+                        n,
+                        &p.key("far_clip"),
+                        |x| x > near,
+                        "greater than near_clip",
+                    )?,
+                    None => f64::INFINITY,
+                };
+                Some((near, far))
+            }
+        };
 
         if eye == look_at {
             return Err(self.error_at(
@@ -751,6 +774,7 @@ impl Ctx<'_> {
             up,
             fov,
             fov_axis,
+            clip,
         })
     }
 
@@ -786,18 +810,27 @@ impl Ctx<'_> {
                 ("dielectric", Kind::Dielectric),
             ],
         )?;
+        let one_sided = match &m.two_sided {
+            Some(n) => !self.boolean(n, &p.key("two_sided"))?,
+            None => false,
+        };
         Ok(match kind {
             Kind::Diffuse => {
-                self.only_keys(p, "a diffuse material", &["type", "reflectance"])?;
+                self.only_keys(
+                    p,
+                    "a diffuse material",
+                    &["type", "reflectance", "two_sided"],
+                )?;
                 MaterialDesc::Diffuse {
                     reflectance: self.reflectance(m.reflectance.as_ref(), &p.key("reflectance"))?,
+                    one_sided,
                 }
             }
             Kind::Conductor => {
                 self.only_keys(
                     p,
                     "a conductor material",
-                    &["type", "eta", "k", "roughness"],
+                    &["type", "eta", "k", "roughness", "two_sided"],
                 )?;
                 let colour = |field: &Option<Node>, key: &str| {
                     let k = p.key(key);
@@ -811,6 +844,7 @@ impl Ctx<'_> {
                     eta: colour(&m.eta, "eta")?,
                     k: colour(&m.k, "k")?,
                     roughness,
+                    one_sided,
                 }
             }
             Kind::Dielectric => {
@@ -1150,6 +1184,7 @@ impl Ctx<'_> {
                 ("auto", NormalsMode::Auto),
                 ("flat", NormalsMode::Flat),
                 ("smooth", NormalsMode::Smooth),
+                ("file-or-angle-weighted", NormalsMode::FileElseAngleWeighted),
             ],
             NormalsMode::Auto,
         )?;

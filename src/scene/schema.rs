@@ -116,6 +116,8 @@ pub(crate) struct Camera {
     pub up: Option<Node>,
     pub fov: Option<Node>,
     pub fov_axis: Option<Node>,
+    pub near_clip: Option<Node>,
+    pub far_clip: Option<Node>,
 }
 
 /// `[materials]`: name → material, in the order of the file.
@@ -157,6 +159,8 @@ pub(crate) struct Material {
     // dielectric
     pub ior: Option<Node>,
     pub ext_ior: Option<Node>,
+    // diffuse and conductor (limn extension)
+    pub two_sided: Option<Node>,
 }
 
 /// A colour (kept as a value to check) or a texture table.

@@ -36,6 +36,9 @@ pub struct Shape {
     pub emission: Option<Vec3>,
     /// Index in `LightSet::lights` when the shape is a light.
     pub light: Option<u32>,
+    /// Its material is black from behind (`MaterialDesc::Diffuse::one_sided`):
+    /// a ray that meets the back of its shading normal ends there.
+    pub one_sided: bool,
 }
 
 /// A triangle mesh in the render frame, with face-varying attributes.

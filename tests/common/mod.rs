@@ -26,6 +26,7 @@ pub fn camera(eye: [f64; 3], look_at: [f64; 3], fov: f64) -> CameraDesc {
         up: DVec3::Y,
         fov,
         fov_axis: FovAxis::X,
+        clip: None,
     }
 }
 
@@ -44,6 +45,7 @@ pub fn empty_scene(render: RenderSettings, camera: CameraDesc) -> SceneDescripti
 pub fn diffuse(r: f64) -> MaterialDesc {
     MaterialDesc::Diffuse {
         reflectance: TextureDesc::Constant(DVec3::splat(r)),
+        one_sided: false,
     }
 }
 
@@ -184,7 +186,19 @@ pub fn scratch(name: &str) -> PathBuf {
 /// then they say loudly that they are skipped (`.ci/run` sets it only where
 /// the folder is missing, and prints that it did).
 pub fn shared_meshes() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/meshes");
+    shared_folder("meshes")
+}
+
+/// `../shared/mitsuba-scenes`, the public Mitsuba 3 scenes, as
+/// [`shared_meshes`] (the same variable skips both).
+pub fn shared_mitsuba_scenes() -> Option<PathBuf> {
+    shared_folder("mitsuba-scenes")
+}
+
+fn shared_folder(name: &str) -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared")
+        .join(name);
     if dir.is_dir() {
         return Some(dir);
     }
@@ -196,7 +210,7 @@ pub fn shared_meshes() -> Option<PathBuf> {
         return None;
     }
     panic!(
-        "{} is absent: this test reads the shared meshes there (set LIMN_NO_SHARED_MESHES=1 \
+        "{} is absent: this test reads the shared files there (set LIMN_NO_SHARED_MESHES=1 \
          to skip such tests knowingly)",
         dir.display()
     );

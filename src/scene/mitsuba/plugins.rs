@@ -1,0 +1,1110 @@
+//! The plugin layer of the Mitsuba importer: each plugin of the tree
+//! [`xml`](super::xml) reads becomes limn's model of it, with Mitsuba 3's
+//! defaults (cited per plugin from its documentation). What limn does not
+//! model is refused with the plugin's name and place, never approximated
+//! silently; so is any parameter a plugin is given that limn does not read.
+
+use super::xml::{Child, Object, Property, Value};
+use crate::error::{clip, Error, Place, Result, MAX_QUOTED};
+use crate::io::mesh::MeshData;
+use crate::scene::description::*;
+use glam::{DMat3, DMat4, DVec3};
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// Mitsuba's named indices of refraction (its `dielectric` plugin's
+/// table; the values are the ones Mitsuba 3.9.1 loads for each name).
+pub const NAMED_IORS: &[(&str, f64)] = &[
+    ("vacuum", 1.0),
+    ("helium", 1.000036),
+    ("hydrogen", 1.000132),
+    ("air", 1.000277),
+    ("carbon dioxide", 1.00045),
+    ("water", 1.3330),
+    ("acetone", 1.36),
+    ("ethanol", 1.361),
+    ("carbon tetrachloride", 1.461),
+    ("glycerol", 1.4729),
+    ("benzene", 1.501),
+    ("silicone oil", 1.52045),
+    ("bromine", 1.661),
+    ("water ice", 1.31),
+    ("fused quartz", 1.458),
+    ("pyrex", 1.470),
+    ("acrylic glass", 1.49),
+    ("polypropylene", 1.49),
+    ("bk7", 1.5046),
+    ("sodium chloride", 1.544),
+    ("amber", 1.55),
+    ("pet", 1.5750),
+    ("diamond", 2.419),
+];
+
+const BSDFS: &str = "diffuse, conductor, roughconductor (ggx), dielectric and twosided";
+const SHAPES: &str = "obj, ply, rectangle, cube and sphere";
+const EMITTERS: &str = "area, point and constant";
+
+fn error(place: &Place, message: impl Into<String>) -> Error {
+    Error::input(message).with_place(place)
+}
+
+fn what(o: &Object) -> String {
+    format!("the {} {}", clip(&o.plugin, MAX_QUOTED), o.tag)
+}
+
+/// Map the scene tree onto a [`SceneDescription`].
+pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDescription> {
+    let mut ids = HashMap::new();
+    collect_ids(root, &mut ids)?;
+    let mut im = Importer {
+        base: file.parent().unwrap_or(Path::new("")).to_path_buf(),
+        search: search.to_vec(),
+        ids,
+        materials: Vec::new(),
+        material_of: HashMap::new(),
+        attached: HashSet::new(),
+    };
+    let mut render = RenderSettings::default();
+    let mut camera = None;
+    let mut integrator_seen = false;
+    let mut shapes = Vec::new();
+    let mut point_lights = Vec::new();
+    let mut environment: Option<Rgb> = None;
+    // No integrator: Mitsuba 3.9 makes none (mi.render then needs one
+    // given); limn renders with its path tracer's defaults.
+    render.max_depth = -1;
+    if let Some(p) = root.props.first() {
+        return Err(error(
+            &p.place,
+            format!(
+                "a property (`{}`) directly in <scene> means nothing",
+                clip(&p.name, MAX_QUOTED)
+            ),
+        ));
+    }
+    for child in &root.children {
+        let o = match child {
+            Child::Object(o) => o,
+            Child::Ref { place, .. } => {
+                return Err(error(place, "a <ref> directly in <scene> is not supported"))
+            }
+        };
+        match o.tag.as_str() {
+            "integrator" => {
+                if integrator_seen {
+                    return Err(error(&o.place, "the scene has a second <integrator>"));
+                }
+                integrator_seen = true;
+                im.integrator(o, &mut render)?;
+            }
+            "sensor" => {
+                if camera.is_some() {
+                    return Err(error(
+                        &o.place,
+                        "the scene has a second <sensor>; limn renders one camera",
+                    ));
+                }
+                camera = Some(im.sensor(o, &mut render)?);
+            }
+            "shape" => shapes.push(im.shape(o, shapes.len())?),
+            "emitter" => match o.plugin.as_str() {
+                "point" => point_lights.push(im.point(o)?),
+                "constant" => {
+                    if environment.is_some() {
+                        return Err(error(
+                            &o.place,
+                            "a second constant emitter: limn has one environment",
+                        ));
+                    }
+                    im.known(o, &["radiance"])?;
+                    environment = Some(im.rgb(o, "radiance", DVec3::ONE)?);
+                }
+                // Attached to the shapes that refer to it (checked below).
+                "area" if o.id.is_some() => {}
+                "area" => {
+                    return Err(error(
+                        &o.place,
+                        "an area emitter belongs inside a <shape> (or is referred to by one)",
+                    ))
+                }
+                _ => return Err(refused(o, EMITTERS)),
+            },
+            // Definitions, used where they are referred to.
+            "bsdf" | "texture" if o.id.is_some() => {}
+            "bsdf" | "texture" => {
+                return Err(error(
+                    &o.place,
+                    format!(
+                        "{} directly in <scene> needs an id to be referred to",
+                        what(o)
+                    ),
+                ))
+            }
+            _ => return Err(refused_tag(o)),
+        }
+    }
+    for child in &root.children {
+        if let Child::Object(o) = child {
+            if o.tag == "emitter" && o.plugin == "area" && !im.attached.contains(&(o as *const _)) {
+                return Err(error(&o.place, "this area emitter is attached to no shape"));
+            }
+        }
+    }
+    let camera = camera.ok_or_else(|| {
+        Error::input("the scene has no <sensor>: limn needs a perspective camera").in_file(file)
+    })?;
+    Ok(SceneDescription {
+        file: file.to_path_buf(),
+        render,
+        camera,
+        materials: im.materials,
+        shapes,
+        point_lights,
+        environment,
+    })
+}
+
+fn collect_ids<'a>(o: &'a Object, ids: &mut HashMap<String, &'a Object>) -> Result<()> {
+    for c in &o.children {
+        if let Child::Object(c) = c {
+            if let Some(id) = &c.id {
+                if ids.insert(id.clone(), c).is_some() {
+                    return Err(error(
+                        &c.place,
+                        format!("the id \"{}\" is used twice", clip(id, MAX_QUOTED)),
+                    ));
+                }
+            }
+            collect_ids(c, ids)?;
+        }
+    }
+    Ok(())
+}
+
+fn refused(o: &Object, supported: &str) -> Error {
+    error(
+        &o.place,
+        format!("{} is not supported; limn models {supported}", what(o)),
+    )
+}
+
+fn refused_tag(o: &Object) -> Error {
+    let why = match o.tag.as_str() {
+        "medium" | "phase" | "volume" => "limn renders no participating media",
+        "spectrum" => "limn renders in RGB: give colours as <rgb>",
+        "texture" => "textures are not imported yet",
+        _ => "limn does not read it here",
+    };
+    error(&o.place, format!("{} is not supported: {why}", what(o)))
+}
+
+struct Importer<'a> {
+    base: PathBuf,
+    /// `<path>` folders, searched before `base`.
+    search: Vec<PathBuf>,
+    ids: HashMap<String, &'a Object>,
+    materials: Vec<MaterialDesc>,
+    /// Each BSDF object's material index, so that a shared one stays one.
+    material_of: HashMap<*const Object, usize>,
+    /// The area emitters some shape carries.
+    attached: HashSet<*const Object>,
+}
+
+impl<'a> Importer<'a> {
+    /// A file the scene names: in the first `<path>` folder that has it,
+    /// else beside the scene.
+    fn resolve_file(&self, name: &str) -> PathBuf {
+        self.search
+            .iter()
+            .map(|d| d.join(name))
+            .find(|p| p.exists())
+            .unwrap_or_else(|| self.base.join(name))
+    }
+
+    /// Refuse any property of `o` outside `names`: a parameter limn did
+    /// not read could change the image.
+    fn known(&self, o: &Object, names: &[&str]) -> Result<()> {
+        for p in &o.props {
+            if !names.contains(&p.name.as_str()) {
+                return Err(error(
+                    &p.place,
+                    format!(
+                        "{} has a parameter `{}` that limn does not read (it reads {})",
+                        what(o),
+                        clip(&p.name, MAX_QUOTED),
+                        if names.is_empty() {
+                            "none".to_string()
+                        } else {
+                            names.join(", ")
+                        }
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The object a child is or refers to.
+    fn resolve(&self, c: &'a Child) -> Result<&'a Object> {
+        match c {
+            Child::Object(o) => Ok(o),
+            Child::Ref { id, place, .. } => self.ids.get(id).copied().ok_or_else(|| {
+                error(
+                    place,
+                    format!("no object has the id \"{}\"", clip(id, MAX_QUOTED)),
+                )
+            }),
+        }
+    }
+
+    fn children(&self, o: &'a Object) -> Result<Vec<&'a Object>> {
+        o.children.iter().map(|c| self.resolve(c)).collect()
+    }
+
+    fn float(&self, o: &Object, name: &str, default: f64) -> Result<f64> {
+        match o.prop(name) {
+            None => Ok(default),
+            Some(Property {
+                value: Value::Float(x),
+                ..
+            }) => Ok(*x),
+            Some(Property {
+                value: Value::Integer(i),
+                ..
+            }) => Ok(*i as f64),
+            Some(p) => Err(type_error(o, p, "a <float>")),
+        }
+    }
+
+    fn integer(&self, o: &Object, name: &str, default: i64) -> Result<i64> {
+        match o.prop(name) {
+            None => Ok(default),
+            Some(Property {
+                value: Value::Integer(i),
+                ..
+            }) => Ok(*i),
+            Some(p) => Err(type_error(o, p, "an <integer>")),
+        }
+    }
+
+    fn boolean(&self, o: &Object, name: &str, default: bool) -> Result<bool> {
+        match o.prop(name) {
+            None => Ok(default),
+            Some(Property {
+                value: Value::Boolean(b),
+                ..
+            }) => Ok(*b),
+            Some(p) => Err(type_error(o, p, "a <boolean>")),
+        }
+    }
+
+    fn string(&self, o: &Object, name: &str) -> Result<Option<String>> {
+        match o.prop(name) {
+            None => Ok(None),
+            Some(Property {
+                value: Value::String(s),
+                ..
+            }) => Ok(Some(s.clone())),
+            Some(p) => Err(type_error(o, p, "a <string>")),
+        }
+    }
+
+    /// A colour: `<rgb>`, a `<float>` (grey) or a one-value `<spectrum>`;
+    /// a texture by that name is refused here.
+    fn rgb(&self, o: &Object, name: &str, default: DVec3) -> Result<DVec3> {
+        if let Some(t) = o.children.iter().find_map(|c| match c {
+            Child::Object(t) if t.name.as_deref() == Some(name) => Some(t),
+            _ => None,
+        }) {
+            return Err(error(
+                &t.place,
+                format!(
+                    "`{name}` of {} is a {} {}: textures are not imported yet",
+                    what(o),
+                    clip(&t.plugin, MAX_QUOTED),
+                    t.tag
+                ),
+            ));
+        }
+        let c = match o.prop(name) {
+            None => return Ok(default),
+            Some(Property {
+                value: Value::Rgb(c),
+                ..
+            }) => *c,
+            Some(Property {
+                value: Value::Float(x),
+                ..
+            }) => DVec3::splat(*x),
+            Some(
+                p @ Property {
+                    value: Value::Spectrum(s),
+                    ..
+                },
+            ) => match s.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() => DVec3::splat(x),
+                _ => {
+                    return Err(error(
+                        &p.place,
+                        "limn renders in RGB: a spectrum must be a single value here \
+                             (give colours as <rgb>)",
+                    ))
+                }
+            },
+            Some(p) => return Err(type_error(o, p, "an <rgb>")),
+        };
+        Ok(c)
+    }
+
+    fn transform(&self, o: &Object, name: &str) -> Result<DMat4> {
+        match o.prop(name) {
+            None => Ok(DMat4::IDENTITY),
+            Some(Property {
+                value: Value::Transform(m),
+                ..
+            }) => Ok(*m),
+            Some(p) => Err(type_error(o, p, "a <transform>")),
+        }
+    }
+
+    fn place_of(&self, o: &Object, name: &str) -> Place {
+        o.prop(name)
+            .map_or_else(|| o.place.clone(), |p| p.place.clone())
+    }
+
+    fn integrator(&mut self, o: &Object, r: &mut RenderSettings) -> Result<()> {
+        match o.plugin.as_str() {
+            "path" => {
+                self.known(o, &["max_depth", "rr_depth", "hide_emitters"])?;
+                r.max_depth = self.max_depth(o)?;
+                r.rr_depth = self.rr_depth(o)?;
+            }
+            // Emitter sampling and BSDF sampling at the first hit, combined
+            // by MIS: the path tracer at depth 2 has the same estimator.
+            "direct" => {
+                self.known(
+                    o,
+                    &[
+                        "shading_samples",
+                        "emitter_samples",
+                        "bsdf_samples",
+                        "hide_emitters",
+                    ],
+                )?;
+                for k in ["shading_samples", "emitter_samples", "bsdf_samples"] {
+                    if self.integer(o, k, 1)? != 1 {
+                        return Err(error(
+                            &self.place_of(o, k),
+                            format!("`{k}` other than 1 is not supported (limn takes one sample of each)"),
+                        ));
+                    }
+                }
+                r.max_depth = 2;
+            }
+            _ => return Err(refused(o, "the path and direct integrators")),
+        }
+        if self.boolean(o, "hide_emitters", false)? {
+            return Err(error(
+                &self.place_of(o, "hide_emitters"),
+                "hide_emitters is not supported: limn shows the emitters a camera ray meets",
+            ));
+        }
+        Ok(())
+    }
+
+    fn max_depth(&self, o: &Object) -> Result<i32> {
+        let d = self.integer(o, "max_depth", -1)?;
+        match i32::try_from(d) {
+            Ok(d) if d == -1 || d >= 1 => Ok(d),
+            _ => Err(error(
+                &self.place_of(o, "max_depth"),
+                format!("max_depth must be -1 (unbounded) or at least 1, got {d}"),
+            )),
+        }
+    }
+
+    fn rr_depth(&self, o: &Object) -> Result<u32> {
+        let d = self.integer(o, "rr_depth", 5)?;
+        u32::try_from(d).ok().filter(|&d| d >= 1).ok_or_else(|| {
+            error(
+                &self.place_of(o, "rr_depth"),
+                format!("rr_depth must be at least 1, got {d}"),
+            )
+        })
+    }
+
+    fn sensor(&mut self, o: &'a Object, r: &mut RenderSettings) -> Result<CameraDesc> {
+        if o.plugin != "perspective" {
+            return Err(refused(o, "the perspective sensor"));
+        }
+        self.known(
+            o,
+            &[
+                "fov",
+                "fov_axis",
+                "focal_length",
+                "to_world",
+                "near_clip",
+                "far_clip",
+                "focus_distance",
+                "shutter_open",
+                "shutter_close",
+            ],
+        )?;
+        // Mitsuba's defaults where the sensor names no film or sampler:
+        // hdrfilm at 768 × 576 with its gaussian filter, 4 samples.
+        r.width = 768;
+        r.height = 576;
+        r.filter = FilterKind::Gaussian;
+        r.spp = 4;
+        for c in self.children(o)? {
+            match c.tag.as_str() {
+                "film" => self.film(c, r)?,
+                "sampler" => self.sampler(c, r)?,
+                _ => return Err(refused_tag(c)),
+            }
+        }
+        let (fov, axis) = match (o.prop("fov"), o.prop("focal_length")) {
+            (Some(_), Some(p)) => {
+                return Err(error(&p.place, "give either fov or focal_length, not both"))
+            }
+            (Some(_), None) => {
+                let fov = self.float(o, "fov", 0.0)?;
+                let axis = match self
+                    .string(o, "fov_axis")?
+                    .map(|s| s.to_ascii_lowercase())
+                    .as_deref()
+                {
+                    None | Some("x") => FovAxis::X,
+                    Some("y") => FovAxis::Y,
+                    Some("diagonal") => FovAxis::Diagonal,
+                    Some("smaller") => FovAxis::Smaller,
+                    Some("larger") => FovAxis::Larger,
+                    Some(a) => {
+                        return Err(error(
+                            &self.place_of(o, "fov_axis"),
+                            format!(
+                                "fov_axis is one of x, y, diagonal, smaller, larger, not \"{}\"",
+                                clip(a, MAX_QUOTED)
+                            ),
+                        ))
+                    }
+                };
+                (fov, axis)
+            }
+            (None, _) => {
+                let f = self
+                    .string(o, "focal_length")?
+                    .unwrap_or_else(|| "50mm".into());
+                let mm = f.trim().strip_suffix("mm").unwrap_or(f.trim());
+                let mm = mm
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| *x > 0.0 && x.is_finite())
+                    .ok_or_else(|| {
+                        error(
+                            &self.place_of(o, "focal_length"),
+                            format!(
+                                "focal_length is a length like \"50mm\", not \"{}\"",
+                                clip(&f, MAX_QUOTED)
+                            ),
+                        )
+                    })?;
+                // The diagonal of a 36 × 24 mm frame.
+                let fov = 2.0
+                    * ((36.0f64 * 36.0 + 24.0 * 24.0).sqrt() / (2.0 * mm))
+                        .atan()
+                        .to_degrees();
+                (fov, FovAxis::Diagonal)
+            }
+        };
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(error(
+                &self.place_of(o, "fov"),
+                format!("the field of view must lie in (0, 180) degrees, got {fov}"),
+            ));
+        }
+        let near = self.float(o, "near_clip", 1e-2)?;
+        let far = self.float(o, "far_clip", 1e4)?;
+        if !(near > 0.0 && far > near) {
+            return Err(error(
+                &self.place_of(o, "near_clip"),
+                format!("near_clip must be positive and below far_clip, got {near} and {far}"),
+            ));
+        }
+        let m = self.transform(o, "to_world")?;
+        let lin = DMat3::from_mat4(m);
+        let (left, up, fwd) = (lin.x_axis, lin.y_axis, lin.z_axis);
+        let unit = |v: DVec3| (v.length() - 1.0).abs() < 1e-6;
+        let rigid = unit(left)
+            && unit(up)
+            && unit(fwd)
+            && left.dot(up).abs() < 1e-6
+            && up.dot(fwd).abs() < 1e-6
+            && left.dot(fwd).abs() < 1e-6;
+        if !rigid {
+            return Err(error(
+                &self.place_of(o, "to_world"),
+                "the camera's to_world must be a rotation and a translation (Mitsuba refuses \
+                 scale there too)",
+            ));
+        }
+        if lin.determinant() < 0.0 {
+            return Err(error(
+                &self.place_of(o, "to_world"),
+                "the camera's to_world mirrors the image, which limn's camera cannot do",
+            ));
+        }
+        let eye = m.w_axis.truncate();
+        Ok(CameraDesc {
+            eye,
+            look_at: eye + fwd,
+            up,
+            fov,
+            fov_axis: axis,
+            clip: Some((near, far)),
+        })
+    }
+
+    fn film(&mut self, o: &'a Object, r: &mut RenderSettings) -> Result<()> {
+        if o.plugin != "hdrfilm" {
+            return Err(refused(o, "the hdrfilm film"));
+        }
+        self.known(
+            o,
+            &[
+                "width",
+                "height",
+                "pixel_format",
+                "component_format",
+                "file_format",
+            ],
+        )?;
+        for (k, default, out) in [("width", 768, &mut r.width), ("height", 576, &mut r.height)] {
+            let v = self.integer(o, k, default)?;
+            *out = u32::try_from(v).ok().filter(|&v| v >= 1).ok_or_else(|| {
+                error(
+                    &self.place_of(o, k),
+                    format!("{k} must be at least 1, got {v}"),
+                )
+            })?;
+        }
+        r.filter = FilterKind::Gaussian;
+        for c in self.children(o)? {
+            if c.tag != "rfilter" {
+                return Err(refused_tag(c));
+            }
+            r.filter = match c.plugin.as_str() {
+                "box" => {
+                    self.known(c, &[])?;
+                    FilterKind::Box
+                }
+                "gaussian" => {
+                    self.known(c, &["stddev"])?;
+                    let s = self.float(c, "stddev", 0.5)?;
+                    if s != 0.5 {
+                        return Err(error(
+                            &self.place_of(c, "stddev"),
+                            format!("limn's gaussian filter has stddev 0.5, not {s}"),
+                        ));
+                    }
+                    FilterKind::Gaussian
+                }
+                "tent" => {
+                    self.known(c, &["radius"])?;
+                    let r = self.float(c, "radius", 1.0)?;
+                    if r != 1.0 {
+                        return Err(error(
+                            &self.place_of(c, "radius"),
+                            format!("limn's tent filter has radius 1, not {r}"),
+                        ));
+                    }
+                    FilterKind::Tent
+                }
+                _ => return Err(refused(c, "the box, gaussian and tent filters")),
+            };
+        }
+        Ok(())
+    }
+
+    fn sampler(&mut self, o: &Object, r: &mut RenderSettings) -> Result<()> {
+        const SAMPLERS: &[&str] = &[
+            "independent",
+            "stratified",
+            "multijitter",
+            "orthogonal",
+            "ldsampler",
+        ];
+        if !SAMPLERS.contains(&o.plugin.as_str()) {
+            return Err(refused(o, "samplers through their sample count"));
+        }
+        self.known(o, &["sample_count", "seed", "jitter", "strength"])?;
+        let n = self.integer(o, "sample_count", 4)?;
+        r.spp = u32::try_from(n).ok().filter(|&n| n >= 1).ok_or_else(|| {
+            error(
+                &self.place_of(o, "sample_count"),
+                format!("sample_count must be at least 1, got {n}"),
+            )
+        })?;
+        let seed = self.integer(o, "seed", 0)?;
+        r.seed = u64::try_from(seed).map_err(|_| {
+            error(
+                &self.place_of(o, "seed"),
+                format!("seed must be at least 0, got {seed}"),
+            )
+        })?;
+        Ok(())
+    }
+
+    fn point(&mut self, o: &Object) -> Result<PointLightDesc> {
+        self.known(o, &["position", "to_world", "intensity"])?;
+        let position = match (o.prop("position"), o.prop("to_world")) {
+            (Some(_), Some(p)) => {
+                return Err(error(
+                    &p.place,
+                    "give either position or to_world, not both",
+                ))
+            }
+            (
+                Some(Property {
+                    value: Value::Vector(v),
+                    ..
+                }),
+                None,
+            ) => *v,
+            (Some(p), None) => return Err(type_error(o, p, "a <point>")),
+            (None, _) => self.transform(o, "to_world")?.w_axis.truncate(),
+        };
+        let intensity = self.rgb(o, "intensity", DVec3::ONE)?;
+        non_negative(o, "intensity", intensity, &self.place_of(o, "intensity"))?;
+        Ok(PointLightDesc {
+            position,
+            intensity,
+        })
+    }
+
+    fn shape(&mut self, o: &'a Object, index: usize) -> Result<ShapeDesc> {
+        let mut bsdf = None;
+        let mut emitter = None;
+        for c in self.children(o)? {
+            match c.tag.as_str() {
+                "bsdf" if bsdf.is_some() => {
+                    return Err(error(&c.place, "the shape has a second BSDF"))
+                }
+                "bsdf" => bsdf = Some(c),
+                "emitter" if emitter.is_some() => {
+                    return Err(error(&c.place, "the shape has a second emitter"))
+                }
+                "emitter" if c.plugin == "area" => emitter = Some(c),
+                "emitter" => {
+                    return Err(error(
+                        &c.place,
+                        format!(
+                            "{} cannot be attached to a shape; only area emitters can",
+                            what(c)
+                        ),
+                    ))
+                }
+                _ => return Err(refused_tag(c)),
+            }
+        }
+        let material = match bsdf {
+            Some(b) => self.material(b)?,
+            None => {
+                // Mitsuba's default BSDF: one-sided diffuse, reflectance 0.5.
+                self.materials.push(MaterialDesc::Diffuse {
+                    reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+                    one_sided: true,
+                });
+                self.materials.len() - 1
+            }
+        };
+        let emission = match emitter {
+            Some(e) => {
+                self.known(e, &["radiance"])?;
+                if e.prop("radiance").is_none() {
+                    return Err(error(&e.place, "the area emitter needs a radiance"));
+                }
+                let c = self.rgb(e, "radiance", DVec3::ZERO)?;
+                non_negative(e, "radiance", c, &self.place_of(e, "radiance"))?;
+                self.attached.insert(e as *const _);
+                Some(c)
+            }
+            None => None,
+        };
+        let name = o
+            .id
+            .clone()
+            .unwrap_or_else(|| format!("shape {} ({})", index + 1, clip(&o.plugin, MAX_QUOTED)));
+        if self.boolean(o, "flip_normals", false)? {
+            return Err(error(
+                &self.place_of(o, "flip_normals"),
+                "flip_normals is not supported",
+            ));
+        }
+        let transform = self.transform(o, "to_world")?;
+        let geometry = match o.plugin.as_str() {
+            "obj" | "ply" => {
+                let mut names = vec!["filename", "to_world", "face_normals", "flip_normals"];
+                if o.plugin == "obj" {
+                    names.push("flip_tex_coords");
+                }
+                self.known(o, &names)?;
+                let file = self
+                    .string(o, "filename")?
+                    .ok_or_else(|| error(&o.place, format!("{} needs a filename", what(o))))?;
+                let ext = Path::new(&file)
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .unwrap_or("");
+                if !ext.eq_ignore_ascii_case(&o.plugin) {
+                    return Err(error(
+                        &self.place_of(o, "filename"),
+                        format!(
+                            "{} reads .{} files, not {}",
+                            what(o),
+                            o.plugin,
+                            clip(&file, MAX_QUOTED)
+                        ),
+                    ));
+                }
+                let normals = if self.boolean(o, "face_normals", false)? {
+                    NormalsMode::Flat
+                } else {
+                    // The file's vertex normals, else Mitsuba's computed
+                    // ones (weighted by the corners' angles).
+                    NormalsMode::FileElseAngleWeighted
+                };
+                GeometryDesc::Mesh {
+                    source: MeshSource::File {
+                        path: self.resolve_file(&file),
+                        place: self.place_of(o, "filename"),
+                    },
+                    transform,
+                    normals,
+                    subdivision: None,
+                }
+            }
+            "rectangle" => {
+                self.known(o, &["to_world", "flip_normals"])?;
+                GeometryDesc::Rectangle { transform }
+            }
+            "cube" => {
+                self.known(o, &["to_world", "flip_normals"])?;
+                GeometryDesc::Mesh {
+                    source: MeshSource::Inline(cube()),
+                    transform,
+                    normals: NormalsMode::Flat,
+                    subdivision: None,
+                }
+            }
+            "sphere" => {
+                self.known(o, &["center", "radius", "to_world", "flip_normals"])?;
+                let center = match o.prop("center") {
+                    None => DVec3::ZERO,
+                    Some(Property {
+                        value: Value::Vector(v),
+                        ..
+                    }) => *v,
+                    Some(p) => return Err(type_error(o, p, "a <point>")),
+                };
+                let radius = self.float(o, "radius", 1.0)?;
+                // Mitsuba places the unit sphere by to_world · T(center) · S(radius).
+                let lin = DMat3::from_mat4(transform);
+                let s = lin.x_axis.length();
+                let similar = [lin.y_axis, lin.z_axis]
+                    .iter()
+                    .all(|a| (a.length() - s).abs() <= 1e-9 * s.max(1.0))
+                    && lin.x_axis.dot(lin.y_axis).abs() <= 1e-9 * s * s
+                    && lin.y_axis.dot(lin.z_axis).abs() <= 1e-9 * s * s
+                    && lin.x_axis.dot(lin.z_axis).abs() <= 1e-9 * s * s;
+                if !similar || !(s > 0.0) {
+                    return Err(error(
+                        &self.place_of(o, "to_world"),
+                        "a sphere's to_world must scale all axes alike (limn's spheres are round)",
+                    ));
+                }
+                let r = radius * s;
+                if !(r > 0.0 && r.is_finite()) {
+                    return Err(error(
+                        &self.place_of(o, "radius"),
+                        format!("the sphere's radius must be positive, got {r}"),
+                    ));
+                }
+                GeometryDesc::Sphere {
+                    center: transform.transform_point3(center),
+                    radius: r,
+                }
+            }
+            _ => return Err(refused(o, SHAPES)),
+        };
+        Ok(ShapeDesc {
+            name,
+            material,
+            emission,
+            geometry,
+        })
+    }
+
+    /// The material index of BSDF `b`, made once per BSDF object.
+    fn material(&mut self, b: &'a Object) -> Result<usize> {
+        let key = b as *const Object;
+        if let Some(&i) = self.material_of.get(&key) {
+            return Ok(i);
+        }
+        let m = self.bsdf(b, false)?;
+        self.materials.push(m);
+        let i = self.materials.len() - 1;
+        self.material_of.insert(key, i);
+        Ok(i)
+    }
+
+    fn bsdf(&mut self, b: &'a Object, two_sided: bool) -> Result<MaterialDesc> {
+        let one_sided = !two_sided;
+        Ok(match b.plugin.as_str() {
+            "twosided" => {
+                self.known(b, &[])?;
+                let inner = self.children(b)?;
+                match inner[..] {
+                    [i] if i.tag == "bsdf" => self.bsdf(i, true)?,
+                    [_, _] => {
+                        return Err(error(
+                            &b.place,
+                            "a twosided BSDF with a different BSDF on each side is not supported",
+                        ))
+                    }
+                    _ => return Err(error(&b.place, "a twosided BSDF holds one BSDF")),
+                }
+            }
+            "diffuse" => {
+                self.known(b, &["reflectance"])?;
+                let c = self.rgb(b, "reflectance", DVec3::splat(0.5))?;
+                unit_interval(b, "reflectance", c, &self.place_of(b, "reflectance"))?;
+                MaterialDesc::Diffuse {
+                    reflectance: TextureDesc::Constant(c),
+                    one_sided,
+                }
+            }
+            "conductor" | "roughconductor" => {
+                let rough = b.plugin == "roughconductor";
+                let mut names = vec!["material", "eta", "k", "specular_reflectance"];
+                if rough {
+                    names.extend([
+                        "distribution",
+                        "alpha",
+                        "alpha_u",
+                        "alpha_v",
+                        "sample_visible",
+                    ]);
+                }
+                self.known(b, &names)?;
+                if self.rgb(b, "specular_reflectance", DVec3::ONE)? != DVec3::ONE {
+                    return Err(error(
+                        &self.place_of(b, "specular_reflectance"),
+                        "specular_reflectance other than 1 is not supported",
+                    ));
+                }
+                // Mitsuba: eta and k (defaults 0 and 1, a perfect mirror)
+                // unless a named preset is given, never both.
+                let (eta, k) = match self.string(b, "material")?.as_deref() {
+                    None | Some("none") => (
+                        self.rgb(b, "eta", DVec3::ZERO)?,
+                        self.rgb(b, "k", DVec3::ONE)?,
+                    ),
+                    Some(_) if b.prop("eta").is_some() || b.prop("k").is_some() => {
+                        return Err(error(
+                            &self.place_of(b, "material"),
+                            "give a conductor either eta and k or a material, not both",
+                        ))
+                    }
+                    Some(m) => {
+                        let (_, eta, k) = super::presets::CONDUCTOR_PRESETS
+                            .iter()
+                            .find(|(n, _, _)| *n == m)
+                            .ok_or_else(|| {
+                                error(
+                                    &self.place_of(b, "material"),
+                                    format!(
+                                        "unknown conductor preset \"{}\" (Mitsuba's: none, {})",
+                                        clip(m, MAX_QUOTED),
+                                        super::presets::CONDUCTOR_PRESETS
+                                            .iter()
+                                            .map(|p| p.0)
+                                            .collect::<Vec<_>>()
+                                            .join(", ")
+                                    ),
+                                )
+                            })?;
+                        (DVec3::from_array(*eta), DVec3::from_array(*k))
+                    }
+                };
+                non_negative(b, "eta", eta, &self.place_of(b, "eta"))?;
+                non_negative(b, "k", k, &self.place_of(b, "k"))?;
+                let roughness = if rough {
+                    let dist = self
+                        .string(b, "distribution")?
+                        .unwrap_or_else(|| "beckmann".into());
+                    if dist != "ggx" {
+                        return Err(error(
+                            &self.place_of(b, "distribution"),
+                            format!(
+                                "the {} microfacet distribution is not supported (Mitsuba's default \
+                                 is beckmann); limn models ggx",
+                                clip(&dist, MAX_QUOTED)
+                            ),
+                        ));
+                    }
+                    let alpha = self.float(b, "alpha", 0.1)?;
+                    let (au, av) = (
+                        self.float(b, "alpha_u", alpha)?,
+                        self.float(b, "alpha_v", alpha)?,
+                    );
+                    if au != av {
+                        return Err(error(
+                            &self.place_of(b, "alpha_u"),
+                            "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
+                        ));
+                    }
+                    if !(au > 0.0 && au <= 1.0) {
+                        return Err(error(
+                            &self.place_of(b, "alpha"),
+                            format!("alpha must lie in (0, 1], got {au}"),
+                        ));
+                    }
+                    au
+                } else {
+                    0.0
+                };
+                MaterialDesc::Conductor {
+                    eta,
+                    k,
+                    roughness,
+                    one_sided,
+                }
+            }
+            "dielectric" => {
+                self.known(
+                    b,
+                    &[
+                        "int_ior",
+                        "ext_ior",
+                        "specular_reflectance",
+                        "specular_transmittance",
+                    ],
+                )?;
+                for k in ["specular_reflectance", "specular_transmittance"] {
+                    if self.rgb(b, k, DVec3::ONE)? != DVec3::ONE {
+                        return Err(error(
+                            &self.place_of(b, k),
+                            format!("{k} other than 1 is not supported"),
+                        ));
+                    }
+                }
+                let ior = self.ior(b, "int_ior", 1.5046)?;
+                let ext_ior = self.ior(b, "ext_ior", 1.000277)?;
+                MaterialDesc::Dielectric { ior, ext_ior }
+            }
+            _ => return Err(refused(b, BSDFS)),
+        })
+    }
+
+    /// An index of refraction: a number or one of Mitsuba's names.
+    fn ior(&self, b: &Object, name: &str, default: f64) -> Result<f64> {
+        let place = self.place_of(b, name);
+        let x = match b.prop(name) {
+            None => default,
+            Some(Property {
+                value: Value::String(s),
+                ..
+            }) => {
+                let key = s.trim().to_ascii_lowercase();
+                NAMED_IORS
+                    .iter()
+                    .find(|(n, _)| *n == key)
+                    .map(|(_, v)| *v)
+                    .ok_or_else(|| {
+                        error(
+                            &place,
+                            format!(
+                                "unknown index of refraction \"{}\" (Mitsuba's names: {})",
+                                clip(s, MAX_QUOTED),
+                                NAMED_IORS
+                                    .iter()
+                                    .map(|(n, _)| *n)
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        )
+                    })?
+            }
+            Some(_) => self.float(b, name, default)?,
+        };
+        if !(x >= 1.0 && x.is_finite()) {
+            return Err(error(&place, format!("{name} must be at least 1, got {x}")));
+        }
+        Ok(x)
+    }
+}
+
+fn type_error(o: &Object, p: &Property, want: &str) -> Error {
+    error(
+        &p.place,
+        format!(
+            "`{}` of {} must be {want}",
+            clip(&p.name, MAX_QUOTED),
+            what(o)
+        ),
+    )
+}
+
+fn non_negative(o: &Object, name: &str, c: DVec3, place: &Place) -> Result<()> {
+    if c.min_element() >= 0.0 && c.is_finite() {
+        return Ok(());
+    }
+    Err(error(
+        place,
+        format!("`{name}` of {} must be non-negative, got {c}", what(o)),
+    ))
+}
+
+fn unit_interval(o: &Object, name: &str, c: DVec3, place: &Place) -> Result<()> {
+    if c.min_element() >= 0.0 && c.max_element() <= 1.0 {
+        return Ok(());
+    }
+    Err(error(
+        place,
+        format!("`{name}` of {} must lie in [0, 1], got {c}", what(o)),
+    ))
+}
+
+/// Mitsuba's `cube`: [-1, 1]³, faces outward, shaded flat.
+fn cube() -> MeshData {
+    let positions = (0..8)
+        .map(|i| {
+            DVec3::new(
+                if i & 1 != 0 { 1.0 } else { -1.0 },
+                if i & 2 != 0 { 1.0 } else { -1.0 },
+                if i & 4 != 0 { 1.0 } else { -1.0 },
+            )
+        })
+        .collect();
+    let triangles = vec![
+        [0, 2, 3],
+        [0, 3, 1],
+        [4, 5, 7],
+        [4, 7, 6],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 6, 7],
+        [2, 7, 3],
+        [0, 4, 6],
+        [0, 6, 2],
+        [1, 3, 7],
+        [1, 7, 5],
+    ];
+    MeshData {
+        positions,
+        triangles,
+        ..MeshData::default()
+    }
+}
