@@ -169,6 +169,7 @@ impl Estimate {
                     / 256.0
             })
             .collect();
+        let light_corr = light_correlation(filter);
         let mut sample_var = Vec::with_capacity(film.pixels.len());
         let mut count = Vec::with_capacity(film.pixels.len());
         for s in &film.pixels {
@@ -187,7 +188,7 @@ impl Estimate {
             sample_var,
             count,
             light_var: (0..film.pixels.len())
-                .map(|i| film.light_at(i).mean_variance() * light_correlation(filter))
+                .map(|i| film.light_at(i).mean_variance() * light_corr)
                 .collect(),
             wbar,
         }

@@ -365,6 +365,14 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
             "textures",
         ),
         (
+            r#"<texture type="checkerboard" id="tex"/><shape type="sphere"><bsdf type="diffuse"><ref name="reflectance" id="tex"/></bsdf></shape>"#,
+            "a checkerboard texture: textures are not imported yet",
+        ),
+        (
+            r#"<emitter type="point"><bsdf type="diffuse"/></emitter>"#,
+            "holds no bsdf",
+        ),
+        (
             r#"<shape type="sphere"><medium type="homogeneous" name="interior"/></shape>"#,
             "participating media",
         ),
@@ -511,6 +519,10 @@ fn ply_meshes_read_alike_in_every_format() {
     std::fs::write(&p, &ply_binary(false)[..ply_binary(false).len() - 3]).unwrap();
     let e = limn::io::meshfile::load_mesh(&p).unwrap_err().to_string();
     assert!(e.contains("ends before"), "{e}");
+    let p = dir.join("nan.ply");
+    std::fs::write(&p, PLY_ASCII.replace("1 1 0 1 1", "1 nan 0 1 1")).unwrap();
+    let e = limn::io::meshfile::load_mesh(&p).unwrap_err().to_string();
+    assert!(e.contains("not finite"), "{e}");
     let p = dir.join("index.ply");
     std::fs::write(&p, PLY_ASCII.replace("4 0 1 2 3", "4 0 1 2 9")).unwrap();
     let e = limn::io::meshfile::load_mesh(&p).unwrap_err().to_string();

@@ -76,7 +76,21 @@ struct Body<'a> {
 }
 
 impl Body<'_> {
+    /// The next value, which must be finite (no property limn reads
+    /// means anything infinite, and a NaN normal would shade black).
     fn value(&mut self, s: Scalar) -> std::result::Result<f64, String> {
+        let x = self.raw(s)?;
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(format!(
+                "a value before byte {} is not finite ({x})",
+                self.at
+            ))
+        }
+    }
+
+    fn raw(&mut self, s: Scalar) -> std::result::Result<f64, String> {
         if self.format == Format::Ascii {
             while self.at < self.data.len() && self.data[self.at].is_ascii_whitespace() {
                 self.at += 1;
@@ -278,14 +292,8 @@ pub fn load_ply(path: &Path, data: &[u8]) -> Result<MeshData> {
                         };
                     }
                     let g = |i: Option<usize>| row[i.unwrap_or(0)];
-                    let p = DVec3::new(g(pos[0]), g(pos[1]), g(pos[2]));
-                    if !p.is_finite() {
-                        return Err(fail(format!(
-                            "vertex {} is not finite",
-                            mesh.positions.len()
-                        )));
-                    }
-                    mesh.positions.push(p);
+                    mesh.positions
+                        .push(DVec3::new(g(pos[0]), g(pos[1]), g(pos[2])));
                     if has_n {
                         normals.push(DVec3::new(g(nrm[0]), g(nrm[1]), g(nrm[2])));
                     }

@@ -108,7 +108,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
             }
             "shape" => shapes.push(im.shape(o, shapes.len())?),
             "emitter" => match o.plugin.as_str() {
-                "point" => point_lights.push(im.point(o)?),
+                "point" => point_lights.push(im.point_light(o)?),
                 "constant" => {
                     if environment.is_some() {
                         return Err(error(
@@ -116,7 +116,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
                             "a second constant emitter: limn has one environment",
                         ));
                     }
-                    im.known(o, &["radiance"])?;
+                    im.leaf(o, &["radiance"])?;
                     environment = Some(im.rgb(o, "radiance", DVec3::ONE)?);
                 }
                 // Attached to the shapes that refer to it (checked below).
@@ -244,6 +244,35 @@ impl<'a> Importer<'a> {
         Ok(())
     }
 
+    /// `known`, for a plugin that holds no other object: a nested or
+    /// referenced one (a texture in place of a colour, above all) would
+    /// otherwise go unread.
+    fn leaf(&self, o: &Object, names: &[&str]) -> Result<()> {
+        self.known(o, names)?;
+        let Some(c) = o.children.first() else {
+            return Ok(());
+        };
+        let place = match c {
+            Child::Object(c) => &c.place,
+            Child::Ref { place, .. } => place,
+        };
+        let inner = self.resolve(c)?;
+        let why = if inner.tag == "texture" {
+            "textures are not imported yet".to_string()
+        } else {
+            format!("it holds no {}", inner.tag)
+        };
+        Err(error(
+            place,
+            format!(
+                "{} holds a {} {}: {why}",
+                what(o),
+                clip(&inner.plugin, MAX_QUOTED),
+                inner.tag
+            ),
+        ))
+    }
+
     /// The object a child is or refers to.
     fn resolve(&self, c: &'a Child) -> Result<&'a Object> {
         match c {
@@ -261,71 +290,65 @@ impl<'a> Importer<'a> {
         o.children.iter().map(|c| self.resolve(c)).collect()
     }
 
-    fn float(&self, o: &Object, name: &str, default: f64) -> Result<f64> {
+    /// Property `name` of `o` as `extract` reads it (None when absent);
+    /// a value of another type is an error that says `want`.
+    fn typed<T>(
+        &self,
+        o: &Object,
+        name: &str,
+        want: &str,
+        extract: impl Fn(&Value) -> Option<T>,
+    ) -> Result<Option<T>> {
         match o.prop(name) {
-            None => Ok(default),
-            Some(Property {
-                value: Value::Float(x),
-                ..
-            }) => Ok(*x),
-            Some(Property {
-                value: Value::Integer(i),
-                ..
-            }) => Ok(*i as f64),
-            Some(p) => Err(type_error(o, p, "a <float>")),
+            None => Ok(None),
+            Some(p) => extract(&p.value)
+                .map(Some)
+                .ok_or_else(|| type_error(o, p, want)),
         }
+    }
+
+    fn float(&self, o: &Object, name: &str, default: f64) -> Result<f64> {
+        let v = self.typed(o, name, "a <float>", |v| match v {
+            Value::Float(x) => Some(*x),
+            Value::Integer(i) => Some(*i as f64),
+            _ => None,
+        })?;
+        Ok(v.unwrap_or(default))
     }
 
     fn integer(&self, o: &Object, name: &str, default: i64) -> Result<i64> {
-        match o.prop(name) {
-            None => Ok(default),
-            Some(Property {
-                value: Value::Integer(i),
-                ..
-            }) => Ok(*i),
-            Some(p) => Err(type_error(o, p, "an <integer>")),
-        }
+        let v = self.typed(o, name, "an <integer>", |v| match v {
+            Value::Integer(i) => Some(*i),
+            _ => None,
+        })?;
+        Ok(v.unwrap_or(default))
     }
 
     fn boolean(&self, o: &Object, name: &str, default: bool) -> Result<bool> {
-        match o.prop(name) {
-            None => Ok(default),
-            Some(Property {
-                value: Value::Boolean(b),
-                ..
-            }) => Ok(*b),
-            Some(p) => Err(type_error(o, p, "a <boolean>")),
-        }
+        let v = self.typed(o, name, "a <boolean>", |v| match v {
+            Value::Boolean(b) => Some(*b),
+            _ => None,
+        })?;
+        Ok(v.unwrap_or(default))
     }
 
     fn string(&self, o: &Object, name: &str) -> Result<Option<String>> {
-        match o.prop(name) {
-            None => Ok(None),
-            Some(Property {
-                value: Value::String(s),
-                ..
-            }) => Ok(Some(s.clone())),
-            Some(p) => Err(type_error(o, p, "a <string>")),
-        }
+        self.typed(o, name, "a <string>", |v| match v {
+            Value::String(s) => Some(s.clone()),
+            _ => None,
+        })
     }
 
-    /// A colour: `<rgb>`, a `<float>` (grey) or a one-value `<spectrum>`;
-    /// a texture by that name is refused here.
-    fn rgb(&self, o: &Object, name: &str, default: DVec3) -> Result<DVec3> {
-        if let Some(t) = o.children.iter().find_map(|c| match c {
-            Child::Object(t) if t.name.as_deref() == Some(name) => Some(t),
+    fn point(&self, o: &Object, name: &str) -> Result<Option<DVec3>> {
+        self.typed(o, name, "a <point>", |v| match v {
+            Value::Vector(v) => Some(*v),
             _ => None,
-        }) {
-            return Err(error(
-                &t.place,
-                format!(
-                    "`{name}` of {} is a {} {}: textures are not imported yet",
-                    what(o),
-                    clip(&t.plugin, MAX_QUOTED),
-                    t.tag
-                ),
-            ));
-        }
+        })
+    }
+
+    /// A colour: `<rgb>`, a `<float>` (grey) or a one-value `<spectrum>`
+    /// (a texture in its place is refused by `leaf`).
+    fn rgb(&self, o: &Object, name: &str, default: DVec3) -> Result<DVec3> {
         let c = match o.prop(name) {
             None => return Ok(default),
             Some(Property {
@@ -357,14 +380,11 @@ impl<'a> Importer<'a> {
     }
 
     fn transform(&self, o: &Object, name: &str) -> Result<DMat4> {
-        match o.prop(name) {
-            None => Ok(DMat4::IDENTITY),
-            Some(Property {
-                value: Value::Transform(m),
-                ..
-            }) => Ok(*m),
-            Some(p) => Err(type_error(o, p, "a <transform>")),
-        }
+        let m = self.typed(o, name, "a <transform>", |v| match v {
+            Value::Transform(m) => Some(*m),
+            _ => None,
+        })?;
+        Ok(m.unwrap_or(DMat4::IDENTITY))
     }
 
     fn place_of(&self, o: &Object, name: &str) -> Place {
@@ -375,14 +395,14 @@ impl<'a> Importer<'a> {
     fn integrator(&mut self, o: &Object, r: &mut RenderSettings) -> Result<()> {
         match o.plugin.as_str() {
             "path" => {
-                self.known(o, &["max_depth", "rr_depth", "hide_emitters"])?;
+                self.leaf(o, &["max_depth", "rr_depth", "hide_emitters"])?;
                 r.max_depth = self.max_depth(o)?;
                 r.rr_depth = self.rr_depth(o)?;
             }
             // Emitter sampling and BSDF sampling at the first hit, combined
             // by MIS: the path tracer at depth 2 has the same estimator.
             "direct" => {
-                self.known(
+                self.leaf(
                     o,
                     &[
                         "shading_samples",
@@ -596,11 +616,11 @@ impl<'a> Importer<'a> {
             }
             r.filter = match c.plugin.as_str() {
                 "box" => {
-                    self.known(c, &[])?;
+                    self.leaf(c, &[])?;
                     FilterKind::Box
                 }
                 "gaussian" => {
-                    self.known(c, &["stddev"])?;
+                    self.leaf(c, &["stddev"])?;
                     let s = self.float(c, "stddev", 0.5)?;
                     if s != 0.5 {
                         return Err(error(
@@ -611,7 +631,7 @@ impl<'a> Importer<'a> {
                     FilterKind::Gaussian
                 }
                 "tent" => {
-                    self.known(c, &["radius"])?;
+                    self.leaf(c, &["radius"])?;
                     let r = self.float(c, "radius", 1.0)?;
                     if r != 1.0 {
                         return Err(error(
@@ -638,7 +658,7 @@ impl<'a> Importer<'a> {
         if !SAMPLERS.contains(&o.plugin.as_str()) {
             return Err(refused(o, "samplers through their sample count"));
         }
-        self.known(o, &["sample_count", "seed", "jitter", "strength"])?;
+        self.leaf(o, &["sample_count", "seed", "jitter", "strength"])?;
         let n = self.integer(o, "sample_count", 4)?;
         r.spp = u32::try_from(n).ok().filter(|&n| n >= 1).ok_or_else(|| {
             error(
@@ -656,8 +676,8 @@ impl<'a> Importer<'a> {
         Ok(())
     }
 
-    fn point(&mut self, o: &Object) -> Result<PointLightDesc> {
-        self.known(o, &["position", "to_world", "intensity"])?;
+    fn point_light(&mut self, o: &Object) -> Result<PointLightDesc> {
+        self.leaf(o, &["position", "to_world", "intensity"])?;
         let position = match (o.prop("position"), o.prop("to_world")) {
             (Some(_), Some(p)) => {
                 return Err(error(
@@ -665,14 +685,7 @@ impl<'a> Importer<'a> {
                     "give either position or to_world, not both",
                 ))
             }
-            (
-                Some(Property {
-                    value: Value::Vector(v),
-                    ..
-                }),
-                None,
-            ) => *v,
-            (Some(p), None) => return Err(type_error(o, p, "a <point>")),
+            (Some(_), None) => self.point(o, "position")?.unwrap_or_default(),
             (None, _) => self.transform(o, "to_world")?.w_axis.truncate(),
         };
         let intensity = self.rgb(o, "intensity", DVec3::ONE)?;
@@ -721,7 +734,7 @@ impl<'a> Importer<'a> {
         };
         let emission = match emitter {
             Some(e) => {
-                self.known(e, &["radiance"])?;
+                self.leaf(e, &["radiance"])?;
                 if e.prop("radiance").is_none() {
                     return Err(error(&e.place, "the area emitter needs a radiance"));
                 }
@@ -800,14 +813,7 @@ impl<'a> Importer<'a> {
             }
             "sphere" => {
                 self.known(o, &["center", "radius", "to_world", "flip_normals"])?;
-                let center = match o.prop("center") {
-                    None => DVec3::ZERO,
-                    Some(Property {
-                        value: Value::Vector(v),
-                        ..
-                    }) => *v,
-                    Some(p) => return Err(type_error(o, p, "a <point>")),
-                };
+                let center = self.point(o, "center")?.unwrap_or_default();
                 let radius = self.float(o, "radius", 1.0)?;
                 // Mitsuba places the unit sphere by to_world · T(center) · S(radius).
                 let lin = DMat3::from_mat4(transform);
@@ -877,7 +883,7 @@ impl<'a> Importer<'a> {
                 }
             }
             "diffuse" => {
-                self.known(b, &["reflectance"])?;
+                self.leaf(b, &["reflectance"])?;
                 let c = self.rgb(b, "reflectance", DVec3::splat(0.5))?;
                 unit_interval(b, "reflectance", c, &self.place_of(b, "reflectance"))?;
                 MaterialDesc::Diffuse {
@@ -897,7 +903,7 @@ impl<'a> Importer<'a> {
                         "sample_visible",
                     ]);
                 }
-                self.known(b, &names)?;
+                self.leaf(b, &names)?;
                 if self.rgb(b, "specular_reflectance", DVec3::ONE)? != DVec3::ONE {
                     return Err(error(
                         &self.place_of(b, "specular_reflectance"),
@@ -983,7 +989,7 @@ impl<'a> Importer<'a> {
                 }
             }
             "dielectric" => {
-                self.known(
+                self.leaf(
                     b,
                     &[
                         "int_ior",
