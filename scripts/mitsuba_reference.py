@@ -57,6 +57,31 @@ def write_manifest(path, name, entry):
         f.write("\n".join(out) + "\n")
 
 
+def stage_missing_paths(xml):
+    """The XML, byte for byte, in a temporary folder as deep as its folder
+    is below the deepest `..` its <path> elements climb, with its folder's
+    files linked beside it and each <path> folder present."""
+    import re
+    import tempfile
+    with open(xml, encoding="utf-8") as f:
+        text = f.read()
+    values = re.findall(r'<path\s+value="([^"]*)"', text)
+    depth = max([v.replace("\\", "/").split("/").count("..") for v in values] + [0])
+    root = tempfile.mkdtemp(prefix="limn-mitsuba-")
+    here = os.path.join(root, *[f"d{i}" for i in range(depth)])
+    os.makedirs(here)
+    src = os.path.dirname(os.path.abspath(xml))
+    for name in os.listdir(src):
+        os.symlink(os.path.join(src, name), os.path.join(here, name))
+    for v in values:
+        if not os.path.isabs(v):
+            os.makedirs(os.path.join(here, v), exist_ok=True)
+    out = os.path.join(here, "scene-" + os.path.basename(xml))
+    with open(out, "w", encoding="utf-8") as f:
+        f.write(text)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("xml", help="Mitsuba 3 XML scene")
@@ -77,6 +102,13 @@ def main():
     ap.add_argument("--png", default=None)
     ap.add_argument("--manifest", default=None)
     ap.add_argument("--note", default=None, help="free text recorded in the manifest entry")
+    ap.add_argument("--film", default=None, metavar="WxH",
+                    help="render at this film size instead of the scene's (its hdrfilm's size set after "
+                         "loading, the camera updated with it); recorded in the manifest")
+    ap.add_argument("--missing-paths-ok", action="store_true",
+                    help="Mitsuba refuses a <path> folder that does not exist (limn skips it): load an "
+                         "unchanged copy of the XML from a temporary folder where those folders exist, "
+                         "empty, and the XML's folder's files are linked in")
     ap.add_argument("--define", action="append", default=[], metavar="NAME=VALUE",
                     help="a scene parameter ($NAME in the XML), as Mitsuba's -D and limn's --define; "
                          "recorded in the manifest")
@@ -94,8 +126,22 @@ def main():
             ap.error(f"--define {d}: expected NAME=VALUE")
         k, v = d.split("=", 1)
         defines[k] = v
-    scene = mi.load_file(args.xml, **defines)
+    xml = stage_missing_paths(args.xml) if args.missing_paths_ok else args.xml
+    scene = mi.load_file(xml, **defines)
     sensor = scene.sensors()[0]
+    if args.film:
+        try:
+            fw, fh = (int(v) for v in args.film.lower().split("x"))
+        except ValueError:
+            ap.error(f"--film {args.film}: expected WIDTHxHEIGHT")
+        params = mi.traverse(scene)
+        keys = [k for k in params.keys() if k.endswith("film.size")]
+        if len(keys) != 1:
+            ap.error(f"--film: the scene has {len(keys)} film sizes ({keys})")
+        params[keys[0]] = mi.ScalarVector2u(fw, fh)
+        params.update()
+        if tuple(int(v) for v in sensor.film().crop_size()) != (fw, fh):
+            sys.exit(f"--film: the film is {sensor.film().crop_size()} after the change, not {fw}x{fh}")
     width, height = (int(v) for v in sensor.film().crop_size())
     if args.pass_spp == 0:
         args.pass_spp = 1
@@ -153,6 +199,8 @@ def main():
         }
         if defines:
             entry["defines"] = " ".join(f"{k}={v}" for k, v in defines.items())
+        if args.film:
+            entry["film"] = f"{width}x{height}"
         if args.variance:
             entry["variance"] = os.path.relpath(args.variance, os.path.dirname(os.path.abspath(args.manifest)))
         if args.note:

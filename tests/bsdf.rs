@@ -4,12 +4,63 @@
 
 use glam::{Vec2, Vec3};
 use limn::light::sample_uniform_sphere;
+use limn::material::microfacet::{Microfacet, MicrofacetKind};
+use limn::material::plastic::PlasticCoating;
 use limn::material::Bsdf;
 use limn::render::sampler::Sampler;
 use std::f32::consts::PI;
 
-fn smooth_bsdfs() -> Vec<(&'static str, Bsdf)> {
+/// A plastic coating for the life of the test process.
+fn coating(
+    eta: f32,
+    nonlinear: bool,
+    rho: Vec3,
+    rough: Option<(MicrofacetKind, f32)>,
+) -> &'static PlasticCoating {
+    let mean = (rho.x + rho.y + rho.z) / 3.0;
+    let m = rough.map(|(k, a)| Microfacet::new(k, a));
+    Box::leak(Box::new(PlasticCoating::new(
+        eta,
+        Vec3::ONE,
+        nonlinear,
+        mean,
+        m,
+    )))
+}
+
+fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
+    let rho = Vec3::new(0.8, 0.3, 0.1);
     vec![
+        (
+            "rough plastic beckmann 0.1",
+            Bsdf::Plastic {
+                rho,
+                coating: coating(1.49, false, rho, Some((MicrofacetKind::Beckmann, 0.1))),
+            },
+        ),
+        (
+            "rough plastic ggx 0.4 nonlinear",
+            Bsdf::Plastic {
+                rho,
+                coating: coating(1.9, true, rho, Some((MicrofacetKind::Ggx, 0.4))),
+            },
+        ),
+        (
+            "rough beckmann gold 0.3",
+            Bsdf::BeckmannConductor {
+                eta: Vec3::new(0.143, 0.374, 1.442),
+                k: Vec3::new(3.983, 2.385, 1.603),
+                alpha: 0.3,
+            },
+        ),
+        (
+            "rough beckmann 0.05",
+            Bsdf::BeckmannConductor {
+                eta: Vec3::splat(1.5),
+                k: Vec3::splat(3.0),
+                alpha: 0.05,
+            },
+        ),
         (
             "diffuse",
             Bsdf::Diffuse {

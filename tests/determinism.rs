@@ -3,7 +3,7 @@
 mod common;
 use common::*;
 use glam::{DMat4, DVec3};
-use limn::scene::description::{FilterKind, MaterialDesc};
+use limn::scene::description::{Distribution, FilterKind, MaterialDesc};
 
 fn scene(filter: FilterKind) -> limn::scene::Scene {
     let mut s = settings(40, 24, 4);
@@ -23,6 +23,7 @@ fn scene(filter: FilterKind) -> limn::scene::Scene {
             eta: DVec3::splat(0.2),
             k: DVec3::splat(3.0),
             roughness: 0.2,
+            distribution: Distribution::Ggx,
             one_sided: false,
         },
     );

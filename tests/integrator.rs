@@ -123,6 +123,7 @@ fn aovs_report_the_first_hit() {
             color0: DVec3::new(0.1, 0.2, 0.3),
             color1: DVec3::new(0.9, 0.8, 0.7),
             scale: glam::DVec2::new(2.0, 2.0),
+            offset: glam::DVec2::ZERO,
         },
         one_sided: false,
     };

@@ -229,7 +229,70 @@ fn worst_z(diffs: &[Vec<f64>], light: &[f64], bw: usize, bh: usize) -> (f64, f64
 /// seed's pair with the same seed: the camera paths are then the same,
 /// and their difference is the path tracer's estimate of the class
 /// against the light tracer's, without the noise of the rest.
-fn check(name: &str, text: &str) {
+/// A smooth plastic sphere (white coating, dark base) beside a mirror
+/// sphere, lit by a sphere light: the floor sees the light in the
+/// coating's mirror lobe. Those paths (camera → floor → coating → light)
+/// are the path tracer's: the light tracer stops at the plastic, which is
+/// not delta as a whole, so the path tracer must not leave them to it.
+const PLASTIC: &str = r#"
+[render]
+width = 48
+height = 36
+spp = 256
+max_depth = 8
+sampler = "independent"
+
+[camera]
+eye = [0, 1.6, 4.5]
+look_at = [0, 0.3, 0]
+fov = 40
+
+[materials.floor]
+type = "diffuse"
+reflectance = [0.7, 0.7, 0.7]
+
+[materials.mirror]
+type = "conductor"
+eta = [0.155, 0.117, 0.138]
+k = [4.83, 3.12, 2.15]
+
+[materials.plastic]
+type = "plastic"
+reflectance = [0.05, 0.05, 0.05]
+ior = 2.5
+
+[materials.lamp]
+type = "diffuse"
+reflectance = 0
+
+[[shapes]]
+type = "rectangle"
+material = "floor"
+transform = { scale = 6, rotate = { axis = [1, 0, 0], angle = -90 } }
+
+[[shapes]]
+type = "sphere"
+center = [-0.7, 0.5, 0]
+radius = 0.5
+material = "mirror"
+
+[[shapes]]
+type = "sphere"
+center = [0.6, 0.6, 0.2]
+radius = 0.6
+material = "plastic"
+
+[[shapes]]
+type = "sphere"
+center = [1.4, 1.2, 1.2]
+radius = 0.4
+material = "lamp"
+emission = [8, 7.6, 6.8]
+"#;
+
+/// With `catch_3_percent`, also that a 3% error in the light-traced part
+/// would be seen (where that part is large enough to see).
+fn check(name: &str, text: &str, catch_3_percent: bool) {
     let desc = scene(text);
     let mut diffs = Vec::new();
     let mut mutated = Vec::new();
@@ -278,19 +341,26 @@ fn check(name: &str, text: &str) {
         "{name}: light tracing's paths disagree with path tracing's: z = {z:.2} (whole image), {worst:.2} (worst region)"
     );
     assert!(
-        z3.abs() > 4.0,
+        !catch_3_percent || z3.abs() > 4.0,
         "{name}: a 3% error in the light-traced part passes (z = {z3:.2})"
     );
 }
 
 #[test]
 fn spheres_light_traced_agree_with_path_traced_and_would_catch_3_percent() {
-    check("spheres", SPHERES);
+    check("spheres", SPHERES, true);
+}
+
+#[test]
+fn a_plastic_coatings_mirror_lobe_is_path_traced_beside_light_tracing() {
+    // The light-traced part is small here (0.2%); what this sees is the
+    // coating's paths left to the light tracer, which dropped them: z = 67.
+    check("plastic", PLASTIC, false);
 }
 
 #[test]
 fn glass_mesh_and_light_in_glass_agree_with_path_traced_and_would_catch_3_percent() {
-    check("meshes", MESHES);
+    check("meshes", MESHES, true);
 }
 
 #[test]
@@ -367,6 +437,6 @@ fn stratified_light_paths_agree_with_path_traced() {
     for (name, text) in [("spheres sobol", SPHERES), ("meshes sobol", MESHES)] {
         let text = text.replace("sampler = \"independent\"", "sampler = \"sobol\"");
         assert!(text.contains("sampler = \"sobol\""));
-        check(name, &text);
+        check(name, &text, true);
     }
 }

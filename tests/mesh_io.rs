@@ -1,4 +1,4 @@
-//! Mesh file loading: OBJ and glTF into `MeshData`.
+//! Mesh file loading: OBJ, glTF, PLY and Mitsuba serialized into `MeshData`.
 
 mod common;
 use glam::{DVec2, DVec3};
@@ -781,4 +781,151 @@ fn shared_suzanne() {
     assert_eq!(m.normals.len(), 507);
     assert!(m.normal_triangles.iter().all(Option::is_some));
     assert!(m.uvs.is_empty());
+}
+
+/// One version 3 serialized mesh: header, zlib stream of flags, counts,
+/// positions (f32 or f64), optional normals and uvs, faces.
+fn serialized_mesh(
+    positions: &[[f64; 3]],
+    normals: Option<&[[f64; 3]]>,
+    uvs: Option<&[[f64; 2]]>,
+    faces: &[[u32; 3]],
+    double: bool,
+) -> Vec<u8> {
+    let mut flags = 0u32;
+    if normals.is_some() {
+        flags |= 1;
+    }
+    if uvs.is_some() {
+        flags |= 2;
+    }
+    if double {
+        flags |= 0x2000;
+    }
+    let mut raw = Vec::new();
+    raw.extend(flags.to_le_bytes());
+    raw.extend((positions.len() as u64).to_le_bytes());
+    raw.extend((faces.len() as u64).to_le_bytes());
+    let put = |x: f64, raw: &mut Vec<u8>| {
+        if double {
+            raw.extend(x.to_le_bytes())
+        } else {
+            raw.extend((x as f32).to_le_bytes())
+        }
+    };
+    for p in positions {
+        p.iter().for_each(|&x| put(x, &mut raw));
+    }
+    for n in normals.unwrap_or(&[]) {
+        n.iter().for_each(|&x| put(x, &mut raw));
+    }
+    for t in uvs.unwrap_or(&[]) {
+        t.iter().for_each(|&x| put(x, &mut raw));
+    }
+    for f in faces {
+        f.iter().for_each(|i| raw.extend(i.to_le_bytes()));
+    }
+    let mut out = vec![0x1c, 0x04, 0x03, 0x00];
+    out.extend(miniz_oxide::deflate::compress_to_vec_zlib(&raw, 6));
+    out
+}
+
+/// Meshes one after the other and the table of their offsets.
+fn serialized_file(meshes: &[Vec<u8>]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut offsets = Vec::new();
+    for m in meshes {
+        offsets.push(out.len() as u32);
+        out.extend(m);
+    }
+    for o in &offsets {
+        out.extend(o.to_le_bytes());
+    }
+    out.extend((meshes.len() as u32).to_le_bytes());
+    out
+}
+
+#[test]
+fn serialized_meshes_are_read_by_index() {
+    use limn::io::serialized::load_serialized;
+    let quad = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let a = serialized_mesh(
+        &quad,
+        Some(&[[0.0, 0.0, 1.0]; 4]),
+        Some(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
+        &[[0, 1, 2], [0, 2, 3]],
+        false,
+    );
+    let b = serialized_mesh(
+        &[[0.0, 0.0, 2.0], [0.5, 0.0, 2.0], [0.0, 0.25, 2.0]],
+        None,
+        None,
+        &[[0, 1, 2]],
+        true,
+    );
+    let file = serialized_file(&[a.clone(), b]);
+    let path = write_temp("two.serialized", &file);
+    let m0 = load_serialized(&path, &file, 0, 1000).unwrap();
+    assert_eq!(m0.triangles.len(), 2);
+    assert_eq!(m0.positions.len(), 4);
+    assert!(has_position(&m0, DVec3::new(1.0, 1.0, 0.0)));
+    assert_eq!(m0.normals.len(), 4);
+    assert_eq!(uv_of(&m0, 1, 1), DVec2::new(1.0, 1.0));
+    assert_indices_valid(&m0);
+    let m1 = load_serialized(&path, &file, 1, 1000).unwrap();
+    assert_eq!(m1.triangles.len(), 1);
+    assert!(has_position(&m1, DVec3::new(0.0, 0.25, 2.0)));
+    assert!(m1.normals.is_empty() && m1.uvs.is_empty());
+
+    // Out of range, over the triangle budget, a face past the vertices,
+    // a truncated stream, a bad magic number: errors, no panic.
+    let err = |data: &[u8], index: u32, max: u64| {
+        load_serialized(&path, data, index, max)
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(err(&file, 2, 1000).contains("out of range"));
+    assert!(err(&file, 0, 1).contains("more than the scene may hold"));
+    let bad_face = serialized_file(&[serialized_mesh(&quad, None, None, &[[0, 1, 9]], false)]);
+    assert!(err(&bad_face, 0, 1000).contains("refers to vertex 9"));
+    let mut short = a.clone();
+    short.truncate(a.len() - 8);
+    let short = serialized_file(&[short]);
+    let e = err(&short, 0, 1000);
+    assert!(e.contains("ends") || e.contains("corrupt"), "{e}");
+    let mut magic = file.clone();
+    magic[0] = 0;
+    assert!(err(&magic, 0, 1000).contains("0x041C"));
+    // Counts that the compressed bytes cannot hold are refused before
+    // anything that large is made.
+    let mut raw = Vec::new();
+    raw.extend(0u32.to_le_bytes());
+    raw.extend((3u64 << 30).to_le_bytes());
+    raw.extend((1u64 << 30).to_le_bytes());
+    let mut liar = vec![0x1c, 0x04, 0x03, 0x00];
+    liar.extend(miniz_oxide::deflate::compress_to_vec_zlib(&raw, 6));
+    let liar = serialized_file(&[liar]);
+    let e = err(&liar, 0, u64::MAX);
+    assert!(e.contains("compressed bytes can hold"), "{e}");
+}
+
+#[test]
+fn the_matpreview_serialized_meshes_load() {
+    let Some(dir) = common::shared_mitsuba_scenes() else {
+        return;
+    };
+    let dir = dir.join("mi-matpreview/scenes/matpreview");
+    let path = dir.join("matpreview.serialized");
+    let data = std::fs::read(&path).unwrap();
+    for i in 0..3 {
+        let m = limn::io::serialized::load_serialized(&path, &data, i, 10_000_000)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(m.triangles.len() > 100, "mesh {i}: {}", m.triangles.len());
+        assert_indices_valid(&m);
+    }
 }

@@ -66,7 +66,7 @@ mod common;
 use common::*;
 use glam::DVec3;
 use limn::render::film::{Film, Filter};
-use limn::scene::description::{FilterKind, FovAxis, SceneDescription};
+use limn::scene::description::{FilterKind, FovAxis, MaterialDesc, SceneDescription, TextureDesc};
 use limn::scene::load_scene;
 use std::path::{Path, PathBuf};
 
@@ -108,6 +108,8 @@ fn test_spp(name: &str) -> u32 {
         "mi-cbox" => 128,
         "tut-cbox" => 1024,
         "tut-simple" => 256,
+        "mi-sphere-light" => 256,
+        "plastic" => 256,
         _ => 64,
     }
 }
@@ -678,14 +680,18 @@ fn every_scene_in_scenes_agrees_with_its_mitsuba_reference() {
 }
 
 /// The public Mitsuba 3 scenes limn imports (../shared/mitsuba-scenes),
-/// each at a reduced film through its own parameters, against Mitsuba
-/// rendering the original XML with the same parameters (the manifest
-/// records them).
-/// (name, path under ../shared/mitsuba-scenes, --define parameters).
+/// each at a reduced film through its own parameters (or, where it has
+/// none, with its film's size set after loading, on both sides), against
+/// Mitsuba rendering the original XML with the same parameters (the
+/// manifest records them).
+/// (name, path under ../shared/mitsuba-scenes, --define parameters, film).
+/// A path under tests/ is the repository's own XML scene, which reads
+/// meshes and images from ../shared.
 type PublicScene = (
     &'static str,
     &'static str,
     &'static [(&'static str, &'static str)],
+    Option<(u32, u32)>,
 );
 
 const PUBLIC_SCENES: &[PublicScene] = &[
@@ -693,23 +699,49 @@ const PUBLIC_SCENES: &[PublicScene] = &[
         "mi-cbox",
         "mi-cbox/scenes/cbox/cbox-rgb.xml",
         &[("res", "128")],
+        None,
     ),
-    ("tut-cbox", "tut-cbox/cbox.xml", &[("res", "128")]),
-    ("tut-simple", "tut-simple/simple.xml", &[("res", "128")]),
+    ("tut-cbox", "tut-cbox/cbox.xml", &[("res", "128")], None),
+    (
+        "tut-simple",
+        "tut-simple/simple.xml",
+        &[("res", "128")],
+        None,
+    ),
+    (
+        "mi-sphere-light",
+        "mi-sphere-light/docs/scenes/shape_sphere_light_analytic.xml",
+        &[],
+        Some((160, 120)),
+    ),
+    (
+        "textured-xml",
+        "tests/mitsuba-scenes/textured.xml",
+        &[("res", "128")],
+        None,
+    ),
 ];
 
 /// A public scene read by the importer, with its test parameters.
 fn public_scene(name: &str) -> Option<(SceneDescription, Reference)> {
     let dir = shared_mitsuba_scenes()?;
-    let (_, rel, defines) = PUBLIC_SCENES.iter().find(|s| s.0 == name).unwrap();
-    let path = dir.join(rel);
+    let (_, rel, defines, film) = PUBLIC_SCENES.iter().find(|s| s.0 == name).unwrap();
+    let path = if rel.starts_with("tests/") {
+        root().join(rel)
+    } else {
+        dir.join(rel)
+    };
     let r = reference(name, &path).unwrap_or_else(|e| panic!("{e}"));
     let defines: Vec<(String, String)> = defines
         .iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
-    let (desc, _) =
+    let (mut desc, _) =
         limn::scene::mitsuba::load_mitsuba_scene(&path, &defines).unwrap_or_else(|e| panic!("{e}"));
+    if let Some((w, h)) = film {
+        desc.render.width = *w;
+        desc.render.height = *h;
+    }
     Some((desc, r))
 }
 
@@ -742,7 +774,7 @@ fn every_imported_mitsuba_scene_agrees_with_mitsuba_reading_it() {
     }
     let only = std::env::var("LIMN_AGREEMENT_ONLY").ok();
     let mut fails = Vec::new();
-    for (name, _, _) in PUBLIC_SCENES {
+    for (name, ..) in PUBLIC_SCENES {
         if only
             .as_ref()
             .is_some_and(|o| !o.split(',').any(|n| n == *name))
@@ -853,4 +885,30 @@ fn a_scene_without_a_reference_fails_and_says_how_to_make_one() {
     );
     // check_scene turns it into a failure, not a skip.
     assert_eq!(check_scene(&path, 16), vec![e]);
+}
+
+#[test]
+fn plastic_with_its_base_three_percent_brighter_or_linear_is_rejected() {
+    // The base's albedo is what the coating's internal-scattering
+    // approximation divides; 3% more of it, or the linear form in place
+    // of the nonlinear one, must show.
+    let (desc, r) = convention("plastic");
+    let mut brighter = desc.clone();
+    for m in &mut brighter.materials {
+        if let MaterialDesc::Plastic {
+            reflectance: TextureDesc::Constant(c),
+            ..
+        } = m
+        {
+            *c *= 1.03;
+        }
+    }
+    assert_rejected("plastic, base × 1.03", &render_estimate(&brighter), &r);
+    let mut linear = desc;
+    for m in &mut linear.materials {
+        if let MaterialDesc::Plastic { nonlinear, .. } = m {
+            *nonlinear = false;
+        }
+    }
+    assert_rejected("plastic, linear base", &render_estimate(&linear), &r);
 }

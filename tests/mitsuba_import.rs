@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use glam::{DMat4, DVec3};
+use glam::{DMat4, DVec2, DVec3};
 use limn::scene::description::*;
 use limn::scene::mitsuba::load_mitsuba_scene;
 use std::path::PathBuf;
@@ -266,10 +266,19 @@ fn bsdfs_get_mitsubas_defaults_and_sides() {
                <shape type="sphere"><bsdf type="twosided"><bsdf type="roughconductor">
                    <string name="distribution" value="ggx"/><float name="alpha" value="0.3"/>
                    <rgb name="eta" value="0.2, 0.9, 1.1"/><rgb name="k" value="3.9, 2.4, 2.1"/></bsdf></bsdf></shape>
-               <shape type="sphere"><bsdf type="dielectric"/></shape>"#,
+               <shape type="sphere"><bsdf type="dielectric"/></shape>
+               <shape type="sphere"><emitter type="area"><rgb name="radiance" value="2"/></emitter></shape>"#,
         ),
     );
     let m = |i: usize| d.materials[d.shapes[i].material].clone();
+    // An emitter with no BSDF reflects nothing.
+    assert_eq!(
+        m(4),
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Constant(DVec3::ZERO),
+            one_sided: true
+        }
+    );
     // No BSDF: a one-sided diffuse of reflectance 0.5.
     assert_eq!(
         m(0),
@@ -285,6 +294,7 @@ fn bsdfs_get_mitsubas_defaults_and_sides() {
             eta: DVec3::ZERO,
             k: DVec3::ONE,
             roughness: 0.0,
+            distribution: Distribution::Ggx,
             one_sided: true
         }
     );
@@ -329,6 +339,70 @@ fn bsdfs_get_mitsubas_defaults_and_sides() {
 }
 
 #[test]
+fn plastics_and_rough_conductors_get_mitsubas_defaults() {
+    let d = load(
+        "plastics",
+        &scene(
+            r#"<shape type="sphere"><bsdf type="plastic"/></shape>
+               <shape type="sphere"><bsdf type="roughplastic"/></shape>
+               <shape type="sphere"><bsdf type="twosided"><bsdf type="roughplastic">
+                   <string name="distribution" value="ggx"/><float name="alpha" value="0.25"/>
+                   <rgb name="diffuse_reflectance" value="0.1, 0.2, 0.3"/>
+                   <rgb name="specular_reflectance" value="0.9"/>
+                   <string name="int_ior" value="bk7"/><float name="ext_ior" value="1.1"/>
+                   <boolean name="nonlinear" value="true"/></bsdf></bsdf></shape>
+               <shape type="sphere"><bsdf type="roughconductor"/></shape>"#,
+        ),
+    );
+    let m = |i: usize| d.materials[d.shapes[i].material].clone();
+    // Polypropylene (1.49) in air, a base of 0.5, a white coating,
+    // linear, one-sided; smooth.
+    let smooth = MaterialDesc::Plastic {
+        reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+        ior: 1.49,
+        ext_ior: 1.000277,
+        roughness: 0.0,
+        distribution: Distribution::Ggx,
+        specular_reflectance: DVec3::ONE,
+        nonlinear: false,
+        one_sided: true,
+    };
+    assert_eq!(m(0), smooth);
+    // roughplastic: Beckmann of alpha 0.1 unless told.
+    let MaterialDesc::Plastic {
+        roughness,
+        distribution,
+        ..
+    } = m(1)
+    else {
+        panic!("{:?}", m(1))
+    };
+    assert_eq!((roughness, distribution), (0.1, Distribution::Beckmann));
+    assert_eq!(
+        m(2),
+        MaterialDesc::Plastic {
+            reflectance: TextureDesc::Constant(DVec3::new(0.1, 0.2, 0.3)),
+            ior: 1.5046,
+            ext_ior: 1.1,
+            roughness: 0.25,
+            distribution: Distribution::Ggx,
+            specular_reflectance: DVec3::splat(0.9),
+            nonlinear: true,
+            one_sided: false,
+        }
+    );
+    // roughconductor's default distribution is Beckmann's too.
+    assert!(matches!(
+        m(3),
+        MaterialDesc::Conductor {
+            roughness,
+            distribution: Distribution::Beckmann,
+            ..
+        } if roughness == 0.1
+    ));
+}
+
+#[test]
 fn what_limn_does_not_model_is_refused_by_name_and_place() {
     let cases = [
         (
@@ -336,21 +410,30 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
             "principled bsdf",
         ),
         (
-            r#"<shape type="sphere"><bsdf type="roughconductor"/></shape>"#,
-            "beckmann",
+            r#"<shape type="sphere"><bsdf type="roughconductor"><string name="distribution" value="phong"/></bsdf></shape>"#,
+            "unknown microfacet distribution \"phong\"",
         ),
         (
-            r#"<shape type="sphere"><bsdf type="roughplastic"/></shape>"#,
-            "roughplastic bsdf is not supported",
+            r#"<shape type="sphere"><bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.2"/></bsdf></shape>"#,
+            "anisotropic roughness",
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="plastic"><float name="int_ior" value="1"/><float name="ext_ior" value="1"/></bsdf></shape>"#,
+            "must differ",
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="plastic"><float name="alpha" value="0.1"/></bsdf></shape>"#,
+            "alpha",
         ),
         (
             r#"<emitter type="envmap"><string name="filename" value="x.exr"/></emitter>"#,
             "envmap emitter",
         ),
         (r#"<shape type="disk"/>"#, "disk shape"),
+        (r#"<shape type="cylinder"/>"#, "cylinder shape"),
         (
             r#"<shape type="serialized"><string name="filename" value="a.serialized"/></shape>"#,
-            "serialized shape",
+            "cannot read the serialized mesh",
         ),
         (
             r#"<shape type="sphere"><float name="radius" value="1"/><float name="radiuss" value="1"/></shape>"#,
@@ -362,11 +445,35 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
         ),
         (
             r#"<shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"/></bsdf></shape>"#,
-            "textures",
+            "the bitmap texture needs a filename",
         ),
         (
-            r#"<texture type="checkerboard" id="tex"/><shape type="sphere"><bsdf type="diffuse"><ref name="reflectance" id="tex"/></bsdf></shape>"#,
-            "a checkerboard texture: textures are not imported yet",
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="checkerboard" name="reflectance"><transform name="to_uv"><rotate z="1" angle="30"/></transform></texture></bsdf></shape>"#,
+            "rotates, shears",
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="a.png"/><string name="wrap_mode" value="mirror"/></texture></bsdf></shape>"#,
+            "wrap_mode \"mirror\"",
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="checkerboard" name="reflectance"/><rgb name="reflectance" value="0.5"/></bsdf></shape>"#,
+            "both as a value and as a texture",
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="noise" name="reflectance"/></bsdf></shape>"#,
+            "noise texture is not supported",
+        ),
+        (
+            r#"<texture type="checkerboard" id="tex"/><shape type="sphere"><bsdf type="roughplastic"><ref name="alpha" id="tex"/></bsdf></shape>"#,
+            "reads a texture only for diffuse_reflectance",
+        ),
+        (
+            r#"<shape type="cube"><bsdf type="diffuse"><texture type="checkerboard" name="reflectance"/></bsdf></shape>"#,
+            "textured cube",
+        ),
+        (
+            r#"<shape type="sphere"><bsdf type="conductor"><texture type="checkerboard" name="eta"/></bsdf></shape>"#,
+            "reads no texture",
         ),
         (
             r#"<emitter type="point"><bsdf type="diffuse"/></emitter>"#,
@@ -701,19 +808,11 @@ fn the_public_mitsuba_scenes_load_or_say_what_is_missing() {
         matches!(d.materials[spheres[1].material], MaterialDesc::Dielectric { ior, .. } if ior == 1.5046)
     );
 
-    for (rel, want) in [
-        (
-            "mi-sphere-light/docs/scenes/shape_sphere_light_analytic.xml",
-            "roughplastic",
-        ),
-        ("mi-matpreview/scenes/matpreview/matpreview.xml", "envmap"),
-    ] {
-        let p = shared(rel).unwrap();
-        let e = load_mitsuba_scene(&p, &[])
-            .err()
-            .unwrap_or_else(|| panic!("{rel} loaded"));
-        assert!(e.to_string().contains(want), "{rel}: {e}");
-    }
+    let rel = "mi-matpreview/scenes/matpreview/matpreview.xml";
+    let e = load_mitsuba_scene(&shared(rel).unwrap(), &[])
+        .err()
+        .unwrap_or_else(|| panic!("{rel} loaded"));
+    assert!(e.to_string().contains("envmap"), "{rel}: {e}");
 }
 
 #[test]
@@ -765,6 +864,17 @@ fn rel_close(a: DVec3, b: DVec3, scale: f64) -> bool {
 /// coordinates (PLY holds f32, so positions and normals agree to f32
 /// rounding). limn's own extensions (sampler, light selection, ...) have no
 /// Mitsuba meaning and are not compared.
+/// A material with its image's path and place cleared (an exported
+/// scene's image is a copy elsewhere).
+fn without_files(m: &MaterialDesc) -> MaterialDesc {
+    let mut m = m.clone();
+    if let Some(TextureDesc::Image { file, place, .. }) = m.texture_mut() {
+        *file = PathBuf::new();
+        *place = Default::default();
+    }
+    m
+}
+
 fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
     let (ra, rb) = (&a.render, &b.render);
     assert_eq!(
@@ -817,9 +927,24 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
     for (sa, sb) in a.shapes.iter().zip(&b.shapes) {
         let here = format!("{what}, shape {}", sa.name);
         assert_eq!(
-            a.materials[sa.material], b.materials[sb.material],
+            without_files(&a.materials[sa.material]),
+            without_files(&b.materials[sb.material]),
             "{here}: material"
         );
+        // The exported scene's image is a copy of ours.
+        if let (
+            Some(TextureDesc::Image { file: fa, .. }),
+            Some(TextureDesc::Image { file: fb, .. }),
+        ) = (
+            a.materials[sa.material].texture(),
+            b.materials[sb.material].texture(),
+        ) {
+            assert_eq!(
+                std::fs::read(fa).unwrap(),
+                std::fs::read(fb).unwrap(),
+                "{here}: image"
+            );
+        }
         assert_eq!(
             sa.emission.filter(|e| e.max_element() > 0.0),
             sb.emission,
@@ -887,32 +1012,24 @@ fn toml_to_mitsuba_and_back_means_the_same_scene() {
                 continue;
             }
         };
-        let textured = a.materials.iter().any(|m| {
-            matches!(m, MaterialDesc::Diffuse { reflectance, .. } if !matches!(reflectance, TextureDesc::Constant(_)))
-        });
         match load_mitsuba_scene(&xml, &[]) {
             Ok((b, _)) => {
                 assert!(
-                    !textured && a.render.integrator == IntegratorKind::Path,
+                    a.render.integrator == IntegratorKind::Path,
                     "{what} imported"
                 );
                 assert_same_meaning(&a, &b, &what);
                 same += 1;
             }
             Err(e) => {
-                // What the importer does not read yet: textures and AOVs.
+                // What the importer does not read: AOV integrators.
                 let e = e.to_string();
-                let why = if textured {
-                    "textures are not imported yet"
-                } else {
-                    "aov integrator"
-                };
-                assert!(e.contains(why), "{what}: {e}");
+                assert!(e.contains("aov integrator"), "{what}: {e}");
                 refused += 1;
             }
         }
     }
-    eprintln!("round trip: {same} scenes the same, {refused} refused (textures, AOVs)");
+    eprintln!("round trip: {same} scenes the same, {refused} refused (AOVs)");
     assert!(same > 0);
 }
 
@@ -957,4 +1074,97 @@ fn clipping_planes_hide_what_lies_outside_them() {
         r#"<float name="near_clip" value="0.5"/><float name="far_clip" value="100"/>"#,
     );
     assert!((m - seen).abs() < 1e-6, "{m} vs {seen}");
+}
+
+/// Mitsuba's checkerboard at its uv: color0 (true) where frac(u') > ½
+/// and frac(v') > ½ agree, uv' = to_uv · uv.
+fn mitsuba_checker(u: f64, v: f64, s: DVec2, t: DVec2) -> bool {
+    let (x, y) = (s.x * u + t.x, s.y * v + t.y);
+    (x - x.floor() > 0.5) == (y - y.floor() > 0.5)
+}
+
+#[test]
+fn textures_map_onto_limns_uv_as_mitsuba_reads_them() {
+    // One checkerboard and one bitmap, each with a to_uv of scale and
+    // translation, on a sphere (uvs as they are) and an OBJ (Mitsuba flips
+    // its v by default), and on an OBJ with flip_tex_coords off.
+    let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n";
+    let (s, t) = (DVec2::new(3.0, 5.0), DVec2::new(0.3, -0.15));
+    let bsdfs = r#"
+        <bsdf type="diffuse" id="chk"><texture type="checkerboard" name="reflectance">
+            <rgb name="color0" value="0.9"/><rgb name="color1" value="0.1"/>
+            <transform name="to_uv"><scale x="3" y="5"/><translate x="0.3" y="-0.15"/></transform>
+        </texture></bsdf>
+        <texture type="bitmap" id="img"><string name="filename" value="t.png"/>
+            <transform name="to_uv"><scale x="3" y="5"/><translate x="0.3" y="-0.15"/></transform>
+        </texture>
+        <bsdf type="diffuse" id="bmp"><ref name="reflectance" id="img"/></bsdf>"#;
+    let shapes = r#"
+        <shape type="sphere"><ref id="chk"/></shape>
+        <shape type="obj"><string name="filename" value="t.obj"/><ref id="chk"/></shape>
+        <shape type="obj"><string name="filename" value="t.obj"/><boolean name="flip_tex_coords" value="false"/><ref id="chk"/></shape>
+        <shape type="sphere"><ref id="bmp"/></shape>
+        <shape type="obj"><string name="filename" value="t.obj"/><ref id="bmp"/></shape>"#;
+    let p = write(
+        "texture-maps",
+        &[
+            ("scene.xml", &scene(&format!("{bsdfs}{shapes}"))),
+            ("t.obj", obj),
+        ],
+    );
+    let (d, _) = load_mitsuba_scene(&p, &[]).unwrap_or_else(|e| panic!("{e}"));
+    let tex = |i: usize| d.materials[d.shapes[i].material].texture().unwrap().clone();
+    // The sphere and the unflipped OBJ share a material; the flipped OBJ
+    // has its own.
+    assert_eq!(d.shapes[0].material, d.shapes[2].material);
+    assert_ne!(d.shapes[0].material, d.shapes[1].material);
+    let mut k = 0u64;
+    let mut next = || {
+        k = k
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (k >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for (shape, flipped) in [(0, false), (1, true), (2, false)] {
+        let TextureDesc::Checkerboard {
+            scale,
+            offset,
+            color0,
+            ..
+        } = tex(shape)
+        else {
+            panic!("{:?}", tex(shape))
+        };
+        assert_eq!(color0, DVec3::splat(0.9));
+        for _ in 0..2000 {
+            let (u, v) = (next(), next());
+            // limn: color0 where floor(u·su + ou) + floor(v·sv + ov) is even.
+            let (x, y) = (u * scale.x + offset.x, v * scale.y + offset.y);
+            let ours = (x.floor() + y.floor()).rem_euclid(2.0) == 0.0;
+            let v_mitsuba = if flipped { 1.0 - v } else { v };
+            assert_eq!(
+                ours,
+                mitsuba_checker(u, v_mitsuba, s, t),
+                "shape {shape} at ({u}, {v})"
+            );
+        }
+    }
+    for (shape, flipped) in [(3, false), (4, true)] {
+        let TextureDesc::Image { scale, offset, .. } = tex(shape) else {
+            panic!("{:?}", tex(shape))
+        };
+        for _ in 0..100 {
+            let (u, v) = (next(), next());
+            let vm = if flipped { 1.0 - v } else { v };
+            // Mitsuba reads the image at uv' = to_uv · uv with v' = 0 its top
+            // row; limn at uv·scale + offset with v = 0 its bottom row.
+            let (xm, ym) = (s.x * u + t.x, 1.0 - (s.y * vm + t.y));
+            let (xl, yl) = (u * scale.x + offset.x, v * scale.y + offset.y);
+            let wrap = |a: f64| a - a.floor();
+            assert!(
+                (wrap(xm) - wrap(xl)).abs() < 1e-9 && (wrap(ym) - wrap(yl)).abs() < 1e-9,
+                "shape {shape} at ({u}, {v})"
+            );
+        }
+    }
 }

@@ -3,8 +3,8 @@
 use glam::{DMat4, DVec2, DVec3};
 use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
-    BetaRule, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection, MaterialDesc,
-    MeshSource, NormalsMode, SamplerKind, SphereSampling, TextureDesc, TextureFilter,
+    BetaRule, Distribution, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection,
+    MaterialDesc, MeshSource, NormalsMode, SamplerKind, SphereSampling, TextureDesc, TextureFilter,
     DEFAULT_LIGHT_PATHS, DEFAULT_TEXTURE_FILTER,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
@@ -171,6 +171,91 @@ fn render_and_camera_keys_are_read() {
 }
 
 #[test]
+fn plastic_and_beckmann_keys() {
+    let s = parse(&with_camera(&[
+        "[materials.p]",
+        "type = \"plastic\"",
+        "[materials.q]",
+        "type = \"plastic\"",
+        "reflectance = [0.1, 0.2, 0.3]",
+        "ior = 1.7",
+        "ext_ior = 1.1",
+        "roughness = 0.2",
+        "distribution = \"beckmann\"",
+        "specular_reflectance = 0.5",
+        "nonlinear = true",
+        "two_sided = false",
+        "[materials.c]",
+        "type = \"conductor\"",
+        "eta = 1",
+        "k = 3",
+        "roughness = 0.1",
+        "distribution = \"beckmann\"",
+    ]));
+    assert_eq!(
+        s.materials[0],
+        MaterialDesc::Plastic {
+            reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+            ior: 1.5,
+            ext_ior: 1.0,
+            roughness: 0.0,
+            distribution: Distribution::Ggx,
+            specular_reflectance: DVec3::ONE,
+            nonlinear: false,
+            one_sided: false,
+        }
+    );
+    assert_eq!(
+        s.materials[1],
+        MaterialDesc::Plastic {
+            reflectance: TextureDesc::Constant(DVec3::new(0.1, 0.2, 0.3)),
+            ior: 1.7,
+            ext_ior: 1.1,
+            roughness: 0.2,
+            distribution: Distribution::Beckmann,
+            specular_reflectance: DVec3::splat(0.5),
+            nonlinear: true,
+            one_sided: true,
+        }
+    );
+    assert!(matches!(
+        s.materials[2],
+        MaterialDesc::Conductor {
+            distribution: Distribution::Beckmann,
+            ..
+        }
+    ));
+    // A coating of the medium's own index, an unknown distribution and a
+    // key plastic does not read are errors at their place.
+    let e = fails_at(
+        &with_camera(&["[materials.p]", "type = \"plastic\"", "ior = 1.0"]),
+        "materials.p.ior",
+        7,
+        7,
+    );
+    assert!(e.to_string().contains("equals ext_ior"), "{e}");
+    let e = fails_at(
+        &with_camera(&[
+            "[materials.c]",
+            "type = \"conductor\"",
+            "eta = 1",
+            "k = 1",
+            "distribution = \"phong\"",
+        ]),
+        "materials.c.distribution",
+        9,
+        16,
+    );
+    assert!(e.to_string().contains("ggx"), "{e}");
+    let e = fail(&with_camera(&[
+        "[materials.p]",
+        "type = \"plastic\"",
+        "eta = 1",
+    ]));
+    assert!(e.to_string().contains("eta"), "{e}");
+}
+
+#[test]
 fn material_and_shape_defaults() {
     let s = parse(&with_camera(&[
         "[materials.d]",
@@ -204,6 +289,7 @@ fn material_and_shape_defaults() {
             eta: DVec3::new(0.2, 0.9, 1.1),
             k: DVec3::splat(3.0),
             roughness: 0.0,
+            distribution: Distribution::Ggx,
             one_sided: false,
         }
     );
@@ -503,6 +589,9 @@ fn textures_are_read() {
         "[materials.img.reflectance]",
         "texture = \"image\"",
         "file = \"tex/wood.png\"",
+        "[materials.mirrored]",
+        "type = \"diffuse\"",
+        "reflectance = { texture = \"checkerboard\", color0 = 0, color1 = 1, scale = [4, -2], offset = [0.5, 2] }",
     ]));
     assert_eq!(
         s.materials[0],
@@ -510,16 +599,38 @@ fn textures_are_read() {
             reflectance: TextureDesc::Checkerboard {
                 color0: DVec3::splat(0.1),
                 color1: DVec3::new(0.9, 0.8, 0.7),
-                scale: DVec2::new(4.0, 2.0)
+                scale: DVec2::new(4.0, 2.0),
+                offset: DVec2::ZERO,
             },
             one_sided: false,
         }
     );
+    // limn extensions: a negative scale mirrors, `offset` shifts.
+    assert!(matches!(
+        s.materials[2],
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Checkerboard { scale, offset, .. },
+            ..
+        } if scale == DVec2::new(4.0, -2.0) && offset == DVec2::new(0.5, 2.0)
+    ));
+    let e = fail(&with_camera(&[
+        "[materials.flat]",
+        "type = \"diffuse\"",
+        "reflectance = { texture = \"checkerboard\", color0 = 0, color1 = 1, scale = [4, 0] }",
+    ]));
+    assert!(e.to_string().contains("must not be 0"), "{e}");
     match &s.materials[1] {
         MaterialDesc::Diffuse {
-            reflectance: TextureDesc::Image { file, place, scale },
+            reflectance:
+                TextureDesc::Image {
+                    file,
+                    place,
+                    scale,
+                    offset,
+                },
             one_sided: false,
         } => {
+            assert_eq!(*offset, DVec2::ZERO);
             assert_eq!(file, &PathBuf::from("scenes/tex/wood.png"));
             assert_eq!(*scale, DVec2::ONE);
             assert_eq!(place.file.as_deref(), Some(Path::new(SCENE)));

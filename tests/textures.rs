@@ -514,6 +514,7 @@ fn the_filtered_checkerboard_texture_averages_its_footprint() {
         color0: Vec3::new(1.0, 0.0, 0.0),
         color1: Vec3::new(0.0, 0.0, 1.0),
         scale: Vec2::new(10.0, 4.0),
+        offset: Vec2::ZERO,
     };
     let scale = [10.0f64, 4.0];
     let mut rng = Lcg(9);
@@ -577,6 +578,7 @@ fn textureless_scene(filter: TextureFilter) -> SceneDescription {
             eta: DVec3::splat(0.2),
             k: DVec3::splat(3.0),
             roughness: 0.0,
+            distribution: Distribution::Ggx,
             one_sided: false,
         },
     );
@@ -625,6 +627,7 @@ fn differentials_are_made_only_for_filters_that_read_them() {
             color0: DVec3::ZERO,
             color1: DVec3::ONE,
             scale: glam::DVec2::splat(8.0),
+            offset: glam::DVec2::ZERO,
         },
         one_sided: false,
     };
@@ -661,6 +664,7 @@ fn facing_checker(k: f64, offset: DVec3, spp: u32) -> SceneDescription {
                 color0: DVec3::ZERO,
                 color1: DVec3::ONE,
                 scale: glam::DVec2::new(40.0, 40.0),
+                offset: glam::DVec2::ZERO,
             },
             one_sided: false,
         },

@@ -153,7 +153,7 @@ fn state(p: &PathState) -> String {
 /// ended, went on.
 fn lanes_against_finish_vertex<B: LaneBsdf>(
     seed: u64,
-    make: fn(&mut Lcg) -> Bsdf,
+    make: fn(&mut Lcg) -> Bsdf<'static>,
 ) -> (usize, usize, usize) {
     let scene = limn::scene::build_scene(&load(&root().join("scenes/cornell-box.toml"))).unwrap();
     let mut g = Lcg(seed);

@@ -85,7 +85,7 @@ fn is_delta(m: &Material) -> bool {
     match m {
         Material::Dielectric { .. } => true,
         Material::Conductor { alpha, .. } => *alpha == 0.0,
-        Material::Diffuse { .. } => false,
+        Material::Diffuse { .. } | Material::Plastic { .. } => false,
     }
 }
 

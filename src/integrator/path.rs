@@ -151,9 +151,9 @@ pub struct PathState {
 /// A vertex between [`PathState::begin_vertex`] and
 /// [`PathState::finish_vertex`].
 #[derive(Clone, Debug)]
-pub struct Shading {
+pub struct Shading<'m> {
     pub si: SurfaceInteraction,
-    pub bsdf: Bsdf,
+    pub bsdf: Bsdf<'m>,
     /// The footprint of the ray's differentials, where a texture here was
     /// filtered over it.
     sd: Option<SurfaceDifferentials>,
@@ -165,12 +165,12 @@ pub struct Shading {
     pub u_rr: f32,
 }
 
-impl Shading {
+impl<'m> Shading<'m> {
     /// A vertex at `si` with BSDF `bsdf` and no texture footprint (for
     /// tests of `finish_vertex` and its lanes on chosen inputs).
     pub fn new(
         si: SurfaceInteraction,
-        bsdf: Bsdf,
+        bsdf: Bsdf<'m>,
         light: Emitter,
         u_bsdf: Vec2,
         u_rr: f32,
@@ -235,12 +235,12 @@ impl PathState {
     /// point on it is `finish_vertex`'s) and every random number the rest of
     /// the vertex uses. None when the path ends here.
     #[inline(always)]
-    pub fn begin_vertex(
+    pub fn begin_vertex<'s>(
         &mut self,
-        scene: &Scene,
+        scene: &'s Scene,
         si: Option<SurfaceInteraction>,
         counts: &mut RayCounts,
-    ) -> Option<Shading> {
+    ) -> Option<Shading<'s>> {
         // The camera ray is counted where it is made.
         if self.depth > 0 {
             counts.bounce += 1;
@@ -390,8 +390,10 @@ impl PathState {
             _ => None,
         };
         self.ray = next;
+        // The light tracer goes on through BSDFs that are delta as a whole
+        // only: a plastic's mirror lobe ends its chain.
         let light_traced = if bs.delta {
-            self.depth > 0 && self.prev.is_some_and(|pv| pv.light_traced)
+            bsdf.is_delta() && self.depth > 0 && self.prev.is_some_and(|pv| pv.light_traced)
         } else {
             self.depth == 0
         };

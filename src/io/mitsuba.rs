@@ -278,56 +278,14 @@ fn material_xml(
             reflectance,
             one_sided,
         } => {
-            let refl = match reflectance {
-                TextureDesc::Constant(c) => {
-                    format!("<rgb name=\"reflectance\" value=\"{}\"/>", rgb(*c))
-                }
-                TextureDesc::Checkerboard {
-                    color0,
-                    color1,
-                    scale,
-                } => {
-                    // Mitsuba: color0 where (frac(u') > ½) == (frac(v') > ½),
-                    // squares of side ½ in u'. With u' = u·su/2 its square
-                    // index is floor(u·su), and equal parities mean an even
-                    // sum: our color0.
-                    format!(
-                        "<texture type=\"checkerboard\" name=\"reflectance\">\
-                         <rgb name=\"color0\" value=\"{}\"/><rgb name=\"color1\" value=\"{}\"/>\
-                         <transform name=\"to_uv\"><scale x=\"{}\" y=\"{}\"/></transform></texture>",
-                        rgb(*color0),
-                        rgb(*color1),
-                        scale.x / 2.0,
-                        scale.y / 2.0
-                    )
-                }
-                TextureDesc::Image { file, scale, .. } => {
-                    let name = copy_texture(file, dir, textures)?;
-                    // Mitsuba's bitmap has no mip-maps: `none` (our nearest
-                    // texel) is its `nearest`; every other filter of ours is
-                    // exported as `bilinear`, its best, which converges to
-                    // the same pixel integral (docs/mitsuba.md).
-                    let ft = match filter {
-                        TextureFilter::None => "nearest",
-                        _ => "bilinear",
-                    };
-                    // v' = 1 − sv·v: Mitsuba's v = 0 is the image's top row.
-                    format!(
-                        "<texture type=\"bitmap\" name=\"reflectance\">\
-                         <string name=\"filename\" value=\"{name}\"/>\
-                         <string name=\"filter_type\" value=\"{ft}\"/>\
-                         <string name=\"wrap_mode\" value=\"repeat\"/>\
-                         <transform name=\"to_uv\"><scale x=\"{}\" y=\"{}\"/><translate x=\"0\" y=\"1\"/></transform></texture>",
-                        scale.x, -scale.y
-                    )
-                }
-            };
+            let refl = texture_xml("reflectance", reflectance, filter, dir, textures)?;
             sided(i, *one_sided, &format!("type=\"diffuse\">{refl}"))
         }
         MaterialDesc::Conductor {
             eta,
             k,
             roughness,
+            distribution,
             one_sided,
         } => {
             let body = if *roughness == 0.0 {
@@ -340,9 +298,10 @@ fn material_xml(
             } else {
                 format!(
                     "type=\"roughconductor\">\
-                     <string name=\"distribution\" value=\"ggx\"/><float name=\"alpha\" value=\"{roughness}\"/>\
+                     <string name=\"distribution\" value=\"{}\"/><float name=\"alpha\" value=\"{roughness}\"/>\
                      <boolean name=\"sample_visible\" value=\"true\"/>\
                      <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>",
+                    distribution_name(*distribution),
                     rgb(*eta),
                     rgb(*k)
                 )
@@ -353,8 +312,110 @@ fn material_xml(
             "<bsdf type=\"dielectric\" id=\"mat{i}\"><float name=\"int_ior\" value=\"{ior}\"/>\
              <float name=\"ext_ior\" value=\"{ext_ior}\"/></bsdf>"
         ),
+        MaterialDesc::Plastic {
+            reflectance,
+            ior,
+            ext_ior,
+            roughness,
+            distribution,
+            specular_reflectance,
+            nonlinear,
+            one_sided,
+        } => {
+            let refl = texture_xml("diffuse_reflectance", reflectance, filter, dir, textures)?;
+            let rough = if *roughness > 0.0 {
+                format!(
+                    "<string name=\"distribution\" value=\"{}\"/>\
+                     <float name=\"alpha\" value=\"{roughness}\"/>",
+                    distribution_name(*distribution)
+                )
+            } else {
+                String::new()
+            };
+            let body = format!(
+                "type=\"{}\">{refl}{rough}\
+                 <rgb name=\"specular_reflectance\" value=\"{}\"/>\
+                 <float name=\"int_ior\" value=\"{ior}\"/><float name=\"ext_ior\" value=\"{ext_ior}\"/>\
+                 <boolean name=\"nonlinear\" value=\"{nonlinear}\"/>",
+                if *roughness > 0.0 { "roughplastic" } else { "plastic" },
+                rgb(*specular_reflectance),
+            );
+            sided(i, *one_sided, &body)
+        }
     };
     Ok(format!("    {inner}"))
+}
+
+fn distribution_name(d: Distribution) -> &'static str {
+    match d {
+        Distribution::Ggx => "ggx",
+        Distribution::Beckmann => "beckmann",
+    }
+}
+
+/// A colour or texture as the Mitsuba parameter `param`.
+fn texture_xml(
+    param: &str,
+    t: &TextureDesc,
+    filter: TextureFilter,
+    dir: &Path,
+    textures: &mut HashMap<PathBuf, String>,
+) -> Result<String> {
+    Ok(match t {
+        TextureDesc::Constant(c) => {
+            format!("<rgb name=\"{param}\" value=\"{}\"/>", rgb(*c))
+        }
+        TextureDesc::Checkerboard {
+            color0,
+            color1,
+            scale,
+            offset,
+        } => {
+            // Mitsuba: color0 where (frac(u') > ½) == (frac(v') > ½),
+            // squares of side ½ in u'. With u' = (u·su + ou)/2 its square
+            // index is floor(u·su + ou), and equal parities mean an even
+            // sum: our color0.
+            format!(
+                "<texture type=\"checkerboard\" name=\"{param}\">\
+                 <rgb name=\"color0\" value=\"{}\"/><rgb name=\"color1\" value=\"{}\"/>\
+                 <transform name=\"to_uv\"><scale x=\"{}\" y=\"{}\"/><translate x=\"{}\" y=\"{}\"/></transform></texture>",
+                rgb(*color0),
+                rgb(*color1),
+                scale.x / 2.0,
+                scale.y / 2.0,
+                offset.x / 2.0,
+                offset.y / 2.0
+            )
+        }
+        TextureDesc::Image {
+            file,
+            scale,
+            offset,
+            ..
+        } => {
+            let name = copy_texture(file, dir, textures)?;
+            // Mitsuba's bitmap has no mip-maps: `none` (our nearest
+            // texel) is its `nearest`; every other filter of ours is
+            // exported as `bilinear`, its best, which converges to
+            // the same pixel integral (docs/mitsuba.md).
+            let ft = match filter {
+                TextureFilter::None => "nearest",
+                _ => "bilinear",
+            };
+            // v' = 1 − (sv·v + ov): Mitsuba's v = 0 is the image's top row.
+            format!(
+                "<texture type=\"bitmap\" name=\"{param}\">\
+                 <string name=\"filename\" value=\"{name}\"/>\
+                 <string name=\"filter_type\" value=\"{ft}\"/>\
+                 <string name=\"wrap_mode\" value=\"repeat\"/>\
+                 <transform name=\"to_uv\"><scale x=\"{}\" y=\"{}\"/><translate x=\"{}\" y=\"{}\"/></transform></texture>",
+                scale.x,
+                -scale.y,
+                offset.x,
+                1.0 - offset.y
+            )
+        }
+    })
 }
 
 /// BSDF `body` (its type attribute, `>` and children) as material `i`:

@@ -8,3 +8,4 @@ pub mod meshfile;
 pub mod mitsuba;
 pub mod output;
 pub mod ply;
+pub mod serialized;

@@ -2,16 +2,18 @@
 //! return the BSDF times |cos θ_i|, so a sample's `weight` is the Monte
 //! Carlo weight `f·|cos θ_i| / pdf`.
 //!
-//! `Diffuse`, `Mirror` and `RoughConductor` reflect on both sides: a
-//! direction pair below the surface is mirrored to the upper side first.
+//! `Diffuse`, `Mirror`, the rough conductors and `Plastic` reflect on both
+//! sides: a direction pair below the surface is mirrored to the upper side
+//! first.
 
 use crate::material::fresnel::{fresnel_conductor, fresnel_dielectric};
-use crate::material::microfacet::Ggx;
+use crate::material::microfacet::{Ggx, Microfacet, MicrofacetKind};
+use crate::material::plastic::PlasticCoating;
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Bsdf {
+pub enum Bsdf<'m> {
     Diffuse {
         reflectance: Vec3,
     },
@@ -24,10 +26,22 @@ pub enum Bsdf {
         k: Vec3,
         alpha: f32,
     },
+    /// A rough conductor with Beckmann microfacets (GGX's has its own arm,
+    /// which the eight-lane kernel takes).
+    BeckmannConductor {
+        eta: Vec3,
+        k: Vec3,
+        alpha: f32,
+    },
     /// Smooth dielectric; `eta` = η_inside / η_outside, outside being the
     /// side the shading normal points to.
     Dielectric {
         eta: f32,
+    },
+    /// A diffuse base of albedo `rho` under a dielectric coating.
+    Plastic {
+        rho: Vec3,
+        coating: &'m PlasticCoating,
     },
 }
 
@@ -81,8 +95,9 @@ pub fn concentric_polar(u: Vec2) -> (f32, f32, bool) {
     (r, theta, o.x == 0.0 && o.y == 0.0)
 }
 
+/// (wo, wi) turned to the upper side where wo is below it.
 #[inline(always)]
-fn flip_up(wo: Vec3, wi: Vec3) -> (Vec3, Vec3) {
+pub(crate) fn flip_up(wo: Vec3, wi: Vec3) -> (Vec3, Vec3) {
     if wo.z < 0.0 {
         (-wo, -wi)
     } else {
@@ -114,22 +129,47 @@ pub fn diffuse_pdf(wo: Vec3, wi: Vec3) -> f32 {
     FRAC_1_PI * wi.z
 }
 
-/// The rough conductor's f(wo, wi)·|cos θ_i| (`Bsdf::eval`).
+/// The rough (GGX) conductor's f(wo, wi)·|cos θ_i| (`Bsdf::eval`).
 #[inline(always)]
 pub fn rough_conductor_eval(eta: Vec3, k: Vec3, alpha: f32, wo: Vec3, wi: Vec3) -> Vec3 {
+    microfacet_conductor_eval(eta, k, ggx(alpha), wo, wi)
+}
+
+/// The rough (GGX) conductor's sampling density (`Bsdf::pdf`).
+#[inline(always)]
+pub fn rough_conductor_pdf(alpha: f32, wo: Vec3, wi: Vec3) -> f32 {
+    microfacet_conductor_pdf(ggx(alpha), wo, wi)
+}
+
+/// The rest of the rough (GGX) conductor's `Bsdf::sample` once the
+/// visible normal `m` is sampled for `wo_up` (wo turned to the upper
+/// side): the reflected direction (upper side), the weight f·|cos θ_i|/pdf
+/// and the density; None where the sample fails.
+#[inline(always)]
+pub fn rough_conductor_reflect(
+    eta: Vec3,
+    k: Vec3,
+    alpha: f32,
+    wo_up: Vec3,
+    m: Vec3,
+) -> Option<(Vec3, Vec3, f32)> {
+    microfacet_conductor_reflect(eta, k, ggx(alpha), wo_up, m)
+}
+
+/// A rough conductor's f·|cos θ_i| for either microfacet distribution.
+#[inline(always)]
+fn microfacet_conductor_eval(eta: Vec3, k: Vec3, mf: Microfacet, wo: Vec3, wi: Vec3) -> Vec3 {
     let (wo, wi) = flip_up(wo, wi);
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return Vec3::ZERO;
     }
     let m = (wo + wi).normalize();
-    let ggx = Ggx { alpha };
     let f = fresnel_conductor(wo.dot(m), eta, k);
-    f * (ggx.d(m) * ggx.g(wo, wi, m) / (4.0 * wo.z))
+    f * (mf.d(m) * (mf.g1(wo, m) * mf.g1(wi, m)) / (4.0 * wo.z))
 }
 
-/// The rough conductor's sampling density (`Bsdf::pdf`).
 #[inline(always)]
-pub fn rough_conductor_pdf(alpha: f32, wo: Vec3, wi: Vec3) -> f32 {
+fn microfacet_conductor_pdf(mf: Microfacet, wo: Vec3, wi: Vec3) -> f32 {
     let (wo, wi) = flip_up(wo, wi);
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return 0.0;
@@ -139,22 +179,17 @@ pub fn rough_conductor_pdf(alpha: f32, wo: Vec3, wi: Vec3) -> f32 {
     if d <= 0.0 {
         return 0.0;
     }
-    Ggx { alpha }.pdf_visible(wo, m) / (4.0 * d)
+    mf.pdf_visible(wo, m) / (4.0 * d)
 }
 
-/// The rest of the rough conductor's `Bsdf::sample` once the visible
-/// normal `m` is sampled for `wo_up` (wo turned to the upper side): the
-/// reflected direction (upper side), the weight f·|cos θ_i|/pdf and the
-/// density; None where the sample fails.
 #[inline(always)]
-pub fn rough_conductor_reflect(
+fn microfacet_conductor_reflect(
     eta: Vec3,
     k: Vec3,
-    alpha: f32,
+    mf: Microfacet,
     wo_up: Vec3,
     m: Vec3,
 ) -> Option<(Vec3, Vec3, f32)> {
-    let ggx = Ggx { alpha };
     let d = wo_up.dot(m);
     if d <= 0.0 {
         return None;
@@ -163,15 +198,15 @@ pub fn rough_conductor_reflect(
     if wi_up.z <= 0.0 {
         return None;
     }
-    let pdf = ggx.pdf_visible(wo_up, m) / (4.0 * d);
-    if pdf <= 0.0 {
+    let pdf = mf.pdf_visible(wo_up, m) / (4.0 * d);
+    if !(pdf > 0.0) {
         return None;
     }
     let f = fresnel_conductor(d, eta, k);
-    Some((wi_up, f * ggx.g1(wi_up, m), pdf))
+    Some((wi_up, f * mf.g1(wi_up, m), pdf))
 }
 
-impl Bsdf {
+impl Bsdf<'_> {
     /// True if the BSDF has no smooth component (emitter sampling is useless).
     pub fn is_delta(&self) -> bool {
         matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
@@ -182,6 +217,10 @@ impl Bsdf {
         match *self {
             Bsdf::Diffuse { reflectance } => diffuse_eval(reflectance, wo, wi),
             Bsdf::RoughConductor { eta, k, alpha } => rough_conductor_eval(eta, k, alpha, wo, wi),
+            Bsdf::BeckmannConductor { eta, k, alpha } => {
+                microfacet_conductor_eval(eta, k, beckmann(alpha), wo, wi)
+            }
+            Bsdf::Plastic { rho, coating } => coating.eval(rho, wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
         }
     }
@@ -191,14 +230,18 @@ impl Bsdf {
         match *self {
             Bsdf::Diffuse { .. } => diffuse_pdf(wo, wi),
             Bsdf::RoughConductor { alpha, .. } => rough_conductor_pdf(alpha, wo, wi),
+            Bsdf::BeckmannConductor { alpha, .. } => {
+                microfacet_conductor_pdf(beckmann(alpha), wo, wi)
+            }
+            Bsdf::Plastic { coating, .. } => coating.pdf(wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
         }
     }
 
     /// Sample an incident direction for outgoing `wo`.
-    /// Every BSDF here has one lobe except the smooth dielectric, whose two
-    /// directions are fixed: `u.x` chooses between them, so one 2D draw is
-    /// all a bounce needs.
+    /// The smooth dielectric's two directions are fixed, so `u.x` chooses
+    /// between them; plastic's `u.x` chooses its lobe and is rescaled to
+    /// draw within it. One 2D draw is all a bounce needs.
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
         if wo.z == 0.0 {
             return None;
@@ -242,6 +285,29 @@ impl Bsdf {
                     eta: 1.0,
                 })
             }
+            Bsdf::BeckmannConductor { eta, k, alpha } => {
+                let wo_up = wo * side;
+                let mf = beckmann(alpha);
+                let m = mf.sample_visible(wo_up, u);
+                let (wi_up, weight, pdf) = microfacet_conductor_reflect(eta, k, mf, wo_up, m)?;
+                Some(BsdfSample {
+                    wi: wi_up * side,
+                    weight,
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
+            }
+            Bsdf::Plastic { rho, coating } => {
+                let (wi, weight, pdf, delta) = coating.sample(rho, wo, u)?;
+                Some(BsdfSample {
+                    wi,
+                    weight,
+                    pdf,
+                    delta,
+                    eta: 1.0,
+                })
+            }
             Bsdf::Dielectric { eta } => {
                 let (f, cos_t) = fresnel_dielectric(wo.z, eta);
                 if u.x < f {
@@ -269,4 +335,13 @@ impl Bsdf {
             }
         }
     }
+}
+
+fn beckmann(alpha: f32) -> Microfacet {
+    Microfacet::new(MicrofacetKind::Beckmann, alpha)
+}
+
+#[inline(always)]
+fn ggx(alpha: f32) -> Microfacet {
+    Microfacet::new(MicrofacetKind::Ggx, alpha)
 }

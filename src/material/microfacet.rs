@@ -1,5 +1,8 @@
-//! The GGX (Trowbridge–Reitz) isotropic microfacet distribution, with
-//! sampling of the visible normals (Heitz 2018).
+//! Isotropic microfacet distributions: GGX (Trowbridge–Reitz), with
+//! sampling of the visible normals (Heitz 2018), and Beckmann, with Smith's
+//! masking in the rational approximation of Walter et al. (2007) and the
+//! visible normals sampled by inverting their slope distribution (Heitz
+//! and d'Eon 2014) numerically, as Mitsuba 3 defines both.
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
@@ -100,4 +103,190 @@ pub struct VisibleStart {
     pub t1: Vec3,
     pub t2: Vec3,
     pub r: f32,
+}
+
+/// Which microfacet distribution a rough surface has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MicrofacetKind {
+    Ggx,
+    Beckmann,
+}
+
+/// The Beckmann distribution of roughness `alpha` (the RMS slope).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Beckmann {
+    pub alpha: f32,
+}
+
+impl Beckmann {
+    /// D(m) = exp(−tan²θ/α²) / (π α² cos⁴θ), normalized so that
+    /// ∫ D(m) cos θ_m dm = 1.
+    #[inline]
+    pub fn d(&self, m: Vec3) -> f32 {
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        let a2 = self.alpha * self.alpha;
+        let c2 = m.z * m.z;
+        let r = (-(m.x * m.x + m.y * m.y) / (a2 * c2)).exp() / (PI * a2 * c2 * c2);
+        // Mitsuba drops densities too small to matter elsewhere.
+        if r * m.z > 1e-20 {
+            r
+        } else {
+            0.0
+        }
+    }
+
+    /// Smith's masking G1(v, m), by the rational fit in a = 1/(α tan θ)
+    /// (within 0.35% of the exact (erf-based) function; 1 from a = 1.6).
+    #[inline]
+    pub fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        if v.dot(m) * v.z <= 0.0 {
+            return 0.0;
+        }
+        let xy = self.alpha * self.alpha * (v.x * v.x + v.y * v.y);
+        if xy == 0.0 {
+            return 1.0;
+        }
+        let a = (v.z * v.z / xy).sqrt();
+        if a >= 1.6 {
+            return 1.0;
+        }
+        (3.535 * a + 2.181 * a * a) / (1.0 + 2.276 * a + 2.577 * a * a)
+    }
+
+    /// Density of the normals visible from `wo` (wo.z > 0).
+    #[inline]
+    pub fn pdf_visible(&self, wo: Vec3, m: Vec3) -> f32 {
+        if wo.z <= 0.0 {
+            return 0.0;
+        }
+        self.g1(wo, m) * wo.dot(m).abs() * self.d(m) / wo.z
+    }
+
+    /// A normal visible from `wo` (wo.z > 0): the view stretched to unit
+    /// roughness, a slope drawn from the unit distribution of slopes seen
+    /// from it, rotated to the view's azimuth and unstretched.
+    pub fn sample_visible(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let a = self.alpha;
+        let w = Vec3::new(a * wo.x, a * wo.y, wo.z).normalize();
+        let sin_theta = (1.0 - w.z * w.z).max(0.0).sqrt();
+        let (cos_phi, sin_phi) = if sin_theta == 0.0 {
+            (1.0, 0.0)
+        } else {
+            (
+                (w.x / sin_theta).clamp(-1.0, 1.0),
+                (w.y / sin_theta).clamp(-1.0, 1.0),
+            )
+        };
+        let s = beckmann_unit_slope(w.z, u);
+        let sx = (cos_phi * s.x - sin_phi * s.y) * a;
+        let sy = (sin_phi * s.x + cos_phi * s.y) * a;
+        Vec3::new(-sx, -sy, 1.0).normalize()
+    }
+}
+
+/// A slope of the unit-roughness Beckmann surface seen from a direction of
+/// cosine `cos_theta`, distributed as the visible slopes are: the x slope
+/// by inverting its CDF in the erf domain (three Newton steps from the
+/// exact solution at grazing view), the y slope a Gaussian.
+fn beckmann_unit_slope(cos_theta: f32, u: Vec2) -> Vec2 {
+    let tan_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt() / cos_theta;
+    let cot_theta = 1.0 / tan_theta;
+    let max = erf(cot_theta);
+    let u = u.clamp(Vec2::splat(1e-6), Vec2::splat(1.0 - 1e-6));
+    let mut x = max - (max + 1.0) * erf((-u.x.ln()).sqrt());
+    let inv_sqrt_pi = 0.564_189_6_f32;
+    let target = u.x * (1.0 + max + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
+    for _ in 0..3 {
+        let slope = erfinv(x);
+        let value = 1.0 + x + inv_sqrt_pi * tan_theta * (-slope * slope).exp() - target;
+        let derivative = 1.0 - slope * tan_theta;
+        x -= value / derivative;
+    }
+    Vec2::new(erfinv(x), erfinv(2.0 * u.y - 1.0))
+}
+
+/// The error function, within 1.5e-7 (Abramowitz and Stegun 7.1.26).
+pub fn erf(x: f32) -> f32 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let p = t
+        * (0.254_829_6
+            + t * (-0.284_496_74 + t * (1.421_413_7 + t * (-1.453_152 + t * 1.061_405_4))));
+    let y = 1.0 - p * (-x * x).exp();
+    y.copysign(x)
+}
+
+/// The inverse error function on (−1, 1) (Giles 2010, single precision).
+pub fn erfinv(x: f32) -> f32 {
+    let w = -((1.0 - x) * (1.0 + x)).ln();
+    let p = if w < 5.0 {
+        let w = w - 2.5;
+        let mut p = 2.810_226_4e-8;
+        p = 3.432_739_4e-7 + p * w;
+        p = -3.523_387_7e-6 + p * w;
+        p = -4.391_506_5e-6 + p * w;
+        p = 2.185_808_7e-4 + p * w;
+        p = -1.253_725e-3 + p * w;
+        p = -4.177_681_6e-3 + p * w;
+        p = 2.466_407_3e-1 + p * w;
+        1.501_409_4 + p * w
+    } else {
+        let w = w.sqrt() - 3.0;
+        let mut p = -2.002_142_6e-4;
+        p = 1.009_505_6e-4 + p * w;
+        p = 1.349_343_2e-3 + p * w;
+        p = -3.673_428_4e-3 + p * w;
+        p = 5.739_507_7e-3 + p * w;
+        p = -7.622_461_3e-3 + p * w;
+        p = 9.438_870_5e-3 + p * w;
+        p = 1.001_674 + p * w;
+        2.832_976_8 + p * w
+    };
+    p * x
+}
+
+/// A microfacet distribution of either kind.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Microfacet {
+    pub kind: MicrofacetKind,
+    pub alpha: f32,
+}
+
+impl Microfacet {
+    pub fn new(kind: MicrofacetKind, alpha: f32) -> Self {
+        Microfacet { kind, alpha }
+    }
+
+    #[inline]
+    pub fn d(&self, m: Vec3) -> f32 {
+        match self.kind {
+            MicrofacetKind::Ggx => Ggx { alpha: self.alpha }.d(m),
+            MicrofacetKind::Beckmann => Beckmann { alpha: self.alpha }.d(m),
+        }
+    }
+
+    #[inline]
+    pub fn g1(&self, v: Vec3, m: Vec3) -> f32 {
+        match self.kind {
+            MicrofacetKind::Ggx => Ggx { alpha: self.alpha }.g1(v, m),
+            MicrofacetKind::Beckmann => Beckmann { alpha: self.alpha }.g1(v, m),
+        }
+    }
+
+    #[inline]
+    pub fn pdf_visible(&self, wo: Vec3, m: Vec3) -> f32 {
+        match self.kind {
+            MicrofacetKind::Ggx => Ggx { alpha: self.alpha }.pdf_visible(wo, m),
+            MicrofacetKind::Beckmann => Beckmann { alpha: self.alpha }.pdf_visible(wo, m),
+        }
+    }
+
+    #[inline]
+    pub fn sample_visible(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        match self.kind {
+            MicrofacetKind::Ggx => Ggx { alpha: self.alpha }.sample_visible(wo, u),
+            MicrofacetKind::Beckmann => Beckmann { alpha: self.alpha }.sample_visible(wo, u),
+        }
+    }
 }

@@ -5,6 +5,7 @@ pub mod checker;
 pub mod fresnel;
 pub mod microfacet;
 pub mod mipmap;
+pub mod plastic;
 pub mod texture;
 
 pub use bsdf::{Bsdf, BsdfSample};
@@ -13,25 +14,51 @@ pub use texture::{ImageTexture, TexCoord, Texture};
 
 use crate::scene::description::TextureFilter;
 use glam::Vec3;
+use microfacet::MicrofacetKind;
+use plastic::PlasticCoating;
 
 /// A material as the render scene keeps it; [`Material::bsdf`] makes the
 /// BSDF at a hit (evaluating textures there).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {
-    Diffuse { reflectance: Texture },
-    Conductor { eta: Vec3, k: Vec3, alpha: f32 },
-    Dielectric { eta: f32 },
+    Diffuse {
+        reflectance: Texture,
+    },
+    Conductor {
+        eta: Vec3,
+        k: Vec3,
+        alpha: f32,
+        distribution: MicrofacetKind,
+    },
+    Dielectric {
+        eta: f32,
+    },
+    Plastic {
+        reflectance: Texture,
+        coating: Box<PlasticCoating>,
+    },
 }
 
 impl Material {
-    pub fn bsdf(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Bsdf {
+    pub fn bsdf(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Bsdf<'_> {
         match self {
             Material::Diffuse { reflectance } => Bsdf::Diffuse {
                 reflectance: reflectance.eval_filtered(tc, images, filter),
             },
-            Material::Conductor { eta, k, alpha } => {
+            Material::Conductor {
+                eta,
+                k,
+                alpha,
+                distribution,
+            } => {
                 if *alpha == 0.0 {
                     Bsdf::Mirror { eta: *eta, k: *k }
+                } else if *distribution == MicrofacetKind::Beckmann {
+                    Bsdf::BeckmannConductor {
+                        eta: *eta,
+                        k: *k,
+                        alpha: *alpha,
+                    }
                 } else {
                     Bsdf::RoughConductor {
                         eta: *eta,
@@ -41,13 +68,23 @@ impl Material {
                 }
             }
             Material::Dielectric { eta } => Bsdf::Dielectric { eta: *eta },
+            Material::Plastic {
+                reflectance,
+                coating,
+            } => Bsdf::Plastic {
+                rho: reflectance.eval_filtered(tc, images, filter),
+                coating,
+            },
         }
     }
 
-    /// The `albedo` AOV: a diffuse surface's reflectance, white otherwise.
+    /// The `albedo` AOV: a diffuse surface's (or plastic base's)
+    /// reflectance, white otherwise.
     pub fn albedo(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Vec3 {
         match self {
-            Material::Diffuse { reflectance } => reflectance.eval_filtered(tc, images, filter),
+            Material::Diffuse { reflectance } | Material::Plastic { reflectance, .. } => {
+                reflectance.eval_filtered(tc, images, filter)
+            }
             _ => Vec3::ONE,
         }
     }
@@ -55,12 +92,15 @@ impl Material {
     /// The texture the material reads, if any.
     pub fn texture(&self) -> Option<&Texture> {
         match self {
-            Material::Diffuse { reflectance } => Some(reflectance),
+            Material::Diffuse { reflectance } | Material::Plastic { reflectance, .. } => {
+                Some(reflectance)
+            }
             _ => None,
         }
     }
 
     pub fn uses_textures(&self) -> bool {
-        matches!(self, Material::Diffuse { reflectance } if !matches!(reflectance, Texture::Constant(_)))
+        self.texture()
+            .is_some_and(|t| !matches!(t, Texture::Constant(_)))
     }
 }

@@ -58,15 +58,18 @@ impl ImageTexture {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Texture {
     Constant(Vec3),
+    /// Read at uv·scale + offset, as the image below.
     Checkerboard {
         color0: Vec3,
         color1: Vec3,
         scale: Vec2,
+        offset: Vec2,
     },
     /// `image` indexes the render scene's image list.
     Image {
         image: u32,
         scale: Vec2,
+        offset: Vec2,
     },
 }
 
@@ -79,27 +82,50 @@ impl Texture {
     pub fn eval_filtered(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Vec3 {
         match (self, filter, tc.footprint) {
             (Texture::Constant(c), _, _) => *c,
-            (Texture::Image { image, scale }, TextureFilter::None, _) => {
-                images[*image as usize].nearest(tc.uv * *scale)
-            }
-            (Texture::Image { image, scale }, TextureFilter::Trilinear, Some((dx, dy))) => {
-                images[*image as usize].trilinear(tc.uv * *scale, dx * *scale, dy * *scale)
-            }
-            (Texture::Image { image, scale }, TextureFilter::Ewa, Some((dx, dy))) => {
-                images[*image as usize].ewa(tc.uv * *scale, dx * *scale, dy * *scale)
-            }
+            (
+                Texture::Image {
+                    image,
+                    scale,
+                    offset,
+                },
+                TextureFilter::None,
+                _,
+            ) => images[*image as usize].nearest(tc.uv * *scale + *offset),
+            (
+                Texture::Image {
+                    image,
+                    scale,
+                    offset,
+                },
+                TextureFilter::Trilinear,
+                Some((dx, dy)),
+            ) => images[*image as usize].trilinear(
+                tc.uv * *scale + *offset,
+                dx * *scale,
+                dy * *scale,
+            ),
+            (
+                Texture::Image {
+                    image,
+                    scale,
+                    offset,
+                },
+                TextureFilter::Ewa,
+                Some((dx, dy)),
+            ) => images[*image as usize].ewa(tc.uv * *scale + *offset, dx * *scale, dy * *scale),
             (
                 Texture::Checkerboard {
                     color0,
                     color1,
                     scale,
+                    offset,
                 },
                 TextureFilter::Trilinear | TextureFilter::Ewa,
                 Some((dx, dy)),
             ) => {
                 // The footprint's parallelogram (±½ of each side about the
                 // hit), in squares.
-                let s = (tc.uv * *scale).as_dvec2();
+                let s = (tc.uv * *scale + *offset).as_dvec2();
                 let (a, b) = ((dx * *scale).as_dvec2(), (dy * *scale).as_dvec2());
                 let w1 = checker_footprint_average(s.into(), a.into(), b.into());
                 color0.lerp(*color1, w1 as f32)
@@ -117,7 +143,7 @@ impl Texture {
             Texture::Checkerboard { scale, .. } => {
                 (duvdx * *scale).length().max((duvdy * *scale).length())
             }
-            Texture::Image { image, scale } => {
+            Texture::Image { image, scale, .. } => {
                 images[*image as usize].footprint_texels(duvdx * *scale, duvdy * *scale)
             }
         }
@@ -131,16 +157,21 @@ impl Texture {
                 color0,
                 color1,
                 scale,
+                offset,
             } => {
-                let i = (uv.x as f64 * scale.x as f64).floor() as i64;
-                let j = (uv.y as f64 * scale.y as f64).floor() as i64;
+                let i = (uv.x as f64 * scale.x as f64 + offset.x as f64).floor() as i64;
+                let j = (uv.y as f64 * scale.y as f64 + offset.y as f64).floor() as i64;
                 if (i + j).rem_euclid(2) == 0 {
                     *color0
                 } else {
                     *color1
                 }
             }
-            Texture::Image { image, scale } => images[*image as usize].base().lookup(uv * *scale),
+            Texture::Image {
+                image,
+                scale,
+                offset,
+            } => images[*image as usize].base().lookup(uv * *scale + *offset),
         }
     }
 }
@@ -155,6 +186,7 @@ mod tests {
             color0: Vec3::ZERO,
             color1: Vec3::ONE,
             scale: Vec2::new(4.0, 2.0),
+            offset: Vec2::ZERO,
         };
         assert_eq!(t.eval(Vec2::new(0.1, 0.1), &[]), Vec3::ZERO);
         assert_eq!(t.eval(Vec2::new(0.3, 0.1), &[]), Vec3::ONE);

@@ -15,6 +15,8 @@ use crate::geometry::sphere::Sphere;
 use crate::integrator::light_tracing::LightTracer;
 use crate::io::mesh::MeshData;
 use crate::light::{Distribution1D, Light, LightSet, NO_PRIMITIVE};
+use crate::material::microfacet::{Microfacet, MicrofacetKind};
+use crate::material::plastic::PlasticCoating;
 use crate::material::{ImageTexture, Material, MipMap, Texture};
 use crate::render::camera::{image_plane_half_extents, Camera};
 use crate::scene::description::*;
@@ -66,12 +68,42 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
                 reflectance: texture(reflectance, &mut images, &mut image_index, max_texels)?,
             },
             MaterialDesc::Conductor {
-                eta, k, roughness, ..
+                eta,
+                k,
+                roughness,
+                distribution,
+                ..
             } => Material::Conductor {
                 eta: eta.as_vec3(),
                 k: k.as_vec3(),
                 alpha: *roughness as f32,
+                distribution: microfacet_kind(*distribution),
             },
+            MaterialDesc::Plastic {
+                reflectance,
+                ior,
+                ext_ior,
+                roughness,
+                distribution,
+                specular_reflectance,
+                nonlinear,
+                ..
+            } => {
+                let reflectance = texture(reflectance, &mut images, &mut image_index, max_texels)?;
+                let mean = texture_mean(&reflectance, &images);
+                let rough = (*roughness > 0.0)
+                    .then(|| Microfacet::new(microfacet_kind(*distribution), *roughness as f32));
+                Material::Plastic {
+                    reflectance,
+                    coating: Box::new(PlasticCoating::new(
+                        (*ior / *ext_ior) as f32,
+                        specular_reflectance.as_vec3(),
+                        *nonlinear,
+                        mean,
+                        rough,
+                    )),
+                }
+            }
             MaterialDesc::Dielectric { ior, ext_ior } => Material::Dielectric {
                 eta: (*ior / *ext_ior) as f32,
             },
@@ -142,16 +174,7 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
                 meshes.push(mesh);
             }
         }
-        let one_sided = matches!(
-            desc.materials[sd.material],
-            MaterialDesc::Diffuse {
-                one_sided: true,
-                ..
-            } | MaterialDesc::Conductor {
-                one_sided: true,
-                ..
-            }
-        );
+        let one_sided = desc.materials[sd.material].one_sided();
         shapes.push(Shape {
             name: sd.name.clone(),
             material: sd.material as u32,
@@ -290,12 +313,19 @@ fn texture(
             color0,
             color1,
             scale,
+            offset,
         } => Texture::Checkerboard {
             color0: color0.as_vec3(),
             color1: color1.as_vec3(),
             scale: scale.as_vec2(),
+            offset: offset.as_vec2(),
         },
-        TextureDesc::Image { file, place, scale } => {
+        TextureDesc::Image {
+            file,
+            place,
+            scale,
+            offset,
+        } => {
             let image = match index.get(file) {
                 Some(&i) => i,
                 None => {
@@ -309,6 +339,7 @@ fn texture(
             Texture::Image {
                 image,
                 scale: scale.as_vec2(),
+                offset: offset.as_vec2(),
             }
         }
     })
@@ -467,4 +498,25 @@ fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32) -> Mesh {
             .collect(),
         normal_triangles: md.normal_triangles.clone(),
     }
+}
+
+fn microfacet_kind(d: Distribution) -> MicrofacetKind {
+    match d {
+        Distribution::Ggx => MicrofacetKind::Ggx,
+        Distribution::Beckmann => MicrofacetKind::Beckmann,
+    }
+}
+
+/// The mean of a texture's channels over its whole domain (for plastic's
+/// lobe choice, which only its noise depends on).
+fn texture_mean(t: &Texture, images: &[ImageTexture]) -> f32 {
+    let c = match t {
+        Texture::Constant(c) => *c,
+        Texture::Checkerboard { color0, color1, .. } => 0.5 * (*color0 + *color1),
+        Texture::Image { image, .. } => {
+            let img = &images[*image as usize];
+            img.texels.iter().copied().sum::<Vec3>() / img.texels.len().max(1) as f32
+        }
+    };
+    (c.x + c.y + c.z) / 3.0
 }

@@ -30,7 +30,8 @@ impl SceneDescription {
     /// None where it does not, so that spp changes no pixel's filtering.
     pub fn footprint_spp(&self) -> Option<u32> {
         let textured = self.materials.iter().any(|m| {
-            matches!(m, MaterialDesc::Diffuse { reflectance, .. } if !matches!(reflectance, TextureDesc::Constant(_)))
+            m.texture()
+                .is_some_and(|t| !matches!(t, TextureDesc::Constant(_)))
         });
         let r = &self.render;
         let used = (textured && r.texture_filter.uses_footprint())
@@ -41,11 +42,8 @@ impl SceneDescription {
     /// The mesh and texture files the scene names, textures first, in the
     /// order of the file.
     pub fn input_files(&self) -> Vec<PathBuf> {
-        let textures = self.materials.iter().filter_map(|m| match m {
-            MaterialDesc::Diffuse {
-                reflectance: TextureDesc::Image { file, .. },
-                ..
-            } => Some(file.clone()),
+        let textures = self.materials.iter().filter_map(|m| match m.texture() {
+            Some(TextureDesc::Image { file, .. }) => Some(file.clone()),
             _ => None,
         });
         let meshes = self.shapes.iter().filter_map(|s| match &s.geometry {
@@ -229,16 +227,20 @@ pub struct CameraDesc {
 #[derive(Clone, Debug, PartialEq)]
 pub enum TextureDesc {
     Constant(Rgb),
+    /// The texture is read at uv·scale + offset (`offset` and a negative
+    /// scale, a mirrored texture, are limn extensions).
     Checkerboard {
         color0: Rgb,
         color1: Rgb,
         scale: DVec2,
+        offset: DVec2,
     },
     Image {
         /// Resolved path; `place` points at the `file` key for load errors.
         file: PathBuf,
         place: Place,
         scale: DVec2,
+        offset: DVec2,
     },
 }
 
@@ -253,8 +255,10 @@ pub enum MaterialDesc {
     Conductor {
         eta: Rgb,
         k: Rgb,
-        /// GGX alpha; 0 is a perfect mirror.
+        /// The microfacets' alpha; 0 is a perfect mirror.
         roughness: f64,
+        /// limn extension `distribution` (GGX unless set).
+        distribution: Distribution,
         /// As for `Diffuse`.
         one_sided: bool,
     },
@@ -262,6 +266,58 @@ pub enum MaterialDesc {
         ior: f64,
         ext_ior: f64,
     },
+    /// limn extension `type = "plastic"`: a diffuse base under a
+    /// dielectric coating, Mitsuba's `plastic` (roughness 0) and
+    /// `roughplastic`.
+    Plastic {
+        /// The base's albedo (Mitsuba's `diffuse_reflectance`).
+        reflectance: TextureDesc,
+        ior: f64,
+        ext_ior: f64,
+        /// The coating's microfacet alpha; 0 is smooth.
+        roughness: f64,
+        distribution: Distribution,
+        /// Multiplies the coating's reflection.
+        specular_reflectance: Rgb,
+        nonlinear: bool,
+        one_sided: bool,
+    },
+}
+
+/// A rough surface's microfacet distribution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Distribution {
+    Ggx,
+    Beckmann,
+}
+
+impl MaterialDesc {
+    /// The texture the material reads its colour from, if it has one.
+    pub fn texture(&self) -> Option<&TextureDesc> {
+        match self {
+            MaterialDesc::Diffuse { reflectance, .. }
+            | MaterialDesc::Plastic { reflectance, .. } => Some(reflectance),
+            _ => None,
+        }
+    }
+
+    pub fn texture_mut(&mut self) -> Option<&mut TextureDesc> {
+        match self {
+            MaterialDesc::Diffuse { reflectance, .. }
+            | MaterialDesc::Plastic { reflectance, .. } => Some(reflectance),
+            _ => None,
+        }
+    }
+
+    /// Black from behind (`two_sided = false`).
+    pub fn one_sided(&self) -> bool {
+        match self {
+            MaterialDesc::Diffuse { one_sided, .. }
+            | MaterialDesc::Conductor { one_sided, .. }
+            | MaterialDesc::Plastic { one_sided, .. } => *one_sided,
+            MaterialDesc::Dielectric { .. } => false,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]

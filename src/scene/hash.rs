@@ -28,11 +28,7 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
         *place = Default::default();
     };
     for m in &mut d.materials {
-        if let MaterialDesc::Diffuse {
-            reflectance: TextureDesc::Image { file, place, .. },
-            ..
-        } = m
-        {
+        if let Some(TextureDesc::Image { file, place, .. }) = m.texture_mut() {
             strip(file, place);
         }
     }

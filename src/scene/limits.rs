@@ -103,7 +103,7 @@ fn may_light_trace(desc: &SceneDescription) -> bool {
     let delta = |m: &MaterialDesc| match m {
         MaterialDesc::Dielectric { .. } => true,
         MaterialDesc::Conductor { roughness, .. } => *roughness == 0.0,
-        MaterialDesc::Diffuse { .. } => false,
+        MaterialDesc::Diffuse { .. } | MaterialDesc::Plastic { .. } => false,
     };
     r.light_paths > 0.0
         && r.integrator == IntegratorKind::Path

@@ -11,7 +11,7 @@
 //! first appearance of their tables).
 
 use super::description::{
-    BetaRule, CameraDesc, Crease, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
+    BetaRule, CameraDesc, Crease, Distribution, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
     LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
     SamplerKind, SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc,
     TextureFilter, MAX_LIGHT_PATHS,
@@ -795,21 +795,42 @@ impl Ctx<'_> {
             Diffuse,
             Conductor,
             Dielectric,
+            Plastic,
         }
         let type_key = p.key("type");
         let kind = self.choice(
             self.required(
                 &m.kind,
                 &type_key,
-                "\"diffuse\", \"conductor\" or \"dielectric\"",
+                "\"diffuse\", \"conductor\", \"dielectric\" or \"plastic\"",
             )?,
             &type_key,
             &[
                 ("diffuse", Kind::Diffuse),
                 ("conductor", Kind::Conductor),
                 ("dielectric", Kind::Dielectric),
+                ("plastic", Kind::Plastic),
             ],
         )?;
+        let distribution = match &m.distribution {
+            Some(n) => self.choice(
+                n,
+                &p.key("distribution"),
+                &[
+                    ("ggx", Distribution::Ggx),
+                    ("beckmann", Distribution::Beckmann),
+                ],
+            )?,
+            None => Distribution::Ggx,
+        };
+        let roughness = match &m.roughness {
+            Some(n) => self.number_where(n, &p.key("roughness"), |r| r >= 0.0, ">= 0")?,
+            None => 0.0,
+        };
+        let ior = |field: &Option<Node>, key: &str, default: f64| match field {
+            Some(n) => self.number_where(n, &p.key(key), |x| x > 0.0, "> 0"),
+            None => Ok(default),
+        };
         let one_sided = match &m.two_sided {
             Some(n) => !self.boolean(n, &p.key("two_sided"))?,
             None => false,
@@ -830,32 +851,73 @@ impl Ctx<'_> {
                 self.only_keys(
                     p,
                     "a conductor material",
-                    &["type", "eta", "k", "roughness", "two_sided"],
+                    &["type", "eta", "k", "roughness", "distribution", "two_sided"],
                 )?;
                 let colour = |field: &Option<Node>, key: &str| {
                     let k = p.key(key);
                     self.colour(self.required(field, &k, COLOUR)?, &k, Bound::NonNegative)
                 };
-                let roughness = match &m.roughness {
-                    Some(n) => self.number_where(n, &p.key("roughness"), |r| r >= 0.0, ">= 0")?,
-                    None => 0.0,
-                };
                 MaterialDesc::Conductor {
                     eta: colour(&m.eta, "eta")?,
                     k: colour(&m.k, "k")?,
                     roughness,
+                    distribution,
                     one_sided,
                 }
             }
             Kind::Dielectric => {
                 self.only_keys(p, "a dielectric material", &["type", "ior", "ext_ior"])?;
-                let ior = |field: &Option<Node>, key: &str, default: f64| match field {
-                    Some(n) => self.number_where(n, &p.key(key), |x| x > 0.0, "> 0"),
-                    None => Ok(default),
-                };
                 MaterialDesc::Dielectric {
                     ior: ior(&m.ior, "ior", 1.5)?,
                     ext_ior: ior(&m.ext_ior, "ext_ior", 1.0)?,
+                }
+            }
+            Kind::Plastic => {
+                self.only_keys(
+                    p,
+                    "a plastic material",
+                    &[
+                        "type",
+                        "reflectance",
+                        "ior",
+                        "ext_ior",
+                        "roughness",
+                        "distribution",
+                        "specular_reflectance",
+                        "nonlinear",
+                        "two_sided",
+                    ],
+                )?;
+                let (int, ext) = (ior(&m.ior, "ior", 1.5)?, ior(&m.ext_ior, "ext_ior", 1.0)?);
+                if int == ext {
+                    let k = p.key("ior");
+                    let node = m.ior.as_ref().or(m.ext_ior.as_ref());
+                    let msg =
+                        format!("the coating's ior equals ext_ior ({int}): it would not reflect");
+                    return Err(match node {
+                        Some(n) => self.error_at(n, &k, msg),
+                        None => Error::input(format!("{}: {msg}", k)),
+                    });
+                }
+                let specular_reflectance = match &m.specular_reflectance {
+                    Some(n) => {
+                        self.colour(n, &p.key("specular_reflectance"), Bound::NonNegative)?
+                    }
+                    None => Rgb::ONE,
+                };
+                let nonlinear = match &m.nonlinear {
+                    Some(n) => self.boolean(n, &p.key("nonlinear"))?,
+                    None => false,
+                };
+                MaterialDesc::Plastic {
+                    reflectance: self.reflectance(m.reflectance.as_ref(), &p.key("reflectance"))?,
+                    ior: int,
+                    ext_ior: ext,
+                    roughness,
+                    distribution,
+                    specular_reflectance,
+                    nonlinear,
+                    one_sided,
                 }
             }
         })
@@ -901,25 +963,37 @@ impl Ctx<'_> {
             Kind::Checkerboard => self.only_keys(
                 p,
                 "a checkerboard texture",
-                &["texture", "color0", "color1", "scale"],
+                &["texture", "color0", "color1", "scale", "offset"],
             )?,
-            Kind::Image => self.only_keys(p, "an image texture", &["texture", "file", "scale"])?,
+            Kind::Image => self.only_keys(
+                p,
+                "an image texture",
+                &["texture", "file", "scale", "offset"],
+            )?,
         }
+        // limn extension: a negative scale mirrors the texture.
         let scale = match &t.scale {
             None => DVec2::ONE,
             Some(n) => {
                 let k = p.key("scale");
                 let s = self.numbers::<2>(n, &k, "a pair [su, sv]")?;
                 for (i, (x, item)) in s.iter().zip(self.array(n, &k, "")?).enumerate() {
-                    if *x <= 0.0 {
+                    if *x == 0.0 {
                         return Err(self.error_at(
                             item,
                             &k.index(i),
-                            format!("must be > 0, got {}", self.show(item)),
+                            format!("must not be 0, got {}", self.show(item)),
                         ));
                     }
                 }
                 DVec2::from_array(s)
+            }
+        };
+        // limn extension: uv·scale + offset.
+        let offset = match &t.offset {
+            None => DVec2::ZERO,
+            Some(n) => {
+                DVec2::from_array(self.numbers::<2>(n, &p.key("offset"), "a pair [ou, ov]")?)
             }
         };
         Ok(match kind {
@@ -932,13 +1006,19 @@ impl Ctx<'_> {
                     color0: colour(&t.color0, "color0")?,
                     color1: colour(&t.color1, "color1")?,
                     scale,
+                    offset,
                 }
             }
             Kind::Image => {
                 let k = p.key("file");
                 let (file, place) =
                     self.file_ref(self.required(&t.file, &k, "an image file path")?, &k)?;
-                TextureDesc::Image { file, place, scale }
+                TextureDesc::Image {
+                    file,
+                    place,
+                    scale,
+                    offset,
+                }
             }
         })
     }

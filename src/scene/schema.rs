@@ -159,8 +159,13 @@ pub(crate) struct Material {
     // dielectric
     pub ior: Option<Node>,
     pub ext_ior: Option<Node>,
-    // diffuse and conductor (limn extension)
+    // diffuse, conductor and plastic (limn extension)
     pub two_sided: Option<Node>,
+    // conductor and plastic (limn extensions)
+    pub distribution: Option<Node>,
+    // plastic (limn extension)
+    pub specular_reflectance: Option<Node>,
+    pub nonlinear: Option<Node>,
 }
 
 /// A colour (kept as a value to check) or a texture table.
@@ -225,6 +230,8 @@ pub(crate) struct Texture {
     pub file: Option<Node>,
     // both
     pub scale: Option<Node>,
+    // both (limn extension)
+    pub offset: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]

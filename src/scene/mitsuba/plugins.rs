@@ -8,7 +8,7 @@ use super::xml::{Child, Object, Property, Value};
 use crate::error::{clip, Error, Place, Result, MAX_QUOTED};
 use crate::io::mesh::MeshData;
 use crate::scene::description::*;
-use glam::{DMat3, DMat4, DVec3};
+use glam::{DMat3, DMat4, DVec2, DVec3};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
@@ -40,8 +40,17 @@ pub const NAMED_IORS: &[(&str, f64)] = &[
     ("diamond", 2.419),
 ];
 
-const BSDFS: &str = "diffuse, conductor, roughconductor (ggx), dielectric and twosided";
-const SHAPES: &str = "obj, ply, rectangle, cube and sphere";
+const BSDFS: &str =
+    "diffuse, conductor, roughconductor, dielectric, plastic, roughplastic and twosided";
+/// What `Importer::microfacet` reads of a rough BSDF.
+const MICROFACET_PARAMS: [&str; 5] = [
+    "distribution",
+    "alpha",
+    "alpha_u",
+    "alpha_v",
+    "sample_visible",
+];
+const SHAPES: &str = "obj, ply, serialized, rectangle, cube and sphere";
 const EMITTERS: &str = "area, point and constant";
 
 fn error(place: &Place, message: impl Into<String>) -> Error {
@@ -63,6 +72,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
         materials: Vec::new(),
         material_of: HashMap::new(),
         attached: HashSet::new(),
+        bitmap_filters: Vec::new(),
     };
     let mut render = RenderSettings::default();
     let mut camera = None;
@@ -153,6 +163,23 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
     let camera = camera.ok_or_else(|| {
         Error::input("the scene has no <sensor>: limn needs a perspective camera").in_file(file)
     })?;
+    // Mitsuba's bitmaps are point-sampled, bilinearly or at the nearest
+    // texel; limn's texture filter is the scene's. Its default converges
+    // to the bilinear image; `nearest` needs limn's nearest texel.
+    if let Some((_, place)) = im
+        .bitmap_filters
+        .iter()
+        .find(|f| f.0 != im.bitmap_filters[0].0)
+    {
+        return Err(error(
+            place,
+            "bitmaps with both filter_type nearest and bilinear: limn filters all of a scene's \
+             textures alike",
+        ));
+    }
+    if im.bitmap_filters.first().is_some_and(|f| f.0 == "nearest") {
+        render.texture_filter = TextureFilter::None;
+    }
     Ok(SceneDescription {
         file: file.to_path_buf(),
         render,
@@ -192,7 +219,7 @@ fn refused_tag(o: &Object) -> Error {
     let why = match o.tag.as_str() {
         "medium" | "phase" | "volume" => "limn renders no participating media",
         "spectrum" => "limn renders in RGB: give colours as <rgb>",
-        "texture" => "textures are not imported yet",
+        "texture" => "limn reads textures only as a BSDF's colour",
         _ => "limn does not read it here",
     };
     error(&o.place, format!("{} is not supported: {why}", what(o)))
@@ -205,9 +232,13 @@ struct Importer<'a> {
     ids: HashMap<String, &'a Object>,
     materials: Vec<MaterialDesc>,
     /// Each BSDF object's material index, so that a shared one stays one.
-    material_of: HashMap<*const Object, usize>,
+    /// Keyed by whether the shape flips its texture coordinates' v (the
+    /// texture's mapping onto limn's uv differs).
+    material_of: HashMap<(*const Object, bool), usize>,
     /// The area emitters some shape carries.
     attached: HashSet<*const Object>,
+    /// Each bitmap's `filter_type`, where it is given.
+    bitmap_filters: Vec<(String, Place)>,
 }
 
 impl<'a> Importer<'a> {
@@ -258,7 +289,7 @@ impl<'a> Importer<'a> {
         };
         let inner = self.resolve(c)?;
         let why = if inner.tag == "texture" {
-            "textures are not imported yet".to_string()
+            "it reads no texture".to_string()
         } else {
             format!("it holds no {}", inner.tag)
         };
@@ -721,12 +752,17 @@ impl<'a> Importer<'a> {
                 _ => return Err(refused_tag(c)),
             }
         }
+        // Mitsuba flips an OBJ's v unless told not to (its bitmaps' v = 0
+        // is the top row); other shapes keep their uvs.
+        let flip_v = o.plugin == "obj" && self.boolean(o, "flip_tex_coords", true)?;
         let material = match bsdf {
-            Some(b) => self.material(b)?,
+            Some(b) => self.material(b, flip_v)?,
             None => {
-                // Mitsuba's default BSDF: one-sided diffuse, reflectance 0.5.
+                // Mitsuba's default BSDF: one-sided diffuse, reflectance
+                // 0.5, or 0 on a shape that emits.
+                let r = if emitter.is_some() { 0.0 } else { 0.5 };
                 self.materials.push(MaterialDesc::Diffuse {
-                    reflectance: TextureDesc::Constant(DVec3::splat(0.5)),
+                    reflectance: TextureDesc::Constant(DVec3::splat(r)),
                     one_sided: true,
                 });
                 self.materials.len() - 1
@@ -798,12 +834,63 @@ impl<'a> Importer<'a> {
                     subdivision: None,
                 }
             }
+            "serialized" => {
+                self.known(
+                    o,
+                    &[
+                        "filename",
+                        "shape_index",
+                        "to_world",
+                        "face_normals",
+                        "flip_normals",
+                    ],
+                )?;
+                let file = self
+                    .string(o, "filename")?
+                    .ok_or_else(|| error(&o.place, "the serialized shape needs a filename"))?;
+                let index = self.integer(o, "shape_index", 0)?;
+                let index = u32::try_from(index).map_err(|_| {
+                    error(
+                        &self.place_of(o, "shape_index"),
+                        format!("shape_index must be ≥ 0, got {index}"),
+                    )
+                })?;
+                let path = self.resolve_file(&file);
+                let place = self.place_of(o, "filename");
+                let data = crate::io::files::read_regular_file(&path).map_err(|e| {
+                    Error::input(format!("cannot read the serialized mesh: {e}"))
+                        .in_file(&path)
+                        .with_place(&place)
+                })?;
+                let max = crate::scene::limits::max_triangles(false);
+                let mesh = crate::io::serialized::load_serialized(&path, &data, index, max)?;
+                let normals = if self.boolean(o, "face_normals", false)? {
+                    NormalsMode::Flat
+                } else {
+                    NormalsMode::FileElseAngleWeighted
+                };
+                GeometryDesc::Mesh {
+                    source: MeshSource::Inline(mesh),
+                    transform,
+                    normals,
+                    subdivision: None,
+                }
+            }
             "rectangle" => {
                 self.known(o, &["to_world", "flip_normals"])?;
                 GeometryDesc::Rectangle { transform }
             }
             "cube" => {
                 self.known(o, &["to_world", "flip_normals"])?;
+                if self.materials[material]
+                    .texture()
+                    .is_some_and(|t| !matches!(t, TextureDesc::Constant(_)))
+                {
+                    return Err(error(
+                        &o.place,
+                        "a textured cube is not supported (limn's cube has no texture coordinates)",
+                    ));
+                }
                 GeometryDesc::Mesh {
                     source: MeshSource::Inline(cube()),
                     transform,
@@ -852,27 +939,28 @@ impl<'a> Importer<'a> {
         })
     }
 
-    /// The material index of BSDF `b`, made once per BSDF object.
-    fn material(&mut self, b: &'a Object) -> Result<usize> {
-        let key = b as *const Object;
+    /// The material index of BSDF `b` on a shape that flips v or not,
+    /// made once per BSDF object and flip.
+    fn material(&mut self, b: &'a Object, flip_v: bool) -> Result<usize> {
+        let key = (b as *const Object, flip_v);
         if let Some(&i) = self.material_of.get(&key) {
             return Ok(i);
         }
-        let m = self.bsdf(b, false)?;
+        let m = self.bsdf(b, false, flip_v)?;
         self.materials.push(m);
         let i = self.materials.len() - 1;
         self.material_of.insert(key, i);
         Ok(i)
     }
 
-    fn bsdf(&mut self, b: &'a Object, two_sided: bool) -> Result<MaterialDesc> {
+    fn bsdf(&mut self, b: &'a Object, two_sided: bool, flip_v: bool) -> Result<MaterialDesc> {
         let one_sided = !two_sided;
         Ok(match b.plugin.as_str() {
             "twosided" => {
                 self.known(b, &[])?;
                 let inner = self.children(b)?;
                 match inner[..] {
-                    [i] if i.tag == "bsdf" => self.bsdf(i, true)?,
+                    [i] if i.tag == "bsdf" => self.bsdf(i, true, flip_v)?,
                     [_, _] => {
                         return Err(error(
                             &b.place,
@@ -883,11 +971,10 @@ impl<'a> Importer<'a> {
                 }
             }
             "diffuse" => {
-                self.leaf(b, &["reflectance"])?;
-                let c = self.rgb(b, "reflectance", DVec3::splat(0.5))?;
-                unit_interval(b, "reflectance", c, &self.place_of(b, "reflectance"))?;
+                self.known(b, &["reflectance"])?;
+                self.textures_only_for(b, &["reflectance"])?;
                 MaterialDesc::Diffuse {
-                    reflectance: TextureDesc::Constant(c),
+                    reflectance: self.colour(b, "reflectance", DVec3::splat(0.5), flip_v)?,
                     one_sided,
                 }
             }
@@ -895,13 +982,7 @@ impl<'a> Importer<'a> {
                 let rough = b.plugin == "roughconductor";
                 let mut names = vec!["material", "eta", "k", "specular_reflectance"];
                 if rough {
-                    names.extend([
-                        "distribution",
-                        "alpha",
-                        "alpha_u",
-                        "alpha_v",
-                        "sample_visible",
-                    ]);
+                    names.extend(MICROFACET_PARAMS);
                 }
                 self.leaf(b, &names)?;
                 if self.rgb(b, "specular_reflectance", DVec3::ONE)? != DVec3::ONE {
@@ -946,45 +1027,16 @@ impl<'a> Importer<'a> {
                 };
                 non_negative(b, "eta", eta, &self.place_of(b, "eta"))?;
                 non_negative(b, "k", k, &self.place_of(b, "k"))?;
-                let roughness = if rough {
-                    let dist = self
-                        .string(b, "distribution")?
-                        .unwrap_or_else(|| "beckmann".into());
-                    if dist != "ggx" {
-                        return Err(error(
-                            &self.place_of(b, "distribution"),
-                            format!(
-                                "the {} microfacet distribution is not supported (Mitsuba's default \
-                                 is beckmann); limn models ggx",
-                                clip(&dist, MAX_QUOTED)
-                            ),
-                        ));
-                    }
-                    let alpha = self.float(b, "alpha", 0.1)?;
-                    let (au, av) = (
-                        self.float(b, "alpha_u", alpha)?,
-                        self.float(b, "alpha_v", alpha)?,
-                    );
-                    if au != av {
-                        return Err(error(
-                            &self.place_of(b, "alpha_u"),
-                            "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
-                        ));
-                    }
-                    if !(au > 0.0 && au <= 1.0) {
-                        return Err(error(
-                            &self.place_of(b, "alpha"),
-                            format!("alpha must lie in (0, 1], got {au}"),
-                        ));
-                    }
-                    au
+                let (roughness, distribution) = if rough {
+                    self.microfacet(b)?
                 } else {
-                    0.0
+                    (0.0, Distribution::Ggx)
                 };
                 MaterialDesc::Conductor {
                     eta,
                     k,
                     roughness,
+                    distribution,
                     one_sided,
                 }
             }
@@ -1010,8 +1062,254 @@ impl<'a> Importer<'a> {
                 let ext_ior = self.ior(b, "ext_ior", 1.000277)?;
                 MaterialDesc::Dielectric { ior, ext_ior }
             }
+            "plastic" | "roughplastic" => {
+                let rough = b.plugin == "roughplastic";
+                let mut names = vec![
+                    "diffuse_reflectance",
+                    "specular_reflectance",
+                    "int_ior",
+                    "ext_ior",
+                    "nonlinear",
+                ];
+                if rough {
+                    names.extend(MICROFACET_PARAMS);
+                }
+                self.known(b, &names)?;
+                self.textures_only_for(b, &["diffuse_reflectance"])?;
+                let reflectance =
+                    self.colour(b, "diffuse_reflectance", DVec3::splat(0.5), flip_v)?;
+                let specular_reflectance = self.rgb(b, "specular_reflectance", DVec3::ONE)?;
+                non_negative(
+                    b,
+                    "specular_reflectance",
+                    specular_reflectance,
+                    &self.place_of(b, "specular_reflectance"),
+                )?;
+                let ior = self.ior(b, "int_ior", 1.49)?;
+                let ext_ior = self.ior(b, "ext_ior", 1.000277)?;
+                if ior == ext_ior {
+                    return Err(error(
+                        &self.place_of(b, "int_ior"),
+                        "the interior and exterior indices of refraction must differ",
+                    ));
+                }
+                let (roughness, distribution) = if rough {
+                    self.microfacet(b)?
+                } else {
+                    (0.0, Distribution::Ggx)
+                };
+                MaterialDesc::Plastic {
+                    reflectance,
+                    ior,
+                    ext_ior,
+                    roughness,
+                    distribution,
+                    specular_reflectance,
+                    nonlinear: self.boolean(b, "nonlinear", false)?,
+                    one_sided,
+                }
+            }
             _ => return Err(refused(b, BSDFS)),
         })
+    }
+
+    /// A rough BSDF's microfacets: Mitsuba's `distribution` (default
+    /// beckmann) and isotropic `alpha` (default 0.1, floored at 1e-4 as
+    /// Mitsuba floors it); `sample_visible` changes only the noise.
+    fn microfacet(&self, b: &Object) -> Result<(f64, Distribution)> {
+        let dist = self
+            .string(b, "distribution")?
+            .unwrap_or_else(|| "beckmann".into());
+        let distribution = match dist.to_ascii_lowercase().as_str() {
+            "ggx" => Distribution::Ggx,
+            "beckmann" => Distribution::Beckmann,
+            _ => {
+                return Err(error(
+                    &self.place_of(b, "distribution"),
+                    format!(
+                        "unknown microfacet distribution \"{}\" (Mitsuba's: beckmann, ggx)",
+                        clip(&dist, MAX_QUOTED)
+                    ),
+                ))
+            }
+        };
+        self.boolean(b, "sample_visible", true)?;
+        let alpha = self.float(b, "alpha", 0.1)?;
+        let (au, av) = (
+            self.float(b, "alpha_u", alpha)?,
+            self.float(b, "alpha_v", alpha)?,
+        );
+        if au != av {
+            return Err(error(
+                &self.place_of(b, "alpha_u"),
+                "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
+            ));
+        }
+        if !(au >= 0.0 && au.is_finite()) {
+            return Err(error(
+                &self.place_of(b, "alpha"),
+                format!("alpha must be a finite number ≥ 0, got {au}"),
+            ));
+        }
+        Ok((au.max(1e-4), distribution))
+    }
+
+    /// Refuse a nested or referenced object of BSDF `b` other than a
+    /// texture for one of `params`.
+    fn textures_only_for(&self, b: &Object, params: &[&str]) -> Result<()> {
+        for c in &b.children {
+            let (name, place) = match c {
+                Child::Object(o) => (o.name.as_deref(), &o.place),
+                Child::Ref { name, place, .. } => (name.as_deref(), place),
+            };
+            let inner = self.resolve(c)?;
+            let ok = inner.tag == "texture" && name.is_some_and(|n| params.contains(&n));
+            if !ok {
+                return Err(error(
+                    place,
+                    format!(
+                        "{} holds a {} {}{}: it reads a texture only for {}",
+                        what(b),
+                        clip(&inner.plugin, MAX_QUOTED),
+                        inner.tag,
+                        name.map(|n| format!(" as `{}`", clip(n, MAX_QUOTED)))
+                            .unwrap_or_default(),
+                        params.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Colour parameter `name` of `b`: a texture nested in it or referred
+    /// to under that name, else an `<rgb>` or `<float>` in [0, 1].
+    /// `flip_v`: the shape's uvs are Mitsuba's with v flipped (an OBJ).
+    fn colour(
+        &mut self,
+        b: &'a Object,
+        name: &str,
+        default: DVec3,
+        flip_v: bool,
+    ) -> Result<TextureDesc> {
+        let child = b.children.iter().find(|c| match c {
+            Child::Object(o) => o.name.as_deref() == Some(name),
+            Child::Ref { name: n, .. } => n.as_deref() == Some(name),
+        });
+        let Some(c) = child else {
+            let c = self.rgb(b, name, default)?;
+            unit_interval(b, name, c, &self.place_of(b, name))?;
+            return Ok(TextureDesc::Constant(c));
+        };
+        let t = self.resolve(c)?;
+        if let Some(p) = b.prop(name) {
+            return Err(error(
+                &p.place,
+                format!(
+                    "`{}` is given both as a value and as a texture",
+                    clip(name, MAX_QUOTED)
+                ),
+            ));
+        }
+        self.texture(t, flip_v)
+    }
+
+    /// A checkerboard or bitmap texture, mapped onto limn's uv: limn reads
+    /// a texture at uv·scale + offset, Mitsuba at to_uv·uv (scale and
+    /// translation only), with a checkerboard's squares ½ wide and a
+    /// bitmap's v = 0 its top row (limn's: the bottom row).
+    fn texture(&mut self, t: &'a Object, flip_v: bool) -> Result<TextureDesc> {
+        let to_uv = |im: &Self| -> Result<(DVec2, DVec2)> {
+            let m = im.transform(t, "to_uv")?;
+            // The 2D affine part Mitsuba keeps: rows and columns x, y, w.
+            let (a, d) = (m.x_axis.x, m.y_axis.y);
+            let (tx, ty) = (m.w_axis.x, m.w_axis.y);
+            if m.y_axis.x != 0.0 || m.x_axis.y != 0.0 || a == 0.0 || d == 0.0 {
+                return Err(error(
+                    &im.place_of(t, "to_uv"),
+                    "a to_uv that rotates, shears or collapses the texture is not supported \
+                     (limn maps textures by a scale and an offset)",
+                ));
+            }
+            Ok((DVec2::new(a, d), DVec2::new(tx, ty)))
+        };
+        match t.plugin.as_str() {
+            "checkerboard" => {
+                self.leaf(t, &["color0", "color1", "to_uv"])?;
+                let c0 = self.rgb(t, "color0", DVec3::splat(0.4))?;
+                let c1 = self.rgb(t, "color1", DVec3::splat(0.2))?;
+                unit_interval(t, "color0", c0, &self.place_of(t, "color0"))?;
+                unit_interval(t, "color1", c1, &self.place_of(t, "color1"))?;
+                let (s, o) = to_uv(self)?;
+                // Mitsuba's square index along u is floor(2u'), u' = a·u + tx.
+                let (sv, ov) = if flip_v {
+                    (-2.0 * s.y, 2.0 * (s.y + o.y))
+                } else {
+                    (2.0 * s.y, 2.0 * o.y)
+                };
+                Ok(TextureDesc::Checkerboard {
+                    color0: c0,
+                    color1: c1,
+                    scale: DVec2::new(2.0 * s.x, sv),
+                    offset: DVec2::new(2.0 * o.x, ov),
+                })
+            }
+            "bitmap" => {
+                self.leaf(t, &["filename", "filter_type", "wrap_mode", "raw", "to_uv"])?;
+                let file = self
+                    .string(t, "filename")?
+                    .ok_or_else(|| error(&t.place, "the bitmap texture needs a filename"))?;
+                let wrap = self
+                    .string(t, "wrap_mode")?
+                    .unwrap_or_else(|| "repeat".into());
+                if wrap != "repeat" {
+                    return Err(error(
+                        &self.place_of(t, "wrap_mode"),
+                        format!(
+                            "wrap_mode \"{}\" is not supported (limn repeats textures)",
+                            clip(&wrap, MAX_QUOTED)
+                        ),
+                    ));
+                }
+                let filter = self
+                    .string(t, "filter_type")?
+                    .unwrap_or_else(|| "bilinear".into());
+                if !(filter == "bilinear" || filter == "nearest") {
+                    return Err(error(
+                        &self.place_of(t, "filter_type"),
+                        format!(
+                            "unknown filter_type \"{}\" (Mitsuba's: bilinear, nearest)",
+                            clip(&filter, MAX_QUOTED)
+                        ),
+                    ));
+                }
+                self.bitmap_filters.push((filter, t.place.clone()));
+                let linear_file = Path::new(&file)
+                    .extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+                if self.boolean(t, "raw", false)? && !linear_file {
+                    return Err(error(
+                        &self.place_of(t, "raw"),
+                        "raw = true is not supported: limn decodes 8-bit images as sRGB",
+                    ));
+                }
+                let (s, o) = to_uv(self)?;
+                // limn's v = 1 − Mitsuba's, whose v' = d·v + ty (d·(1 − v)
+                // + ty on a flipped shape).
+                let (sv, ov) = if flip_v {
+                    (s.y, 1.0 - s.y - o.y)
+                } else {
+                    (-s.y, 1.0 - o.y)
+                };
+                Ok(TextureDesc::Image {
+                    file: self.resolve_file(&file),
+                    place: self.place_of(t, "filename"),
+                    scale: DVec2::new(s.x, sv),
+                    offset: DVec2::new(o.x, ov),
+                })
+            }
+            _ => Err(refused(t, "checkerboard and bitmap textures")),
+        }
     }
 
     /// An index of refraction: a number or one of Mitsuba's names.
