@@ -1098,13 +1098,16 @@ fn textures_map_onto_limns_uv_as_mitsuba_reads_them() {
         <texture type="bitmap" id="img"><string name="filename" value="t.png"/>
             <transform name="to_uv"><scale x="3" y="5"/><translate x="0.3" y="-0.15"/></transform>
         </texture>
-        <bsdf type="diffuse" id="bmp"><ref name="reflectance" id="img"/></bsdf>"#;
+        <bsdf type="diffuse" id="bmp"><ref name="reflectance" id="img"/></bsdf>
+        <bsdf type="diffuse" id="plain"><rgb name="reflectance" value="0.3"/></bsdf>"#;
     let shapes = r#"
         <shape type="sphere"><ref id="chk"/></shape>
         <shape type="obj"><string name="filename" value="t.obj"/><ref id="chk"/></shape>
         <shape type="obj"><string name="filename" value="t.obj"/><boolean name="flip_tex_coords" value="false"/><ref id="chk"/></shape>
         <shape type="sphere"><ref id="bmp"/></shape>
-        <shape type="obj"><string name="filename" value="t.obj"/><ref id="bmp"/></shape>"#;
+        <shape type="obj"><string name="filename" value="t.obj"/><ref id="bmp"/></shape>
+        <shape type="sphere"><ref id="plain"/></shape>
+        <shape type="obj"><string name="filename" value="t.obj"/><ref id="plain"/></shape>"#;
     let p = write(
         "texture-maps",
         &[
@@ -1118,12 +1121,12 @@ fn textures_map_onto_limns_uv_as_mitsuba_reads_them() {
     // has its own.
     assert_eq!(d.shapes[0].material, d.shapes[2].material);
     assert_ne!(d.shapes[0].material, d.shapes[1].material);
-    let mut k = 0u64;
+    // Untextured, a BSDF is one material whatever the shapes' flips.
+    assert_eq!(d.shapes[5].material, d.shapes[6].material);
+    let mut i = 0;
     let mut next = || {
-        k = k
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (k >> 11) as f64 / (1u64 << 53) as f64
+        i += 1;
+        limn::render::sampler::Sampler::new(7, i, 0, 0).next_1d() as f64
     };
     for (shape, flipped) in [(0, false), (1, true), (2, false)] {
         let TextureDesc::Checkerboard {

@@ -95,24 +95,35 @@ const CONFIGS: [&str; 6] = [
     "roughconductor-beckmann-0.2",
 ];
 
-/// Mitsuba computes in f32 with its own erf, erfinv and quadrature sums;
-/// a few parts in 10⁴ is what that leaves.
-const TOLERANCE: f32 = 2e-3;
+/// How close limn must be to Mitsuba. Mitsuba computes in f32 with its
+/// own erf, erfinv and quadrature sums: 1.4e-5 at worst is what that
+/// leaves (1e-4 allowed). limn draws GGX's visible normals by another
+/// exact map, so a GGX coating's tables are another quadrature of the same
+/// integrals: 8e-4 at worst (2e-3 allowed).
+fn tolerance(name: &str) -> f32 {
+    if name.contains("ggx") {
+        2e-3
+    } else {
+        1e-4
+    }
+}
 
 #[test]
 fn eval_and_pdf_are_mitsubas() {
     for name in CONFIGS {
         let d = worst_difference(name, |v| v);
         eprintln!("{name}: worst relative difference {d:.2e}");
-        assert!(d < TOLERANCE, "{name}: worst relative difference {d}");
+        assert!(d < tolerance(name), "{name}: worst relative difference {d}");
     }
 }
 
 #[test]
-fn the_comparison_with_mitsuba_catches_a_one_percent_change() {
+fn the_comparison_with_mitsuba_catches_a_small_change() {
+    // 1% for GGX, 0.1% for the rest.
     for name in CONFIGS {
-        let d = worst_difference(name, |v| v * 1.01);
-        assert!(d > TOLERANCE, "{name}: 1% brighter passed ({d})");
+        let change = if name.contains("ggx") { 1.01 } else { 1.001 };
+        let d = worst_difference(name, |v| v * change);
+        assert!(d > tolerance(name), "{name}: × {change} passed ({d})");
     }
 }
 

@@ -105,7 +105,8 @@ pub(crate) fn flip_up(wo: Vec3, wi: Vec3) -> (Vec3, Vec3) {
     }
 }
 
-fn reflect(wo: Vec3) -> Vec3 {
+/// The mirror direction of `wo` about the normal.
+pub(crate) fn reflect(wo: Vec3) -> Vec3 {
     Vec3::new(-wo.x, -wo.y, wo.z)
 }
 

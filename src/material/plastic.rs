@@ -19,7 +19,7 @@
 //! Functions take (wo, wi) in the shading frame as `Bsdf` does and return
 //! f·|cos θ_i|; a pair below the surface is mirrored to the upper side.
 
-use crate::material::bsdf::flip_up;
+use crate::material::bsdf::{flip_up, reflect, sample_cosine_hemisphere};
 use crate::material::fresnel::fresnel_dielectric;
 use crate::material::microfacet::Microfacet;
 use glam::{Vec2, Vec3};
@@ -180,12 +180,12 @@ impl PlasticCoating {
         };
         match &self.rough {
             None if specular => {
-                let wi = Vec3::new(-wo.x, -wo.y, wo.z);
+                let wi = reflect(wo);
                 let f = 1.0 - t_o;
                 Some((wi, self.specular * (f / p_spec), p_spec, true))
             }
             None => {
-                let wi_up = crate::material::bsdf::sample_cosine_hemisphere(u);
+                let wi_up = sample_cosine_hemisphere(u);
                 if wi_up.z <= 0.0 {
                     return None;
                 }
@@ -198,7 +198,7 @@ impl PlasticCoating {
                     let m = r.microfacet.sample_visible(wo_up, u);
                     2.0 * wo_up.dot(m) * m - wo_up
                 } else {
-                    crate::material::bsdf::sample_cosine_hemisphere(u)
+                    sample_cosine_hemisphere(u)
                 };
                 if wi_up.z <= 0.0 {
                     return None;

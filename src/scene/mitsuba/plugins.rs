@@ -283,10 +283,7 @@ impl<'a> Importer<'a> {
         let Some(c) = o.children.first() else {
             return Ok(());
         };
-        let place = match c {
-            Child::Object(c) => &c.place,
-            Child::Ref { place, .. } => place,
-        };
+        let place = c.place();
         let inner = self.resolve(c)?;
         let why = if inner.tag == "texture" {
             "it reads no texture".to_string()
@@ -947,8 +944,17 @@ impl<'a> Importer<'a> {
             return Ok(i);
         }
         let m = self.bsdf(b, false, flip_v)?;
-        self.materials.push(m);
-        let i = self.materials.len() - 1;
+        // Without a texture the flip changes nothing: one material for both.
+        let varies = m
+            .texture()
+            .is_some_and(|t| !matches!(t, TextureDesc::Constant(_)));
+        let i = match self.material_of.get(&(key.0, !flip_v)) {
+            Some(&i) if !varies => i,
+            _ => {
+                self.materials.push(m);
+                self.materials.len() - 1
+            }
+        };
         self.material_of.insert(key, i);
         Ok(i)
     }
@@ -1158,10 +1164,7 @@ impl<'a> Importer<'a> {
     /// texture for one of `params`.
     fn textures_only_for(&self, b: &Object, params: &[&str]) -> Result<()> {
         for c in &b.children {
-            let (name, place) = match c {
-                Child::Object(o) => (o.name.as_deref(), &o.place),
-                Child::Ref { name, place, .. } => (name.as_deref(), place),
-            };
+            let (name, place) = (c.name(), c.place());
             let inner = self.resolve(c)?;
             let ok = inner.tag == "texture" && name.is_some_and(|n| params.contains(&n));
             if !ok {
@@ -1192,10 +1195,7 @@ impl<'a> Importer<'a> {
         default: DVec3,
         flip_v: bool,
     ) -> Result<TextureDesc> {
-        let child = b.children.iter().find(|c| match c {
-            Child::Object(o) => o.name.as_deref() == Some(name),
-            Child::Ref { name: n, .. } => n.as_deref() == Some(name),
-        });
+        let child = b.children.iter().find(|c| c.name() == Some(name));
         let Some(c) = child else {
             let c = self.rgb(b, name, default)?;
             unit_interval(b, name, c, &self.place_of(b, name))?;

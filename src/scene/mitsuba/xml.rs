@@ -70,6 +70,23 @@ pub enum Child {
     },
 }
 
+impl Child {
+    /// The `name` attribute: the parameter the child is for its parent.
+    pub fn name(&self) -> Option<&str> {
+        match self {
+            Child::Object(o) => o.name.as_deref(),
+            Child::Ref { name, .. } => name.as_deref(),
+        }
+    }
+
+    pub fn place(&self) -> &Place {
+        match self {
+            Child::Object(o) => &o.place,
+            Child::Ref { place, .. } => place,
+        }
+    }
+}
+
 impl Object {
     /// The last value given for property `name` (Mitsuba keeps the last).
     pub fn prop(&self, name: &str) -> Option<&Property> {
