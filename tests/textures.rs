@@ -509,6 +509,51 @@ fn the_checker_footprint_filter_follows_the_parallelogram_not_its_bounding_box()
 }
 
 #[test]
+fn a_footprint_inside_one_square_is_that_squares_colour_and_one_across_an_edge_is_not() {
+    // Footprints from a hundredth to half a square, anywhere (far from the
+    // origin too, and on negative coordinates): inside one square the
+    // filter must give the square's colour exactly, across an edge the
+    // parallelogram's share.
+    let mut rng = Lcg(5);
+    let (mut inside, mut across) = (0, 0);
+    for k in 0..4000 {
+        let far = if k % 4 == 0 { 1e6 } else { 20.0 };
+        let c = [(rng.next() - 0.5) * far, (rng.next() - 0.5) * far];
+        let size = 0.01 + 0.49 * rng.next();
+        let angle = rng.next() * std::f64::consts::TAU;
+        let (ca, sa) = (angle.cos(), angle.sin());
+        let a = [size * ca, size * sa];
+        let b = [-0.3 * size * sa, 0.3 * size * ca];
+        let got = checker_footprint_average(c, a, b);
+        let corners = [(-0.5, -0.5), (0.5, -0.5), (-0.5, 0.5), (0.5, 0.5)];
+        let square = |(x, y): (f64, f64)| {
+            let s = c[0] + x * a[0] + y * b[0];
+            let t = c[1] + x * a[1] + y * b[1];
+            (s.floor(), t.floor())
+        };
+        let first = square(corners[0]);
+        if corners.iter().all(|&q| square(q) == first) {
+            let want = ((first.0 + first.1).rem_euclid(2.0) == 1.0) as u8 as f64;
+            assert_eq!(got, want, "inside one square at {c:?}, {a:?}, {b:?}");
+            inside += 1;
+        } else if k % 4 != 0 {
+            // Far out a 1/200 grid would not resolve the share.
+            let exact = parallelogram_average(c, a, b, 200);
+            assert!(
+                (got - exact).abs() < 0.2,
+                "across an edge at {c:?}, {a:?}, {b:?}: {got} vs {exact}"
+            );
+            assert!(got > 0.0 && got < 1.0, "across an edge: {got}");
+            across += 1;
+        }
+    }
+    assert!(
+        inside > 1000 && across > 1000,
+        "{inside} inside, {across} across"
+    );
+}
+
+#[test]
 fn the_filtered_checkerboard_texture_averages_its_footprint() {
     let tex = Texture::Checkerboard {
         color0: Vec3::new(1.0, 0.0, 0.0),
@@ -565,6 +610,16 @@ fn the_filtered_checkerboard_texture_averages_its_footprint() {
 
 // --------------------------------------------------------- zero cost ----
 
+fn smooth_mirror() -> MaterialDesc {
+    MaterialDesc::Conductor {
+        eta: DVec3::splat(0.2),
+        k: DVec3::splat(3.0),
+        roughness: 0.0,
+        distribution: Distribution::Ggx,
+        one_sided: false,
+    }
+}
+
 fn textureless_scene(filter: TextureFilter) -> SceneDescription {
     let mut d = common::empty_scene(
         common::settings(24, 16, 8),
@@ -572,16 +627,7 @@ fn textureless_scene(filter: TextureFilter) -> SceneDescription {
     );
     d.render.texture_filter = filter;
     let white = common::add_material(&mut d, common::diffuse(0.7));
-    let mirror = common::add_material(
-        &mut d,
-        MaterialDesc::Conductor {
-            eta: DVec3::splat(0.2),
-            k: DVec3::splat(3.0),
-            roughness: 0.0,
-            distribution: Distribution::Ggx,
-            one_sided: false,
-        },
-    );
+    let mirror = common::add_material(&mut d, smooth_mirror());
     d.shapes
         .push(common::sphere([0.0, 0.0, 0.0], 1.0, mirror, None));
     d.shapes
@@ -644,6 +690,103 @@ fn differentials_are_made_only_for_filters_that_read_them() {
     d.render.texture_filter = TextureFilter::None;
     d.render.integrator = IntegratorKind::Footprint;
     assert!(common::build(&d).differentials);
+}
+
+/// A checkerboard floor seen directly and in a flat mirror (both meshes),
+/// beside an untextured diffuse mesh, lit by a sphere light.
+fn mirrored_checker_floor() -> SceneDescription {
+    let mut d = common::empty_scene(
+        common::settings(32, 24, 4),
+        common::camera([0.0, 1.5, 4.0], [0.0, 0.5, 0.0], 50.0),
+    );
+    d.render.texture_filter = TextureFilter::Trilinear;
+    let checker = common::add_material(
+        &mut d,
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Checkerboard {
+                color0: DVec3::splat(0.1),
+                color1: DVec3::splat(0.8),
+                scale: glam::DVec2::splat(30.0),
+                offset: glam::DVec2::ZERO,
+            },
+            one_sided: false,
+        },
+    );
+    let white = common::add_material(&mut d, common::diffuse(0.6));
+    let mirror = common::add_material(&mut d, smooth_mirror());
+    let floor = glam::DMat4::from_scale(DVec3::splat(4.0))
+        * glam::DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2);
+    d.shapes.push(common::rectangle(floor, checker, None));
+    let wall = |x: f64, turn: f64| {
+        glam::DMat4::from_translation(DVec3::new(x, 1.0, -0.5)) * glam::DMat4::from_rotation_y(turn)
+    };
+    // The mirror is a quad with normals spread outward, a convex mirror:
+    // its reflected differentials need ∂n/∂u and ∂n/∂v.
+    let corners = [[-0.6, -0.6], [0.6, -0.6], [0.6, 0.6], [-0.6, 0.6]];
+    let at = |m: glam::DMat4, v: DVec3| m.transform_point3(v);
+    let mut bent = common::inline_mesh(
+        corners
+            .iter()
+            .map(|c| at(wall(-0.8, 0.6), DVec3::new(c[0], c[1], 0.0)))
+            .collect(),
+        vec![[0, 1, 2], [0, 2, 3]],
+        Some(vec![
+            glam::DVec2::new(0.0, 0.0),
+            glam::DVec2::new(1.0, 0.0),
+            glam::DVec2::new(1.0, 1.0),
+            glam::DVec2::new(0.0, 1.0),
+        ]),
+        mirror,
+    );
+    if let GeometryDesc::Mesh {
+        source: MeshSource::Inline(md),
+        normals,
+        ..
+    } = &mut bent.geometry
+    {
+        md.normals = corners
+            .iter()
+            .map(|c| {
+                wall(-0.8, 0.6)
+                    .transform_vector3(DVec3::new(0.5 * c[0], 0.5 * c[1], 1.0))
+                    .normalize()
+            })
+            .collect();
+        md.normal_triangles = vec![Some([0, 1, 2]), Some([0, 2, 3])];
+        *normals = NormalsMode::FileElseAngleWeighted;
+    }
+    d.shapes.push(bent);
+    d.shapes
+        .push(common::rectangle(wall(1.2, -0.6), white, None));
+    d.shapes
+        .push(common::sphere([0.0, 3.0, 2.0], 0.4, white, Some(8.0)));
+    d.environment = Some(DVec3::splat(0.1));
+    d
+}
+
+#[test]
+fn hits_compute_partials_only_where_differentials_go_on_and_no_pixel_changes() {
+    let mut scene = common::build(&mirrored_checker_floor());
+    assert!(scene.differentials);
+    let kinds: Vec<bool> = scene.meshes.iter().map(|m| m.partials).collect();
+    assert_eq!(
+        kinds,
+        [true, true, false],
+        "textured, mirror, plain diffuse"
+    );
+    let want = common::film_bits(&common::render(&scene));
+    for m in &mut scene.meshes {
+        m.partials = true;
+    }
+    assert_eq!(
+        common::film_bits(&common::render(&scene)),
+        want,
+        "partials everywhere must change nothing"
+    );
+    // Without the mirror's partials the floor it reflects is filtered over
+    // the wrong footprint: the flag is not vacuous.
+    scene.meshes[1].partials = false;
+    assert_ne!(common::film_bits(&common::render(&scene)), want);
 }
 
 // ------------------------------------------------------- footprint AOV ----

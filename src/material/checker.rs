@@ -80,6 +80,17 @@ pub const MAX_FOOTPRINT_SLICES: usize = 4;
 /// long diagonal footprint, the usual one on a plane seen at a grazing
 /// angle, over a square as wide as it is long.
 pub fn checker_footprint_average(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    // Most footprints lie inside one square (all of them where squares
+    // span many pixels): the average is then the square's colour, exactly,
+    // for four floors instead of the slices' divisions.
+    let (hs, ht) = (
+        0.5 * (a[0].abs() + b[0].abs()),
+        0.5 * (a[1].abs() + b[1].abs()),
+    );
+    let (i, j) = (floor(c[0] - hs), floor(c[1] - ht));
+    if floor(c[0] + hs) == i && floor(c[1] + ht) == j {
+        return mod2(i + j);
+    }
     let len2 = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
     let (long, short) = if len2(a) >= len2(b) { (a, b) } else { (b, a) };
     // As many slices as the bounding box is larger than the parallelogram

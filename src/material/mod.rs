@@ -99,6 +99,18 @@ impl Material {
         }
     }
 
+    /// Whether a sample of its BSDF may be a delta (a mirror, glass, a
+    /// smooth plastic's coating): there ray differentials go on, and need
+    /// the surface's partials.
+    pub fn may_sample_delta(&self) -> bool {
+        match self {
+            Material::Diffuse { .. } => false,
+            Material::Conductor { alpha, .. } => *alpha == 0.0,
+            Material::Dielectric { .. } => true,
+            Material::Plastic { coating, .. } => coating.rough.is_none(),
+        }
+    }
+
     pub fn uses_textures(&self) -> bool {
         self.texture()
             .is_some_and(|t| !matches!(t, Texture::Constant(_)))

@@ -140,7 +140,11 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
             }
             WorldGeometry::Mesh(md) => {
                 let mesh_id = meshes.len() as u32;
-                let mesh = render_mesh(md, &frame, shape_id);
+                let material = &materials[sd.material];
+                let partials = material.uses_textures()
+                    || material.may_sample_delta()
+                    || desc.render.integrator == IntegratorKind::Footprint;
+                let mesh = render_mesh(md, &frame, shape_id, partials);
                 let mut emitting = Vec::new();
                 let mut areas = Vec::new();
                 for (f, t) in mesh.triangles.iter().enumerate() {
@@ -479,9 +483,10 @@ fn check_frame(desc: &SceneDescription, frame: &RenderFrame) -> Result<()> {
     Ok(())
 }
 
-fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32) -> Mesh {
+fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32, partials: bool) -> Mesh {
     Mesh {
         shape,
+        partials,
         positions: md
             .positions
             .iter()

@@ -52,6 +52,11 @@ pub struct Mesh {
     /// Unit shading normals; empty for flat shading.
     pub normals: Vec<Vec3>,
     pub normal_triangles: Vec<Option<[u32; 3]>>,
+    /// Whether a hit with ray differentials needs ∂p/∂u, ∂p/∂v, ∂n/∂u and
+    /// ∂n/∂v here: its material filters a texture or may bounce a ray
+    /// specularly (which carries the differentials on). Elsewhere the
+    /// differentials end at the hit unused.
+    pub partials: bool,
 }
 
 pub struct Scene {
@@ -165,6 +170,7 @@ impl Scene {
                     ],
                     None => [Vec2::ZERO, Vec2::X, Vec2::Y],
                 };
+                let partials = partials && m.partials;
                 let g = if partials {
                     triangle_geometry(p, uv, b)
                 } else {
