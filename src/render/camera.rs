@@ -20,6 +20,12 @@ pub struct Camera {
     up: DVec3,
     /// Half extents of the image plane at distance 1.
     tan_half: DVec2,
+    /// The unnormalized direction through film position (0, 0), and its
+    /// change per pixel right and down: a direction is two multiply-adds
+    /// from these, where the film position in NDC took two divisions.
+    corner: DVec3,
+    per_pixel_x: DVec3,
+    per_pixel_y: DVec3,
     width: u32,
     height: u32,
     /// The scene's bounding sphere, if the eye is far enough outside it
@@ -102,7 +108,11 @@ impl Camera {
         let forward = forward.normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
+        let (tx, ty) = half_extents;
         Camera {
+            corner: forward - right * tx + up * ty,
+            per_pixel_x: right * (2.0 * tx / width as f64),
+            per_pixel_y: up * (-2.0 * ty / height as f64),
             eye: eye.as_vec3(),
             eye64: eye,
             forward,
@@ -220,11 +230,7 @@ impl Camera {
     /// The unit direction through film position `film`, in f64.
     #[inline(always)]
     fn direction(&self, film: Vec2) -> DVec3 {
-        let ndc_x = 2.0 * film.x as f64 / self.width as f64 - 1.0;
-        let ndc_y = 1.0 - 2.0 * film.y as f64 / self.height as f64;
-        (self.forward
-            + self.right * (ndc_x * self.tan_half.x)
-            + self.up * (ndc_y * self.tan_half.y))
+        (self.corner + self.per_pixel_x * film.x as f64 + self.per_pixel_y * film.y as f64)
             .normalize()
     }
 
