@@ -207,6 +207,7 @@ fn ground_scene() -> Scene {
         shapes,
         point_lights: vec![],
         environment: None,
+        environment_map: None,
     };
     build_scene(&d).unwrap()
 }

@@ -113,6 +113,7 @@ fn mesh_file(data: &[u8], ext: &str) {
         }],
         point_lights: vec![],
         environment: Some(DVec3::splat(0.5)),
+        environment_map: None,
     };
     if desc.camera.eye.is_finite() && desc.camera.eye != desc.camera.look_at {
         exercise(&mut desc);

@@ -24,6 +24,12 @@ fn with_texture(file: &str) -> String {
     )
 }
 
+/// GOOD lit by an environment map read from `file` (its `file` key is
+/// on line 22).
+fn with_envmap(file: &str) -> String {
+    format!("{GOOD}\n[environment]\nfile = \"{file}\"\n")
+}
+
 struct Case {
     name: &'static str,
     scene: String,
@@ -540,6 +546,30 @@ fn corrupt_and_truncated_files() {
                 &["t.exr"],
             ),
             texture_file("exr_garbage", "g.exr", b"hello".to_vec(), &["g.exr"]),
+            with_files(
+                case(
+                    "envmap_truncated",
+                    with_envmap("sky.exr"),
+                    &["envmap_truncated.toml:22:", "environment.file", "sky.exr"],
+                ),
+                vec![("sky.exr", b"\x76\x2f\x31\x01\x02\x00\x00\x00".to_vec())],
+            ),
+            with_files(
+                case(
+                    "envmap_huge",
+                    with_envmap("big.exr"),
+                    &["big.exr", "larger than"],
+                ),
+                vec![(
+                    "big.exr",
+                    std::fs::read(inputs().join("exr-header-claims-1e10-pixels.exr")).unwrap(),
+                )],
+            ),
+            case(
+                "envmap_absent",
+                with_envmap("absent.hdr"),
+                &["envmap_absent.toml:22:", "absent.hdr"],
+            ),
             texture_file("huge_png", "big.png", huge_png(), &["big.png"]),
             texture_file(
                 "huge_exr",

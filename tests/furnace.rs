@@ -14,17 +14,7 @@ fn furnace(material: MaterialDesc, max_depth: i32) -> (f64, f64) {
     d.shapes.push(sphere([0.0, 0.0, 0.0], 1.0, m, None));
     d.environment = Some(glam::DVec3::splat(1.0));
     let scene = build(&d);
-    let film = render(&scene);
-    // Average over all pixel samples: mean and its standard error.
-    let (mut sum, mut sum_sq, mut n) = (0.0, 0.0, 0.0);
-    for p in &film.pixels {
-        sum += p.sum.x;
-        sum_sq += p.sum_sq.x;
-        n += p.count as f64;
-    }
-    let mean = sum / n;
-    let var = sum_sq / n - mean * mean;
-    (mean, (var / n).sqrt())
+    film_mean_and_se(&render(&scene), 0)
 }
 
 #[test]

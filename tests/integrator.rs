@@ -74,15 +74,7 @@ fn depth_two_sees_a_lit_floor_but_no_interreflection() {
     // The light sits above the camera's view, out of the frame.
     d.shapes
         .push(sphere([0.0, 4.0, 0.0], 0.2, lamp, Some(50.0)));
-    let film = render(&build(&d));
-    let (mut sum, mut sum_sq, mut n) = (0.0, 0.0, 0.0);
-    for p in &film.pixels {
-        sum += p.sum.x;
-        sum_sq += p.sum_sq.x;
-        n += p.count as f64;
-    }
-    let mean = sum / n;
-    let se = ((sum_sq / n - mean * mean).max(0.0) / n).sqrt();
+    let (mean, se) = film_mean_and_se(&render(&build(&d)), 0);
     // The camera sees a tiny patch around the origin (fov 5° from height 3).
     let exact = 0.6 * 50.0 * (0.2f64 / 4.0).powi(2);
     assert!(

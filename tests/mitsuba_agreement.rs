@@ -110,6 +110,8 @@ fn test_spp(name: &str) -> u32 {
         "tut-simple" => 256,
         "mi-sphere-light" => 256,
         "plastic" => 256,
+        "envmap" => 1024,
+        "mi-matpreview" => 256,
         _ => 64,
     }
 }
@@ -720,6 +722,12 @@ const PUBLIC_SCENES: &[PublicScene] = &[
         &[("res", "128")],
         None,
     ),
+    (
+        "mi-matpreview",
+        "mi-matpreview/scenes/matpreview/matpreview.xml",
+        &[("width", "160"), ("height", "120")],
+        None,
+    ),
 ];
 
 /// A public scene read by the importer, with its test parameters.
@@ -911,4 +919,18 @@ fn plastic_with_its_base_three_percent_brighter_or_linear_is_rejected() {
         }
     }
     assert_rejected("plastic, linear base", &render_estimate(&linear), &r);
+}
+
+#[test]
+fn an_environment_map_brighter_or_turned_the_other_way_is_rejected() {
+    // 3% more radiance, or the map turned by −40° about +y where the scene
+    // says +40° (so the sun and its shadows move), must show.
+    let (desc, r) = convention("envmap");
+    let mut brighter = desc.clone();
+    brighter.environment_map.as_mut().unwrap().scale *= 1.03;
+    assert_rejected("envmap, scale × 1.03", &render_estimate(&brighter), &r);
+    let mut turned = desc;
+    let e = turned.environment_map.as_mut().unwrap();
+    e.to_world = e.to_world.transpose();
+    assert_rejected("envmap, turned −40°", &render_estimate(&turned), &r);
 }

@@ -426,9 +426,19 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
             "alpha",
         ),
         (
-            r#"<emitter type="envmap"><string name="filename" value="x.exr"/></emitter>"#,
-            "envmap emitter",
+            r#"<emitter type="envmap"><string name="filename" value="x.exr"/><boolean name="mis_compensation" value="true"/></emitter>"#,
+            "mis_compensation",
         ),
+        (
+            r#"<emitter type="envmap"><string name="filename" value="x.exr"/><transform name="to_world"><scale value="2"/></transform></emitter>"#,
+            "must be a rotation",
+        ),
+        (
+            r#"<emitter type="envmap"><string name="filename" value="x.exr"/></emitter><emitter type="constant"/>"#,
+            "one environment",
+        ),
+        (r#"<emitter type="envmap"/>"#, "needs a filename"),
+        (r#"<emitter type="spot"/>"#, "spot emitter"),
         (r#"<shape type="disk"/>"#, "disk shape"),
         (r#"<shape type="cylinder"/>"#, "cylinder shape"),
         (
@@ -808,11 +818,43 @@ fn the_public_mitsuba_scenes_load_or_say_what_is_missing() {
         matches!(d.materials[spheres[1].material], MaterialDesc::Dielectric { ior, .. } if ior == 1.5046)
     );
 
+    // matpreview's envmap: scale 3, turned by a rotate and a matrix.
     let rel = "mi-matpreview/scenes/matpreview/matpreview.xml";
-    let e = load_mitsuba_scene(&shared(rel).unwrap(), &[])
-        .err()
-        .unwrap_or_else(|| panic!("{rel} loaded"));
-    assert!(e.to_string().contains("envmap"), "{rel}: {e}");
+    let (d, _) = load_mitsuba_scene(&shared(rel).unwrap(), &[]).unwrap_or_else(|e| panic!("{e}"));
+    let e = d.environment_map.expect("matpreview's envmap");
+    assert!(e.file.ends_with("envmap.exr") && e.file.exists());
+    assert_eq!(e.scale, 3.0);
+    assert!(limn::scene::description::is_rotation(&e.to_world));
+    assert_eq!(d.environment, None);
+}
+
+#[test]
+fn an_envmap_reads_mitsubas_parameters_and_order_of_transforms() {
+    let xml = scene(
+        r#"<emitter type="envmap">
+             <string name="filename" value="sky.exr"/>
+             <float name="scale" value="0.5"/>
+             <transform name="to_world">
+               <rotate y="1" angle="90"/>
+               <rotate x="1" angle="90"/>
+             </transform>
+           </emitter>"#,
+    );
+    let d = load("envmap-params", &xml);
+    let e = d.environment_map.expect("an envmap");
+    assert_eq!(e.scale, 0.5);
+    assert!(e.file.ends_with("sky.exr"));
+    // Applied in the order written: a quarter turn about y takes +x to −z,
+    // and one about x then takes −z to +y (the other order gives −z).
+    let x = e.to_world * DVec3::X;
+    assert!(close(x, DVec3::Y), "{x}");
+    // Defaults: scale 1, no turn.
+    let d = load(
+        "envmap-defaults",
+        &scene(r#"<emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>"#),
+    );
+    let e = d.environment_map.unwrap();
+    assert_eq!((e.scale, e.to_world), (1.0, glam::DMat3::IDENTITY));
 }
 
 #[test]
@@ -922,6 +964,24 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
     );
     assert_eq!(a.point_lights, b.point_lights, "{what}: point lights");
     assert_eq!(a.environment, b.environment, "{what}: environment");
+    assert_eq!(
+        a.environment_map.is_some(),
+        b.environment_map.is_some(),
+        "{what}: environment map"
+    );
+    if let (Some(ea), Some(eb)) = (&a.environment_map, &b.environment_map) {
+        assert_eq!(ea.scale, eb.scale, "{what}: environment map scale");
+        let turn = (ea.to_world - eb.to_world).to_cols_array();
+        assert!(
+            turn.iter().all(|x| x.abs() < 1e-12),
+            "{what}: environment map turn"
+        );
+        assert_eq!(
+            std::fs::read(&ea.file).unwrap(),
+            std::fs::read(&eb.file).unwrap(),
+            "{what}: environment map image"
+        );
+    }
     assert_eq!(a.shapes.len(), b.shapes.len(), "{what}: shape count");
     let room = u64::MAX;
     for (sa, sb) in a.shapes.iter().zip(&b.shapes) {

@@ -256,6 +256,66 @@ fn plastic_and_beckmann_keys() {
 }
 
 #[test]
+fn environment_map_keys() {
+    let s = parse(&with_camera(&[
+        "[environment]",
+        "file = \"sky.exr\"",
+        "scale = 2.5",
+        "transform = { rotate = { axis = [0, 1, 0], angle = 90 }, translate = [1, 2, 3] }",
+    ]));
+    assert_eq!(s.environment, None);
+    let e = s.environment_map.as_ref().expect("a map");
+    assert_eq!(e.file, Path::new(SCENE).parent().unwrap().join("sky.exr"));
+    assert_eq!(e.scale, 2.5);
+    // A quarter turn about +y takes +x to −z; the translation is ignored.
+    let x = e.to_world * DVec3::X;
+    assert!(close(x, DVec3::new(0.0, 0.0, -1.0)), "{x}");
+    assert!(s.input_files().contains(&e.file));
+    // Defaults: scale 1, no turn.
+    let s = parse(&with_camera(&["[environment]", "file = \"sky.exr\""]));
+    let e = s.environment_map.unwrap();
+    assert_eq!((e.scale, e.to_world), (1.0, glam::DMat3::IDENTITY));
+
+    // A radiance beside a file, a scale without one, a negative scale and
+    // a transform that is not a rotation are errors at their place.
+    let e = fails_at(
+        &with_camera(&["[environment]", "file = \"sky.exr\"", "radiance = 1"]),
+        "environment.radiance",
+        7,
+        12,
+    );
+    message_has(&e, &["file"]);
+    let e = fails_at(
+        &with_camera(&["[environment]", "radiance = 1", "scale = 2"]),
+        "environment.scale",
+        7,
+        9,
+    );
+    message_has(&e, &["file"]);
+    fails_at(
+        &with_camera(&["[environment]", "file = \"sky.exr\"", "scale = -1"]),
+        "environment.scale",
+        7,
+        9,
+    );
+    let e = fail(&with_camera(&[
+        "[environment]",
+        "file = \"sky.exr\"",
+        "transform = { scale = [1, 2, 1] }",
+    ]));
+    assert_eq!(e.place.key.as_deref(), Some("environment.transform"), "{e}");
+    message_has(&e, &["rotation"]);
+    let e = fail(&with_camera(&[
+        "[environment]",
+        "file = \"sky.exr\"",
+        "transform = { scale = [-1, 1, 1] }",
+    ]));
+    message_has(&e, &["rotation"]);
+    let e = fail(&with_camera(&["[environment]", "scale = 2"]));
+    message_has(&e, &["file"]);
+}
+
+#[test]
 fn material_and_shape_defaults() {
     let s = parse(&with_camera(&[
         "[materials.d]",

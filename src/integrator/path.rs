@@ -259,13 +259,13 @@ impl PathState {
                         env as usize,
                         &pv.ctx,
                         pv.importance_sum,
-                        Vec3::ZERO,
+                        ray.direction,
                         Vec3::ZERO,
                     ),
                     _ => 0.0,
                 };
-                self.result +=
-                    self.throughput * scene.environment_radiance * mis(&self.prev, light_pdf);
+                let radiance = lights.lights[env as usize].environment_radiance(ray.direction);
+                self.result += self.throughput * radiance * mis(&self.prev, light_pdf);
             }
             return None;
         };

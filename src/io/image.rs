@@ -71,16 +71,18 @@ pub fn load_image_texture_within(
     if width == 0 || height == 0 {
         return Err(fail(format!("image {} is empty", path.display())));
     }
-    let texels = rgb
+    // Radiance HDR holds linear values; 8- and 16-bit formats sRGB ones.
+    let decode: fn(f32) -> f32 = if ext == "hdr" { |c| c } else { srgb_to_linear };
+    let texels: Vec<Vec3> = rgb
         .pixels()
-        .map(|p| {
-            Vec3::new(
-                srgb_to_linear(p[0]),
-                srgb_to_linear(p[1]),
-                srgb_to_linear(p[2]),
-            )
-        })
+        .map(|p| Vec3::new(decode(p[0]), decode(p[1]), decode(p[2])))
         .collect();
+    if texels.iter().any(|t| !t.is_finite()) {
+        return Err(fail(format!(
+            "image {} has NaN or infinite pixels",
+            path.display()
+        )));
+    }
     Ok(ImageTexture {
         width,
         height,

@@ -258,6 +258,27 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
             rgb(env)
         );
     }
+    if let Some(e) = &desc.environment_map {
+        let name = copy_texture(&e.file, dir, &mut textures)?;
+        let m = e.to_world;
+        let rows: Vec<String> = (0..4)
+            .flat_map(|r| {
+                (0..4).map(move |c| match (r, c) {
+                    (3, 3) => "1".to_string(),
+                    (3, _) | (_, 3) => "0".to_string(),
+                    _ => m.col(c)[r].to_string(),
+                })
+            })
+            .collect();
+        let _ = writeln!(
+            xml,
+            "    <emitter type=\"envmap\"><string name=\"filename\" value=\"{name}\"/>\
+             <float name=\"scale\" value=\"{}\"/>\
+             <transform name=\"to_world\"><matrix value=\"{}\"/></transform></emitter>",
+            e.scale,
+            rows.join(" ")
+        );
+    }
     let _ = writeln!(xml, "</scene>");
     let path = dir.join("scene.xml");
     write_atomically(&path, |w| {

@@ -48,6 +48,8 @@ pub enum LightBounds {
     Dark,
     /// A constant environment of luminance `lum`: π·lum from a hemisphere.
     Environment { lum: f32 },
+    /// An environment map of mean luminance `lum`.
+    EnvironmentMap { lum: f32 },
     /// A point light of intensity luminance `lum`.
     Point { position: Vec3, lum: f32 },
     /// An area light inside the sphere (`center`, `radius`), whose normals
@@ -100,6 +102,12 @@ impl LightBounds {
         match light {
             Light::Environment { radiance } => match luminance(*radiance) {
                 lum if lum > 0.0 => LightBounds::Environment { lum },
+                _ => LightBounds::Dark,
+            },
+            // A map's bright spots are small: BSDF sampling finds them
+            // badly, so it counts in full.
+            Light::EnvironmentMap(map) => match map.mean_luminance() {
+                lum if lum > 0.0 => LightBounds::EnvironmentMap { lum },
                 _ => LightBounds::Dark,
             },
             Light::Point {
@@ -167,6 +175,7 @@ impl LightBounds {
         match *self {
             LightBounds::Dark => 0.0,
             LightBounds::Environment { lum } => ENVIRONMENT_SHARE * PI * lum,
+            LightBounds::EnvironmentMap { lum } => PI * lum,
             LightBounds::Point { position, lum } => {
                 let d = position - ctx.p;
                 let d2 = d.length_squared();

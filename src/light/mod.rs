@@ -3,9 +3,11 @@
 //! equally, or by power (`render.light_selection`).
 
 pub mod distribution;
+pub mod envmap;
 pub mod importance;
 
 pub use distribution::Distribution1D;
+pub use envmap::EnvironmentMap;
 pub use importance::{ImportanceSum, LightBounds, LightSampleContext};
 
 use crate::geometry::sphere::Sphere;
@@ -14,6 +16,7 @@ use crate::geometry::Frame;
 use crate::scene::description::{LightSelection, SphereSampling};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
+use std::sync::Arc;
 
 /// Luminance of linear Rec. 709 RGB.
 pub fn luminance(c: Vec3) -> f32 {
@@ -50,6 +53,8 @@ pub enum Light {
     Environment {
         radiance: Vec3,
     },
+    /// An environment of radiance read from an image.
+    EnvironmentMap(Arc<EnvironmentMap>),
 }
 
 /// A direction toward a light, from a reference point.
@@ -103,6 +108,21 @@ impl Light {
         }
     }
 
+    /// Whether it is the environment (light from infinitely far away).
+    pub fn is_environment(&self) -> bool {
+        matches!(self, Light::Environment { .. } | Light::EnvironmentMap(_))
+    }
+
+    /// Radiance arriving along the unit direction `d` from an environment
+    /// (zero from any other light).
+    pub fn environment_radiance(&self, d: Vec3) -> Vec3 {
+        match self {
+            Light::Environment { radiance } => *radiance,
+            Light::EnvironmentMap(map) => map.radiance(d),
+            _ => Vec3::ZERO,
+        }
+    }
+
     /// Emitted power of a finite light (one-sided area lights: π·A·L),
     /// for choosing among lights; not defined for the environment (0).
     pub fn power(&self) -> f64 {
@@ -114,7 +134,7 @@ impl Light {
                 areas, emission, ..
             } => PI * areas.total() as f32 * luminance(*emission),
             Light::Point { intensity, .. } => 4.0 * PI * luminance(*intensity),
-            Light::Environment { .. } => 0.0,
+            Light::Environment { .. } | Light::EnvironmentMap(_) => 0.0,
         };
         p as f64
     }
@@ -267,27 +287,30 @@ impl LightSet {
     ) -> Self {
         let finite: f64 = lights
             .iter()
-            .filter(|l| !matches!(l, Light::Environment { .. }))
+            .filter(|l| !l.is_environment())
             .map(Light::power)
             .filter(|p| p.is_finite() && *p > 0.0)
             .sum();
+        let emits = |l: &Light| match l {
+            Light::Environment { radiance } => radiance.max_element() > 0.0,
+            // A map that emits nothing is not built.
+            _ => true,
+        };
         let n_env = lights
             .iter()
-            .filter(
-                |l| matches!(l, Light::Environment { radiance } if radiance.max_element() > 0.0),
-            )
+            .filter(|l| l.is_environment() && emits(l))
             .count() as f64;
         let weights: Vec<f64> = lights
             .iter()
             .map(|l| match l {
-                Light::Environment { radiance } if radiance.max_element() > 0.0 => {
+                l if l.is_environment() && emits(l) => {
                     if finite > 0.0 {
                         finite / n_env
                     } else {
                         1.0
                     }
                 }
-                Light::Environment { .. } => 0.0,
+                l if l.is_environment() => 0.0,
                 l => l.power(),
             })
             .map(|w| match selection {
@@ -476,6 +499,16 @@ impl LightSet {
                     }),
                 })
             }
+            Light::EnvironmentMap(map) => {
+                let (wi, radiance, pdf) = map.sample(u)?;
+                Some(LightSample {
+                    wi,
+                    radiance,
+                    pdf,
+                    delta: false,
+                    target: None,
+                })
+            }
             Light::Environment { radiance } => {
                 let wi = sample_uniform_sphere(u);
                 Some(LightSample {
@@ -517,7 +550,7 @@ impl LightSet {
 
     /// Solid-angle density with which `sample` (selection included) picks
     /// the direction from `ctx` to `q` on light `i`, whose normal there is
-    /// `n`.
+    /// `n`; for an environment, `q` is the unit direction toward it.
     pub fn pdf(&self, i: usize, ctx: &LightSampleContext, q: Vec3, n: Vec3) -> f32 {
         self.pdf_given(i, ctx, self.importance_sum(ctx), q, n)
     }
@@ -539,6 +572,8 @@ impl LightSet {
         sel * match &self.lights[i] {
             Light::Point { .. } => 0.0,
             Light::Environment { .. } => 1.0 / (4.0 * PI),
+            // For an environment `q` is the direction toward it.
+            Light::EnvironmentMap(map) => map.pdf(q),
             Light::Triangles { areas, .. } => {
                 area_to_solid_angle(p, q, n, 1.0 / (areas.total() as f32))
             }

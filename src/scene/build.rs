@@ -14,7 +14,7 @@ use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::integrator::light_tracing::LightTracer;
 use crate::io::mesh::MeshData;
-use crate::light::{Distribution1D, Light, LightSet, NO_PRIMITIVE};
+use crate::light::{Distribution1D, EnvironmentMap, Light, LightSet, NO_PRIMITIVE};
 use crate::material::microfacet::{Microfacet, MicrofacetKind};
 use crate::material::plastic::PlasticCoating;
 use crate::material::{ImageTexture, Material, MipMap, Texture};
@@ -203,6 +203,12 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
             radiance: environment_radiance,
         });
     }
+    if let Some(e) = &desc.environment_map {
+        if let Some(map) = environment_map(e, max_texels)? {
+            environment = Some(lights.len() as u32);
+            lights.push(Light::EnvironmentMap(std::sync::Arc::new(map)));
+        }
+    }
 
     let bvh = Bvh::build(primitives);
     // Where the BVH put each sphere, for the lights on spheres.
@@ -284,7 +290,6 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         bvh,
         lights,
         environment,
-        environment_radiance,
         has_textures,
         differentials,
         differential_step: differential_step(desc.footprint_spp().unwrap_or(desc.render.spp)),
@@ -303,6 +308,21 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
 /// agree; the scene hash includes it where textures are filtered.
 pub fn differential_step(spp: u32) -> f32 {
     1.0 / (spp.max(1) as f32).sqrt()
+}
+
+/// The environment map `e` describes, in the render frame (whose uniform
+/// scale leaves directions alone); None where it emits nothing.
+fn environment_map(e: &EnvironmentMapDesc, max_texels: u64) -> Result<Option<EnvironmentMap>> {
+    let img = crate::io::image::load_image_texture_within(&e.file, &e.place, max_texels)?;
+    let texels = img.texels.iter().map(|t| t.max(Vec3::ZERO)).collect();
+    let to_world = e.to_world.as_mat3();
+    Ok(EnvironmentMap::new(
+        img.width as usize,
+        img.height as usize,
+        texels,
+        e.scale as f32,
+        to_world,
+    ))
 }
 
 fn texture(

@@ -3,7 +3,7 @@
 //! (`scene::parse`) produce it; scene building (`scene::build`) consumes it.
 
 use crate::error::Place;
-use glam::{DMat4, DVec2, DVec3};
+use glam::{DMat3, DMat4, DVec2, DVec3};
 use std::path::PathBuf;
 
 /// Linear RGB.
@@ -20,8 +20,30 @@ pub struct SceneDescription {
     pub materials: Vec<MaterialDesc>,
     pub shapes: Vec<ShapeDesc>,
     pub point_lights: Vec<PointLightDesc>,
-    /// Constant environment radiance, if the scene has `[environment]`.
+    /// Constant environment radiance, if the scene has `[environment]`
+    /// with `radiance`.
     pub environment: Option<Rgb>,
+    /// The environment read from an image, if `[environment]` has `file`
+    /// (limn extension; never together with `environment`).
+    pub environment_map: Option<EnvironmentMapDesc>,
+}
+
+/// Whether `m` is a rotation: orthonormal columns (to the precision of a
+/// matrix written with six decimals) and no mirroring.
+pub fn is_rotation(m: &DMat3) -> bool {
+    let e = m.transpose() * *m - DMat3::IDENTITY;
+    e.to_cols_array().iter().all(|x| x.abs() < 1e-4) && m.determinant() > 0.0
+}
+
+/// A latitude-longitude environment image (Mitsuba 3's `envmap`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvironmentMapDesc {
+    /// Resolved path; `place` points at the `file` key for load errors.
+    pub file: PathBuf,
+    pub place: Place,
+    pub scale: f64,
+    /// The map's own frame (+y up) to the world: a rotation.
+    pub to_world: DMat3,
 }
 
 impl SceneDescription {
@@ -39,8 +61,8 @@ impl SceneDescription {
         used.then(|| r.footprint_spp.unwrap_or(r.spp))
     }
 
-    /// The mesh and texture files the scene names, textures first, in the
-    /// order of the file.
+    /// The mesh and image files the scene names: textures, the environment
+    /// map, then meshes, each in the order of the file.
     pub fn input_files(&self) -> Vec<PathBuf> {
         let textures = self.materials.iter().filter_map(|m| match m.texture() {
             Some(TextureDesc::Image { file, .. }) => Some(file.clone()),
@@ -53,7 +75,8 @@ impl SceneDescription {
             } => Some(path.clone()),
             _ => None,
         });
-        textures.chain(meshes).collect()
+        let environment = self.environment_map.iter().map(|e| e.file.clone());
+        textures.chain(environment).chain(meshes).collect()
     }
 }
 

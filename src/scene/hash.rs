@@ -32,6 +32,9 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
             strip(file, place);
         }
     }
+    if let Some(e) = &mut d.environment_map {
+        strip(&mut e.file, &mut e.place);
+    }
     for s in &mut d.shapes {
         if let GeometryDesc::Mesh {
             source,

@@ -11,10 +11,10 @@
 //! first appearance of their tables).
 
 use super::description::{
-    BetaRule, CameraDesc, Crease, Distribution, FilterKind, FovAxis, GeometryDesc, IntegratorKind,
-    LightSelection, MaterialDesc, MeshSource, NormalsMode, PointLightDesc, RenderSettings, Rgb,
-    SamplerKind, SceneDescription, ShapeDesc, SphereSampling, SubdivisionDesc, TextureDesc,
-    TextureFilter, MAX_LIGHT_PATHS,
+    BetaRule, CameraDesc, Crease, Distribution, EnvironmentMapDesc, FilterKind, FovAxis,
+    GeometryDesc, IntegratorKind, LightSelection, MaterialDesc, MeshSource, NormalsMode,
+    PointLightDesc, RenderSettings, Rgb, SamplerKind, SceneDescription, ShapeDesc, SphereSampling,
+    SubdivisionDesc, TextureDesc, TextureFilter, MAX_LIGHT_PATHS,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -538,15 +538,10 @@ impl Ctx<'_> {
             .enumerate()
             .map(|(i, l)| self.light(l, i))
             .collect::<Result<Vec<_>>>()?;
-        let environment = doc
-            .environment
-            .as_ref()
-            .map(|e| {
-                let p = KeyPath::root().key("environment").key("radiance");
-                let n = self.required(&e.radiance, &p, COLOUR)?;
-                self.colour(n, &p, Bound::NonNegative)
-            })
-            .transpose()?;
+        let (environment, environment_map) = match doc.environment.as_deref() {
+            None => (None, None),
+            Some(e) => self.environment(e)?,
+        };
         Ok(SceneDescription {
             file: self.file.to_path_buf(),
             render,
@@ -555,7 +550,77 @@ impl Ctx<'_> {
             shapes,
             point_lights,
             environment,
+            environment_map,
         })
+    }
+
+    /// `[environment]`: a constant `radiance`, or an image `file` with its
+    /// `scale` and a rotation as `transform`.
+    fn environment(
+        &self,
+        e: &schema::Environment,
+    ) -> Result<(Option<Rgb>, Option<EnvironmentMapDesc>)> {
+        let p = KeyPath::root().key("environment");
+        let Some(f) = &e.file else {
+            if let Some(n) = &e.scale {
+                return Err(self.error_at(
+                    n,
+                    &p.key("scale"),
+                    "belongs to an environment map: give `file` too".to_owned(),
+                ));
+            }
+            if e.transform.is_some() {
+                return Err(self.error(
+                    &p.key("transform"),
+                    None,
+                    "belongs to an environment map: give `file` too".to_owned(),
+                ));
+            }
+            let k = p.key("radiance");
+            let n = self.required(&e.radiance, &k, COLOUR)?;
+            return Ok((Some(self.colour(n, &k, Bound::NonNegative)?), None));
+        };
+        let k = p.key("file");
+        if let Some(n) = &e.radiance {
+            return Err(self.error_at(
+                n,
+                &p.key("radiance"),
+                "cannot be combined with `file`: an environment is either a constant \
+                 radiance or an image"
+                    .to_owned(),
+            ));
+        }
+        let (file, place) = self.file_ref(f, &k)?;
+        let scale = match &e.scale {
+            None => 1.0,
+            Some(n) => self.number_where(
+                n,
+                &p.key("scale"),
+                |x| x >= 0.0 && x.is_finite(),
+                "a finite number ≥ 0",
+            )?,
+        };
+        let tk = p.key("transform");
+        let m = self.transform(e.transform.as_deref(), &tk)?;
+        let to_world = glam::DMat3::from_mat4(m);
+        if !super::description::is_rotation(&to_world) {
+            return Err(self.error(
+                &tk,
+                None,
+                "must be a rotation for an environment map (directions only: no scale, \
+                 shear or mirroring; a translation is ignored)"
+                    .to_owned(),
+            ));
+        }
+        Ok((
+            None,
+            Some(EnvironmentMapDesc {
+                file,
+                place,
+                scale,
+                to_world,
+            }),
+        ))
     }
 
     fn render(&self, r: Option<&schema::Render>) -> Result<RenderSettings> {

@@ -69,7 +69,7 @@ expecting! {
     Rotate => "a rotation table { axis = [x, y, z], angle = degrees }";
     Subdivision => "a subdivision table { levels = N, beta = \"loop\" | \"warren\", limit = true | false, creases = [[i, j], ...] }";
     Light => "a light table { type = \"point\", position, intensity }";
-    Environment => "an [environment] table { radiance }";
+    Environment => "an [environment] table { radiance } or { file, scale, transform }";
 }
 
 #[derive(DeriveDeserialize, Debug)]
@@ -296,4 +296,7 @@ pub(crate) struct Light {
 #[serde(deny_unknown_fields)]
 pub(crate) struct Environment {
     pub radiance: Option<Node>,
+    pub file: Option<Node>,
+    pub scale: Option<Node>,
+    pub transform: Option<Table<Transform>>,
 }

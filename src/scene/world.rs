@@ -71,7 +71,6 @@ pub struct Scene {
     pub lights: LightSet,
     /// Index of the environment in `lights`, if any.
     pub environment: Option<u32>,
-    pub environment_radiance: Vec3,
     /// Whether any material evaluates a texture (then uv is needed).
     pub has_textures: bool,
     /// Whether camera rays carry differentials (a footprint filter with a

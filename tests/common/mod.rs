@@ -39,6 +39,7 @@ pub fn empty_scene(render: RenderSettings, camera: CameraDesc) -> SceneDescripti
         shapes: vec![],
         point_lights: vec![],
         environment: None,
+        environment_map: None,
     }
 }
 
@@ -135,6 +136,19 @@ pub fn film_bits(film: &Film) -> Vec<u64> {
             ]
         })
         .collect()
+}
+
+/// The mean of channel `c` over every sample of the film, and its standard
+/// error (the camera's samples; light tracing's share is left out).
+pub fn film_mean_and_se(film: &Film, c: usize) -> (f64, f64) {
+    let (mut sum, mut sum_sq, mut n) = (0.0, 0.0, 0.0);
+    for p in &film.pixels {
+        sum += p.sum[c];
+        sum_sq += p.sum_sq[c];
+        n += p.count as f64;
+    }
+    let mean = sum / n;
+    (mean, ((sum_sq / n - mean * mean).max(0.0) / n).sqrt())
 }
 
 /// Per-pixel mean and the standard error of that mean, from the film's sums.

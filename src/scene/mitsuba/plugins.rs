@@ -51,7 +51,7 @@ const MICROFACET_PARAMS: [&str; 5] = [
     "sample_visible",
 ];
 const SHAPES: &str = "obj, ply, serialized, rectangle, cube and sphere";
-const EMITTERS: &str = "area, point and constant";
+const EMITTERS: &str = "area, point, constant and envmap";
 
 fn error(place: &Place, message: impl Into<String>) -> Error {
     Error::input(message).with_place(place)
@@ -80,6 +80,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
     let mut shapes = Vec::new();
     let mut point_lights = Vec::new();
     let mut environment: Option<Rgb> = None;
+    let mut environment_map: Option<EnvironmentMapDesc> = None;
     // No integrator: Mitsuba 3.9 makes none (mi.render then needs one
     // given); limn renders with its path tracer's defaults.
     render.max_depth = -1;
@@ -120,14 +121,23 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
             "emitter" => match o.plugin.as_str() {
                 "point" => point_lights.push(im.point_light(o)?),
                 "constant" => {
-                    if environment.is_some() {
+                    if environment.is_some() || environment_map.is_some() {
                         return Err(error(
                             &o.place,
-                            "a second constant emitter: limn has one environment",
+                            "a second environment emitter: limn has one environment",
                         ));
                     }
                     im.leaf(o, &["radiance"])?;
                     environment = Some(im.rgb(o, "radiance", DVec3::ONE)?);
+                }
+                "envmap" => {
+                    if environment.is_some() || environment_map.is_some() {
+                        return Err(error(
+                            &o.place,
+                            "a second environment emitter: limn has one environment",
+                        ));
+                    }
+                    environment_map = Some(im.envmap(o)?);
                 }
                 // Attached to the shapes that refer to it (checked below).
                 "area" if o.id.is_some() => {}
@@ -188,6 +198,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
         shapes,
         point_lights,
         environment,
+        environment_map,
     })
 }
 
@@ -1310,6 +1321,42 @@ impl<'a> Importer<'a> {
             }
             _ => Err(refused(t, "checkerboard and bitmap textures")),
         }
+    }
+
+    /// An `envmap` emitter: its image, scale and rotation.
+    fn envmap(&self, o: &Object) -> Result<EnvironmentMapDesc> {
+        self.leaf(o, &["filename", "scale", "to_world", "mis_compensation"])?;
+        if self.boolean(o, "mis_compensation", false)? {
+            return Err(error(
+                &self.place_of(o, "mis_compensation"),
+                "mis_compensation = true is not supported (limn samples the map by its \
+                 luminance)",
+            ));
+        }
+        let file = self
+            .string(o, "filename")?
+            .ok_or_else(|| error(&o.place, "the envmap emitter needs a filename"))?;
+        let scale = self.float(o, "scale", 1.0)?;
+        if !(scale >= 0.0 && scale.is_finite()) {
+            return Err(error(
+                &self.place_of(o, "scale"),
+                format!("the envmap's scale must be a finite number ≥ 0, got {scale}"),
+            ));
+        }
+        let to_world = DMat3::from_mat4(self.transform(o, "to_world")?);
+        if !is_rotation(&to_world) {
+            return Err(error(
+                &self.place_of(o, "to_world"),
+                "the envmap's to_world must be a rotation (limn turns the map; it does not \
+                 scale, shear or mirror it)",
+            ));
+        }
+        Ok(EnvironmentMapDesc {
+            file: self.resolve_file(&file),
+            place: self.place_of(o, "filename"),
+            scale,
+            to_world,
+        })
     }
 
     /// An index of refraction: a number or one of Mitsuba's names.
