@@ -326,3 +326,32 @@ fn the_light_choice_changes_the_noise_of_a_mapped_scene_not_its_image() {
         "χ² {chi2} over {n} pixels"
     );
 }
+
+#[test]
+fn a_radiance_hdr_image_reads_as_linear_values_and_a_png_as_srgb() {
+    // HDR values above 1 stay as they are (no sRGB decoding); an 8-bit
+    // PNG's are decoded from sRGB.
+    let dir = common::scratch("hdr-linear");
+    let values = [0.25f32, 2.5, 40.0, 0.5, 1.0, 7.0];
+    let pixels: Vec<image::Rgb<f32>> = values
+        .chunks(3)
+        .map(|c| image::Rgb([c[0], c[1], c[2]]))
+        .collect();
+    let hdr = dir.join("map.hdr");
+    image::codecs::hdr::HdrEncoder::new(std::fs::File::create(&hdr).unwrap())
+        .encode(&pixels, 2, 1)
+        .unwrap();
+    let img = limn::io::image::load_image_texture(&hdr, &Default::default()).unwrap();
+    for (t, c) in img.texels.iter().zip(values.chunks(3)) {
+        // RGBE keeps 8 bits of mantissa per channel.
+        let want = Vec3::new(c[0], c[1], c[2]);
+        assert!(close(*t, want, 1e-2), "{t} vs {want}");
+    }
+    let png = dir.join("map.png");
+    image::RgbImage::from_pixel(1, 1, image::Rgb([128, 128, 128]))
+        .save(&png)
+        .unwrap();
+    let img = limn::io::image::load_image_texture(&png, &Default::default()).unwrap();
+    let want = limn::io::image::srgb_to_linear(128.0 / 255.0);
+    assert!((img.texels[0].x - want).abs() < 1e-6, "{}", img.texels[0]);
+}
