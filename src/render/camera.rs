@@ -189,49 +189,67 @@ impl Camera {
         }
         // Without a scene sphere every ray starts at the eye: shift 0.
         let ray = |d: DVec3| Ray::new(self.eye64.as_vec3(), d.as_vec3(), f32::INFINITY);
-        let d = self.directions(films, None);
+        let (d, inv_len) = self.directions(films);
         match step {
             None => std::array::from_fn(|l| (ray(d[l]), None)),
-            Some(step) => {
-                let dx = self.directions(films, Some(Vec2::new(step, 0.0)));
-                let dy = self.directions(films, Some(Vec2::new(0.0, step)));
-                let from_eye = |d: DVec3| (self.eye64 + d * 0.0).as_vec3();
-                std::array::from_fn(|l| {
-                    (
-                        ray(d[l]),
-                        Some(RayDifferential {
-                            rx_origin: from_eye(dx[l]),
-                            rx_direction: dx[l].as_vec3(),
-                            ry_origin: from_eye(dy[l]),
-                            ry_direction: dy[l].as_vec3(),
-                        }),
-                    )
-                })
-            }
+            Some(step) => std::array::from_fn(|l| {
+                let (dx, dy) = self.offset_directions(d[l], inv_len[l], step);
+                let eye = self.eye64.as_vec3();
+                (
+                    ray(d[l]),
+                    Some(RayDifferential {
+                        rx_origin: eye,
+                        rx_direction: dx.as_vec3(),
+                        ry_origin: eye,
+                        ry_direction: dy.as_vec3(),
+                    }),
+                )
+            }),
         }
     }
 
-    /// `direction` of each of `films` (moved by `offset`), one component
-    /// to an array so that the loop vectorizes.
+    /// `direction` of each of `films` and 1 / the length of its
+    /// unnormalized direction, one component to an array so that the loop
+    /// vectorizes.
     #[inline(always)]
-    fn directions<const N: usize>(&self, films: &[Vec2; N], offset: Option<Vec2>) -> [DVec3; N] {
-        let (mut x, mut y, mut z) = ([0.0f64; N], [0.0f64; N], [0.0f64; N]);
+    fn directions<const N: usize>(&self, films: &[Vec2; N]) -> ([DVec3; N], [f64; N]) {
+        let (mut x, mut y, mut z, mut inv) = ([0.0f64; N], [0.0f64; N], [0.0f64; N], [0.0f64; N]);
         for l in 0..N {
-            let film = match offset {
-                Some(o) => films[l] + o,
-                None => films[l],
-            };
-            let d = self.direction(film);
-            (x[l], y[l], z[l]) = (d.x, d.y, d.z);
+            let (d, inv_len) = self.direction_and_inv_len(films[l]);
+            (x[l], y[l], z[l], inv[l]) = (d.x, d.y, d.z, inv_len);
         }
-        std::array::from_fn(|l| DVec3::new(x[l], y[l], z[l]))
+        (std::array::from_fn(|l| DVec3::new(x[l], y[l], z[l])), inv)
     }
 
     /// The unit direction through film position `film`, in f64.
     #[inline(always)]
     fn direction(&self, film: Vec2) -> DVec3 {
-        (self.corner + self.per_pixel_x * film.x as f64 + self.per_pixel_y * film.y as f64)
-            .normalize()
+        self.direction_and_inv_len(film).0
+    }
+
+    /// The unit direction through `film` and 1 / the length of the
+    /// unnormalized one it is made from.
+    #[inline(always)]
+    fn direction_and_inv_len(&self, film: Vec2) -> (DVec3, f64) {
+        let v = self.corner + self.per_pixel_x * film.x as f64 + self.per_pixel_y * film.y as f64;
+        let inv_len = 1.0 / v.length();
+        (v * inv_len, inv_len)
+    }
+
+    /// The unit directions through `film + (step, 0)` and `film + (0,
+    /// step)`, to first order in `step`, from the unit direction `d`
+    /// through `film` (`inv_len` as [`direction_and_inv_len`] gives it):
+    /// `d + step·(p − d(d·p))/|v|` for each per-pixel change `p` of the
+    /// unnormalized direction `v`. Their error is second order in the
+    /// step, a relative error of the order of the step (a pixel's angle
+    /// over √spp) in a footprint that is itself first order; and they cost
+    /// a few multiply-adds where normalizing two more directions took two
+    /// f64 square roots and divisions a ray.
+    #[inline(always)]
+    fn offset_directions(&self, d: DVec3, inv_len: f64, step: f32) -> (DVec3, DVec3) {
+        let k = step as f64 * inv_len;
+        let along = |p: DVec3| d + (p - d * d.dot(p)) * k;
+        (along(self.per_pixel_x), along(self.per_pixel_y))
     }
 
     /// The ray through `film` and, for its two offset rays, the rays
@@ -241,8 +259,8 @@ impl Camera {
     /// eye.
     pub fn generate_ray_differential(&self, film: Vec2, step: f32) -> (Ray, RayDifferential) {
         let (origin, d, shift, t_max) = self.ray_f64(film);
-        let dx = self.direction(film + Vec2::new(step, 0.0));
-        let dy = self.direction(film + Vec2::new(0.0, step));
+        let (_, inv_len) = self.direction_and_inv_len(film);
+        let (dx, dy) = self.offset_directions(d, inv_len, step);
         let from_eye = |d: DVec3| (self.eye64 + d * shift).as_vec3();
         (
             Ray::new(origin.as_vec3(), d.as_vec3(), t_max),
@@ -392,6 +410,39 @@ mod tests {
         assert!(cam.project(eye + fwd * 1.5).is_none());
         assert!(cam.project(eye + fwd * 5.5).is_none());
         assert!(cam.project(eye + fwd * 3.0).is_some());
+    }
+
+    /// The offset rays' directions are those through the offset film
+    /// positions to second order in the step: their error falls fourfold
+    /// when the step halves, and is a small part of the step itself.
+    #[test]
+    fn offset_directions_are_the_offset_rays_to_second_order() {
+        let cam = Camera::new(
+            Vec3::new(0.3, -1.7, 5.0),
+            Vec3::new(0.1, 0.2, -1.0).normalize(),
+            Vec3::Y,
+            (0.9, 0.6),
+            320,
+            240,
+        );
+        for film in [Vec2::ZERO, Vec2::new(320.0, 240.0), Vec2::new(40.5, 200.25)] {
+            let (d, inv_len) = cam.direction_and_inv_len(film);
+            let errors = [8.0f32, 4.0, 2.0].map(|step| {
+                let (dx, dy) = cam.offset_directions(d, inv_len, step);
+                let ex = cam.direction(film + Vec2::new(step, 0.0));
+                let ey = cam.direction(film + Vec2::new(0.0, step));
+                // Against the exact offsets' own size.
+                let size = (ex - d).length().min((ey - d).length());
+                assert!(size > 1e-3, "{size}");
+                ((dx - ex).length().max((dy - ey).length()), size)
+            });
+            for w in errors.windows(2) {
+                let ratio = w[0].0 / w[1].0;
+                assert!((3.5..4.5).contains(&ratio), "film {film}: {errors:?}");
+            }
+            // Eight pixels' step is already within 5% of its offset.
+            assert!(errors[0].0 < 0.05 * errors[0].1, "film {film}: {errors:?}");
+        }
     }
 
     /// Bits of a ray and its differentials, for exact comparison (NaN
