@@ -44,6 +44,7 @@ fn camera_rays(eye: Vec3, d: Vec3, h: f32) -> (Ray, RayDifferential) {
             rx_direction: dx,
             ry_origin: eye,
             ry_direction: dy,
+            centre: Vec2::ZERO,
         },
     )
 }
@@ -576,6 +577,7 @@ fn the_filtered_checkerboard_texture_averages_its_footprint() {
             let tc = TexCoord {
                 uv,
                 footprint: Some((dx, dy)),
+                centre: Vec2::ZERO,
             };
             let v = tex.eval_filtered(&tc, &[], filter);
             let sq = |p: Vec2| [p.x as f64 * scale[0], p.y as f64 * scale[1]];
@@ -835,5 +837,122 @@ fn the_footprint_aov_is_the_predicted_size_in_any_frame() {
                 "spp {spp}, scale {k}: footprint log2 {got}, predicted {want}"
             );
         }
+    }
+}
+
+/// The footprint rule rests on this: the first 2^m Sobol' camera samples
+/// of a pixel lie one in each of its 2^m film cells
+/// (`scene::build::differential_step`), whatever the pixel and seed, and
+/// `cell_centre` is the way from a sample to its own cell's centre.
+#[test]
+fn the_first_power_of_two_sobol_samples_of_a_pixel_fill_its_footprint_cells_one_each() {
+    use limn::render::camera::cell_centre;
+    use limn::render::sampler::PixelSampler;
+    use limn::scene::build::differential_step;
+    for spp in [1u32, 2, 4, 8, 16, 32, 64, 256] {
+        let step = differential_step(spp);
+        let (nx, ny) = ((1.0 / step.x).round() as u32, (1.0 / step.y).round() as u32);
+        assert_eq!(nx * ny, spp, "spp {spp}: {step}");
+        assert!(nx == ny || nx == 2 * ny, "spp {spp}: {nx}x{ny}");
+        for (seed, x, y) in [(0u64, 0u32, 0u32), (7, 13, 5), (99, 250, 191)] {
+            let pixel = PixelSampler::new(SamplerKind::Sobol, seed, x, y);
+            let mut seen = vec![false; spp as usize];
+            for s in 0..spp {
+                let u = pixel.sample(s).camera_2d();
+                let film = Vec2::new(x as f32, y as f32) + u;
+                let (i, j) = ((u.x / step.x) as u32, (u.y / step.y) as u32);
+                assert!(
+                    !seen[(j * nx + i) as usize],
+                    "spp {spp}: two samples in cell {i},{j}"
+                );
+                seen[(j * nx + i) as usize] = true;
+                // The centre, `cell_centre` steps away, is the cell's.
+                let c = film + cell_centre(film, step) * step;
+                let want = Vec2::new(
+                    x as f32 + (i as f32 + 0.5) * step.x,
+                    y as f32 + (j as f32 + 0.5) * step.y,
+                );
+                assert!(
+                    (c - want).abs().max_element() < 1e-4,
+                    "spp {spp}: {c} against {want}"
+                );
+            }
+        }
+    }
+    // Past a power of two, the cells are those of the power below.
+    assert_eq!(differential_step(100), differential_step(64));
+    assert_eq!(differential_step(3), differential_step(2));
+}
+
+/// A checkerboard floor seen at grazing angles, its albedo (no lighting
+/// noise), at `spp` with `filter`. The view looks down far enough that
+/// the floor fills it (its top row 3° below the horizon): no silhouette,
+/// whose coverage no texture filter changes, only texture.
+fn grazing_checker(spp: u32, filter: TextureFilter) -> Vec<Vec3> {
+    let mut d = common::empty_scene(
+        common::settings(96, 54, spp),
+        common::camera([0.0, 0.5, 4.0], [0.0, -2.57, -4.0], 60.0),
+    );
+    d.render.integrator = IntegratorKind::Albedo;
+    d.render.texture_filter = filter;
+    d.render.seed = 1 + spp as u64;
+    let checker = common::add_material(
+        &mut d,
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Checkerboard {
+                color0: DVec3::splat(0.75),
+                color1: DVec3::splat(0.1),
+                scale: glam::DVec2::splat(100.0),
+                offset: glam::DVec2::ZERO,
+            },
+            one_sided: false,
+        },
+    );
+    let floor = glam::DMat4::from_scale(DVec3::splat(50.0))
+        * glam::DMat4::from_rotation_x(-std::f64::consts::FRAC_PI_2);
+    d.shapes.push(common::rectangle(floor, checker, None));
+    common::render(&common::build(&d)).develop()
+}
+
+fn relmse(a: &[Vec3], reference: &[Vec3]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| {
+            (0..3)
+                .map(|c| {
+                    let (a, b) = (a[c] as f64, b[c] as f64);
+                    (a - b).powi(2) / (b * b + 0.01)
+                })
+                .sum::<f64>()
+        })
+        .sum();
+    sum / (3 * a.len()) as f64
+}
+
+/// Each sample's checkerboard footprint is its own film cell, averaged
+/// about the cell's centre: 4 filtered samples beat 64 unfiltered on a
+/// floor seen at grazing angles (against 4096 unfiltered), and the
+/// filtered render stays 100 times below the unfiltered one at 16 and 256
+/// spp. Footprints about the samples themselves (the cells' size, not
+/// their place) give 56 times the error at 4 spp, which fails the first
+/// check.
+#[test]
+fn a_checkerboard_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfiltered() {
+    let reference = grazing_checker(4096, TextureFilter::None);
+    let filtered_4 = relmse(&grazing_checker(4, TextureFilter::Ewa), &reference);
+    let unfiltered_64 = relmse(&grazing_checker(64, TextureFilter::None), &reference);
+    let unfiltered_4 = relmse(&grazing_checker(4, TextureFilter::None), &reference);
+    eprintln!("relMSE: 4 spp filtered {filtered_4:.3e}, unfiltered {unfiltered_4:.3e}; 64 spp unfiltered {unfiltered_64:.3e}");
+    assert!(
+        filtered_4 < unfiltered_64,
+        "{filtered_4:.3e} against {unfiltered_64:.3e}"
+    );
+    // Never worse than no filter, at higher spp too.
+    for spp in [16, 256] {
+        let f = relmse(&grazing_checker(spp, TextureFilter::Ewa), &reference);
+        let n = relmse(&grazing_checker(spp, TextureFilter::None), &reference);
+        eprintln!("{spp} spp: filtered {f:.3e}, unfiltered {n:.3e}");
+        assert!(f <= 1.05 * n, "{spp} spp: {f:.3e} against {n:.3e}");
     }
 }

@@ -25,6 +25,12 @@ pub struct RayDifferential {
     pub rx_direction: Vec3,
     pub ry_origin: Vec3,
     pub ry_direction: Vec3,
+    /// Where the footprint is centred, from the ray, in steps along x and
+    /// y: the centre of the film cell the camera sample lies in
+    /// (`Camera::cell_centre`), so that a texture is averaged over the
+    /// sample's whole cell rather than over a cell-sized box about the
+    /// sample. Kept through specular bounces (it is a film position).
+    pub centre: Vec2,
 }
 
 /// How the hit point and its surface coordinates change per film step.
@@ -115,6 +121,12 @@ impl SurfaceDifferentials {
         }
     }
 
+    /// How far (u, v) moves, to first order, over `centre` steps along the
+    /// film (a ray's `RayDifferential::centre`).
+    pub fn uv_offset(&self, centre: Vec2) -> Vec2 {
+        self.duvdx * centre.x + self.duvdy * centre.y
+    }
+
     /// ∂n/∂x and ∂n/∂y by the chain rule.
     pub fn normal_derivatives(&self, dndu: Vec3, dndv: Vec3) -> (Vec3, Vec3) {
         (
@@ -160,6 +172,7 @@ impl SpecularVertex {
             rx_direction: step(rd.rx_direction, dndx),
             ry_origin: self.origin + sd.dpdy,
             ry_direction: step(rd.ry_direction, dndy),
+            centre: rd.centre,
         }
     }
 
@@ -196,6 +209,7 @@ impl SpecularVertex {
             rx_direction: step(rd.rx_direction, dndx),
             ry_origin: self.origin + sd.dpdy,
             ry_direction: step(rd.ry_direction, dndy),
+            centre: rd.centre,
         }
     }
 }

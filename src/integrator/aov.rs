@@ -17,9 +17,13 @@ pub fn value(scene: &Scene, ray: &Ray, rd: Option<&RayDifferential>, kind: Integ
     match kind {
         IntegratorKind::Normals => si.ns * 0.5 + Vec3::splat(0.5),
         IntegratorKind::Albedo => {
-            let tc = TexCoord {
-                uv: si.uv,
-                footprint: sd.map(|sd| (sd.duvdx, sd.duvdy)),
+            let tc = match (sd, rd) {
+                (Some(sd), Some(rd)) => TexCoord {
+                    uv: si.uv,
+                    footprint: Some((sd.duvdx, sd.duvdy)),
+                    centre: sd.uv_offset(rd.centre),
+                },
+                _ => TexCoord::point(si.uv),
             };
             material.albedo(&tc, &scene.images, scene.settings.texture_filter)
         }

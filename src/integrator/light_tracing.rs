@@ -321,10 +321,7 @@ impl LightTracer {
             if self.max_chain.is_some_and(|m| chain >= m) || chain >= CHAIN_CAP {
                 return None;
             }
-            let tc = TexCoord {
-                uv: si.uv,
-                footprint: None,
-            };
+            let tc = TexCoord::point(si.uv);
             let bsdf = material.bsdf(&tc, &scene.images, scene.settings.texture_filter);
             let frame = Frame::from_normal(si.ns);
             let wo_w = -ray.direction;
@@ -368,9 +365,11 @@ impl LightTracer {
             let sd = SurfaceDifferentials::at_hit(&rd, si.p, si.n, si.dpdu, si.dpdv);
             (sd.duvdx, sd.duvdy)
         });
+        // About the vertex itself: its film position is not a sample's.
         let tc = TexCoord {
             uv: si.uv,
             footprint,
+            centre: Vec2::ZERO,
         };
         let bsdf = material.bsdf(&tc, &scene.images, scene.settings.texture_filter);
         let frame = Frame::from_normal(si.ns);

@@ -301,9 +301,14 @@ impl PathState {
             .as_ref()
             .filter(|_| material.uses_textures())
             .map(|rd| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv));
-        let tc = TexCoord {
-            uv: si.uv,
-            footprint: sd.map(|sd| (sd.duvdx, sd.duvdy)),
+        // The footprint is the sample's film cell, about the cell's centre.
+        let tc = match (&sd, &self.rd) {
+            (Some(sd), Some(rd)) => TexCoord {
+                uv: si.uv,
+                footprint: Some((sd.duvdx, sd.duvdy)),
+                centre: sd.uv_offset(rd.centre),
+            },
+            _ => TexCoord::point(si.uv),
         };
         let bsdf = material.bsdf(&tc, &scene.images, settings.texture_filter);
 

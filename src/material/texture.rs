@@ -12,6 +12,15 @@ use glam::{Vec2, Vec3};
 pub struct TexCoord {
     pub uv: Vec2,
     pub footprint: Option<(Vec2, Vec2)>,
+    /// From `uv` to the centre of the footprint: the sample's film cell
+    /// centre (`RayDifferential::centre`) in uv. The checkerboard, whose
+    /// filter is the exact average over the footprint, averages about it:
+    /// the cells tile the pixel, so their averages make the pixel's
+    /// exactly. The image filters stay about `uv`: their kernels (mip
+    /// levels' bilinear texels, EWA's Gaussian) do not tile, and about a
+    /// fixed grid of centres their ripple would show as a bias, where
+    /// about the samples it averages out.
+    pub centre: Vec2,
 }
 
 impl TexCoord {
@@ -19,6 +28,7 @@ impl TexCoord {
         TexCoord {
             uv,
             footprint: None,
+            centre: Vec2::ZERO,
         }
     }
 }
@@ -123,9 +133,9 @@ impl Texture {
                 TextureFilter::Trilinear | TextureFilter::Ewa,
                 Some((dx, dy)),
             ) => {
-                // The footprint's parallelogram (±½ of each side about the
-                // hit), in squares.
-                let s = (tc.uv * *scale + *offset).as_dvec2();
+                // The footprint's parallelogram (±½ of each side about its
+                // centre), in squares.
+                let s = ((tc.uv + tc.centre) * *scale + *offset).as_dvec2();
                 let (a, b) = ((dx * *scale).as_dvec2(), (dy * *scale).as_dvec2());
                 let w1 = checker_footprint_average(s.into(), a.into(), b.into());
                 color0.lerp(*color1, w1 as f32)

@@ -173,7 +173,7 @@ impl Camera {
     pub fn generate_rays<const N: usize>(
         &self,
         films: &[Vec2; N],
-        step: Option<f32>,
+        step: Option<Vec2>,
     ) -> [(Ray, Option<RayDifferential>); N] {
         if self.entry.is_some() || self.clip.is_some() {
             // Rays start on the scene's sphere or the near plane: one at a
@@ -202,6 +202,7 @@ impl Camera {
                         rx_direction: dx.as_vec3(),
                         ry_origin: eye,
                         ry_direction: dy.as_vec3(),
+                        centre: cell_centre(films[l], step),
                     }),
                 )
             }),
@@ -246,10 +247,12 @@ impl Camera {
     /// a few multiply-adds where normalizing two more directions took two
     /// f64 square roots and divisions a ray.
     #[inline(always)]
-    fn offset_directions(&self, d: DVec3, inv_len: f64, step: f32) -> (DVec3, DVec3) {
-        let k = step as f64 * inv_len;
-        let along = |p: DVec3| d + (p - d * d.dot(p)) * k;
-        (along(self.per_pixel_x), along(self.per_pixel_y))
+    fn offset_directions(&self, d: DVec3, inv_len: f64, step: Vec2) -> (DVec3, DVec3) {
+        let along = |p: DVec3, s: f32| d + (p - d * d.dot(p)) * (s as f64 * inv_len);
+        (
+            along(self.per_pixel_x, step.x),
+            along(self.per_pixel_y, step.y),
+        )
     }
 
     /// The ray through `film` and, for its two offset rays, the rays
@@ -257,7 +260,7 @@ impl Camera {
     /// and one down). The offset rays start as far from the eye along
     /// their directions as the main ray does, so all three come from the
     /// eye.
-    pub fn generate_ray_differential(&self, film: Vec2, step: f32) -> (Ray, RayDifferential) {
+    pub fn generate_ray_differential(&self, film: Vec2, step: Vec2) -> (Ray, RayDifferential) {
         let (origin, d, shift, t_max) = self.ray_f64(film);
         let (_, inv_len) = self.direction_and_inv_len(film);
         let (dx, dy) = self.offset_directions(d, inv_len, step);
@@ -269,6 +272,7 @@ impl Camera {
                 rx_direction: dx.as_vec3(),
                 ry_origin: from_eye(dy),
                 ry_direction: dy.as_vec3(),
+                centre: cell_centre(film, step),
             },
         )
     }
@@ -334,6 +338,21 @@ impl Camera {
     pub fn forward(&self) -> Vec3 {
         self.forward.as_vec3()
     }
+}
+
+/// The centre of the film cell that `film` lies in, from `film`, in
+/// steps: cells of `step` pixels tile each pixel from its corner (the
+/// steps divide 1). A sample uniform in its pixel has its texture averaged
+/// over its cell's footprint there, which on a locally affine surface is
+/// the cell's average exactly, so the pixel's average of them is the
+/// pixel's average for any spp; where the samples fill the cells one each
+/// (Sobol' at a power-of-two spp, `scene::build::differential_step`) it
+/// is that without any variance from the texture.
+#[inline(always)]
+pub fn cell_centre(film: Vec2, step: Vec2) -> Vec2 {
+    let inside = film - film.floor();
+    let offset = |x: f32, s: f32| ((x / s).floor() + 0.5) - x / s;
+    Vec2::new(offset(inside.x, step.x), offset(inside.y, step.y))
 }
 
 #[cfg(test)]
@@ -428,7 +447,7 @@ mod tests {
         for film in [Vec2::ZERO, Vec2::new(320.0, 240.0), Vec2::new(40.5, 200.25)] {
             let (d, inv_len) = cam.direction_and_inv_len(film);
             let errors = [8.0f32, 4.0, 2.0].map(|step| {
-                let (dx, dy) = cam.offset_directions(d, inv_len, step);
+                let (dx, dy) = cam.offset_directions(d, inv_len, Vec2::splat(step));
                 let ex = cam.direction(film + Vec2::new(step, 0.0));
                 let ey = cam.direction(film + Vec2::new(0.0, step));
                 // Against the exact offsets' own size.
@@ -495,7 +514,7 @@ mod tests {
                     1 => Vec2::new(w, h),
                     _ => Vec2::new(next() * w, next() * h),
                 });
-                for step in [None, Some(0.5), Some(1e-3)] {
+                for step in [None, Some(Vec2::new(0.5, 0.25)), Some(Vec2::splat(1e-3))] {
                     let lanes = cam.generate_rays(&films, step);
                     for (film, got) in films.iter().zip(&lanes) {
                         let want = match step {

@@ -173,7 +173,7 @@ fn camera_group(
     pixel: &PixelSampler,
     (qx, qy): (u32, u32),
     first: u32,
-    step: Option<f32>,
+    step: Option<Vec2>,
 ) -> CameraLanes {
     let (samplers, draws) = pixel.first_draws(first);
     let pos = draws.map(|u| Vec2::new(qx as f32, qy as f32) + u);

@@ -22,7 +22,7 @@ use crate::render::camera::{image_plane_half_extents, Camera};
 use crate::scene::description::*;
 use crate::scene::geometry::{shape_geometry, WorldGeometry};
 use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -300,14 +300,20 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
     Ok(scene)
 }
 
-/// The film step of the offset rays, in pixels: one pixel shared among the
-/// spp samples a pixel gets, `1/√spp`, so that a filtered render tends to
-/// the unfiltered pixel integral as spp grows (the footprint shrinks with
-/// the samples' spacing). It follows `render.spp` (or
-/// `render.footprint_spp`), not the piece rendered, so pieces of one render
-/// agree; the scene hash includes it where textures are filtered.
-pub fn differential_step(spp: u32) -> f32 {
-    1.0 / (spp.max(1) as f32).sqrt()
+/// The film steps of the offset rays along x and y, in pixels: the sides
+/// of the cells a pixel is cut into for its samples' footprints, 2^m of
+/// them for the largest 2^m ≤ spp (squares for even m, twice as wide as
+/// tall for odd m). The first 2^m Sobol' points of a pixel (Owen-scrambled,
+/// their order shuffled within aligned blocks) lie one in each such cell,
+/// so each sample's footprint is its own cell (`Camera::cell_centre`), and
+/// a filtered render tends to the unfiltered pixel integral as spp grows.
+/// It follows `render.spp` (or `render.footprint_spp`), not the piece
+/// rendered, so pieces of one render agree; the scene hash includes it
+/// where textures are filtered.
+pub fn differential_step(spp: u32) -> Vec2 {
+    let m = 31 - spp.max(1).leading_zeros();
+    let (a, b) = (m.div_ceil(2), m / 2);
+    Vec2::new(0.5f32.powi(a as i32), 0.5f32.powi(b as i32))
 }
 
 /// The environment map `e` describes, in the render frame (whose uniform

@@ -119,7 +119,7 @@ pub enum TextureFilter {
 
 /// The filter a scene gets when it names none (docs/textures.md has the
 /// measurements that chose it).
-pub const DEFAULT_TEXTURE_FILTER: TextureFilter = TextureFilter::Trilinear;
+pub const DEFAULT_TEXTURE_FILTER: TextureFilter = TextureFilter::Ewa;
 
 impl TextureFilter {
     /// Whether the filter reads a footprint, so rays carry differentials.

@@ -77,8 +77,9 @@ pub struct Scene {
     /// texture to filter, or the footprint AOV); then triangle hits also
     /// compute their shading normal's derivatives.
     pub differentials: bool,
-    /// The film step of the offset rays, in pixels.
-    pub differential_step: f32,
+    /// The film steps of the offset rays along x and y, in pixels: the
+    /// sides of a sample's film cell.
+    pub differential_step: Vec2,
     /// Whether hits need uv and ∂p/∂u, ∂p/∂v (textures, differentials, the
     /// uv AOV); without, sphere hits skip their parametrization.
     pub parametric: bool,
