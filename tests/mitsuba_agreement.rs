@@ -112,6 +112,8 @@ fn test_spp(name: &str) -> u32 {
         "plastic" => 256,
         "envmap" => 1024,
         "mi-matpreview" => 256,
+        // Texture filtering must converge to the point-sampled image.
+        "grazing-checker" | "grazing-texture" => 256,
         _ => 64,
     }
 }

@@ -956,3 +956,50 @@ fn a_checkerboard_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfil
         assert!(f <= 1.05 * n, "{spp} spp: {f:.3e} against {n:.3e}");
     }
 }
+
+/// A convention scene's render at `spp` with `filter`, as relMSE against
+/// its Mitsuba reference (point samples at 16384 spp).
+fn relmse_against_mitsuba(name: &str, spp: u32, filter: TextureFilter) -> f64 {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut d = limn::scene::load_scene(&root.join(format!("tests/scenes/{name}.toml")))
+        .expect("convention scene loads");
+    d.render.spp = spp;
+    d.render.seed = 7;
+    d.render.texture_filter = filter;
+    let ours = common::render(&common::build(&d)).develop();
+    let (_, _, reference) = common::read_exr(&root.join(format!("reference_images/{name}.exr")));
+    let reference: Vec<Vec3> = reference.into_iter().map(Vec3::from).collect();
+    relmse(&ours, &reference)
+}
+
+/// Issue-level promise of the default filter: at grazing angles, where
+/// filters blur most, it is never worse than no filter at all (relMSE
+/// against Mitsuba's point-sampled reference within 5%, at 4 to 256 spp),
+/// on a checkerboard and on a photo-like image. `trilinear`, which blurs a
+/// grazing footprint as wide as it is long, fails it on the image: the
+/// check can fail.
+#[test]
+fn the_default_filter_is_never_worse_than_none_at_grazing_angles_against_mitsuba() {
+    assert_eq!(DEFAULT_TEXTURE_FILTER, TextureFilter::Ewa);
+    for name in ["grazing-checker", "grazing-texture"] {
+        for spp in [4, 16, 64, 256] {
+            let filtered = relmse_against_mitsuba(name, spp, DEFAULT_TEXTURE_FILTER);
+            // `bilinear` is Mitsuba's own reconstruction of an image;
+            // `none` the nearest texel (the same on a checkerboard).
+            let none = relmse_against_mitsuba(name, spp, TextureFilter::None)
+                .min(relmse_against_mitsuba(name, spp, TextureFilter::Bilinear));
+            eprintln!("{name} {spp} spp: default {filtered:.3e}, unfiltered {none:.3e}");
+            assert!(
+                filtered <= 1.05 * none,
+                "{name} {spp} spp: {filtered:.3e} against {none:.3e}"
+            );
+        }
+    }
+    let trilinear = relmse_against_mitsuba("grazing-texture", 64, TextureFilter::Trilinear);
+    let none = relmse_against_mitsuba("grazing-texture", 64, TextureFilter::Bilinear);
+    eprintln!("grazing-texture 64 spp: trilinear {trilinear:.3e}, bilinear {none:.3e}");
+    assert!(
+        trilinear > 1.05 * none,
+        "{trilinear:.3e} against {none:.3e}"
+    );
+}
