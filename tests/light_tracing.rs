@@ -358,6 +358,26 @@ fn a_plastic_coatings_mirror_lobe_is_path_traced_beside_light_tracing() {
     check("plastic", PLASTIC, false);
 }
 
+/// `hide_emitters`: the spheres' caustics seen through a hidden emitter
+/// (a dim screen between the camera and the floor, facing the camera).
+/// Camera rays pass through it, so the light tracer's connections to the
+/// eye must too: blocked by it, the caustics behind it would be missing
+/// from the light-traced image (z far beyond 4).
+#[test]
+fn caustics_behind_a_hidden_emitter_are_light_traced_as_path_traced() {
+    let text = SPHERES.replace(
+        "sampler = \"independent\"",
+        "sampler = \"independent\"\nhide_emitters = true",
+    ) + r#"
+[[shapes]]
+type = "rectangle"
+material = "lamp"
+emission = [0.5, 0.5, 0.5]
+transform = { scale = [0.8, 0.4, 1], translate = [0, 0.6, 2] }
+"#;
+    check("spheres behind a hidden emitter", &text, true);
+}
+
 #[test]
 fn glass_mesh_and_light_in_glass_agree_with_path_traced_and_would_catch_3_percent() {
     check("meshes", MESHES, true);

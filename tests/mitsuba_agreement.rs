@@ -114,6 +114,7 @@ fn test_spp(name: &str) -> u32 {
         "mi-matpreview" => 256,
         // Texture filtering must converge to the point-sampled image.
         "grazing-checker" | "grazing-texture" => 256,
+        "hide-emitters" => 128,
         _ => 64,
     }
 }
@@ -856,6 +857,26 @@ fn emission_three_percent_brighter_is_rejected() {
             &r,
         );
     }
+}
+
+/// `hide_emitters`: the scene rendered with its emitters shown (and the
+/// sky) fails against Mitsuba's render with them hidden; with the light
+/// tracer off (the path tracer alone, which sees the wall behind the
+/// hidden emitter by its own camera rays) it agrees as well as with it on.
+#[test]
+fn emitters_shown_where_hidden_are_rejected() {
+    let (mut desc, r) = convention("hide-emitters");
+    let mut without_light_tracing = desc.clone();
+    without_light_tracing.render.light_paths = 0.0;
+    let a = agreement(&render_estimate(&without_light_tracing), &r, 4);
+    eprintln!("hide-emitters, light_paths = 0: {}", a.summary());
+    assert!(a.passes(), "{}", a.summary());
+    desc.render.hide_emitters = false;
+    assert_rejected(
+        "hide-emitters rendered with hide_emitters = false",
+        &render_estimate(&desc),
+        &r,
+    );
 }
 
 #[test]

@@ -544,6 +544,31 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
     );
 }
 
+/// `hide_emitters` on `path` and `direct` is `render.hide_emitters`
+/// (default false); the exporter writes it back only where it is set.
+#[test]
+fn hide_emitters_is_read_from_the_path_and_direct_integrators() {
+    for (integrator, depth) in [("path", -1), ("direct", 2)] {
+        let body = format!(
+            r#"<integrator type="{integrator}"><boolean name="hide_emitters" value="true"/></integrator>
+    <shape type="sphere"><bsdf type="diffuse"/></shape>"#
+        );
+        let d = load(&format!("hide-{integrator}"), &scene(&body));
+        assert!(d.render.hide_emitters, "{integrator}");
+        assert_eq!(d.render.max_depth, depth, "{integrator}");
+    }
+    let d = load(
+        "hide-default",
+        &scene(r#"<integrator type="path"/><shape type="sphere"><bsdf type="diffuse"/></shape>"#),
+    );
+    assert!(!d.render.hide_emitters);
+    let dir = scratch("hide-export");
+    let xml = limn::io::mitsuba::export_mitsuba(&d, &dir).unwrap();
+    assert!(!std::fs::read_to_string(&xml)
+        .unwrap()
+        .contains("hide_emitters"));
+}
+
 #[test]
 fn a_cube_faces_outward() {
     let d = load("cube", &scene(r#"<shape type="cube"/>"#));
@@ -927,7 +952,8 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
             ra.max_depth,
             ra.rr_depth,
             ra.seed,
-            ra.filter
+            ra.filter,
+            ra.hide_emitters
         ),
         (
             rb.width,
@@ -936,7 +962,8 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
             rb.max_depth,
             rb.rr_depth,
             rb.seed,
-            rb.filter
+            rb.filter,
+            rb.hide_emitters
         ),
         "{what}: render settings"
     );

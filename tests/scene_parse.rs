@@ -118,6 +118,7 @@ fn minimal_scene_gets_every_default() {
     assert_eq!(r.sampler, SamplerKind::Sobol);
     assert_eq!(r.light_paths, DEFAULT_LIGHT_PATHS);
     assert_eq!(r.footprint_spp, None);
+    assert!(!r.hide_emitters);
     let c = &s.camera;
     assert_eq!(c.eye, DVec3::new(0.0, 0.0, 5.0));
     assert_eq!(c.look_at, DVec3::ZERO);
@@ -146,6 +147,7 @@ fn render_and_camera_keys_are_read() {
         "sampler = \"independent\"",
         "light_paths = 0.5",
         "footprint_spp = 256",
+        "hide_emitters = true",
         "[camera]",
         "type = \"perspective\"",
         "eye = [1, 2, 3]",
@@ -165,6 +167,7 @@ fn render_and_camera_keys_are_read() {
     assert_eq!(r.sampler, SamplerKind::Independent);
     assert_eq!(r.light_paths, 0.5);
     assert_eq!(r.footprint_spp, Some(256));
+    assert!(r.hide_emitters);
     assert_eq!(s.camera.up, DVec3::new(0.0, 0.5, 0.0));
     assert_eq!(s.camera.fov, 30.5);
     assert_eq!(s.camera.fov_axis, FovAxis::Diagonal);
@@ -867,6 +870,18 @@ fn a_bad_texture_filter_names_its_key_line_and_column() {
         6,
         18,
     );
+}
+
+#[test]
+fn a_hide_emitters_that_is_not_a_boolean_names_its_key_line_and_column() {
+    let e = fails_at(
+        &with_camera(&["[render]", "hide_emitters = \"yes\""]),
+        "render.hide_emitters",
+        6,
+        17,
+    );
+    message_has(&e, &["expected true or false", "yes"]);
+    assert_eq!(e.exit_code(), 2);
 }
 
 #[test]

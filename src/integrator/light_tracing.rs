@@ -382,7 +382,17 @@ impl LightTracer {
             return None;
         }
         counts.light += 1;
-        if scene.occluded(&shadow) {
+        let hidden = scene.settings.hide_emitters;
+        if hidden && scene.shapes[si.shape as usize].emission.is_some() {
+            // Camera rays pass through emitters: this point is never seen.
+            return None;
+        }
+        let blocked = if hidden {
+            scene.occluded_by_non_emitters(&shadow)
+        } else {
+            scene.occluded(&shadow)
+        };
+        if blocked {
             return None;
         }
         // The eye's importance for a pinhole over one pixel, 1/(A cos³θ)

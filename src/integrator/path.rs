@@ -252,7 +252,17 @@ impl PathState {
             _ => 1.0,
         };
         let ray = self.ray;
+        let hidden = self.depth == 0 && settings.hide_emitters;
+        let si = if hidden {
+            self.past_emitters(scene, si, counts)
+        } else {
+            si
+        };
         let Some(si) = si else {
+            if hidden {
+                // The environment is an emitter too: not seen directly.
+                return None;
+            }
             if let Some(env) = scene.environment {
                 let light_pdf = match &self.prev {
                     Some(pv) if !pv.delta => lights.pdf_given(
@@ -338,6 +348,23 @@ impl PathState {
             u_bsdf,
             u_rr,
         })
+    }
+
+    /// `hide_emitters`: the camera ray's first hit `si` that is not on an
+    /// emitting shape, the ray going on through those it meets (as
+    /// Mitsuba's `skip_area_emitters` does).
+    #[cold]
+    fn past_emitters(
+        &self,
+        scene: &Scene,
+        mut si: Option<SurfaceInteraction>,
+        counts: &mut RayCounts,
+    ) -> Option<SurfaceInteraction> {
+        while let Some(s) = si.filter(|s| scene.shapes[s.shape as usize].emission.is_some()) {
+            counts.bounce += 1;
+            si = scene.intersect_for(&spawn_ray(&s, self.ray.direction), self.rd.is_some());
+        }
+        si
     }
 
     /// The second half of [`vertex`](Self::vertex): the emitter sample's

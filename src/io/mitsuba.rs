@@ -66,6 +66,12 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
                 "        <integer name=\"rr_depth\" value=\"{}\"/>",
                 r.rr_depth
             );
+            if r.hide_emitters {
+                let _ = writeln!(
+                    xml,
+                    "        <boolean name=\"hide_emitters\" value=\"true\"/>"
+                );
+            }
             let _ = writeln!(xml, "    </integrator>");
         }
         IntegratorKind::Depth => {

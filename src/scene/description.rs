@@ -196,6 +196,12 @@ pub struct RenderSettings {
     /// piece rendered with another `--spp`, keeps the footprint of the
     /// render it continues by giving that render's spp here.
     pub footprint_spp: Option<u32>,
+    /// limn extension `render.hide_emitters` (Mitsuba's path integrator's
+    /// `hide_emitters`): camera rays pass through emitting shapes, and a
+    /// camera ray that meets nothing else adds nothing (the environment
+    /// is not seen directly). Emitters still light the scene and are seen
+    /// in reflections.
+    pub hide_emitters: bool,
     /// Not a scene key: `--allow-huge`, which lifts the memory limits of
     /// `scene::limits` (the film, the geometry, textures).
     pub allow_huge: bool,
@@ -219,6 +225,7 @@ impl Default for RenderSettings {
             sampler: SamplerKind::Sobol,
             light_paths: DEFAULT_LIGHT_PATHS,
             footprint_spp: None,
+            hide_emitters: false,
             allow_huge: false,
         }
     }

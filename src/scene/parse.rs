@@ -726,6 +726,9 @@ impl Ctx<'_> {
         if let Some(n) = &r.footprint_spp {
             out.footprint_spp = Some(self.count(n, &p.key("footprint_spp"), 1)?);
         }
+        if let Some(n) = &r.hide_emitters {
+            out.hide_emitters = self.boolean(n, &p.key("hide_emitters"))?;
+        }
         if let Some(n) = &r.light_paths {
             out.light_paths = self.number_where(
                 n,

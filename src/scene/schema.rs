@@ -104,6 +104,8 @@ pub(crate) struct Render {
     pub light_paths: Option<Node>,
     /// limn extension.
     pub footprint_spp: Option<Node>,
+    /// limn extension.
+    pub hide_emitters: Option<Node>,
 }
 
 #[derive(DeriveDeserialize, Debug)]

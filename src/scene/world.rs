@@ -121,6 +121,25 @@ impl Scene {
         self.bvh.occluded(ray)
     }
 
+    /// Whether a shape that emits nothing lies in (0, ray.t_max): the
+    /// camera's view under `hide_emitters`, which sees through emitters.
+    pub fn occluded_by_non_emitters(&self, ray: &Ray) -> bool {
+        let mut r = *ray;
+        while let Some(hit) = self.bvh.intersect(&r) {
+            let si = self.interaction_for(&r, &hit, false);
+            if self.shapes[si.shape as usize].emission.is_none() {
+                return true;
+            }
+            let origin = crate::geometry::offset_ray_origin(si.p, si.p_error, si.n, r.direction);
+            let left = r.t_max - (origin - r.origin).length();
+            if !(left > 0.0) {
+                return false;
+            }
+            r = Ray::new(origin, r.direction, left);
+        }
+        false
+    }
+
     /// Whether anything but primitive `skip` lies in (0, ray.t_max).
     pub fn occluded_except(&self, ray: &Ray, skip: u32) -> bool {
         self.bvh.occluded_except(ray, skip)

@@ -462,12 +462,7 @@ impl<'a> Importer<'a> {
             }
             _ => return Err(refused(o, "the path and direct integrators")),
         }
-        if self.boolean(o, "hide_emitters", false)? {
-            return Err(error(
-                &self.place_of(o, "hide_emitters"),
-                "hide_emitters is not supported: limn shows the emitters a camera ray meets",
-            ));
-        }
+        r.hide_emitters = self.boolean(o, "hide_emitters", false)?;
         Ok(())
     }
 
