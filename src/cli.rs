@@ -159,6 +159,9 @@ pub struct RenderJob {
     pub sets: Vec<SetFlag>,
     /// `--define NAME=VALUE`: a Mitsuba scene's parameters.
     pub defines: Vec<(String, String)>,
+    /// `--lenient`: a Mitsuba scene's unsupported parts are substituted by
+    /// their closest model (or left out), with a warning each.
+    pub lenient: bool,
     pub threads: Option<usize>,
     pub exposure: f32,
     pub quiet: bool,
@@ -342,7 +345,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         }
         None => None,
     };
-    let mut desc = crate::scene::load_scene_with(&job.scene, &job.sets, &job.defines)?;
+    let mut desc = crate::scene::load_scene_with(&job.scene, &job.sets, &job.defines, job.lenient)?;
     job.overrides.apply(&mut desc)?;
     desc.render.allow_huge = job.allow_huge;
     check_inputs_kept(job, &desc)?;

@@ -144,6 +144,13 @@ struct RenderArgs {
     /// of its <default>, as Mitsuba's -D does: --define spp=64 --define res=128.
     #[arg(long = "define", short = 'D', value_name = "NAME=VALUE", value_parser = parse_define)]
     defines: Vec<(String, String)>,
+    /// For a Mitsuba XML scene: where it uses what limn does not model,
+    /// substitute the closest model instead of refusing the scene, with a
+    /// warning naming each substitution's place (an unknown BSDF becomes
+    /// a diffuse one of its colour, a conductor's specular_reflectance is
+    /// dropped; an unknown shape, emitter or medium is left out).
+    #[arg(long)]
+    lenient: bool,
     /// Render only these sample indices of every pixel (END exclusive), a
     /// piece that `render merge` combines with the others.
     #[arg(long, value_name = "START..END", value_parser = parse_samples)]
@@ -398,6 +405,7 @@ fn run(cli: Cli) -> ExitCode {
             overrides: overrides.clone(),
             sets: a.sets.clone(),
             defines: a.defines.clone(),
+            lenient: a.lenient,
             threads: a.threads,
             exposure: a.exposure,
             quiet: a.quiet,

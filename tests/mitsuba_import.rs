@@ -921,6 +921,75 @@ fn an_xml_scene_renders_from_the_command_line() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--define"));
 }
 
+/// `--lenient`: what limn refuses becomes its closest model or is left
+/// out, with one warning per substitution naming its line; without it the
+/// same scene is refused (exit 2), and from the command line the render
+/// goes through with the warnings on standard error.
+#[test]
+fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
+    let xml = scene(
+        r#"<medium type="homogeneous" id="fog"/>
+    <shape type="sphere"><bsdf type="principled"><rgb name="base_color" value="0.2, 0.4, 0.6"/></bsdf></shape>
+    <shape type="sphere"><point name="center" x="2" y="0" z="0"/>
+        <bsdf type="conductor"><rgb name="specular_reflectance" value="0.5"/></bsdf></shape>
+    <shape type="disk"/>
+    <emitter type="spot"/>
+    <emitter type="constant"/>"#,
+    );
+    let e = load_err("lenient-strict", &xml);
+    assert!(e.contains("medium"), "{e}");
+    let p = write("lenient", &[("scene.xml", &xml)]);
+    let (d, warnings) = limn::scene::mitsuba::load_mitsuba_scene_lenient(&p, &[], true)
+        .unwrap_or_else(|e| panic!("{e}"));
+    for w in &warnings {
+        eprintln!("{w}");
+    }
+    assert_eq!(warnings.len(), 5, "{warnings:#?}");
+    // Each names its place (the body starts on line 9, after the sensor).
+    for (w, (line, what)) in warnings.iter().zip([
+        (9, "medium"),
+        (10, "principled"),
+        (12, "specular_reflectance"),
+        (13, "disk"),
+        (14, "spot"),
+    ]) {
+        assert!(
+            w.contains(&format!(":{line}:")) && w.contains(what) && w.contains("--lenient"),
+            "{w}"
+        );
+    }
+    assert_eq!(d.shapes.len(), 2, "the disk is left out");
+    assert!(d.point_lights.is_empty() && d.environment.is_some());
+    match &d.materials[d.shapes[0].material] {
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Constant(c),
+            ..
+        } => assert_eq!(*c, DVec3::new(0.2, 0.4, 0.6)),
+        m => panic!("principled became {m:?}"),
+    }
+    assert!(matches!(
+        d.materials[d.shapes[1].material],
+        MaterialDesc::Conductor { .. }
+    ));
+    let out = p.with_file_name("out.exr");
+    let run = |lenient: bool| {
+        let mut c = cli::render_bin();
+        c.arg(&p).arg("-o").arg(&out).arg("--quiet");
+        if lenient {
+            c.arg("--lenient");
+        }
+        c.output().unwrap()
+    };
+    let o = run(false);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!out.exists());
+    let o = run(true);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert_eq!(stderr.matches("--lenient").count(), 5, "{stderr}");
+    assert!(out.exists());
+}
+
 fn rel_close(a: DVec3, b: DVec3, scale: f64) -> bool {
     (a - b).length() <= 1e-6 * scale.max(1.0)
 }

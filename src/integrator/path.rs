@@ -241,6 +241,39 @@ impl PathState {
         si: Option<SurfaceInteraction>,
         counts: &mut RayCounts,
     ) -> Option<Shading<'s>> {
+        if self.depth == 0 && scene.settings.hide_emitters {
+            return self.begin_camera_vertex_past_emitters(scene, si, counts);
+        }
+        self.begin_vertex_at(scene, si, counts)
+    }
+
+    /// `hide_emitters`' first vertex: the camera ray goes on through every
+    /// emitting shape it meets (as Mitsuba's `skip_area_emitters` does),
+    /// and adds nothing if it then meets nothing (the environment is not
+    /// seen directly either). Out of line: the common path stays as it is.
+    #[cold]
+    #[inline(never)]
+    fn begin_camera_vertex_past_emitters<'s>(
+        &mut self,
+        scene: &'s Scene,
+        mut si: Option<SurfaceInteraction>,
+        counts: &mut RayCounts,
+    ) -> Option<Shading<'s>> {
+        while let Some(s) = si.filter(|s| scene.shapes[s.shape as usize].emission.is_some()) {
+            counts.bounce += 1;
+            si = scene.intersect_for(&spawn_ray(&s, self.ray.direction), self.rd.is_some());
+        }
+        si?;
+        self.begin_vertex_at(scene, si, counts)
+    }
+
+    #[inline(always)]
+    fn begin_vertex_at<'s>(
+        &mut self,
+        scene: &'s Scene,
+        si: Option<SurfaceInteraction>,
+        counts: &mut RayCounts,
+    ) -> Option<Shading<'s>> {
         // The camera ray is counted where it is made.
         if self.depth > 0 {
             counts.bounce += 1;
@@ -252,17 +285,7 @@ impl PathState {
             _ => 1.0,
         };
         let ray = self.ray;
-        let hidden = self.depth == 0 && settings.hide_emitters;
-        let si = if hidden {
-            self.past_emitters(scene, si, counts)
-        } else {
-            si
-        };
         let Some(si) = si else {
-            if hidden {
-                // The environment is an emitter too: not seen directly.
-                return None;
-            }
             if let Some(env) = scene.environment {
                 let light_pdf = match &self.prev {
                     Some(pv) if !pv.delta => lights.pdf_given(
@@ -348,23 +371,6 @@ impl PathState {
             u_bsdf,
             u_rr,
         })
-    }
-
-    /// `hide_emitters`: the camera ray's first hit `si` that is not on an
-    /// emitting shape, the ray going on through those it meets (as
-    /// Mitsuba's `skip_area_emitters` does).
-    #[cold]
-    fn past_emitters(
-        &self,
-        scene: &Scene,
-        mut si: Option<SurfaceInteraction>,
-        counts: &mut RayCounts,
-    ) -> Option<SurfaceInteraction> {
-        while let Some(s) = si.filter(|s| scene.shapes[s.shape as usize].emission.is_some()) {
-            counts.bounce += 1;
-            si = scene.intersect_for(&spawn_ray(&s, self.ray.direction), self.rd.is_some());
-        }
-        si
     }
 
     /// The second half of [`vertex`](Self::vertex): the emitter sample's

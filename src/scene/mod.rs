@@ -24,15 +24,17 @@ use std::path::Path;
 /// any other through the TOML reader. The importer's warnings go to
 /// standard error.
 pub fn load_scene(path: &Path) -> Result<SceneDescription> {
-    load_scene_with(path, &[], &[])
+    load_scene_with(path, &[], &[], false)
 }
 
-/// [`load_scene`] with `--set` overrides (TOML scenes) and `--define`
-/// parameters (Mitsuba scenes, in place of their `<default>`s).
+/// [`load_scene`] with `--set` overrides (TOML scenes), `--define`
+/// parameters (Mitsuba scenes, in place of their `<default>`s) and
+/// `--lenient` (Mitsuba scenes: substitute what limn does not model).
 pub fn load_scene_with(
     path: &Path,
     sets: &[overrides::SetFlag],
     defines: &[(String, String)],
+    lenient: bool,
 ) -> Result<SceneDescription> {
     if mitsuba::is_mitsuba_scene(path) {
         if let Some(s) = sets.first() {
@@ -42,7 +44,7 @@ pub fn load_scene_with(
             .at_key(format!("--set {}", s.key))
             .in_file(path));
         }
-        let (desc, warnings) = mitsuba::load_mitsuba_scene(path, defines)?;
+        let (desc, warnings) = mitsuba::load_mitsuba_scene_lenient(path, defines, lenient)?;
         for w in warnings {
             eprintln!("warning: {}: {w}", path.display());
         }

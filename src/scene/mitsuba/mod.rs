@@ -26,7 +26,20 @@ pub fn load_mitsuba_scene(
     path: &Path,
     defines: &[(String, String)],
 ) -> Result<(SceneDescription, Vec<String>)> {
+    load_mitsuba_scene_lenient(path, defines, false)
+}
+
+/// [`load_mitsuba_scene`]; with `lenient` (`--lenient`), what limn does
+/// not model is substituted by its closest model or left out, each with a
+/// warning, instead of refused.
+pub fn load_mitsuba_scene_lenient(
+    path: &Path,
+    defines: &[(String, String)],
+    lenient: bool,
+) -> Result<(SceneDescription, Vec<String>)> {
     let parsed = xml::parse_file(path, defines)?;
-    let desc = plugins::scene(&parsed.root, path, &parsed.search)?;
-    Ok((desc, parsed.warnings))
+    let (desc, substitutions) = plugins::scene_with(&parsed.root, path, &parsed.search, lenient)?;
+    let mut warnings = parsed.warnings;
+    warnings.extend(substitutions);
+    Ok((desc, warnings))
 }

@@ -51,6 +51,7 @@ const MICROFACET_PARAMS: [&str; 5] = [
     "sample_visible",
 ];
 const SHAPES: &str = "obj, ply, serialized, rectangle, cube and sphere";
+const SHAPE_PLUGINS: [&str; 6] = ["obj", "ply", "serialized", "rectangle", "cube", "sphere"];
 const EMITTERS: &str = "area, point, constant and envmap";
 
 fn error(place: &Place, message: impl Into<String>) -> Error {
@@ -63,9 +64,23 @@ fn what(o: &Object) -> String {
 
 /// Map the scene tree onto a [`SceneDescription`].
 pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDescription> {
+    scene_with(root, file, search, false).map(|(d, _)| d)
+}
+
+/// [`scene`], and with `lenient` what limn does not model is substituted
+/// by its closest model (or left out) instead of refused: one warning per
+/// substitution, naming its place, in the second value.
+pub fn scene_with(
+    root: &Object,
+    file: &Path,
+    search: &[PathBuf],
+    lenient: bool,
+) -> Result<(SceneDescription, Vec<String>)> {
     let mut ids = HashMap::new();
     collect_ids(root, &mut ids)?;
     let mut im = Importer {
+        lenient,
+        substitutions: Vec::new(),
         base: file.parent().unwrap_or(Path::new("")).to_path_buf(),
         search: search.to_vec(),
         ids,
@@ -117,6 +132,9 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
                 }
                 camera = Some(im.sensor(o, &mut render)?);
             }
+            "shape" if !SHAPE_PLUGINS.contains(&o.plugin.as_str()) => {
+                im.substitute(refused(o, SHAPES), "left out")?
+            }
             "shape" => shapes.push(im.shape(o, shapes.len())?),
             "emitter" => match o.plugin.as_str() {
                 "point" => point_lights.push(im.point_light(o)?),
@@ -147,7 +165,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
                         "an area emitter belongs inside a <shape> (or is referred to by one)",
                     ))
                 }
-                _ => return Err(refused(o, EMITTERS)),
+                _ => im.substitute(refused(o, EMITTERS), "left out")?,
             },
             // Definitions, used where they are referred to.
             "bsdf" | "texture" if o.id.is_some() => {}
@@ -160,7 +178,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
                     ),
                 ))
             }
-            _ => return Err(refused_tag(o)),
+            _ => im.substitute(refused_tag(o), "left out")?,
         }
     }
     for child in &root.children {
@@ -190,7 +208,7 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
     if im.bitmap_filters.first().is_some_and(|f| f.0 == "nearest") {
         render.texture_filter = TextureFilter::None;
     }
-    Ok(SceneDescription {
+    let desc = SceneDescription {
         file: file.to_path_buf(),
         render,
         camera,
@@ -199,7 +217,8 @@ pub fn scene(root: &Object, file: &Path, search: &[PathBuf]) -> Result<SceneDesc
         point_lights,
         environment,
         environment_map,
-    })
+    };
+    Ok((desc, im.substitutions))
 }
 
 fn collect_ids<'a>(o: &'a Object, ids: &mut HashMap<String, &'a Object>) -> Result<()> {
@@ -237,6 +256,10 @@ fn refused_tag(o: &Object) -> Error {
 }
 
 struct Importer<'a> {
+    /// `--lenient`: substitute instead of refusing (`substitute`).
+    lenient: bool,
+    /// The warnings of those substitutions.
+    substitutions: Vec<String>,
     base: PathBuf,
     /// `<path>` folders, searched before `base`.
     search: Vec<PathBuf>,
@@ -253,6 +276,17 @@ struct Importer<'a> {
 }
 
 impl<'a> Importer<'a> {
+    /// What limn does not model, `refusal`: an error, or under `lenient`
+    /// a warning that says what is used `instead`.
+    fn substitute(&mut self, refusal: Error, instead: &str) -> Result<()> {
+        if !self.lenient {
+            return Err(refusal);
+        }
+        self.substitutions
+            .push(format!("{refusal}; --lenient: {instead}"));
+        Ok(())
+    }
+
     /// A file the scene names: in the first `<path>` folder that has it,
     /// else beside the scene.
     fn resolve_file(&self, name: &str) -> PathBuf {
@@ -998,10 +1032,13 @@ impl<'a> Importer<'a> {
                 }
                 self.leaf(b, &names)?;
                 if self.rgb(b, "specular_reflectance", DVec3::ONE)? != DVec3::ONE {
-                    return Err(error(
-                        &self.place_of(b, "specular_reflectance"),
-                        "specular_reflectance other than 1 is not supported",
-                    ));
+                    self.substitute(
+                        error(
+                            &self.place_of(b, "specular_reflectance"),
+                            "specular_reflectance other than 1 is not supported",
+                        ),
+                        "1 (untinted)",
+                    )?;
                 }
                 // Mitsuba: eta and k (defaults 0 and 1, a perfect mirror)
                 // unless a named preset is given, never both.
@@ -1121,8 +1158,38 @@ impl<'a> Importer<'a> {
                     one_sided,
                 }
             }
-            _ => return Err(refused(b, BSDFS)),
+            _ => {
+                self.substitute(refused(b, BSDFS), "a diffuse BSDF of its colour")?;
+                MaterialDesc::Diffuse {
+                    reflectance: TextureDesc::Constant(self.closest_colour(b)),
+                    one_sided,
+                }
+            }
         })
+    }
+
+    /// The colour a BSDF limn does not model shows most: its first RGB
+    /// reflectance-like parameter, else Mitsuba's diffuse default, 0.5.
+    fn closest_colour(&self, b: &Object) -> DVec3 {
+        [
+            "reflectance",
+            "base_color",
+            "diffuse_reflectance",
+            "specular_reflectance",
+        ]
+        .iter()
+        .find_map(|n| match b.prop(n) {
+            Some(Property {
+                value: Value::Rgb(c),
+                ..
+            }) => Some(*c),
+            Some(Property {
+                value: Value::Float(f),
+                ..
+            }) => Some(DVec3::splat(*f)),
+            _ => None,
+        })
+        .unwrap_or(DVec3::splat(0.5))
     }
 
     /// A rough BSDF's microfacets: Mitsuba's `distribution` (default
