@@ -17,12 +17,8 @@ pub fn value(scene: &Scene, ray: &Ray, rd: Option<&RayDifferential>, kind: Integ
     match kind {
         IntegratorKind::Normals => si.ns * 0.5 + Vec3::splat(0.5),
         IntegratorKind::Albedo => {
-            let tc = match (sd, rd) {
-                (Some(sd), Some(rd)) => TexCoord {
-                    uv: si.uv,
-                    footprint: Some((sd.duvdx, sd.duvdy)),
-                    centre: sd.uv_offset(rd.centre),
-                },
+            let tc = match (&sd, rd) {
+                (Some(sd), Some(rd)) => TexCoord::over(si.uv, sd, rd.centre),
                 _ => TexCoord::point(si.uv),
             };
             material.albedo(&tc, &scene.images, scene.settings.texture_filter)

@@ -336,11 +336,7 @@ impl PathState {
             .map(|rd| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv));
         // The footprint is the sample's film cell, about the cell's centre.
         let tc = match (&sd, &self.rd) {
-            (Some(sd), Some(rd)) => TexCoord {
-                uv: si.uv,
-                footprint: Some((sd.duvdx, sd.duvdy)),
-                centre: sd.uv_offset(rd.centre),
-            },
+            (Some(sd), Some(rd)) => TexCoord::over(si.uv, sd, rd.centre),
             _ => TexCoord::point(si.uv),
         };
         let bsdf = material.bsdf(&tc, &scene.images, settings.texture_filter);

@@ -1,5 +1,6 @@
 //! Textures: functions of the surface coordinates (u, v).
 
+use crate::geometry::SurfaceDifferentials;
 use crate::material::checker::checker_footprint_average;
 use crate::material::mipmap::MipMap;
 use crate::scene::description::TextureFilter;
@@ -24,6 +25,17 @@ pub struct TexCoord {
 }
 
 impl TexCoord {
+    /// At `uv`, filtered over the footprint of differentials `sd`, whose
+    /// ray's footprint centre lies `centre` film steps away
+    /// (`RayDifferential::centre`).
+    pub fn over(uv: Vec2, sd: &SurfaceDifferentials, centre: Vec2) -> Self {
+        TexCoord {
+            uv,
+            footprint: Some((sd.duvdx, sd.duvdy)),
+            centre: sd.uv_offset(centre),
+        }
+    }
+
     pub fn point(uv: Vec2) -> Self {
         TexCoord {
             uv,

@@ -160,7 +160,7 @@ impl Camera {
     /// The ray through film position `film` in pixels: x to the right from
     /// the left edge, y down from the top edge (row 0 is the top row).
     pub fn generate_ray(&self, film: Vec2) -> Ray {
-        let (origin, d, _, t_max) = self.ray_f64(film);
+        let (origin, d, _, t_max, _) = self.ray_f64(film);
         Ray::new(origin.as_vec3(), d.as_vec3(), t_max)
     }
 
@@ -222,12 +222,6 @@ impl Camera {
         (std::array::from_fn(|l| DVec3::new(x[l], y[l], z[l])), inv)
     }
 
-    /// The unit direction through film position `film`, in f64.
-    #[inline(always)]
-    fn direction(&self, film: Vec2) -> DVec3 {
-        self.direction_and_inv_len(film).0
-    }
-
     /// The unit direction through `film` and 1 / the length of the
     /// unnormalized one it is made from.
     #[inline(always)]
@@ -261,8 +255,7 @@ impl Camera {
     /// their directions as the main ray does, so all three come from the
     /// eye.
     pub fn generate_ray_differential(&self, film: Vec2, step: Vec2) -> (Ray, RayDifferential) {
-        let (origin, d, shift, t_max) = self.ray_f64(film);
-        let (_, inv_len) = self.direction_and_inv_len(film);
+        let (origin, d, shift, t_max, inv_len) = self.ray_f64(film);
         let (dx, dy) = self.offset_directions(d, inv_len, step);
         let from_eye = |d: DVec3| (self.eye64 + d * shift).as_vec3();
         (
@@ -277,10 +270,10 @@ impl Camera {
         )
     }
 
-    /// Origin, direction, the distance from the eye to the origin and the
-    /// ray's length from there.
-    fn ray_f64(&self, film: Vec2) -> (DVec3, DVec3, f64, f32) {
-        let d = self.direction(film);
+    /// Origin, direction, the distance from the eye to the origin, the
+    /// ray's length from there, and `direction_and_inv_len`'s 1 / length.
+    fn ray_f64(&self, film: Vec2) -> (DVec3, DVec3, f64, f32, f64) {
+        let (d, inv_len) = self.direction_and_inv_len(film);
         let mut shift = 0.0;
         let mut origin = self.eye64;
         if let Some(e) = &self.entry {
@@ -306,7 +299,7 @@ impl Camera {
             }
             t_max = ((far * inv_cos - shift).max(0.0)) as f32;
         }
-        (origin, d, shift, t_max)
+        (origin, d, shift, t_max, inv_len)
     }
 
     /// Where world point `p` appears on the film: its film position (as
@@ -448,8 +441,8 @@ mod tests {
             let (d, inv_len) = cam.direction_and_inv_len(film);
             let errors = [8.0f32, 4.0, 2.0].map(|step| {
                 let (dx, dy) = cam.offset_directions(d, inv_len, Vec2::splat(step));
-                let ex = cam.direction(film + Vec2::new(step, 0.0));
-                let ey = cam.direction(film + Vec2::new(0.0, step));
+                let ex = cam.direction_and_inv_len(film + Vec2::new(step, 0.0)).0;
+                let ey = cam.direction_and_inv_len(film + Vec2::new(0.0, step)).0;
                 // Against the exact offsets' own size.
                 let size = (ex - d).length().min((ey - d).length());
                 assert!(size > 1e-3, "{size}");

@@ -50,8 +50,9 @@ const MICROFACET_PARAMS: [&str; 5] = [
     "alpha_v",
     "sample_visible",
 ];
-const SHAPES: &str = "obj, ply, serialized, rectangle, cube and sphere";
+/// The shape plugins `Importer::shape` reads, as its refusal names them.
 const SHAPE_PLUGINS: [&str; 6] = ["obj", "ply", "serialized", "rectangle", "cube", "sphere"];
+const SHAPES: &str = "obj, ply, serialized, rectangle, cube and sphere";
 const EMITTERS: &str = "area, point, constant and envmap";
 
 fn error(place: &Place, message: impl Into<String>) -> Error {
