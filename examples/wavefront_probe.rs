@@ -507,7 +507,7 @@ fn main() {
         integrator: "wavefront_probe".into(),
         footprint_spp: None,
     };
-    limn::io::film_exr::write_film(out.as_ref(), &film, &meta, false)
+    limn::io::film_exr::write_film(out.as_ref(), &film, &meta, false, false)
         .unwrap_or_else(|e| panic!("{e}"));
     println!(
         "{scene_path}: {spp} spp in {secs:.3} s ({:.2} Msamples/s, one thread, {})",

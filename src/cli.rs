@@ -3,15 +3,17 @@
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::io::film_exr::{read_film, write_film, FilmMeta};
+use crate::io::geometry_cache::GeometryCache;
 use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
 use crate::render::convergence::ConvergenceEstimate;
 use crate::render::film::Film;
 use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
+use crate::scene::build::build_scene_cached;
 use crate::scene::description::{
     GeometryDesc, IntegratorKind, SamplerKind, SceneDescription, SphereSampling, TextureFilter,
 };
 use crate::scene::overrides::SetFlag;
-use crate::scene::{build_scene, load_scene, Scene};
+use crate::scene::{load_scene, Scene};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -186,6 +188,9 @@ pub struct RenderJob {
     pub time_limit: Option<f64>,
     /// Stop once the estimated relMSE (render::convergence) falls below this.
     pub target_error: Option<f64>,
+    /// `--geometry-cache DIR`: take the built geometry from DIR, or store
+    /// it there (`io::geometry_cache`).
+    pub geometry_cache: Option<PathBuf>,
 }
 
 /// How a render ended, for the summary line and `--stats`.
@@ -227,9 +232,10 @@ fn write_output(
     meta: &FilmMeta,
     keep_sums: bool,
     exposure: f32,
+    parallel: bool,
 ) -> Result<()> {
     match ImageFormat::from_path(path)? {
-        ImageFormat::Exr => write_film(path, film, meta, keep_sums),
+        ImageFormat::Exr => write_film(path, film, meta, keep_sums, parallel),
         ImageFormat::Png => {
             let pixels = film.develop();
             write_image(
@@ -364,7 +370,9 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     }
     // Building first: it reports an unreadable mesh or texture at its key,
     // line and column in the scene; the hash then reads files that exist.
-    let scene = build_scene(&desc)?;
+    let cache =
+        (job.geometry_cache.as_deref()).and_then(|dir| GeometryCache::for_scene(dir, &desc));
+    let scene = build_scene_cached(&desc, cache.as_ref())?;
     let hash = crate::scene::hash::scene_hash(&desc)?;
     let (w, h, spp) = (
         scene.settings.width,
@@ -455,7 +463,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
                     t0.elapsed().as_secs_f64(),
                     hash,
                 );
-                if let Err(e) = write_output(&job.output, film, &meta, true, job.exposure) {
+                if let Err(e) = write_output(&job.output, film, &meta, true, job.exposure, false) {
                     checkpoint_error = Some(e);
                     return true;
                 }
@@ -488,6 +496,8 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         &meta,
         keep_sums || interrupted,
         job.exposure,
+        // As many cores as the render had (another pool, now idle).
+        job.threads != Some(1),
     )?;
     if let Some(p) = &job.stats {
         write_stats(p, job, &scene, &stats, &held, estimated_relmse)?;
@@ -673,11 +683,16 @@ pub fn compare_images(a: &Path, b: &Path, heatmap: Option<&Path>, json: bool) ->
 }
 
 /// `render info`: what a scene holds once built (with `overrides` applied).
-pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
+pub fn scene_info(
+    path: &Path,
+    overrides: &Overrides,
+    geometry_cache: Option<&Path>,
+) -> Result<String> {
     use std::fmt::Write;
     let mut desc = load_scene(path)?;
     overrides.apply(&mut desc)?;
-    let scene = build_scene(&desc)?;
+    let cache = geometry_cache.and_then(|dir| GeometryCache::for_scene(dir, &desc));
+    let scene = build_scene_cached(&desc, cache.as_ref())?;
     let mut s = String::new();
     let r = &scene.settings;
     let _ = writeln!(
@@ -753,5 +768,13 @@ pub fn scene_info(path: &Path, overrides: &Overrides) -> Result<String> {
         ph.leaf_blocks * 1e3,
         b.leaf_block_bytes as f64 / (1024.0 * 1024.0),
     );
+    if let Some(c) = &cache {
+        let how = if scene.geometry_cached {
+            "read from"
+        } else {
+            "built and stored in"
+        };
+        let _ = writeln!(s, "geometry: {how} {}", c.file.display());
+    }
     Ok(s)
 }

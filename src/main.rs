@@ -45,6 +45,10 @@ enum Command {
         /// Subdivision level for every mesh tagged with `subdivision`.
         #[arg(long)]
         subdiv_levels: Option<u32>,
+        /// Store the built geometry in DIR (or read it from there), as
+        /// render --geometry-cache does: a farm script prepares it once.
+        #[arg(long, value_name = "DIR")]
+        geometry_cache: Option<PathBuf>,
     },
     /// Write a Mitsuba 3 scene (scene.xml, PLY meshes, textures) meaning
     /// exactly what SCENE means, with Mitsuba's differing defaults stated.
@@ -151,6 +155,13 @@ struct RenderArgs {
     /// dropped; an unknown shape, emitter or medium is left out).
     #[arg(long)]
     lenient: bool,
+    /// Keep the built geometry (subdivided meshes, the BVH's tree) in DIR
+    /// and take it from there when the same geometry is rendered again by
+    /// the same limn binary: the pieces of a farm render then build it
+    /// once. The image is the same bit for bit; a cache file that does not
+    /// match or is damaged is ignored with a warning and rewritten.
+    #[arg(long, value_name = "DIR")]
+    geometry_cache: Option<PathBuf>,
     /// Render only these sample indices of every pixel (END exclusive), a
     /// piece that `render merge` combines with the others.
     #[arg(long, value_name = "START..END", value_parser = parse_samples)]
@@ -285,12 +296,13 @@ fn run(cli: Cli) -> ExitCode {
         Some(Command::Info {
             scene,
             subdiv_levels,
+            geometry_cache,
         }) => {
             let overrides = Overrides {
                 subdiv_levels,
                 ..Default::default()
             };
-            return printed(scene_info(&scene, &overrides));
+            return printed(scene_info(&scene, &overrides, geometry_cache.as_deref()));
         }
         Some(Command::ExportMitsuba { scene, output }) => {
             return printed(
@@ -419,6 +431,7 @@ fn run(cli: Cli) -> ExitCode {
             allow_huge: a.allow_huge,
             time_limit: a.time_limit,
             target_error: a.target_error,
+            geometry_cache: a.geometry_cache.clone(),
         };
         jobs.push(job);
     }

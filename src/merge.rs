@@ -304,7 +304,7 @@ pub fn merge_to(pieces: &[PathBuf], out: &Path, keep_sums: bool) -> Result<Strin
     let (film, meta) = merge_pieces(pieces)?;
     match format {
         crate::io::output::ImageFormat::Exr => {
-            crate::io::film_exr::write_film(out, &film, &meta, keep_sums)?
+            crate::io::film_exr::write_film(out, &film, &meta, keep_sums, true)?
         }
         crate::io::output::ImageFormat::Png => {
             let px = film.develop();

@@ -1582,7 +1582,7 @@ fn crafted_pieces_are_refused_with_the_file_named() {
         let mut m = meta.clone();
         edit(&mut m);
         let piece = dir.join(name);
-        write_film(&piece, &film, &m, true).unwrap();
+        write_film(&piece, &film, &m, true, false).unwrap();
         for pieces in [vec![s(&piece)], vec![s(&other), s(&piece)]] {
             let mut args = vec!["merge"];
             args.extend(&pieces);

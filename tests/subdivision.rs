@@ -1412,7 +1412,7 @@ fn the_cli_overrides_levels_and_info_reports_them() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("ico.toml");
     std::fs::write(&path, ico_scene(1, ", limit = false")).unwrap();
-    let info = limn::cli::scene_info(&path, &Default::default()).unwrap();
+    let info = limn::cli::scene_info(&path, &Default::default(), None).unwrap();
     assert!(
         info.contains("ico: 20 → 80 triangles (Loop subdivision, 1 level)"),
         "{info}"
@@ -1422,7 +1422,7 @@ fn the_cli_overrides_levels_and_info_reports_them() {
         subdiv_levels: Some(3),
         ..Default::default()
     };
-    let info = limn::cli::scene_info(&path, &o).unwrap();
+    let info = limn::cli::scene_info(&path, &o, None).unwrap();
     assert!(
         info.contains("ico: 20 → 1280 triangles (Loop subdivision, 3 levels)"),
         "{info}"
@@ -1431,7 +1431,7 @@ fn the_cli_overrides_levels_and_info_reports_them() {
         subdiv_levels: Some(9),
         ..Default::default()
     };
-    let e = limn::cli::scene_info(&path, &o).unwrap_err();
+    let e = limn::cli::scene_info(&path, &o, None).unwrap_err();
     assert_eq!(e.place.key.as_deref(), Some("--subdiv-levels"));
     assert_eq!(e.exit_code(), 2);
     let _ = std::fs::remove_dir_all(&dir);

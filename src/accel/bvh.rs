@@ -27,11 +27,13 @@
 #[cfg(target_arch = "x86_64")]
 use crate::accel::leaf::intersect_block_avx2;
 use crate::accel::leaf::{BlockHits, LaneHit, LeafBlocks};
-use crate::accel::node::{wide_nodes, NodeRay, NodeTest, WideNode};
+use crate::accel::node::{
+    cwbvh_links, tree_depth, wide_nodes, NodeLinks, NodeRay, NodeTest, WideNode,
+};
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
 use crate::geometry::triangle::LazySheared;
 use crate::geometry::Ray;
-use glam::{UVec2, Vec3, Vec3A};
+use glam::{UVec2, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::builder::build_cwbvh;
 use obvhs::cwbvh::CwBvh;
@@ -96,15 +98,7 @@ impl Bvh {
     pub fn build(primitives: Vec<Primitive>) -> Self {
         let start = std::time::Instant::now();
         if primitives.is_empty() {
-            return Bvh {
-                nodes: Vec::new(),
-                depth: 0,
-                primitives,
-                node_test: NodeTest::best(),
-                leaves: LeafBlocks::default(),
-                build_seconds: 0.0,
-                build_phases: BuildPhases::default(),
-            };
+            return Self::assemble(primitives, Vec::new(), 0, start);
         }
         let aabbs: Vec<Aabb> = primitives
             .par_iter()
@@ -130,6 +124,42 @@ impl Bvh {
             cwbvh = median_split_cwbvh(&aabbs);
             depth = cwbvh_depth(&cwbvh);
         }
+        let tree_seconds = start.elapsed().as_secs_f64();
+        let links = cwbvh_links(&cwbvh);
+        let ordered: Vec<Primitive> = cwbvh
+            .primitive_indices
+            .par_iter()
+            .map(|&i| primitives[i as usize])
+            .collect();
+        let mut bvh = Self::assemble(ordered, links, depth, start);
+        bvh.build_phases.reorder += bvh.build_phases.tree - tree_seconds;
+        bvh.build_phases.tree = tree_seconds;
+        bvh
+    }
+
+    /// A BVH with a tree built before: `links` as [`Bvh::links`] gave them,
+    /// over `ordered`, its primitives in its order. None where the links do
+    /// not make a tree over them (checked in full: a damaged tree is never
+    /// walked).
+    pub fn from_ordered(ordered: Vec<Primitive>, links: Vec<NodeLinks>) -> Option<Self> {
+        let start = std::time::Instant::now();
+        let depth = tree_depth(&links, ordered.len(), MAX_DEPTH - 1)?;
+        Some(Self::assemble(ordered, links, depth, start))
+    }
+
+    /// The tree's links, node by node (its boxes follow from the primitives).
+    pub fn links(&self) -> Vec<NodeLinks> {
+        self.nodes.iter().map(NodeLinks::of).collect()
+    }
+
+    /// The traversal's nodes and leaf blocks for `ordered` (in BVH order)
+    /// under `links`; the time since `start` before this is the tree's.
+    fn assemble(
+        ordered: Vec<Primitive>,
+        links: Vec<NodeLinks>,
+        depth: usize,
+        start: std::time::Instant,
+    ) -> Self {
         let mut phases = BuildPhases::default();
         let mut lap = start;
         let mut split = || {
@@ -139,19 +169,12 @@ impl Bvh {
             s
         };
         phases.tree = split();
-        let ordered: Vec<Primitive> = cwbvh
-            .primitive_indices
-            .iter()
-            .map(|&i| primitives[i as usize])
-            .collect();
-        phases.reorder = split();
-        let bounds: Vec<(Vec3, Vec3)> = ordered.iter().map(|p| p.bounds()).collect();
-        let nodes = wide_nodes(&cwbvh, &bounds);
+        let nodes = wide_nodes(&links, &ordered);
         phases.nodes = split();
         // Only the AVX2 traversal reads the blocks (and without them it
         // tests one triangle at a time): `LIMN_NODE_TEST=baseline` saves
         // their memory.
-        let leaves = if NodeTest::best() == NodeTest::Avx2 {
+        let leaves = if NodeTest::best() == NodeTest::Avx2 && !ordered.is_empty() {
             LeafBlocks::build(&nodes, &ordered)
         } else {
             LeafBlocks::default()
@@ -168,7 +191,6 @@ impl Bvh {
         }
     }
 
-    /// Nodes on the longest path from the root to a leaf.
     pub fn depth(&self) -> usize {
         self.depth
     }

@@ -25,6 +25,7 @@ use crate::accel::node::WideNode;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::ShearedRay;
 use glam::Vec3;
+use rayon::prelude::*;
 
 pub const LANES: usize = 8;
 
@@ -64,48 +65,65 @@ impl LeafBlocks {
         let has_spheres = primitives
             .iter()
             .any(|p| matches!(p, Primitive::Sphere { .. }));
-        let mut out = LeafBlocks {
-            blocks: Vec::new(),
-            first_block: vec![0; nodes.len()],
-            sphere_bits: if has_spheres {
-                vec![0; nodes.len()]
-            } else {
-                Vec::new()
-            },
-        };
-        for (index, node) in nodes.iter().enumerate() {
-            // One past the node's last leaf primitive, relative to its base.
-            let mut end = 0u32;
-            for c in 0..8 {
-                if !node.is_empty(c) && node.is_leaf(c) {
-                    let (start, count) = node.child_primitives(c);
-                    end = end.max(start - node.primitive_base_idx + count);
-                }
-            }
-            out.first_block[index] = out.blocks.len() as u32;
-            let base = node.primitive_base_idx as usize;
-            for k in 0..(end as usize).div_ceil(LANES) {
-                let mut block = TriangleBlock::EMPTY;
-                for lane in 0..LANES {
-                    let local = k * LANES + lane;
-                    if local >= end as usize {
-                        break;
-                    }
-                    match primitives[base + local] {
-                        Primitive::Triangle { p, .. } => {
-                            for (corner, v) in p.iter().enumerate() {
-                                for axis in 0..3 {
-                                    block.v[corner][axis][lane] = v[axis];
+        // One past each node's last leaf primitive, relative to its base.
+        let ends: Vec<u32> = nodes
+            .iter()
+            .map(|node| {
+                (0..8)
+                    .filter(|&c| !node.is_empty(c) && node.is_leaf(c))
+                    .map(|c| {
+                        let (start, count) = node.child_primitives(c);
+                        start - node.primitive_base_idx + count
+                    })
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        // Each node's blocks filled in parallel, in place: the vector is
+        // sized up front (growing 70 MB by doubling copies it and faults its
+        // pages in twice).
+        let total: usize = ends.iter().map(|&e| (e as usize).div_ceil(LANES)).sum();
+        let mut blocks = vec![TriangleBlock::EMPTY; total];
+        let mut first_block = Vec::with_capacity(nodes.len());
+        let mut parts = Vec::with_capacity(nodes.len());
+        let mut rest = &mut blocks[..];
+        for (node, &end) in nodes.iter().zip(&ends) {
+            first_block.push((total - rest.len()) as u32);
+            let (part, tail) =
+                std::mem::take(&mut rest).split_at_mut((end as usize).div_ceil(LANES));
+            parts.push((node.primitive_base_idx as usize, end as usize, part));
+            rest = tail;
+        }
+        let sphere_bits: Vec<u32> = parts
+            .into_par_iter()
+            .map(|(base, end, part)| {
+                let mut spheres = 0u32;
+                for (k, block) in part.iter_mut().enumerate() {
+                    for lane in 0..LANES {
+                        let local = k * LANES + lane;
+                        if local >= end {
+                            break;
+                        }
+                        match primitives[base + local] {
+                            Primitive::Triangle { p, .. } => {
+                                for (corner, v) in p.iter().enumerate() {
+                                    for axis in 0..3 {
+                                        block.v[corner][axis][lane] = v[axis];
+                                    }
                                 }
                             }
+                            Primitive::Sphere { .. } => spheres |= 1 << local,
                         }
-                        Primitive::Sphere { .. } => out.sphere_bits[index] |= 1 << local,
                     }
                 }
-                out.blocks.push(block);
-            }
+                spheres
+            })
+            .collect();
+        LeafBlocks {
+            blocks,
+            first_block,
+            sphere_bits: if has_spheres { sphere_bits } else { Vec::new() },
         }
-        out
     }
 
     pub fn bytes(&self) -> usize {

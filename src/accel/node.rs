@@ -13,6 +13,7 @@
 //! by that bound; the boxes are as tight as their contents, so rays enter
 //! fewer of them. docs/performance.md has the measurements.
 
+use crate::geometry::primitive::Primitive;
 use crate::geometry::ray::gamma;
 use crate::geometry::Ray;
 use glam::{Vec3, Vec3A};
@@ -96,50 +97,170 @@ impl WideNode {
     }
 }
 
-/// The traversal's nodes, one per obvhs node and in its order, every
-/// child's box the exact bounds of the `prims` under it (each primitive's
-/// conservative f32 box, in BVH order).
-pub fn wide_nodes(cwbvh: &CwBvh, prims: &[(Vec3, Vec3)]) -> Vec<WideNode> {
-    let mut out = vec![WideNode::EMPTY; cwbvh.nodes.len()];
-    if !cwbvh.nodes.is_empty() {
-        fill(cwbvh, 0, prims, &mut out);
+/// A node's links without its boxes: what the tree is, apart from where
+/// its primitives lie. The boxes follow from the primitives
+/// ([`wide_nodes`]), so a stored tree ([`crate::scene::cache`]) holds only
+/// these.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NodeLinks {
+    pub meta: [u8; 8],
+    pub child_base_idx: u32,
+    pub primitive_base_idx: u32,
+    pub imask: u8,
+}
+
+impl NodeLinks {
+    pub fn of(node: &WideNode) -> Self {
+        NodeLinks {
+            meta: node.meta,
+            child_base_idx: node.child_base_idx,
+            primitive_base_idx: node.primitive_base_idx,
+            imask: node.imask,
+        }
+    }
+}
+
+/// obvhs's tree as links, in its node order.
+pub fn cwbvh_links(cwbvh: &CwBvh) -> Vec<NodeLinks> {
+    cwbvh
+        .nodes
+        .iter()
+        .map(|n| NodeLinks {
+            meta: n.child_meta,
+            child_base_idx: n.child_base_idx,
+            primitive_base_idx: n.primitive_base_idx,
+            imask: n.imask,
+        })
+        .collect()
+}
+
+/// Whether `links` is a tree the traversal can walk over `primitives`
+/// primitives, and its depth if so: every child slot encoded as obvhs
+/// encodes it (an internal child's byte is its own slot + 24 with a count
+/// of one, its `imask` bit set; a leaf's first primitive and unary count
+/// of 1–3 stay below bit 24), every node reached from the root exactly
+/// once and stored after its parent, at most `max_depth` levels, and every primitive in exactly one
+/// leaf. A tree read from a file is walked only after this holds, so a
+/// damaged one cannot send the traversal out of bounds.
+pub fn tree_depth(links: &[NodeLinks], primitives: usize, max_depth: usize) -> Option<usize> {
+    if links.is_empty() {
+        return (primitives == 0).then_some(0);
+    }
+    let mut seen = vec![false; links.len()];
+    let mut covered = vec![false; primitives];
+    let mut stack = vec![(0usize, 1usize)];
+    seen[0] = true;
+    let mut depth = 0;
+    while let Some((n, d)) = stack.pop() {
+        if d > max_depth {
+            return None;
+        }
+        depth = depth.max(d);
+        let node = &links[n];
+        let internal = node.imask.count_ones() as usize;
+        if node.child_base_idx as usize + internal > links.len() {
+            return None;
+        }
+        for c in 0..8 {
+            let m = node.meta[c];
+            let is_internal = node.imask & (1 << c) != 0;
+            if is_internal {
+                if m != 0b0010_0000 | (24 + c as u8) {
+                    return None;
+                }
+                let below = node.imask as u32 & ((1u32 << c) - 1);
+                let child = (node.child_base_idx + below.count_ones()) as usize;
+                if child <= n || std::mem::replace(&mut seen[child], true) {
+                    return None;
+                }
+                stack.push((child, d + 1));
+            } else if m != 0 {
+                let (offset, unary) = ((m & 0b1_1111) as usize, m >> 5);
+                let count = match unary {
+                    0b001 => 1,
+                    0b011 => 2,
+                    0b111 => 3,
+                    _ => return None,
+                };
+                if offset + count > 24 {
+                    return None;
+                }
+                let start = node.primitive_base_idx as usize + offset;
+                let leaf = covered.get_mut(start..start + count)?;
+                if leaf.iter().any(|&c| c) {
+                    return None;
+                }
+                leaf.fill(true);
+            }
+        }
+    }
+    (seen.iter().all(|&s| s) && covered.iter().all(|&c| c)).then_some(depth)
+}
+
+/// The traversal's nodes, one per link and in its order, every child's
+/// box the exact bounds of the `prims` under it (each primitive's
+/// conservative f32 box; `prims` in BVH order). `links` must be a tree
+/// over `prims` ([`tree_depth`]).
+pub fn wide_nodes(links: &[NodeLinks], prims: &[Primitive]) -> Vec<WideNode> {
+    use rayon::prelude::*;
+    // Leaf children first, node by node in parallel.
+    let mut out: Vec<WideNode> = links
+        .par_iter()
+        .map(|l| {
+            let mut wide = WideNode {
+                meta: l.meta,
+                child_base_idx: l.child_base_idx,
+                primitive_base_idx: l.primitive_base_idx,
+                imask: l.imask,
+                ..WideNode::EMPTY
+            };
+            for c in 0..8 {
+                if wide.is_empty(c) || !wide.is_leaf(c) {
+                    continue;
+                }
+                let (start, count) = wide.child_primitives(c);
+                let (lo, hi) = prims[start as usize..(start + count) as usize].iter().fold(
+                    (Vec3::INFINITY, Vec3::NEG_INFINITY),
+                    |(a, b), p| {
+                        let (lo, hi) = p.bounds();
+                        (a.min(lo), b.max(hi))
+                    },
+                );
+                wide.set_child_box(c, lo, hi);
+            }
+            wide
+        })
+        .collect();
+    // Then internal children, from the last node back: a node's children
+    // come after it ([`tree_depth`] checks it), so theirs are complete. An
+    // empty slot's box (+∞, −∞) leaves the union alone.
+    for i in (0..out.len()).rev() {
+        let mut wide = out[i];
+        for c in 0..8 {
+            if wide.is_empty(c) || wide.is_leaf(c) {
+                continue;
+            }
+            let child = &out[wide.child_node(c) as usize];
+            let mut lo = Vec3::INFINITY;
+            let mut hi = Vec3::NEG_INFINITY;
+            for k in 0..8 {
+                lo = lo.min(Vec3::new(child.lo[0][k], child.lo[1][k], child.lo[2][k]));
+                hi = hi.max(Vec3::new(child.hi[0][k], child.hi[1][k], child.hi[2][k]));
+            }
+            wide.set_child_box(c, lo, hi);
+        }
+        out[i] = wide;
     }
     out
 }
 
-/// Node `index` and the nodes below it; returns its box.
-fn fill(cwbvh: &CwBvh, index: usize, prims: &[(Vec3, Vec3)], out: &mut [WideNode]) -> (Vec3, Vec3) {
-    let node = &cwbvh.nodes[index];
-    let mut wide = WideNode {
-        meta: node.child_meta,
-        child_base_idx: node.child_base_idx,
-        primitive_base_idx: node.primitive_base_idx,
-        imask: node.imask,
-        ..WideNode::EMPTY
-    };
-    let mut all = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for c in 0..8 {
-        if wide.is_empty(c) {
-            continue;
-        }
-        let (lo, hi) = if wide.is_leaf(c) {
-            let (start, count) = wide.child_primitives(c);
-            prims[start as usize..(start + count) as usize]
-                .iter()
-                .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), (lo, hi)| {
-                    (a.min(*lo), b.max(*hi))
-                })
-        } else {
-            fill(cwbvh, wide.child_node(c) as usize, prims, out)
-        };
+impl WideNode {
+    fn set_child_box(&mut self, c: usize, lo: Vec3, hi: Vec3) {
         for axis in 0..3 {
-            wide.lo[axis][c] = lo[axis];
-            wide.hi[axis][c] = hi[axis];
+            self.lo[axis][c] = lo[axis];
+            self.hi[axis][c] = hi[axis];
         }
-        all = (all.0.min(lo), all.1.max(hi));
     }
-    out[index] = wide;
-    all
 }
 
 /// Which node test the traversal runs. Both compute the same operations in

@@ -113,7 +113,16 @@ fn text(s: &str) -> AttributeValue {
 
 /// Write `film` (its window is the crop) as an EXR: the image, and with
 /// `keep_sums` also the exact sums that `read_film` gives back.
-pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) -> Result<()> {
+/// `parallel`: compress the EXR's blocks on all cores (the same bytes; a
+/// film with its sums takes a tenth of a second a megapixel to compress
+/// on one).
+pub fn write_film(
+    path: &Path,
+    film: &Film,
+    meta: &FilmMeta,
+    keep_sums: bool,
+    parallel: bool,
+) -> Result<()> {
     let (w, h) = ((film.x1 - film.x0) as usize, (film.y1 - film.y0) as usize);
     let image = film.develop();
     let mut channels: exr::prelude::SmallVec<[AnyChannel<FlatSamples>; 4]> =
@@ -193,10 +202,13 @@ pub fn write_film(path: &Path, film: &Film, meta: &FilmMeta, keep_sums: bool) ->
     );
     let img = Image::from_layer(layer);
     write_atomically(path, |wr| {
-        img.write()
-            .non_parallel()
-            .to_buffered(wr)
-            .map_err(|e| e.to_string())
+        let write = img.write();
+        let write = if parallel {
+            write
+        } else {
+            write.non_parallel()
+        };
+        write.to_buffered(wr).map_err(|e| e.to_string())
     })
 }
 

@@ -2,6 +2,7 @@
 
 pub mod files;
 pub mod film_exr;
+pub mod geometry_cache;
 pub mod image;
 pub mod mesh;
 pub mod meshfile;

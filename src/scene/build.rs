@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::integrator::light_tracing::LightTracer;
+use crate::io::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
 use crate::io::mesh::MeshData;
 use crate::light::{Distribution1D, EnvironmentMap, Light, LightSet, NO_PRIMITIVE};
 use crate::material::microfacet::{Microfacet, MicrofacetKind};
@@ -27,36 +28,40 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
-    // The meshes' triangles against the memory budget, shape by shape,
-    // each before it is subdivided.
-    let mut room = crate::scene::limits::max_triangles(desc.render.allow_huge);
-    let mut geometries = Vec::with_capacity(desc.shapes.len());
-    for sd in &desc.shapes {
-        let g = shape_geometry(sd, room).map_err(|mut e| {
-            e.place.file.get_or_insert_with(|| desc.file.clone());
-            e
-        })?;
-        if let WorldGeometry::Mesh(md) = &g {
-            room = room.saturating_sub(md.triangles.len() as u64);
+    build_scene_cached(desc, None)
+}
+
+/// [`build_scene`], taking the geometry (meshes subdivided and placed,
+/// spheres, the BVH's tree) from `cache` where it holds this scene's, and
+/// writing it there where not (a failed write is a warning). The scene is
+/// the same either way, bit for bit.
+pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>) -> Result<Scene> {
+    let mut cached = cache.and_then(|c| {
+        let g = c.load()?;
+        let fits = g.shapes.len() == desc.shapes.len()
+            && g.shapes.iter().zip(&desc.shapes).all(|(cs, sd)| {
+                matches!(cs, CachedShape::Sphere { .. })
+                    == matches!(sd.geometry, GeometryDesc::Sphere { .. })
+            });
+        if !fits {
+            eprintln!(
+                "warning: geometry cache {} does not fit the scene's shapes; building the geometry instead",
+                c.file.display()
+            );
         }
-        geometries.push(g);
-    }
-    for (sd, g) in desc.shapes.iter().zip(&geometries) {
-        if let WorldGeometry::Mesh(md) = g {
-            if let Some(p) = md.positions.iter().find(|p| !p.is_finite()) {
-                return Err(Error::input(format!(
-                    "shape '{}': the transform takes a vertex out of the range of numbers ({p})",
-                    sd.name
-                ))
-                .in_file(&desc.file)
-                .at_key(format!("{}.transform", sd.name)));
-            }
+        fits.then_some(g)
+    });
+    let (frame, (lo, hi), geometries) = match &mut cached {
+        Some(g) => (g.frame, g.bounds, None),
+        None => {
+            let geometries = world_geometries(desc)?;
+            let (frame, bounds) = render_frame(&geometries, desc.camera.eye);
+            check_shape_sizes(desc, &geometries)?;
+            (frame, bounds, Some(geometries))
         }
-    }
-    let (frame, (lo, hi)) = render_frame(&geometries, desc.camera.eye);
+    };
     let s = frame.scale;
     check_frame(desc, &frame)?;
-    check_shape_sizes(desc, &geometries)?;
 
     let max_texels = crate::scene::limits::max_texels(desc.render.allow_huge);
     let mut images = Vec::new();
@@ -110,11 +115,31 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         });
     }
 
-    let mut primitives = Vec::new();
+    // Each shape's geometry in the render frame (a mesh's f64 data is
+    // dropped as it is converted).
+    let placed: Vec<CachedShape<Mesh>> = match (geometries, &mut cached) {
+        (Some(geometries), _) => geometries
+            .into_iter()
+            .enumerate()
+            .map(|(i, g)| match g {
+                WorldGeometry::Sphere { center, radius } => CachedShape::Sphere { center, radius },
+                WorldGeometry::Mesh(md) => {
+                    let material = &materials[desc.shapes[i].material];
+                    let partials = material.uses_textures()
+                        || material.may_sample_delta()
+                        || desc.render.integrator == IntegratorKind::Footprint;
+                    CachedShape::Mesh(render_mesh(&md, &frame, i as u32, partials))
+                }
+            })
+            .collect(),
+        (None, Some(g)) => std::mem::take(&mut g.shapes),
+        (None, None) => unreachable!("the geometry is either built or cached"),
+    };
+    let mut spheres_placed = Vec::new();
     let mut meshes = Vec::new();
     let mut shapes = Vec::with_capacity(desc.shapes.len());
     let mut lights = Vec::new();
-    for (i, (sd, g)) in desc.shapes.iter().zip(&geometries).enumerate() {
+    for (i, (sd, g)) in desc.shapes.iter().zip(placed).enumerate() {
         let shape_id = i as u32;
         let emission = sd
             .emission
@@ -122,12 +147,9 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
             .map(|e| e.as_vec3());
         let mut light = None;
         match g {
-            WorldGeometry::Sphere { center, radius } => {
-                let sphere = Sphere::from_f64(frame.to_render(*center), *radius * s);
-                primitives.push(Primitive::Sphere {
-                    sphere,
-                    shape: shape_id,
-                });
+            CachedShape::Sphere { center, radius } => {
+                let sphere = Sphere::from_f64(frame.to_render(center), radius * s);
+                spheres_placed.push((i, center, radius, sphere));
                 if let Some(e) = emission {
                     light = Some(lights.len() as u32);
                     lights.push(Light::Sphere {
@@ -138,42 +160,14 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
                     });
                 }
             }
-            WorldGeometry::Mesh(md) => {
-                let mesh_id = meshes.len() as u32;
-                let material = &materials[sd.material];
-                let partials = material.uses_textures()
-                    || material.may_sample_delta()
-                    || desc.render.integrator == IntegratorKind::Footprint;
-                let mesh = render_mesh(md, &frame, shape_id, partials);
-                let mut emitting = Vec::new();
-                let mut areas = Vec::new();
-                for (f, t) in mesh.triangles.iter().enumerate() {
-                    let p = [
-                        mesh.positions[t[0] as usize],
-                        mesh.positions[t[1] as usize],
-                        mesh.positions[t[2] as usize],
-                    ];
-                    // Degenerate triangles can never be hit; keep them out.
-                    let area = 0.5 * crate::geometry::triangle::area_vector(p).length();
-                    if !(area > 0.0) {
-                        continue;
+            CachedShape::Mesh(mesh) => {
+                if let Some(e) = emission {
+                    let (emitting, areas): (Vec<_>, Vec<_>) =
+                        mesh_triangles(&mesh).map(|(_, p, area)| (p, area)).unzip();
+                    if let Some(d) = Distribution1D::new(&areas) {
+                        light = Some(lights.len() as u32);
+                        lights.push(Light::triangles(shape_id, emitting, d, e));
                     }
-                    if (p[1] - p[0]).cross(p[2] - p[0]) == Vec3::ZERO {
-                        continue;
-                    }
-                    primitives.push(Primitive::Triangle {
-                        p,
-                        mesh: mesh_id,
-                        face: f as u32,
-                    });
-                    if emission.is_some() {
-                        emitting.push(p);
-                        areas.push(area);
-                    }
-                }
-                if let (Some(e), Some(d)) = (emission, Distribution1D::new(&areas)) {
-                    light = Some(lights.len() as u32);
-                    lights.push(Light::triangles(shape_id, emitting, d, e));
                 }
                 meshes.push(mesh);
             }
@@ -210,7 +204,25 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         }
     }
 
-    let bvh = Bvh::build(primitives);
+    let spheres: Vec<(u32, Sphere)> = spheres_placed.iter().map(|s| (s.0 as u32, s.3)).collect();
+    let from_cache = cached.take().map(|g| {
+        let ordered = cached_primitives(&g.primitives, &meshes, &spheres);
+        ordered.and_then(|ordered| Bvh::from_ordered(ordered, g.links))
+    });
+    let built_here = !matches!(from_cache, Some(Some(_)));
+    let bvh = match from_cache {
+        Some(Some(bvh)) => bvh,
+        stale => {
+            if let (Some(None), Some(c)) = (stale, cache) {
+                eprintln!(
+                    "warning: geometry cache {} holds a BVH that is not a tree over the \
+                     scene's primitives; building it instead",
+                    c.file.display()
+                );
+            }
+            Bvh::build(scene_primitives(&meshes, &spheres, desc.shapes.len()))
+        }
+    };
     // Where the BVH put each sphere, for the lights on spheres.
     if lights.iter().any(|l| matches!(l, Light::Sphere { .. })) {
         let sphere_at: HashMap<u32, u32> = bvh
@@ -295,9 +307,140 @@ pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
         differential_step: differential_step(desc.footprint_spp().unwrap_or(desc.render.spp)),
         parametric: has_textures || differentials || desc.render.integrator == IntegratorKind::Uv,
         light_tracer: None,
+        geometry_cached: !built_here,
     };
     scene.light_tracer = LightTracer::new(&scene);
+    if let (Some(c), true) = (cache, built_here) {
+        let mut meshes = scene.meshes.iter();
+        let mut spheres = spheres_placed.into_iter().peekable();
+        let shapes = (0..desc.shapes.len())
+            .map(|i| match spheres.next_if(|s| s.0 == i) {
+                Some((_, center, radius, _)) => Some(CachedShape::Sphere { center, radius }),
+                None => meshes.next().map(CachedShape::Mesh),
+            })
+            .collect::<Option<Vec<_>>>()
+            .expect("one sphere or mesh per shape");
+        let stored = CachedGeometry {
+            frame,
+            bounds: (lo, hi),
+            shapes,
+            links: scene.bvh.links(),
+            primitives: scene.bvh.primitives.iter().map(PrimitiveKey::of).collect(),
+        };
+        if let Err(e) = c.store(&stored) {
+            eprintln!("warning: {e} (the render goes on without caching its geometry)");
+        }
+    }
     Ok(scene)
+}
+
+/// A mesh's triangles that can be hit (degenerate ones are left out): face
+/// index, corners and area.
+fn mesh_triangles(mesh: &Mesh) -> impl Iterator<Item = (u32, [Vec3; 3], f64)> + '_ {
+    mesh.triangles.iter().enumerate().filter_map(|(f, t)| {
+        let p = [
+            mesh.positions[t[0] as usize],
+            mesh.positions[t[1] as usize],
+            mesh.positions[t[2] as usize],
+        ];
+        let area = 0.5 * crate::geometry::triangle::area_vector(p).length();
+        let hittable = area > 0.0 && (p[1] - p[0]).cross(p[2] - p[0]) != Vec3::ZERO;
+        hittable.then_some((f as u32, p, area))
+    })
+}
+
+/// Every primitive, shape by shape: `spheres` by shape index, the meshes
+/// in shape order.
+fn scene_primitives(meshes: &[Mesh], spheres: &[(u32, Sphere)], shapes: usize) -> Vec<Primitive> {
+    let count = spheres.len() + meshes.iter().map(|m| m.triangles.len()).sum::<usize>();
+    let mut out = Vec::with_capacity(count);
+    let mut mesh = meshes.iter().enumerate().peekable();
+    let mut sphere = spheres.iter().peekable();
+    for shape in 0..shapes as u32 {
+        if let Some(&&(_, s)) = sphere.peek().filter(|s| s.0 == shape) {
+            sphere.next();
+            out.push(Primitive::Sphere { sphere: s, shape });
+        } else if let Some((id, m)) = mesh.next_if(|(_, m)| m.shape == shape) {
+            out.extend(mesh_triangles(m).map(|(face, p, _)| Primitive::Triangle {
+                p,
+                mesh: id as u32,
+                face,
+            }));
+        }
+    }
+    out
+}
+
+/// The primitives a cache lists, in its (BVH) order; None where one names
+/// a mesh face or sphere the scene does not have, or appears twice.
+fn cached_primitives(
+    keys: &[PrimitiveKey],
+    meshes: &[Mesh],
+    spheres: &[(u32, Sphere)],
+) -> Option<Vec<Primitive>> {
+    let mut seen: Vec<Vec<bool>> = meshes
+        .iter()
+        .map(|m| vec![false; m.triangles.len()])
+        .collect();
+    let mut seen_spheres = vec![false; spheres.len()];
+    let mut sphere_of_shape: HashMap<u32, usize> = HashMap::with_capacity(spheres.len());
+    for (k, s) in spheres.iter().enumerate() {
+        sphere_of_shape.insert(s.0, k);
+    }
+    keys.iter()
+        .map(|k| match *k {
+            PrimitiveKey::Triangle { mesh, face } => {
+                let m = meshes.get(mesh as usize)?;
+                let t = m.triangles.get(face as usize)?;
+                let s = &mut seen[mesh as usize][face as usize];
+                if std::mem::replace(s, true) {
+                    return None;
+                }
+                let p = t.map(|i| m.positions[i as usize]);
+                Some(Primitive::Triangle { p, mesh, face })
+            }
+            PrimitiveKey::Sphere { shape } => {
+                let k = *sphere_of_shape.get(&shape)?;
+                if std::mem::replace(&mut seen_spheres[k], true) {
+                    return None;
+                }
+                Some(Primitive::Sphere {
+                    sphere: spheres[k].1,
+                    shape,
+                })
+            }
+        })
+        .collect()
+}
+
+/// Every shape's geometry in scene coordinates, each mesh's triangles
+/// counted against the memory budget before it is subdivided.
+fn world_geometries(desc: &SceneDescription) -> Result<Vec<WorldGeometry>> {
+    let mut room = crate::scene::limits::max_triangles(desc.render.allow_huge);
+    let mut geometries = Vec::with_capacity(desc.shapes.len());
+    for sd in &desc.shapes {
+        let g = shape_geometry(sd, room).map_err(|mut e| {
+            e.place.file.get_or_insert_with(|| desc.file.clone());
+            e
+        })?;
+        if let WorldGeometry::Mesh(md) = &g {
+            room = room.saturating_sub(md.triangles.len() as u64);
+        }
+        geometries.push(g);
+    }
+    for (sd, g) in desc.shapes.iter().zip(&geometries) {
+        if let WorldGeometry::Mesh(md) = g {
+            if let Some(p) = md.positions.iter().find(|p| !p.is_finite()) {
+                return Err(Error::input(format!(
+                    "shape '{}': the transform takes a vertex out of the range of numbers ({p})",
+                    sd.name
+                ))
+                .in_file(&desc.file)
+                .at_key(format!("{}.transform", sd.name)));
+            }
+        }
+    }
+    Ok(geometries)
 }
 
 /// The film steps of the offset rays along x and y, in pixels: the sides

@@ -86,6 +86,9 @@ pub struct Scene {
     /// Light tracing for the paths it takes from the path tracer, where
     /// the scene has any (`integrator::light_tracing`).
     pub light_tracer: Option<LightTracer>,
+    /// Whether the geometry came from a geometry cache
+    /// (`io::geometry_cache`) instead of being built.
+    pub geometry_cached: bool,
 }
 
 impl Scene {

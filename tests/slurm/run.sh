@@ -132,9 +132,12 @@ after=$(for i in 0 1 2 3 4 6 7; do stat -c '%Y.%N' "$job/pieces/piece-$i.exr"; d
 "$render" "$scene" -o "$tmp/single.exr" --spp "$spp" -q
 cmp=$("$render" compare "$out" "$tmp/single.exr" --json)
 echo "merged against single-machine: $cmp"
+# The geometry was built once, at submit, and every piece read it.
+[ "$(find "$job/cache" -name '*.limn-geometry' | wc -l)" -eq 1 ] || fail "the job's geometry cache is not one file"
+if grep -l "geometry cache" "$job"/logs/piece-*.log; then fail "a piece did not read the geometry cache"; fi
 # An MSE of exactly 0 is a sum of squared differences of 0: every pixel.
 case $cmp in
     *'"mse": 0e0'*) ;;
     *) fail "the merged image differs from the single-machine render" ;;
 esac
-echo "SLURM TEST PASSED: 8 pieces through Slurm, one requeued and one cancelled and re-run, merge equals the single-machine render bit for bit"
+echo "SLURM TEST PASSED: 8 pieces through Slurm from one geometry cache, one requeued and one cancelled and re-run, merge equals the single-machine render bit for bit"
