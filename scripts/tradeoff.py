@@ -52,7 +52,9 @@ Studies (--study, default all):
                fixed spp and seed, against level 8 at 16x the spp: error,
                wall time (subdivision and BVH build included), peak memory.
   texture      each texture filter (when `render` has --texture-filter) on
-               scenes/checker.toml against its Mitsuba reference.
+               scenes/checker.toml and the grazing albedo planes
+               (tests/scenes/grazing-checker.toml, grazing-texture.toml)
+               against their Mitsuba references.
 
 Seconds are limn's render time (`--stats`: the passes, not the scene
 building) and Mitsuba's `mi.render` time (bench_mitsuba.py: for llvm_ad_rgb
@@ -627,13 +629,14 @@ def study_texture(args, table, summary, tmp):
         log("texture: this render has no --texture-filter; skipped")
         return
     refs = manifest()
-    scene = "scenes/checker.toml"
     filters = ["none", "bilinear", "trilinear", "ewa"]
-    log("texture filter")
-    knob_sweep(args, table, "texture", scene, refs[scene][0], filters,
-               lambda v: ["--texture-filter", v], spp_list(min(args.max_spp, 256)),
-               "texture_filter", "checker.toml: texture filter")
-    summary.append("## Texture filter (scenes/checker.toml)\n\n" + knob_table(table, "texture", "texture_filter"))
+    for scene in ["scenes/checker.toml", "tests/scenes/grazing-checker.toml", "tests/scenes/grazing-texture.toml"]:
+        log(f"texture filter: {scene}")
+        knob_sweep(args, table, "texture", scene, refs[scene][0], filters,
+                   lambda v: ["--texture-filter", v], spp_list(min(args.max_spp, 256)),
+                   "texture_filter", f"{Path(scene).stem}: texture filter")
+    summary.append("## Texture filter (scenes/checker.toml and the grazing albedo planes)\n\n"
+                   + knob_table(table, "texture", "texture_filter"))
 
 
 STUDIES = {"convergence": study_convergence, "sphere": study_sphere, "lights": study_lights, "caustics": study_caustics,
