@@ -49,7 +49,18 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                 c.file.display()
             );
         }
-        fits.then_some(g)
+        // The key leaves `allow_huge` out: a file an --allow-huge run wrote
+        // is held to this run's budget, and past it the build reports it.
+        let triangles: u64 = g
+            .shapes
+            .iter()
+            .map(|s| match s {
+                CachedShape::Mesh(m) => m.triangles.len() as u64,
+                CachedShape::Sphere { .. } => 0,
+            })
+            .sum();
+        let within = triangles <= crate::scene::limits::max_triangles(desc.render.allow_huge);
+        (fits && within).then_some(g)
     });
     let (frame, (lo, hi), geometries) = match &mut cached {
         Some(g) => (g.frame, g.bounds, None),
