@@ -33,6 +33,40 @@ import tempfile
 import time
 
 
+# Dr.Jit's C API (drjit-core/jit.h) exports these without Python bindings.
+LLVM_TARGETS = {
+    16: None,
+    8: (b"znver3", b"+avx2,+avx,+fma,+f16c,+bmi,+bmi2,+lzcnt,+popcnt,+sse4.2"),
+    4: (b"nehalem", b"+sse4.2,+popcnt"),
+}
+
+
+def llvm_width(variant, width):
+    """Set the LLVM backend's target to `width` lanes (None: the host's
+    default); return the width in use (None for other variants)."""
+    if not variant.startswith("llvm_"):
+        return None
+    import ctypes
+    import drjit as dr
+    lib = ctypes.CDLL(os.path.join(os.path.dirname(dr.__file__), "libdrjit-core.so"))
+    try:
+        get = lib._Z21jit_llvm_vector_widthv
+    except AttributeError:
+        if width is None:
+            return None
+        sys.exit("--llvm-width: this Dr.Jit does not export jit_llvm_vector_width/jit_llvm_set_target")
+    get.restype = ctypes.c_uint32
+    if width is not None and LLVM_TARGETS.get(width):
+        cpu, features = LLVM_TARGETS[width]
+        set_target = lib._Z19jit_llvm_set_targetPKcS0_j
+        set_target.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_uint32]
+        set_target(cpu, features, width)
+    used = int(get())
+    if width is not None and used != width:
+        sys.exit(f"--llvm-width {width}: Dr.Jit compiles {used} lanes wide on this CPU")
+    return used
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scene", help="Mitsuba 3 XML scene")
@@ -46,6 +80,10 @@ def main():
     ap.add_argument("--sampler", default=None,
                     help="replace the scene's sampler type (multijitter, ldsampler, orthogonal, ...; "
                          "limn's exporter writes independent, Mitsuba's default)")
+    ap.add_argument("--llvm-width", type=int, choices=[4, 8, 16], default=None,
+                    help="llvm_* only: the SIMD width Dr.Jit compiles for (it picks the host's widest: 16 "
+                         "with AVX-512); 8 targets AVX2 (znver3), 4 SSE4.2 (nehalem). For measuring what "
+                         "the width buys Mitsuba; the JSON line gives the width used")
     ap.add_argument("--threads", type=int, default=None,
                     help="worker threads (Dr.Jit's pool, which both variants render with; default: all cores)")
     args = ap.parse_args()
@@ -60,6 +98,7 @@ def main():
     import mitsuba as mi
 
     mi.set_variant(args.variant)
+    width_used = llvm_width(args.variant, args.llvm_width)
     if args.threads is not None:
         dr.set_thread_count(args.threads)
 
@@ -103,7 +142,8 @@ def main():
     med_all = statistics.median(times)
     med_rest = statistics.median(times[1:]) if len(times) > 1 else None
 
-    print(f"mitsuba {mi.__version__}  variant {args.variant}  scene {args.scene}")
+    lanes = f"  {width_used} lanes" if width_used else ""
+    print(f"mitsuba {mi.__version__}  variant {args.variant}{lanes}  scene {args.scene}")
     sampler = sensor.sampler().class_name()
     rounded = f" (asked for {requested})" if spp != requested else ""
     print(f"{width}x{height}  spp {spp}{rounded}  samples {samples}  sampler {sampler}  scene load {load_s:.3f} s")
@@ -126,7 +166,7 @@ def main():
             "median_s": med_all, "median_msamples_s": samples / med_all / 1e6,
             "median_rest_s": med_rest,
             "median_rest_msamples_s": samples / med_rest / 1e6 if med_rest else None,
-            "load_s": load_s, "sampler": sampler,
+            "load_s": load_s, "sampler": sampler, "llvm_width": width_used,
         }))
 
 

@@ -51,6 +51,7 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
                 eta: Vec3::new(0.143, 0.374, 1.442),
                 k: Vec3::new(3.983, 2.385, 1.603),
                 alpha: 0.3,
+                tint: Vec3::ONE,
             },
         ),
         (
@@ -59,6 +60,7 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
                 eta: Vec3::splat(1.5),
                 k: Vec3::splat(3.0),
                 alpha: 0.05,
+                tint: Vec3::ONE,
             },
         ),
         (
@@ -73,6 +75,7 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
                 eta: Vec3::new(0.143, 0.374, 1.442),
                 k: Vec3::new(3.983, 2.385, 1.603),
                 alpha: 0.3,
+                tint: Vec3::ONE,
             },
         ),
         (
@@ -81,6 +84,25 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
                 eta: Vec3::new(1.657, 0.880, 0.521),
                 k: Vec3::new(9.224, 6.270, 4.837),
                 alpha: 0.05,
+                tint: Vec3::ONE,
+            },
+        ),
+        (
+            "rough gold 0.3 tinted",
+            Bsdf::RoughConductor {
+                eta: Vec3::new(0.143, 0.374, 1.442),
+                k: Vec3::new(3.983, 2.385, 1.603),
+                alpha: 0.3,
+                tint: Vec3::new(0.9, 0.5, 0.2),
+            },
+        ),
+        (
+            "rough beckmann 0.2 tinted",
+            Bsdf::BeckmannConductor {
+                eta: Vec3::splat(1.5),
+                k: Vec3::splat(3.0),
+                alpha: 0.2,
+                tint: Vec3::new(0.3, 0.6, 1.0),
             },
         ),
         (
@@ -89,6 +111,7 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
                 eta: Vec3::splat(1.5),
                 k: Vec3::splat(3.0),
                 alpha: 0.8,
+                tint: Vec3::ONE,
             },
         ),
     ]

@@ -24,6 +24,7 @@ fn scene(filter: FilterKind) -> limn::scene::Scene {
             k: DVec3::splat(3.0),
             roughness: 0.2,
             distribution: Distribution::Ggx,
+            specular_reflectance: DVec3::ONE,
             one_sided: false,
         },
     );

@@ -66,7 +66,9 @@ mod common;
 use common::*;
 use glam::DVec3;
 use limn::render::film::{Film, Filter};
-use limn::scene::description::{FilterKind, FovAxis, MaterialDesc, SceneDescription, TextureDesc};
+use limn::scene::description::{
+    FilterKind, FovAxis, MaterialDesc, SceneDescription, TextureDesc, WrapMode,
+};
 use limn::scene::load_scene;
 use std::path::{Path, PathBuf};
 
@@ -942,6 +944,54 @@ fn plastic_with_its_base_three_percent_brighter_or_linear_is_rejected() {
         }
     }
     assert_rejected("plastic, linear base", &render_estimate(&linear), &r);
+}
+
+/// A change to how an image texture is read: its `wrap` and `raw`.
+type ReadImage = fn(&mut WrapMode, &mut bool);
+
+#[test]
+fn a_texture_wrapped_or_decoded_another_way_or_a_tint_three_percent_off_is_rejected() {
+    // Each of texture-wrap's three images read another way must show:
+    // mirror as repeat, clamp as mirror, raw as sRGB.
+    let (desc, r) = convention("texture-wrap");
+    let changes: [(&str, ReadImage); 3] = [
+        ("mirror read as repeat", |w, _| {
+            if *w == WrapMode::Mirror {
+                *w = WrapMode::Repeat
+            }
+        }),
+        ("clamp read as mirror", |w, _| {
+            if *w == WrapMode::Clamp {
+                *w = WrapMode::Mirror
+            }
+        }),
+        ("raw read as sRGB", |_, raw| *raw = false),
+    ];
+    for (what, change) in changes {
+        let mut d = desc.clone();
+        for m in &mut d.materials {
+            if let Some(TextureDesc::Image { wrap, raw, .. }) = m.texture_mut() {
+                change(wrap, raw);
+            }
+        }
+        assert_rejected(&format!("texture-wrap, {what}"), &render_estimate(&d), &r);
+    }
+    // Every metal's tint 3% darker.
+    let (mut desc, r) = convention("tinted-conductor");
+    for m in &mut desc.materials {
+        if let MaterialDesc::Conductor {
+            specular_reflectance,
+            ..
+        } = m
+        {
+            *specular_reflectance *= 0.97;
+        }
+    }
+    assert_rejected(
+        "tinted-conductor, tints × 0.97",
+        &render_estimate(&desc),
+        &r,
+    );
 }
 
 #[test]

@@ -295,6 +295,7 @@ fn bsdfs_get_mitsubas_defaults_and_sides() {
             k: DVec3::ONE,
             roughness: 0.0,
             distribution: Distribution::Ggx,
+            specular_reflectance: DVec3::ONE,
             one_sided: true
         }
     );
@@ -328,6 +329,36 @@ fn bsdfs_get_mitsubas_defaults_and_sides() {
     );
     // eta alone: k keeps its default, 1.
     assert!(matches!(d.materials[1], MaterialDesc::Conductor { k, .. } if k == DVec3::ONE));
+    // A tint (`specular_reflectance`) on either conductor; a negative one
+    // is refused where it is written.
+    let d = load(
+        "tinted",
+        &scene(
+            r#"<shape type="sphere"><bsdf type="conductor"><rgb name="specular_reflectance" value="0.9, 0.6, 0.3"/></bsdf></shape>
+                  <shape type="sphere"><bsdf type="roughconductor"><float name="specular_reflectance" value="0.5"/></bsdf></shape>"#,
+        ),
+    );
+    let tint = |i: usize| match d.materials[i] {
+        MaterialDesc::Conductor {
+            specular_reflectance,
+            ..
+        } => specular_reflectance,
+        ref m => panic!("{m:?}"),
+    };
+    assert_eq!(
+        (tint(0), tint(1)),
+        (DVec3::new(0.9, 0.6, 0.3), DVec3::splat(0.5))
+    );
+    let e = load_err(
+        "tinted-negative",
+        &scene(
+            r#"<shape type="sphere"><bsdf type="conductor"><rgb name="specular_reflectance" value="-0.1, 0.5, 0.5"/></bsdf></shape>"#,
+        ),
+    );
+    assert!(
+        e.contains("specular_reflectance") && e.contains(":9:"),
+        "{e}"
+    );
     // bk7 inside, air outside.
     assert_eq!(
         m(3),
@@ -411,7 +442,7 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
         ),
         (
             r#"<shape type="sphere"><bsdf type="roughconductor"><string name="distribution" value="phong"/></bsdf></shape>"#,
-            "unknown microfacet distribution \"phong\"",
+            "unknown distribution \"phong\"",
         ),
         (
             r#"<shape type="sphere"><bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.2"/></bsdf></shape>"#,
@@ -462,8 +493,8 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
             "rotates, shears",
         ),
         (
-            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="a.png"/><string name="wrap_mode" value="mirror"/></texture></bsdf></shape>"#,
-            "wrap_mode \"mirror\"",
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="a.png"/><string name="wrap_mode" value="border"/></texture></bsdf></shape>"#,
+            "unknown wrap_mode \"border\"",
         ),
         (
             r#"<shape type="sphere"><bsdf type="diffuse"><texture type="checkerboard" name="reflectance"/><rgb name="reflectance" value="0.5"/></bsdf></shape>"#,
@@ -882,6 +913,40 @@ fn an_envmap_reads_mitsubas_parameters_and_order_of_transforms() {
     assert_eq!((e.scale, e.to_world), (1.0, glam::DMat3::IDENTITY));
 }
 
+/// A bitmap's `wrap_mode` and `raw` become the image's `wrap` and `raw`
+/// (Mitsuba's defaults: repeat, not raw).
+#[test]
+fn a_bitmaps_wrap_mode_and_raw_are_read() {
+    let bitmap = |params: &str| {
+        scene(&format!(
+            r#"<shape type="rectangle"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">
+                 <string name="filename" value="a.png"/>{params}</texture></bsdf></shape>"#
+        ))
+    };
+    let read = |test: &str, params: &str| match load(test, &bitmap(params)).materials[0].texture() {
+        Some(TextureDesc::Image { wrap, raw, .. }) => (*wrap, *raw),
+        t => panic!("{t:?}"),
+    };
+    assert_eq!(read("bitmap-defaults", ""), (WrapMode::Repeat, false));
+    let cases = [
+        (
+            r#"<string name="wrap_mode" value="mirror"/>"#,
+            (WrapMode::Mirror, false),
+        ),
+        (
+            r#"<string name="wrap_mode" value="clamp"/><boolean name="raw" value="true"/>"#,
+            (WrapMode::Clamp, true),
+        ),
+        (
+            r#"<string name="wrap_mode" value="repeat"/>"#,
+            (WrapMode::Repeat, false),
+        ),
+    ];
+    for (i, (params, want)) in cases.into_iter().enumerate() {
+        assert_eq!(read(&format!("bitmap-wrap-{i}"), params), want, "{params}");
+    }
+}
+
 #[test]
 fn an_xml_scene_renders_from_the_command_line() {
     let p = write(
@@ -931,7 +996,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
         r#"<medium type="homogeneous" id="fog"/>
     <shape type="sphere"><bsdf type="principled"><rgb name="base_color" value="0.2, 0.4, 0.6"/></bsdf></shape>
     <shape type="sphere"><point name="center" x="2" y="0" z="0"/>
-        <bsdf type="conductor"><rgb name="specular_reflectance" value="0.5"/></bsdf></shape>
+        <bsdf type="roughdielectric"><float name="alpha" value="0.1"/><float name="int_ior" value="1.33"/></bsdf></shape>
     <shape type="disk"/>
     <emitter type="spot"/>
     <emitter type="constant"/>"#,
@@ -949,7 +1014,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     for (w, (line, what)) in warnings.iter().zip([
         (9, "medium"),
         (10, "principled"),
-        (12, "specular_reflectance"),
+        (12, "roughdielectric"),
         (13, "disk"),
         (14, "spot"),
     ]) {
@@ -967,10 +1032,14 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
         } => assert_eq!(*c, DVec3::new(0.2, 0.4, 0.6)),
         m => panic!("principled became {m:?}"),
     }
-    assert!(matches!(
+    // A rough dielectric becomes the smooth one of its indices.
+    assert_eq!(
         d.materials[d.shapes[1].material],
-        MaterialDesc::Conductor { .. }
-    ));
+        MaterialDesc::Dielectric {
+            ior: 1.33,
+            ext_ior: 1.000277
+        }
+    );
     let out = p.with_file_name("out.exr");
     let run = |lenient: bool| {
         let mut c = cli::render_bin();
@@ -1319,9 +1388,10 @@ fn textures_map_onto_limns_uv_as_mitsuba_reads_them() {
             // row; limn at uv·scale + offset with v = 0 its bottom row.
             let (xm, ym) = (s.x * u + t.x, 1.0 - (s.y * vm + t.y));
             let (xl, yl) = (u * scale.x + offset.x, v * scale.y + offset.y);
-            let wrap = |a: f64| a - a.floor();
+            // Equal, not only modulo 1: mirror and clamp read texels past
+            // the edges by where the coordinate is.
             assert!(
-                (wrap(xm) - wrap(xl)).abs() < 1e-9 && (wrap(ym) - wrap(yl)).abs() < 1e-9,
+                (xm - xl).abs() < 1e-9 && (ym - yl).abs() < 1e-9,
                 "shape {shape} at ({u}, {v})"
             );
         }

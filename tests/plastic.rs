@@ -48,6 +48,7 @@ fn config(name: &str) -> Bsdf<'static> {
             eta: Vec3::new(0.2, 0.9, 1.1),
             k: Vec3::new(3.9, 2.4, 1.6),
             alpha: 0.2,
+            tint: Vec3::ONE,
         },
         _ => panic!("unknown configuration {name} in the data file"),
     }

@@ -5,7 +5,7 @@ use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
     BetaRule, Distribution, FilterKind, FovAxis, GeometryDesc, IntegratorKind, LightSelection,
     MaterialDesc, MeshSource, NormalsMode, SamplerKind, SphereSampling, TextureDesc, TextureFilter,
-    DEFAULT_LIGHT_PATHS, DEFAULT_TEXTURE_FILTER,
+    WrapMode, DEFAULT_LIGHT_PATHS, DEFAULT_TEXTURE_FILTER,
 };
 use limn::scene::{parse_scene_str, SceneDescription};
 use std::path::{Path, PathBuf};
@@ -194,6 +194,7 @@ fn plastic_and_beckmann_keys() {
         "k = 3",
         "roughness = 0.1",
         "distribution = \"beckmann\"",
+        "specular_reflectance = [0.9, 0.6, 0.3]",
     ]));
     assert_eq!(
         s.materials[0],
@@ -225,8 +226,9 @@ fn plastic_and_beckmann_keys() {
         s.materials[2],
         MaterialDesc::Conductor {
             distribution: Distribution::Beckmann,
+            specular_reflectance,
             ..
-        }
+        } if specular_reflectance == DVec3::new(0.9, 0.6, 0.3)
     ));
     // A coating of the medium's own index, an unknown distribution and a
     // key plastic does not read are errors at their place.
@@ -353,6 +355,7 @@ fn material_and_shape_defaults() {
             k: DVec3::splat(3.0),
             roughness: 0.0,
             distribution: Distribution::Ggx,
+            specular_reflectance: DVec3::ONE,
             one_sided: false,
         }
     );
@@ -690,10 +693,13 @@ fn textures_are_read() {
                     place,
                     scale,
                     offset,
+                    wrap,
+                    raw,
                 },
             one_sided: false,
         } => {
             assert_eq!(*offset, DVec2::ZERO);
+            assert_eq!((*wrap, *raw), (WrapMode::Repeat, false));
             assert_eq!(file, &PathBuf::from("scenes/tex/wood.png"));
             assert_eq!(*scale, DVec2::ONE);
             assert_eq!(place.file.as_deref(), Some(Path::new(SCENE)));
@@ -702,6 +708,56 @@ fn textures_are_read() {
         }
         m => panic!("{m:?}"),
     }
+}
+
+/// limn extensions on image textures: `wrap` (Mitsuba's `wrap_mode`) and
+/// `raw`; both only on images, each value checked where it is written.
+#[test]
+fn image_wrap_and_raw_are_read_and_checked() {
+    let image = |extra: &str| {
+        with_camera(&[
+            "[materials.img]",
+            "type = \"diffuse\"",
+            &format!("reflectance = {{ texture = \"image\", file = \"w.png\"{extra} }}"),
+        ])
+    };
+    let read = |extra: &str| match &parse(&image(extra)).materials[0] {
+        MaterialDesc::Diffuse {
+            reflectance: TextureDesc::Image { wrap, raw, .. },
+            ..
+        } => (*wrap, *raw),
+        m => panic!("{m:?}"),
+    };
+    assert_eq!(read(""), (WrapMode::Repeat, false));
+    assert_eq!(read(", wrap = \"mirror\""), (WrapMode::Mirror, false));
+    assert_eq!(
+        read(", wrap = \"clamp\", raw = true"),
+        (WrapMode::Clamp, true)
+    );
+    assert_eq!(
+        read(", wrap = \"repeat\", raw = false"),
+        (WrapMode::Repeat, false)
+    );
+    let line = CAMERA.len() + 3;
+    let e = fails_at(
+        &image(", wrap = \"border\""),
+        "materials.img.reflectance.wrap",
+        line,
+        59,
+    );
+    assert!(e.to_string().contains("\"repeat\""), "{e}");
+    fails_at(
+        &image(", raw = 1"),
+        "materials.img.reflectance.raw",
+        line,
+        58,
+    );
+    let e = fail(&with_camera(&[
+        "[materials.chk]",
+        "type = \"diffuse\"",
+        "reflectance = { texture = \"checkerboard\", color0 = 0, color1 = 1, wrap = \"clamp\" }",
+    ]));
+    assert!(e.to_string().contains("wrap"), "{e}");
 }
 
 #[test]

@@ -976,14 +976,31 @@ fn boundary_normals_converge_to_the_limit_normal() {
     }
 }
 
+/// The contract's boundary vertex rule (⅛, ¾, ⅛) holds at every
+/// boundary vertex, one with a single triangle too: one level moves it to
+/// ¾ of itself and ⅛ of each boundary neighbour, and its limit is the
+/// cubic B-spline's point (p₋ + 4p + p₊)/6 of the control boundary.
 #[test]
-fn corners_stay_put() {
-    // The grid's corners (1, 0) and (0, 1) have one triangle each.
+fn a_boundary_vertex_of_one_triangle_follows_the_boundary_rule() {
+    // The grid's corners (1, 0) and (0, 1) have one triangle each; their
+    // boundary neighbours are (2/3, 0) and (1, 1/3), and (0, 2/3) and
+    // (1/3, 1).
     let g = jitter(grid(3), 0.05, 10);
-    for limit in [false, true] {
-        let m = run(&g, &sub(3, limit));
-        for v in [3u32, 12] {
-            assert_eq!(m.positions[v as usize], g.positions[v as usize]);
+    let p = |i: u32| g.positions[i as usize];
+    for (v, a, b) in [(3u32, 2u32, 7u32), (12, 8, 13)] {
+        let once = run(&g, &sub(1, false)).positions[v as usize];
+        let want = 0.75 * p(v) + 0.125 * (p(a) + p(b));
+        assert!(
+            (once - want).length() < 1e-14,
+            "vertex {v}: {once} against {want}"
+        );
+        for levels in [1, 3] {
+            let limit = run(&g, &sub(levels, true)).positions[v as usize];
+            let want = (p(a) + 4.0 * p(v) + p(b)) / 6.0;
+            assert!(
+                (limit - want).length() < 1e-12,
+                "vertex {v}, {levels} levels: {limit} against {want}"
+            );
         }
     }
 }

@@ -305,11 +305,7 @@ fn random_image(w: u32, h: u32, seed: u64) -> ImageTexture {
     let texels = (0..w * h)
         .map(|_| Vec3::new(rng.next() as f32, rng.next() as f32, rng.next() as f32))
         .collect();
-    ImageTexture {
-        width: w,
-        height: h,
-        texels,
-    }
+    ImageTexture::new(w, h, texels)
 }
 
 fn mean(img: &ImageTexture) -> DVec3 {
@@ -618,6 +614,7 @@ fn smooth_mirror() -> MaterialDesc {
         k: DVec3::splat(3.0),
         roughness: 0.0,
         distribution: Distribution::Ggx,
+        specular_reflectance: DVec3::ONE,
         one_sided: false,
     }
 }

@@ -372,6 +372,7 @@ fn the_conductor_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
             eta: rgb(g, 2.0),
             k: rgb(g, 5.0),
             alpha: g.pick(&[1e-4, 0.05, 0.3, 1.0]),
+            tint: Vec3::ONE,
         }
     });
     assert!(

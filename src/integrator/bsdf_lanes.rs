@@ -186,7 +186,7 @@ impl LaneBsdf for DiffuseLane {
     }
 }
 
-/// `Bsdf::RoughConductor`.
+/// `Bsdf::RoughConductor` without a tint.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ConductorLane {
     eta: Vec3,
@@ -199,7 +199,14 @@ impl LaneBsdf for ConductorLane {
 
     fn from_bsdf(bsdf: &Bsdf) -> Option<Self> {
         match *bsdf {
-            Bsdf::RoughConductor { eta, k, alpha } => Some(ConductorLane { eta, k, alpha }),
+            // A tinted conductor is finished one at a time (the lanes'
+            // slots hold no tint).
+            Bsdf::RoughConductor {
+                eta,
+                k,
+                alpha,
+                tint,
+            } if tint == Vec3::ONE => Some(ConductorLane { eta, k, alpha }),
             _ => None,
         }
     }

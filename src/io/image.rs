@@ -36,6 +36,19 @@ pub fn load_image_texture_within(
     place: &Place,
     max_texels: u64,
 ) -> Result<ImageTexture> {
+    load_image_texture_as(path, place, max_texels, false)
+}
+
+/// [`load_image_texture_within`]; with `raw`, an 8- or 16-bit image's
+/// values are taken as they are (0–255 or 0–65535 to 0–1), not sRGB-decoded
+/// (Mitsuba's `raw`: for data that is not colour, or already linear).
+/// EXR and Radiance HDR are linear either way.
+pub fn load_image_texture_as(
+    path: &Path,
+    place: &Place,
+    max_texels: u64,
+    raw: bool,
+) -> Result<ImageTexture> {
     // The message names the image; the place is the scene's `file` key.
     let fail = |msg: String| Error::input(msg).in_file(path).with_place(place);
     let ext = path
@@ -72,7 +85,11 @@ pub fn load_image_texture_within(
         return Err(fail(format!("image {} is empty", path.display())));
     }
     // Radiance HDR holds linear values; 8- and 16-bit formats sRGB ones.
-    let decode: fn(f32) -> f32 = if ext == "hdr" { |c| c } else { srgb_to_linear };
+    let decode: fn(f32) -> f32 = if ext == "hdr" || raw {
+        |c| c
+    } else {
+        srgb_to_linear
+    };
     let texels: Vec<Vec3> = rgb
         .pixels()
         .map(|p| Vec3::new(decode(p[0]), decode(p[1]), decode(p[2])))
@@ -83,11 +100,7 @@ pub fn load_image_texture_within(
             path.display()
         )));
     }
-    Ok(ImageTexture {
-        width,
-        height,
-        texels,
-    })
+    Ok(ImageTexture::new(width, height, texels))
 }
 
 fn load_exr(path: &Path, max_texels: u64) -> std::result::Result<ImageTexture, String> {
@@ -95,11 +108,7 @@ fn load_exr(path: &Path, max_texels: u64) -> std::result::Result<ImageTexture, S
     if texels.iter().any(|t| !t.is_finite()) {
         return Err("image has NaN or infinite texels".into());
     }
-    Ok(ImageTexture {
-        width,
-        height,
-        texels,
-    })
+    Ok(ImageTexture::new(width, height, texels))
 }
 
 /// Refuse an image of more than `max` texels.

@@ -313,12 +313,17 @@ fn material_xml(
             k,
             roughness,
             distribution,
+            specular_reflectance,
             one_sided,
         } => {
+            let tint = format!(
+                "<rgb name=\"specular_reflectance\" value=\"{}\"/>",
+                rgb(*specular_reflectance)
+            );
             let body = if *roughness == 0.0 {
                 format!(
                     "type=\"conductor\">\
-                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>",
+                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>{tint}",
                     rgb(*eta),
                     rgb(*k)
                 )
@@ -327,7 +332,7 @@ fn material_xml(
                     "type=\"roughconductor\">\
                      <string name=\"distribution\" value=\"{}\"/><float name=\"alpha\" value=\"{roughness}\"/>\
                      <boolean name=\"sample_visible\" value=\"true\"/>\
-                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>",
+                     <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>{tint}",
                     distribution_name(*distribution),
                     rgb(*eta),
                     rgb(*k)
@@ -418,6 +423,8 @@ fn texture_xml(
             file,
             scale,
             offset,
+            wrap,
+            raw,
             ..
         } => {
             let name = copy_texture(file, dir, textures)?;
@@ -434,8 +441,10 @@ fn texture_xml(
                 "<texture type=\"bitmap\" name=\"{param}\">\
                  <string name=\"filename\" value=\"{name}\"/>\
                  <string name=\"filter_type\" value=\"{ft}\"/>\
-                 <string name=\"wrap_mode\" value=\"repeat\"/>\
+                 <string name=\"wrap_mode\" value=\"{}\"/>\
+                 <boolean name=\"raw\" value=\"{raw}\"/>\
                  <transform name=\"to_uv\"><scale x=\"{}\" y=\"{}\"/><translate x=\"{}\" y=\"{}\"/></transform></texture>",
+                wrap.name(),
                 scale.x,
                 -scale.y,
                 offset.x,

@@ -47,7 +47,8 @@ pub fn load_serialized(
     let version = u16_at(2).unwrap_or(0);
     if !(version == 3 || version == 4) {
         return Err(fail(format!(
-            "serialized mesh version {version} is not supported (versions 3 and 4 are)"
+            "serialized mesh version {version} is not supported (versions 3 and 4 are, \
+             as in Mitsuba 3.9.1; version 5 is the packed layout Mitsuba's sources adopted after 3.9.1)"
         )));
     }
     // The end-of-file table: each mesh's offset (u32 in version 3, u64 in

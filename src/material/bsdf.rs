@@ -17,14 +17,19 @@ pub enum Bsdf<'m> {
     Diffuse {
         reflectance: Vec3,
     },
+    /// A smooth conductor; every conductor's Fresnel reflectance is
+    /// multiplied by its `tint` (Mitsuba's `specular_reflectance`, 1 for
+    /// an untinted metal).
     Mirror {
         eta: Vec3,
         k: Vec3,
+        tint: Vec3,
     },
     RoughConductor {
         eta: Vec3,
         k: Vec3,
         alpha: f32,
+        tint: Vec3,
     },
     /// A rough conductor with Beckmann microfacets (GGX's has its own arm,
     /// which the eight-lane kernel takes).
@@ -32,6 +37,7 @@ pub enum Bsdf<'m> {
         eta: Vec3,
         k: Vec3,
         alpha: f32,
+        tint: Vec3,
     },
     /// Smooth dielectric; `eta` = η_inside / η_outside, outside being the
     /// side the shading normal points to.
@@ -217,10 +223,18 @@ impl Bsdf<'_> {
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
         match *self {
             Bsdf::Diffuse { reflectance } => diffuse_eval(reflectance, wo, wi),
-            Bsdf::RoughConductor { eta, k, alpha } => rough_conductor_eval(eta, k, alpha, wo, wi),
-            Bsdf::BeckmannConductor { eta, k, alpha } => {
-                microfacet_conductor_eval(eta, k, beckmann(alpha), wo, wi)
-            }
+            Bsdf::RoughConductor {
+                eta,
+                k,
+                alpha,
+                tint,
+            } => rough_conductor_eval(eta, k, alpha, wo, wi) * tint,
+            Bsdf::BeckmannConductor {
+                eta,
+                k,
+                alpha,
+                tint,
+            } => microfacet_conductor_eval(eta, k, beckmann(alpha), wo, wi) * tint,
             Bsdf::Plastic { rho, coating } => coating.eval(rho, wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
         }
@@ -264,36 +278,46 @@ impl Bsdf<'_> {
                     eta: 1.0,
                 })
             }
-            Bsdf::Mirror { eta, k } => {
+            Bsdf::Mirror { eta, k, tint } => {
                 let wi = reflect(wo);
                 Some(BsdfSample {
                     wi,
-                    weight: fresnel_conductor(wo.z.abs(), eta, k),
+                    weight: fresnel_conductor(wo.z.abs(), eta, k) * tint,
                     pdf: 1.0,
                     delta: true,
                     eta: 1.0,
                 })
             }
-            Bsdf::RoughConductor { eta, k, alpha } => {
+            Bsdf::RoughConductor {
+                eta,
+                k,
+                alpha,
+                tint,
+            } => {
                 let wo_up = wo * side;
                 let m = Ggx { alpha }.sample_visible(wo_up, u);
                 let (wi_up, weight, pdf) = rough_conductor_reflect(eta, k, alpha, wo_up, m)?;
                 Some(BsdfSample {
                     wi: wi_up * side,
-                    weight,
+                    weight: weight * tint,
                     pdf,
                     delta: false,
                     eta: 1.0,
                 })
             }
-            Bsdf::BeckmannConductor { eta, k, alpha } => {
+            Bsdf::BeckmannConductor {
+                eta,
+                k,
+                alpha,
+                tint,
+            } => {
                 let wo_up = wo * side;
                 let mf = beckmann(alpha);
                 let m = mf.sample_visible(wo_up, u);
                 let (wi_up, weight, pdf) = microfacet_conductor_reflect(eta, k, mf, wo_up, m)?;
                 Some(BsdfSample {
                     wi: wi_up * side,
-                    weight,
+                    weight: weight * tint,
                     pdf,
                     delta: false,
                     eta: 1.0,

@@ -84,6 +84,7 @@ fn half(img: &ImageTexture) -> ImageTexture {
         width: w2 as u32,
         height: h2 as u32,
         texels,
+        wrap: img.wrap,
     }
 }
 
@@ -278,11 +279,11 @@ mod tests {
     #[test]
     fn downsampling_an_odd_row_weights_by_area() {
         // 3 texels → 2: [0, 1.5) and [1.5, 3).
-        let img = ImageTexture {
-            width: 3,
-            height: 1,
-            texels: vec![Vec3::splat(3.0), Vec3::splat(0.0), Vec3::splat(6.0)],
-        };
+        let img = ImageTexture::new(
+            3,
+            1,
+            vec![Vec3::splat(3.0), Vec3::splat(0.0), Vec3::splat(6.0)],
+        );
         let m = MipMap::new(img);
         assert_eq!(m.levels.len(), 3);
         assert!((m.levels[1].texels[0] - Vec3::splat(2.0)).length() < 1e-6);

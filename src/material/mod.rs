@@ -29,6 +29,9 @@ pub enum Material {
         k: Vec3,
         alpha: f32,
         distribution: MicrofacetKind,
+        /// Multiplies the Fresnel reflectance (Mitsuba's
+        /// `specular_reflectance`).
+        tint: Vec3,
     },
     Dielectric {
         eta: f32,
@@ -50,20 +53,24 @@ impl Material {
                 k,
                 alpha,
                 distribution,
+                tint,
             } => {
+                let (eta, k, tint) = (*eta, *k, *tint);
                 if *alpha == 0.0 {
-                    Bsdf::Mirror { eta: *eta, k: *k }
+                    Bsdf::Mirror { eta, k, tint }
                 } else if *distribution == MicrofacetKind::Beckmann {
                     Bsdf::BeckmannConductor {
-                        eta: *eta,
-                        k: *k,
+                        eta,
+                        k,
                         alpha: *alpha,
+                        tint,
                     }
                 } else {
                     Bsdf::RoughConductor {
-                        eta: *eta,
-                        k: *k,
+                        eta,
+                        k,
                         alpha: *alpha,
+                        tint,
                     }
                 }
             }

@@ -4,6 +4,7 @@ use crate::geometry::SurfaceDifferentials;
 use crate::material::checker::checker_footprint_average;
 use crate::material::mipmap::MipMap;
 use crate::scene::description::TextureFilter;
+pub use crate::scene::description::WrapMode;
 use glam::{Vec2, Vec3};
 
 /// Where a texture is looked up: the surface coordinates and, when the ray
@@ -51,16 +52,29 @@ pub struct ImageTexture {
     pub width: u32,
     pub height: u32,
     pub texels: Vec<Vec3>,
+    /// Which texel an index beyond the edges reads (every filter reads
+    /// texels through `texel`, at every mip level).
+    pub wrap: WrapMode,
 }
 
 impl ImageTexture {
+    /// A repeating image.
+    pub fn new(width: u32, height: u32, texels: Vec<Vec3>) -> Self {
+        ImageTexture {
+            width,
+            height,
+            texels,
+            wrap: WrapMode::Repeat,
+        }
+    }
+
     pub(crate) fn texel(&self, x: i64, y: i64) -> Vec3 {
-        let x = x.rem_euclid(self.width as i64) as usize;
-        let y = y.rem_euclid(self.height as i64) as usize;
+        let x = self.wrap.index(x, self.width);
+        let y = self.wrap.index(y, self.height);
         self.texels[y * self.width as usize + x]
     }
 
-    /// Bilinear between texel centres, repeating at the edges;
+    /// Bilinear between texel centres, wrapped at the edges;
     /// (0, 0) is the image's bottom-left corner and (1, 1) its top-right.
     pub fn lookup(&self, uv: Vec2) -> Vec3 {
         let x = uv.x as f64 * self.width as f64 - 0.5;
@@ -219,11 +233,7 @@ mod tests {
     #[test]
     fn image_orientation_and_wrap() {
         // 2×2: top row red, green; bottom row blue, white.
-        let img = ImageTexture {
-            width: 2,
-            height: 2,
-            texels: vec![Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE],
-        };
+        let img = ImageTexture::new(2, 2, vec![Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE]);
         // Texel centres: bottom-left is blue, top-right is green.
         assert!((img.lookup(Vec2::new(0.25, 0.25)) - Vec3::Z).length() < 1e-6);
         assert!((img.lookup(Vec2::new(0.75, 0.75)) - Vec3::Y).length() < 1e-6);
@@ -231,5 +241,45 @@ mod tests {
         // Halfway between the two top texels, and wrapping across the edge.
         assert!((img.lookup(Vec2::new(0.5, 0.75)) - Vec3::new(0.5, 0.5, 0.0)).length() < 1e-6);
         assert!((img.lookup(Vec2::new(0.0, 0.75)) - Vec3::new(0.5, 0.5, 0.0)).length() < 1e-6);
+    }
+
+    /// Each mode's texel indices, written out for a 3-wide image.
+    #[test]
+    fn wrap_modes_read_the_texels_mitsuba_reads() {
+        let at = |w: WrapMode| (-4..=7).map(|i| w.index(i, 3)).collect::<Vec<_>>();
+        // i = -4 … 7.
+        assert_eq!(at(WrapMode::Repeat), [2, 0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 1]);
+        assert_eq!(at(WrapMode::Mirror), [2, 2, 1, 0, 0, 1, 2, 2, 1, 0, 0, 1]);
+        assert_eq!(at(WrapMode::Clamp), [0, 0, 0, 0, 0, 1, 2, 2, 2, 2, 2, 2]);
+        assert_eq!(WrapMode::Mirror.index(-1, 1), 0);
+        // The bilinear value at `uv` with each wrap mode: (repeat, mirror,
+        // clamp).
+        let reads = |texels: Vec<Vec3>, uv: Vec2, want: [f32; 3]| {
+            let mut img = ImageTexture::new(texels.len() as u32, 1, texels);
+            let modes = [WrapMode::Repeat, WrapMode::Mirror, WrapMode::Clamp];
+            for (w, want) in modes.into_iter().zip(want) {
+                img.wrap = w;
+                let got = img.lookup(uv).x;
+                assert!(
+                    (got - want).abs() < 1e-5,
+                    "{w:?} at {uv}: {got}, not {want}"
+                );
+            }
+        };
+        // Across the right edge of a 2×1 image (0 | 1), halfway past the
+        // last centre: blended with the texel beyond the edge.
+        reads(
+            vec![Vec3::ZERO, Vec3::ONE],
+            Vec2::new(1.0, 0.5),
+            [0.5, 1.0, 1.0],
+        );
+        // Half an image left of a 3×1 image (0 | ½ | 1), on texel −2's
+        // centre: repeat reads texel 1 of the tile before, mirror texel 1
+        // of the reflected tile, clamp texel 0.
+        let ramp = vec![Vec3::ZERO, Vec3::splat(0.5), Vec3::ONE];
+        reads(ramp.clone(), Vec2::new(-0.5, 0.5), [0.5, 0.5, 0.0]);
+        // A third of a texel further left: repeat blends texel 0 of the
+        // tile before (value 0) into texel 1, mirror texel 2 (value 1).
+        reads(ramp, Vec2::new(-0.6, 0.5), [0.35, 0.65, 0.0]);
     }
 }

@@ -76,7 +76,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
 
     let max_texels = crate::scene::limits::max_texels(desc.render.allow_huge);
     let mut images = Vec::new();
-    let mut image_index: HashMap<PathBuf, u32> = HashMap::new();
+    let mut image_index: HashMap<(PathBuf, bool, WrapMode), u32> = HashMap::new();
     let mut materials = Vec::with_capacity(desc.materials.len());
     for m in &desc.materials {
         materials.push(match m {
@@ -88,12 +88,14 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                 k,
                 roughness,
                 distribution,
+                specular_reflectance,
                 ..
             } => Material::Conductor {
                 eta: eta.as_vec3(),
                 k: k.as_vec3(),
                 alpha: *roughness as f32,
                 distribution: microfacet_kind(*distribution),
+                tint: specular_reflectance.as_vec3(),
             },
             MaterialDesc::Plastic {
                 reflectance,
@@ -488,7 +490,7 @@ fn environment_map(e: &EnvironmentMapDesc, max_texels: u64) -> Result<Option<Env
 fn texture(
     t: &TextureDesc,
     images: &mut Vec<ImageTexture>,
-    index: &mut HashMap<PathBuf, u32>,
+    index: &mut HashMap<(PathBuf, bool, WrapMode), u32>,
     max_texels: u64,
 ) -> Result<Texture> {
     Ok(match t {
@@ -509,14 +511,20 @@ fn texture(
             place,
             scale,
             offset,
+            wrap,
+            raw,
         } => {
-            let image = match index.get(file) {
+            // One image per file and way of reading it.
+            let key = (file.clone(), *raw, *wrap);
+            let image = match index.get(&key) {
                 Some(&i) => i,
                 None => {
-                    let img = crate::io::image::load_image_texture_within(file, place, max_texels)?;
+                    let mut img =
+                        crate::io::image::load_image_texture_as(file, place, max_texels, *raw)?;
+                    img.wrap = *wrap;
                     images.push(img);
                     let i = images.len() as u32 - 1;
-                    index.insert(file.clone(), i);
+                    index.insert(key, i);
                     i
                 }
             };

@@ -271,7 +271,54 @@ pub enum TextureDesc {
         place: Place,
         scale: DVec2,
         offset: DVec2,
+        /// limn extension: how texels outside the image are read.
+        wrap: WrapMode,
+        /// limn extension: an 8- or 16-bit image's values as they are,
+        /// without sRGB decoding (Mitsuba's `raw`).
+        raw: bool,
     },
+}
+
+/// How an image texture reads texels beyond its edges (Mitsuba's
+/// `wrap_mode`): texel i of an n-wide image, for any integer i.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum WrapMode {
+    /// i mod n: the image tiles the plane.
+    #[default]
+    Repeat,
+    /// Every other tile reflected: … 1, 0 | 0, 1, …, n − 1 | n − 1, ….
+    Mirror,
+    /// The edge texel: i clamped to [0, n − 1].
+    Clamp,
+}
+
+impl WrapMode {
+    /// The texel index within [0, n) that index `i` reads (n ≥ 1).
+    #[inline]
+    pub fn index(self, i: i64, n: u32) -> usize {
+        let n = n as i64;
+        (match self {
+            WrapMode::Repeat => i.rem_euclid(n),
+            WrapMode::Mirror => {
+                let m = i.rem_euclid(2 * n);
+                if m < n {
+                    m
+                } else {
+                    2 * n - 1 - m
+                }
+            }
+            WrapMode::Clamp => i.clamp(0, n - 1),
+        }) as usize
+    }
+
+    /// The name the scene file and Mitsuba's `wrap_mode` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            WrapMode::Repeat => "repeat",
+            WrapMode::Mirror => "mirror",
+            WrapMode::Clamp => "clamp",
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -289,6 +336,9 @@ pub enum MaterialDesc {
         roughness: f64,
         /// limn extension `distribution` (GGX unless set).
         distribution: Distribution,
+        /// limn extension `specular_reflectance` (Mitsuba's): multiplies
+        /// the Fresnel reflectance; 1 unless set.
+        specular_reflectance: Rgb,
         /// As for `Diffuse`.
         one_sided: bool,
     },

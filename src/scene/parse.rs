@@ -14,7 +14,7 @@ use super::description::{
     BetaRule, CameraDesc, Crease, Distribution, EnvironmentMapDesc, FilterKind, FovAxis,
     GeometryDesc, IntegratorKind, LightSelection, MaterialDesc, MeshSource, NormalsMode,
     PointLightDesc, RenderSettings, Rgb, SamplerKind, SceneDescription, ShapeDesc, SphereSampling,
-    SubdivisionDesc, TextureDesc, TextureFilter, MAX_LIGHT_PATHS,
+    SubdivisionDesc, TextureDesc, TextureFilter, WrapMode, MAX_LIGHT_PATHS,
 };
 use super::schema::{self, SceneFile};
 use super::tree::{self, KeyPath, Node, Value};
@@ -919,17 +919,32 @@ impl Ctx<'_> {
                 self.only_keys(
                     p,
                     "a conductor material",
-                    &["type", "eta", "k", "roughness", "distribution", "two_sided"],
+                    &[
+                        "type",
+                        "eta",
+                        "k",
+                        "roughness",
+                        "distribution",
+                        "specular_reflectance",
+                        "two_sided",
+                    ],
                 )?;
                 let colour = |field: &Option<Node>, key: &str| {
                     let k = p.key(key);
                     self.colour(self.required(field, &k, COLOUR)?, &k, Bound::NonNegative)
+                };
+                let specular_reflectance = match &m.specular_reflectance {
+                    Some(n) => {
+                        self.colour(n, &p.key("specular_reflectance"), Bound::NonNegative)?
+                    }
+                    None => Rgb::ONE,
                 };
                 MaterialDesc::Conductor {
                     eta: colour(&m.eta, "eta")?,
                     k: colour(&m.k, "k")?,
                     roughness,
                     distribution,
+                    specular_reflectance,
                     one_sided,
                 }
             }
@@ -1036,7 +1051,7 @@ impl Ctx<'_> {
             Kind::Image => self.only_keys(
                 p,
                 "an image texture",
-                &["texture", "file", "scale", "offset"],
+                &["texture", "file", "scale", "offset", "wrap", "raw"],
             )?,
         }
         // limn extension: a negative scale mirrors the texture.
@@ -1081,11 +1096,30 @@ impl Ctx<'_> {
                 let k = p.key("file");
                 let (file, place) =
                     self.file_ref(self.required(&t.file, &k, "an image file path")?, &k)?;
+                // limn extensions: Mitsuba's `wrap_mode` and `raw`.
+                let wrap = match &t.wrap {
+                    None => WrapMode::Repeat,
+                    Some(n) => self.choice(
+                        n,
+                        &p.key("wrap"),
+                        &[
+                            ("repeat", WrapMode::Repeat),
+                            ("mirror", WrapMode::Mirror),
+                            ("clamp", WrapMode::Clamp),
+                        ],
+                    )?,
+                };
+                let raw = match &t.raw {
+                    None => false,
+                    Some(n) => self.boolean(n, &p.key("raw"))?,
+                };
                 TextureDesc::Image {
                     file,
                     place,
                     scale,
                     offset,
+                    wrap,
+                    raw,
                 }
             }
         })

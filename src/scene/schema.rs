@@ -230,6 +230,9 @@ pub(crate) struct Texture {
     pub color1: Option<Node>,
     // image
     pub file: Option<Node>,
+    // image (limn extensions)
+    pub wrap: Option<Node>,
+    pub raw: Option<Node>,
     // both
     pub scale: Option<Node>,
     // both (limn extension)

@@ -19,15 +19,16 @@ pub enum Kind {
     Dart,
     /// Two sharp edges (boundary or crease): the cubic B-spline rules.
     Crease,
-    /// Three or more sharp edges, or a boundary vertex of one triangle:
-    /// stays put.
+    /// Three or more sharp edges: stays put.
     Corner,
 }
 
-pub fn kind(boundary: bool, faces: usize, sharp: usize) -> Kind {
-    if boundary && faces == 1 {
-        return Kind::Corner;
-    }
+/// A boundary vertex has two sharp spokes (its boundary edges) and more
+/// with creases; one with a single triangle is a crease vertex too, as
+/// the contract's boundary vertex rule (⅛, ¾, ⅛) applies to every
+/// boundary vertex (OpenSubdiv's "edge and corner" option, which pins it,
+/// is not what the contract says).
+pub fn kind(sharp: usize) -> Kind {
     match sharp {
         0 => Kind::Smooth,
         1 => Kind::Dart,
@@ -328,7 +329,7 @@ pub fn finish(
                     }
                     topo.ring(v as u32, r);
                     sectors(r, secs);
-                    let kd = kind(r.boundary, r.faces(), r.sharp_count());
+                    let kd = kind(r.sharp_count());
                     let beta = beta_of(r.nbrs.len());
                     *m = secs.len() > 1;
                     let (q, nn) = if limit {
@@ -361,7 +362,7 @@ pub fn finish(
         topo.ring(v, &mut r);
         sectors(&r, &mut secs);
         let c = pos[v as usize];
-        let kd = kind(r.boundary, r.faces(), r.sharp_count());
+        let kd = kind(r.sharp_count());
         let beta = beta_of(r.nbrs.len());
         for s in &secs[1..] {
             let n = if limit {
@@ -525,12 +526,10 @@ mod tests {
 
     #[test]
     fn vertex_kinds() {
-        assert_eq!(kind(false, 6, 0), Kind::Smooth);
-        assert_eq!(kind(false, 6, 1), Kind::Dart);
-        assert_eq!(kind(false, 6, 2), Kind::Crease);
-        assert_eq!(kind(false, 6, 3), Kind::Corner);
-        assert_eq!(kind(true, 3, 2), Kind::Crease);
-        assert_eq!(kind(true, 3, 3), Kind::Corner);
-        assert_eq!(kind(true, 1, 2), Kind::Corner);
+        assert_eq!(kind(0), Kind::Smooth);
+        assert_eq!(kind(1), Kind::Dart);
+        assert_eq!(kind(2), Kind::Crease);
+        assert_eq!(kind(3), Kind::Corner);
+        assert_eq!(kind(4), Kind::Corner);
     }
 }

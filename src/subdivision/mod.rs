@@ -224,13 +224,11 @@ fn even(topo: &Topology, pos: &[DVec3], v: u32, betas: &[f64], rule: BetaRule) -
     let s = topo.vert_he[v as usize];
     let mut h = s;
     let (mut sum, mut ends) = (DVec3::ZERO, DVec3::ZERO);
-    let (mut k, mut faces, mut sharp) = (0usize, 0usize, 0usize);
-    let mut boundary = false;
+    let (mut k, mut sharp) = (0usize, 0usize);
     loop {
         let q = pos[topo.dest(h) as usize];
         sum += q;
         k += 1;
-        faces += 1;
         if topo.sharp(h) {
             sharp += 1;
             ends += q;
@@ -243,7 +241,6 @@ fn even(topo: &Topology, pos: &[DVec3], v: u32, betas: &[f64], rule: BetaRule) -
             k += 1;
             sharp += 1;
             ends += q;
-            boundary = true;
             break;
         }
         if t == s {
@@ -251,7 +248,7 @@ fn even(topo: &Topology, pos: &[DVec3], v: u32, betas: &[f64], rule: BetaRule) -
         }
         h = t;
     }
-    match limit::kind(boundary, faces, sharp) {
+    match limit::kind(sharp) {
         limit::Kind::Smooth | limit::Kind::Dart => {
             let b = betas
                 .get(k)

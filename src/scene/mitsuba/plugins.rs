@@ -288,6 +288,35 @@ impl<'a> Importer<'a> {
         Ok(())
     }
 
+    /// String parameter `name` of `o` (`default` if absent), as `fold`
+    /// gives it, one of `options`' names; else an error listing them.
+    fn named<T: Copy>(
+        &self,
+        o: &Object,
+        name: &str,
+        default: &str,
+        fold: fn(&str) -> String,
+        options: &[(&str, T)],
+    ) -> Result<T> {
+        let given = self.string(o, name)?.unwrap_or_else(|| default.into());
+        let key = fold(&given);
+        match options.iter().find(|(n, _)| *n == key) {
+            Some((_, v)) => Ok(*v),
+            None => Err(error(
+                &self.place_of(o, name),
+                format!(
+                    "unknown {name} \"{}\" (Mitsuba's: {})",
+                    clip(&given, MAX_QUOTED),
+                    options
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )),
+        }
+    }
+
     /// A file the scene names: in the first `<path>` folder that has it,
     /// else beside the scene.
     fn resolve_file(&self, name: &str) -> PathBuf {
@@ -1032,15 +1061,13 @@ impl<'a> Importer<'a> {
                     names.extend(MICROFACET_PARAMS);
                 }
                 self.leaf(b, &names)?;
-                if self.rgb(b, "specular_reflectance", DVec3::ONE)? != DVec3::ONE {
-                    self.substitute(
-                        error(
-                            &self.place_of(b, "specular_reflectance"),
-                            "specular_reflectance other than 1 is not supported",
-                        ),
-                        "1 (untinted)",
-                    )?;
-                }
+                let specular_reflectance = self.rgb(b, "specular_reflectance", DVec3::ONE)?;
+                non_negative(
+                    b,
+                    "specular_reflectance",
+                    specular_reflectance,
+                    &self.place_of(b, "specular_reflectance"),
+                )?;
                 // Mitsuba: eta and k (defaults 0 and 1, a perfect mirror)
                 // unless a named preset is given, never both.
                 let (eta, k) = match self.string(b, "material")?.as_deref() {
@@ -1087,6 +1114,7 @@ impl<'a> Importer<'a> {
                     k,
                     roughness,
                     distribution,
+                    specular_reflectance,
                     one_sided,
                 }
             }
@@ -1159,6 +1187,15 @@ impl<'a> Importer<'a> {
                     one_sided,
                 }
             }
+            // Its closest model is the smooth dielectric of the same
+            // indices (the roughness is what is lost).
+            "roughdielectric" => {
+                self.substitute(refused(b, BSDFS), "a smooth dielectric of its indices")?;
+                MaterialDesc::Dielectric {
+                    ior: self.ior(b, "int_ior", 1.5046)?,
+                    ext_ior: self.ior(b, "ext_ior", 1.000277)?,
+                }
+            }
             _ => {
                 self.substitute(refused(b, BSDFS), "a diffuse BSDF of its colour")?;
                 MaterialDesc::Diffuse {
@@ -1197,22 +1234,17 @@ impl<'a> Importer<'a> {
     /// beckmann) and isotropic `alpha` (default 0.1, floored at 1e-4 as
     /// Mitsuba floors it); `sample_visible` changes only the noise.
     fn microfacet(&self, b: &Object) -> Result<(f64, Distribution)> {
-        let dist = self
-            .string(b, "distribution")?
-            .unwrap_or_else(|| "beckmann".into());
-        let distribution = match dist.to_ascii_lowercase().as_str() {
-            "ggx" => Distribution::Ggx,
-            "beckmann" => Distribution::Beckmann,
-            _ => {
-                return Err(error(
-                    &self.place_of(b, "distribution"),
-                    format!(
-                        "unknown microfacet distribution \"{}\" (Mitsuba's: beckmann, ggx)",
-                        clip(&dist, MAX_QUOTED)
-                    ),
-                ))
-            }
-        };
+        // Mitsuba lower-cases the distribution's name.
+        let distribution = self.named(
+            b,
+            "distribution",
+            "beckmann",
+            str::to_ascii_lowercase,
+            &[
+                ("beckmann", Distribution::Beckmann),
+                ("ggx", Distribution::Ggx),
+            ],
+        )?;
         self.boolean(b, "sample_visible", true)?;
         let alpha = self.float(b, "alpha", 0.1)?;
         let (au, av) = (
@@ -1333,40 +1365,30 @@ impl<'a> Importer<'a> {
                 let file = self
                     .string(t, "filename")?
                     .ok_or_else(|| error(&t.place, "the bitmap texture needs a filename"))?;
-                let wrap = self
-                    .string(t, "wrap_mode")?
-                    .unwrap_or_else(|| "repeat".into());
-                if wrap != "repeat" {
-                    return Err(error(
-                        &self.place_of(t, "wrap_mode"),
-                        format!(
-                            "wrap_mode \"{}\" is not supported (limn repeats textures)",
-                            clip(&wrap, MAX_QUOTED)
-                        ),
-                    ));
-                }
+                let wrap = self.named(
+                    t,
+                    "wrap_mode",
+                    "repeat",
+                    str::to_owned,
+                    &[
+                        ("repeat", WrapMode::Repeat),
+                        ("mirror", WrapMode::Mirror),
+                        ("clamp", WrapMode::Clamp),
+                    ],
+                )?;
                 let filter = self
-                    .string(t, "filter_type")?
-                    .unwrap_or_else(|| "bilinear".into());
-                if !(filter == "bilinear" || filter == "nearest") {
-                    return Err(error(
-                        &self.place_of(t, "filter_type"),
-                        format!(
-                            "unknown filter_type \"{}\" (Mitsuba's: bilinear, nearest)",
-                            clip(&filter, MAX_QUOTED)
-                        ),
-                    ));
-                }
+                    .named(
+                        t,
+                        "filter_type",
+                        "bilinear",
+                        str::to_owned,
+                        &[("bilinear", "bilinear"), ("nearest", "nearest")],
+                    )?
+                    .to_owned();
                 self.bitmap_filters.push((filter, t.place.clone()));
-                let linear_file = Path::new(&file)
-                    .extension()
-                    .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-                if self.boolean(t, "raw", false)? && !linear_file {
-                    return Err(error(
-                        &self.place_of(t, "raw"),
-                        "raw = true is not supported: limn decodes 8-bit images as sRGB",
-                    ));
-                }
+                // Mitsuba's `raw`: no sRGB decoding (EXR and HDR are
+                // linear anyway).
+                let raw = self.boolean(t, "raw", false)?;
                 let (s, o) = to_uv(self)?;
                 // limn's v = 1 − Mitsuba's, whose v' = d·v + ty (d·(1 − v)
                 // + ty on a flipped shape).
@@ -1380,6 +1402,8 @@ impl<'a> Importer<'a> {
                     place: self.place_of(t, "filename"),
                     scale: DVec2::new(s.x, sv),
                     offset: DVec2::new(o.x, ov),
+                    wrap,
+                    raw,
                 })
             }
             _ => Err(refused(t, "checkerboard and bitmap textures")),
