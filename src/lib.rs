@@ -24,3 +24,4 @@ pub mod material;
 pub mod merge;
 pub mod render;
 pub mod subdivision;
+pub mod tuning;

@@ -260,6 +260,9 @@ enum SphereSamplingArg {
 }
 
 fn main() -> ExitCode {
+    // The measurement knobs (src/tuning.rs) are read here, once, before
+    // anything renders.
+    limn::tuning::set(limn::tuning::Tuning::from_env());
     let cli = Cli::parse();
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(code) => code,

@@ -492,7 +492,7 @@ fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
         desc.render.width = 37;
         desc.render.height = 21;
         let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
-        // Explicitly the wavefront: `full` takes LIMN_PATH_ENGINE.
+        // Explicitly the wavefront: `full` takes the tuning's engine.
         let full = RenderRequest {
             engine: PathEngine::Wavefront,
             ..RenderRequest::full(&scene)

@@ -33,6 +33,7 @@ use crate::accel::node::{
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
 use crate::geometry::triangle::LazySheared;
 use crate::geometry::Ray;
+use crate::tuning::BvhPreset;
 use glam::{UVec2, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::builder::build_cwbvh;
@@ -600,14 +601,14 @@ fn crowded(aabbs: &[Aabb]) -> bool {
     keys.chunk_by(|a, b| a == b).any(|run| run.len() > 48)
 }
 
-/// obvhs's build preset: `medium_build`, or for measurements
-/// `LIMN_BVH_BUILD=fast|medium|slow` (scripts/bvh_build.sh; the tree, not
-/// the image, depends on it).
+/// obvhs's build preset: `medium_build`, or for measurements the one
+/// [`crate::tuning`] names (scripts/bvh_build.sh; the tree, not the image,
+/// depends on it).
 fn build_params() -> BvhBuildParams {
-    match std::env::var("LIMN_BVH_BUILD").as_deref() {
-        Ok("fast") => BvhBuildParams::fast_build(),
-        Ok("slow") => BvhBuildParams::slow_build(),
-        _ => BvhBuildParams::medium_build(),
+    match crate::tuning::get().bvh_preset {
+        BvhPreset::Fast => BvhBuildParams::fast_build(),
+        BvhPreset::Medium => BvhBuildParams::medium_build(),
+        BvhPreset::Slow => BvhBuildParams::slow_build(),
     }
 }
 

@@ -16,6 +16,7 @@
 use crate::geometry::primitive::Primitive;
 use crate::geometry::ray::gamma;
 use crate::geometry::Ray;
+use crate::tuning::NodeTestChoice;
 use glam::{Vec3, Vec3A};
 use obvhs::cwbvh::node::extract_byte64;
 use obvhs::cwbvh::CwBvh;
@@ -285,19 +286,16 @@ impl NodeTest {
         }
     }
 
-    /// AVX2 where the CPU has it, unless the environment variable
-    /// `LIMN_NODE_TEST` is `baseline` (for measurements and for checking
-    /// that a render does not change with the node test).
+    /// AVX2 where the CPU has it, unless [`crate::tuning`] asks for the
+    /// baseline (for measurements, and for checking that a render does not
+    /// change with the node test).
     pub fn best() -> Self {
-        static BEST: std::sync::OnceLock<NodeTest> = std::sync::OnceLock::new();
-        *BEST.get_or_init(|| {
-            let forced = std::env::var("LIMN_NODE_TEST").is_ok_and(|v| v == "baseline");
-            if !forced && NodeTest::Avx2.available() {
-                NodeTest::Avx2
-            } else {
-                NodeTest::Baseline
-            }
-        })
+        let baseline = crate::tuning::get().node_test == NodeTestChoice::Baseline;
+        if !baseline && NodeTest::Avx2.available() {
+            NodeTest::Avx2
+        } else {
+            NodeTest::Baseline
+        }
     }
 }
 

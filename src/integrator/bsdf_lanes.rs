@@ -27,6 +27,7 @@ use crate::material::bsdf::{
 };
 use crate::material::microfacet::{Ggx, VisibleStart};
 use crate::material::Bsdf;
+use crate::tuning::LaneChoice;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -296,17 +297,15 @@ pub enum LaneKernel {
 }
 
 impl LaneKernel {
-    /// AVX2 where the CPU has it, else the generic lanes; `LIMN_LANES`
-    /// = `off` or `generic` chooses those instead (read once; for measuring
-    /// the three with one binary, as `LIMN_PATH_ENGINE` does for the
-    /// wavefront).
+    /// AVX2 where the CPU has it, else the generic lanes; or what
+    /// [`crate::tuning`] asks for (for measuring the three with one
+    /// binary, as its path engine does for the wavefront).
     pub fn chosen() -> Self {
-        static CHOSEN: std::sync::OnceLock<LaneKernel> = std::sync::OnceLock::new();
-        *CHOSEN.get_or_init(|| match std::env::var("LIMN_LANES").as_deref() {
-            Ok("off") => LaneKernel::Off,
-            Ok("generic") => LaneKernel::Generic,
-            _ => Self::detect(),
-        })
+        match crate::tuning::get().lanes {
+            LaneChoice::Off => LaneKernel::Off,
+            LaneChoice::Generic => LaneKernel::Generic,
+            LaneChoice::Best => Self::detect(),
+        }
     }
 
     /// AVX2 where the CPU has it, else the generic lanes.

@@ -105,11 +105,7 @@ impl GeometryCache {
         h.update(&meta.len().to_le_bytes());
         h.update(&modified.to_le_bytes());
         let mut preset = WordHash::default();
-        preset.update(
-            std::env::var("LIMN_BVH_BUILD")
-                .unwrap_or_default()
-                .as_bytes(),
-        );
+        preset.update(format!("{:?}", crate::tuning::get().bvh_preset).as_bytes());
         Ok(GeometryCache {
             file: dir.join(format!("{geometry_hash:016x}.limn-geometry")),
             key: [geometry_hash, h.finish(), preset.finish()],

@@ -23,6 +23,7 @@ use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{estimate, RayCounts};
 use crate::scene::description::IntegratorKind;
 use crate::scene::Scene;
+use crate::tuning::EngineChoice;
 use film::{Film, Filter, PixelSums};
 use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
@@ -204,18 +205,14 @@ pub enum PathEngine {
 }
 
 impl PathEngine {
-    /// The wavefront, or one at a time where `LIMN_PATH_ENGINE` is
-    /// `one-at-a-time` (for measuring the two with one binary, as
-    /// `LIMN_NODE_TEST=baseline` does for the traversal).
+    /// The wavefront, or one at a time where [`crate::tuning`] asks for
+    /// it (for measuring the two with one binary, as its node test does
+    /// for the traversal).
     pub fn chosen() -> Self {
-        static CHOSEN: std::sync::OnceLock<PathEngine> = std::sync::OnceLock::new();
-        *CHOSEN.get_or_init(|| {
-            if std::env::var("LIMN_PATH_ENGINE").is_ok_and(|v| v == "one-at-a-time") {
-                PathEngine::OneAtATime
-            } else {
-                PathEngine::Wavefront
-            }
-        })
+        match crate::tuning::get().engine {
+            EngineChoice::Wavefront => PathEngine::Wavefront,
+            EngineChoice::OneAtATime => PathEngine::OneAtATime,
+        }
     }
 }
 
@@ -278,11 +275,7 @@ pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, 
 fn tile_size(filter: Filter) -> u32 {
     // For benchmarks only (scripts/tile_sizes.sh): every tile computes its
     // own pixels' complete sums, so the image does not depend on it.
-    if let Some(n) = std::env::var("LIMN_TILE_SIZE")
-        .ok()
-        .and_then(|v| v.parse::<u32>().ok())
-        .filter(|n| (4..=256).contains(n))
-    {
+    if let Some(n) = crate::tuning::get().tile_size {
         return n;
     }
     // A wider filter recomputes a margin around each tile: larger tiles
