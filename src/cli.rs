@@ -1,19 +1,20 @@
-//! The library side of the `render` command: flags applied to a scene,
-//! the render run, the image written. `main.rs` only parses and exits.
+//! The `render` command's work: flags applied to a scene, the render run,
+//! the image written. `main.rs` only parses and exits. Part of the binary,
+//! not of the library's API.
 
-use crate::error::{Error, ErrorKind, Result};
-use crate::io::film_exr::{read_film, write_film, FilmMeta};
-use crate::io::geometry_cache::GeometryCache;
-use crate::io::output::{write_image, Image, ImageFormat, ImageMeta};
-use crate::render::convergence::ConvergenceEstimate;
-use crate::render::film::Film;
-use crate::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
-use crate::scene::build::build_scene_cached;
-use crate::scene::description::{
+use limn::error::{Error, ErrorKind, Result};
+use limn::io::film_exr::{read_film, write_film, FilmMeta};
+use limn::io::geometry_cache::GeometryCache;
+use limn::io::output::{write_image, Image, ImageFormat, ImageMeta};
+use limn::render::convergence::ConvergenceEstimate;
+use limn::render::film::Film;
+use limn::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
+use limn::scene::build::build_scene_cached;
+use limn::scene::description::{
     GeometryDesc, IntegratorKind, SamplerKind, SceneDescription, SphereSampling, TextureFilter,
 };
-use crate::scene::overrides::SetFlag;
-use crate::scene::{load_scene, Scene};
+use limn::scene::overrides::SetFlag;
+use limn::scene::{load_scene, Scene};
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -81,7 +82,7 @@ impl Overrides {
             r.sampler = v;
         }
         if let Some(v) = self.subdiv_levels {
-            let max = crate::subdivision::MAX_LEVELS;
+            let max = limn::subdivision::MAX_LEVELS;
             if v > max {
                 return Err(
                     Error::input(format!("must be a level from 0 to {max}, got {v}"))
@@ -274,13 +275,13 @@ fn check_inputs_kept(job: &RenderJob, desc: &SceneDescription) -> Result<()> {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
         if gltf {
-            inputs.extend(crate::io::meshfile::buffer_files(&f));
+            inputs.extend(limn::io::meshfile::buffer_files(&f));
         }
         inputs.push(f);
     }
     inputs.extend(job.check_against.as_ref().map(|(p, _)| p.clone()));
     for (key, out) in outputs(job) {
-        crate::io::output::check_not_an_input(out, &inputs, key)?;
+        limn::io::output::check_not_an_input(out, &inputs, key)?;
     }
     Ok(())
 }
@@ -291,7 +292,7 @@ pub fn check_distinct_outputs(jobs: &[RenderJob]) -> Result<()> {
     let mut seen: HashMap<PathBuf, &Path> = HashMap::new();
     for job in jobs {
         for (key, out) in outputs(job) {
-            let target = crate::io::output::output_target(out);
+            let target = limn::io::output::output_target(out);
             if let Some(other) = seen.insert(target, &job.scene) {
                 return Err(Error::input(format!(
                     "{} and {} would both be written to {}; render them to different folders \
@@ -343,19 +344,19 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let format = ImageFormat::from_path(&job.output)?;
     check_flags(job)?;
     for (key, out) in outputs(job) {
-        crate::io::output::check_output(out, key)?;
+        limn::io::output::check_output(out, key)?;
     }
     let reference = match &job.check_against {
         Some((path, _)) => {
-            Some(crate::compare::read_rgb_exr(path).map_err(|e| e.at_key("--check-against"))?)
+            Some(limn::compare::read_rgb_exr(path).map_err(|e| e.at_key("--check-against"))?)
         }
         None => None,
     };
-    let mut desc = crate::scene::load_scene_with(&job.scene, &job.sets, &job.defines, job.lenient)?;
+    let mut desc = limn::scene::load_scene_with(&job.scene, &job.sets, &job.defines, job.lenient)?;
     job.overrides.apply(&mut desc)?;
     desc.render.allow_huge = job.allow_huge;
     check_inputs_kept(job, &desc)?;
-    crate::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
+    limn::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
     // A piece's samples are indices among the render's spp: past them it
     // would be another render (and, with textures, filter for the wrong
     // spp). Samples cost time, not memory, so the size budget has no say.
@@ -373,7 +374,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let cache =
         (job.geometry_cache.as_deref()).and_then(|dir| GeometryCache::for_scene(dir, &desc));
     let scene = build_scene_cached(&desc, cache.as_ref())?;
-    let hash = crate::scene::hash::scene_hash(&desc)?;
+    let hash = limn::scene::hash::scene_hash(&desc)?;
     let (w, h, spp) = (
         scene.settings.width,
         scene.settings.height,
@@ -505,13 +506,13 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     if let (Some(reference), Some((path, max)), false) =
         (reference, &job.check_against, interrupted)
     {
-        let ours = crate::compare::RgbImage {
+        let ours = limn::compare::RgbImage {
             width: film.x1 - film.x0,
             height: film.y1 - film.y0,
             pixels: film.develop(),
         };
         let m =
-            crate::compare::compare(&ours, &reference).map_err(|e| e.at_key("--check-against"))?;
+            limn::compare::compare(&ours, &reference).map_err(|e| e.at_key("--check-against"))?;
         if !(m.relmse <= *max) {
             return Err(Error {
                 kind: ErrorKind::CheckFailed,
@@ -652,7 +653,7 @@ fn write_stats(
     let mut json = serde_json::to_string_pretty(&stats_json)
         .map_err(|e| Error::runtime(format!("--stats: {e}")))?;
     json.push('\n');
-    crate::io::output::write_atomically(path, |w| {
+    limn::io::output::write_atomically(path, |w| {
         w.write_all(json.as_bytes()).map_err(|e| e.to_string())
     })
     .map_err(|e| e.at_key("--stats"))
@@ -661,17 +662,17 @@ fn write_stats(
 /// `render compare A B`: the metrics of A against the reference B, as text
 /// or JSON, and optionally a heatmap PNG.
 pub fn compare_images(a: &Path, b: &Path, heatmap: Option<&Path>, json: bool) -> Result<String> {
-    let ia = crate::compare::read_rgb_exr(a)?;
-    let ib = crate::compare::read_rgb_exr(b)?;
-    let m = crate::compare::compare(&ia, &ib)?;
+    let ia = limn::compare::read_rgb_exr(a)?;
+    let ib = limn::compare::read_rgb_exr(b)?;
+    let m = limn::compare::compare(&ia, &ib)?;
     let mut out = if json {
         m.to_json() + "\n"
     } else {
         m.to_text()
     };
     if let Some(h) = heatmap {
-        crate::io::output::ImageFormat::from_path(h)?;
-        let top = crate::compare::write_heatmap(&ia, &ib, h)?;
+        limn::io::output::ImageFormat::from_path(h)?;
+        let top = limn::compare::write_heatmap(&ia, &ib, h)?;
         if !json {
             out += &format!(
                 "heatmap {}: relative error from 0 (black) to {top:.4} (pale yellow)\n",
@@ -718,7 +719,7 @@ pub fn scene_info(
                     subdivision: Some(sub),
                     ..
                 } => {
-                    let before = crate::scene::geometry::source_triangles(source)?;
+                    let before = limn::scene::geometry::source_triangles(source)?;
                     let s = if sub.levels == 1 { "" } else { "s" };
                     format!(
                         "{before} → {tris} triangles (Loop subdivision, {} level{s})",

@@ -15,7 +15,6 @@ pub mod scene;
 
 pub use error::{Error, ErrorKind, Result};
 pub mod accel;
-pub mod cli;
 pub mod compare;
 pub mod geometry;
 pub mod integrator;

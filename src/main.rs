@@ -1,8 +1,14 @@
 //! `render`: the command line. Parses flags, calls the library, maps
 //! errors to exit codes (0 ok, 2 bad input, 1 other failure).
 
+// `!(x > 0.0)` is how this code says "not positive, or NaN" (as in the
+// library).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod cli;
+
 use clap::{Parser, Subcommand, ValueEnum};
-use limn::cli::{
+use cli::{
     compare_images, parse_crop, parse_define, parse_samples, run_render, scene_info, Overrides,
     RenderJob,
 };
@@ -439,7 +445,7 @@ fn run(cli: Cli) -> ExitCode {
         jobs.push(job);
     }
     // Two scenes writing one file would lose an image: refuse up front.
-    if let Err(e) = limn::cli::check_distinct_outputs(&jobs) {
+    if let Err(e) = cli::check_distinct_outputs(&jobs) {
         return fail(&e);
     }
     let mut worst: Option<limn::Error> = None;

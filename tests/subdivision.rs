@@ -1429,27 +1429,32 @@ fn the_cli_overrides_levels_and_info_reports_them() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("ico.toml");
     std::fs::write(&path, ico_scene(1, ", limit = false")).unwrap();
-    let info = limn::cli::scene_info(&path, &Default::default(), None).unwrap();
-    assert!(
-        info.contains("ico: 20 → 80 triangles (Loop subdivision, 1 level)"),
-        "{info}"
-    );
-    assert!(info.contains("depth"), "{info}");
-    let o = limn::cli::Overrides {
-        subdiv_levels: Some(3),
-        ..Default::default()
+    let info = |args: &[&str]| {
+        let o = common::cli::render_bin()
+            .arg("info")
+            .arg(&path)
+            .args(args)
+            .output()
+            .unwrap();
+        let text =
+            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+        (o.status.code(), text)
     };
-    let info = limn::cli::scene_info(&path, &o, None).unwrap();
+    let (code, text) = info(&[]);
+    assert_eq!(code, Some(0), "{text}");
     assert!(
-        info.contains("ico: 20 → 1280 triangles (Loop subdivision, 3 levels)"),
-        "{info}"
+        text.contains("ico: 20 → 80 triangles (Loop subdivision, 1 level)"),
+        "{text}"
     );
-    let o = limn::cli::Overrides {
-        subdiv_levels: Some(9),
-        ..Default::default()
-    };
-    let e = limn::cli::scene_info(&path, &o, None).unwrap_err();
-    assert_eq!(e.place.key.as_deref(), Some("--subdiv-levels"));
-    assert_eq!(e.exit_code(), 2);
+    assert!(text.contains("depth"), "{text}");
+    let (code, text) = info(&["--subdiv-levels", "3"]);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(
+        text.contains("ico: 20 → 1280 triangles (Loop subdivision, 3 levels)"),
+        "{text}"
+    );
+    let (code, text) = info(&["--subdiv-levels", "9"]);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(text.contains("--subdiv-levels"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
