@@ -449,6 +449,10 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
             "anisotropic roughness",
         ),
         (
+            r#"<shape type="sphere"><bsdf type="roughconductor"><float name="alpha_v" value="-0.2"/></bsdf></shape>"#,
+            "alpha_v must be a finite number ≥ 0",
+        ),
+        (
             r#"<shape type="sphere"><bsdf type="plastic"><float name="int_ior" value="1"/><float name="ext_ior" value="1"/></bsdf></shape>"#,
             "must differ",
         ),
@@ -997,6 +1001,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     <shape type="sphere"><bsdf type="principled"><rgb name="base_color" value="0.2, 0.4, 0.6"/></bsdf></shape>
     <shape type="sphere"><point name="center" x="2" y="0" z="0"/>
         <bsdf type="roughdielectric"><float name="alpha" value="0.1"/><float name="int_ior" value="1.33"/></bsdf></shape>
+    <shape type="sphere"><point name="center" x="-2" y="0" z="0"/><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.4"/></bsdf></shape>
     <shape type="disk"/>
     <emitter type="spot"/>
     <emitter type="constant"/>"#,
@@ -1009,21 +1014,22 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     for w in &warnings {
         eprintln!("{w}");
     }
-    assert_eq!(warnings.len(), 5, "{warnings:#?}");
+    assert_eq!(warnings.len(), 6, "{warnings:#?}");
     // Each names its place (the body starts on line 9, after the sensor).
     for (w, (line, what)) in warnings.iter().zip([
         (9, "medium"),
         (10, "principled"),
         (12, "roughdielectric"),
-        (13, "disk"),
-        (14, "spot"),
+        (13, "anisotropic"),
+        (14, "disk"),
+        (15, "spot"),
     ]) {
         assert!(
             w.contains(&format!(":{line}:")) && w.contains(what) && w.contains("--lenient"),
             "{w}"
         );
     }
-    assert_eq!(d.shapes.len(), 2, "the disk is left out");
+    assert_eq!(d.shapes.len(), 3, "the disk is left out");
     assert!(d.point_lights.is_empty() && d.environment.is_some());
     match &d.materials[d.shapes[0].material] {
         MaterialDesc::Diffuse {
@@ -1040,6 +1046,11 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
             ext_ior: 1.000277
         }
     );
+    // Anisotropic roughness becomes the isotropic geometric mean.
+    match d.materials[d.shapes[2].material] {
+        MaterialDesc::Conductor { roughness, .. } => assert!((roughness - 0.2).abs() < 1e-12),
+        ref m => panic!("{m:?}"),
+    }
     let out = p.with_file_name("out.exr");
     let run = |lenient: bool| {
         let mut c = cli::render_bin();
@@ -1055,7 +1066,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     let o = run(true);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
-    assert_eq!(stderr.matches("--lenient").count(), 5, "{stderr}");
+    assert_eq!(stderr.matches("--lenient").count(), 6, "{stderr}");
     assert!(out.exists());
 }
 

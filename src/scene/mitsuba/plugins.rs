@@ -1233,7 +1233,9 @@ impl<'a> Importer<'a> {
     /// A rough BSDF's microfacets: Mitsuba's `distribution` (default
     /// beckmann) and isotropic `alpha` (default 0.1, floored at 1e-4 as
     /// Mitsuba floors it); `sample_visible` changes only the noise.
-    fn microfacet(&self, b: &Object) -> Result<(f64, Distribution)> {
+    /// `alpha_u` ≠ `alpha_v` is refused, or under `--lenient` made
+    /// isotropic.
+    fn microfacet(&mut self, b: &Object) -> Result<(f64, Distribution)> {
         // Mitsuba lower-cases the distribution's name.
         let distribution = self.named(
             b,
@@ -1251,19 +1253,35 @@ impl<'a> Importer<'a> {
             self.float(b, "alpha_u", alpha)?,
             self.float(b, "alpha_v", alpha)?,
         );
-        if au != av {
-            return Err(error(
-                &self.place_of(b, "alpha_u"),
-                "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
-            ));
+        for (name, a) in [("alpha_u", au), ("alpha_v", av)] {
+            if !(a >= 0.0 && a.is_finite()) {
+                let key = if b.prop(name).is_some() {
+                    name
+                } else {
+                    "alpha"
+                };
+                return Err(error(
+                    &self.place_of(b, key),
+                    format!("{key} must be a finite number ≥ 0, got {a}"),
+                ));
+            }
         }
-        if !(au >= 0.0 && au.is_finite()) {
-            return Err(error(
-                &self.place_of(b, "alpha"),
-                format!("alpha must be a finite number ≥ 0, got {au}"),
-            ));
-        }
-        Ok((au.max(1e-4), distribution))
+        // Under --lenient the closest isotropic surface: the geometric
+        // mean, whose slopes' spread (the product of the two) is the same.
+        let alpha = if au != av {
+            let mean = (au * av).sqrt();
+            self.substitute(
+                error(
+                    &self.place_of(b, "alpha_u"),
+                    "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
+                ),
+                &format!("the isotropic alpha √(alpha_u·alpha_v) = {mean}"),
+            )?;
+            mean
+        } else {
+            au
+        };
+        Ok((alpha.max(1e-4), distribution))
     }
 
     /// Refuse a nested or referenced object of BSDF `b` other than a
