@@ -728,6 +728,8 @@ pub fn scene_info(
                 }
                 _ => format!("{tris} triangles"),
             }
+        } else if matches!(desc.shapes[i].geometry, GeometryDesc::Disk { .. }) {
+            "disk".to_string()
         } else {
             "sphere".to_string()
         };

@@ -29,7 +29,9 @@ fn transformed(d: &SceneDescription, s: f64, t: DVec3) -> SceneDescription {
                 *center = m.transform_point3(*center);
                 *radius *= s;
             }
-            GeometryDesc::Rectangle { transform } => *transform = m * *transform,
+            GeometryDesc::Rectangle { transform } | GeometryDesc::Disk { transform } => {
+                *transform = m * *transform
+            }
             GeometryDesc::Mesh { transform, .. } => *transform = m * *transform,
         }
     }
@@ -90,9 +92,20 @@ fn render_counted(d: &SceneDescription) -> (Film, u64) {
 
 #[test]
 fn moved_and_scaled_cornell_boxes_render_like_the_original() {
-    let mut d = load_scene(&root().join("scenes/cornell-box.toml")).unwrap();
-    d.render.width = 64;
-    d.render.height = 64;
+    renders_like_the_original_moved_and_scaled("scenes/cornell-box.toml", 64, 64);
+}
+
+/// Disks (an elliptical light, a mirrored one, a textured floor) far off
+/// and at every scale.
+#[test]
+fn moved_and_scaled_disks_render_like_the_original() {
+    renders_like_the_original_moved_and_scaled("tests/scenes/disk.toml", 96, 54);
+}
+
+fn renders_like_the_original_moved_and_scaled(file: &str, width: u32, height: u32) {
+    let mut d = load_scene(&root().join(file)).unwrap();
+    d.render.width = width;
+    d.render.height = height;
     d.render.spp = 16;
     let (base, dropped) = render_counted(&d);
     assert_eq!(dropped, 0);

@@ -98,6 +98,13 @@ material = "lamp"
 emission = [4, 3, 2]
 
 [[shapes]]
+name = "dish"
+type = "disk"
+material = "white"
+emission = [1, 2, 3]
+transform = {{ scale = [0.3, 0.2, -1], rotate = {{ axis = [0, 1, 0], angle = 20 }}, translate = [1.2, 0.6, 0.9] }}
+
+[[shapes]]
 name = "light"
 type = "rectangle"
 material = "lamp"
@@ -239,7 +246,7 @@ fn build_with_changed(
         .iter()
         .filter_map(|s| match s {
             CachedShape::Mesh(m) => Some(m),
-            CachedShape::Sphere { .. } => None,
+            CachedShape::Sphere { .. } | CachedShape::Disk { .. } => None,
         })
         .collect();
     let mut mesh = meshes.into_iter();
@@ -250,6 +257,12 @@ fn build_with_changed(
             CachedShape::Sphere { center, radius } => CachedShape::Sphere {
                 center: *center,
                 radius: *radius,
+            },
+            CachedShape::Disk { center, u, v, flip } => CachedShape::Disk {
+                center: *center,
+                u: *u,
+                v: *v,
+                flip: *flip,
             },
             CachedShape::Mesh(_) => CachedShape::Mesh(mesh.next().unwrap()),
         })
@@ -355,9 +368,19 @@ fn a_cache_whose_tree_is_not_a_tree_over_the_scenes_primitives_is_never_walked()
             Box::new(|_, k| {
                 let i = k
                     .iter()
-                    .position(|p| matches!(p, PrimitiveKey::Sphere { .. }))
+                    .position(|p| matches!(p, PrimitiveKey::Analytic { .. }))
                     .unwrap();
-                k[i] = PrimitiveKey::Sphere { shape: 0 };
+                k[i] = PrimitiveKey::Analytic { shape: 0 };
+            }),
+        ),
+        (
+            "an analytic shape listed twice (the disk for the sphere)",
+            Box::new(|_, k| {
+                let i = k
+                    .iter()
+                    .position(|p| *p == PrimitiveKey::Analytic { shape: 1 })
+                    .unwrap();
+                k[i] = PrimitiveKey::Analytic { shape: 6 };
             }),
         ),
     ];

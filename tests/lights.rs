@@ -3,6 +3,7 @@
 //! with `LightSet::pdf`, which MIS relies on.
 
 use glam::{Vec2, Vec3};
+use limn::geometry::disk::Disk;
 use limn::geometry::sphere::Sphere;
 use limn::light::{Distribution1D, Light, LightSampleContext, LightSet, NO_PRIMITIVE};
 use limn::render::sampler::Sampler;
@@ -63,6 +64,9 @@ fn matches_target(set: &LightSet, l: usize, ls: &limn::light::LightSample) -> bo
             .iter()
             .zip(normals)
             .any(|(tri, n)| t.n.dot(*n) > 0.9999 && n.dot(t.p - tri[0]).abs() < 1e-4),
+        (Light::Disk { disk, .. }, Some(t)) => {
+            t.n.dot(disk.normal()) > 0.9999 && disk.normal().dot(t.p - disk.center).abs() < 1e-4
+        }
         _ => false,
     }
 }
@@ -164,6 +168,57 @@ fn rectangle_light_irradiance() {
     assert!(n_light.z < 0.0);
     let exact = polygon_irradiance(&verts, Vec3::ZERO, Vec3::Z, 3.0);
     check(&quad_light(verts, 3.0), Vec3::ZERO, Vec3::Z, exact);
+}
+
+fn disk_light(disk: Disk, l: f32) -> LightSet {
+    LightSet::new(
+        vec![Light::Disk {
+            shape: 0,
+            disk,
+            emission: Vec3::splat(l),
+        }],
+        SphereSampling::SolidAngle,
+    )
+}
+
+#[test]
+fn disk_light_irradiance_on_its_axis_and_from_an_ellipse_aside() {
+    // On the axis of a round disk of radius R at height h, facing it:
+    // E = π L R² / (h² + R²).
+    let (r, h) = (0.7f32, 1.3f32);
+    let down = Disk {
+        center: Vec3::new(0.0, 0.0, h),
+        u: Vec3::new(r, 0.0, 0.0),
+        v: Vec3::new(0.0, -r, 0.0),
+        flip: false,
+    };
+    assert!(down.normal().z < -0.999);
+    let exact = PI * 2.0 * (r * r) as f64 / (h * h + r * r) as f64;
+    check(&disk_light(down, 2.0), Vec3::ZERO, Vec3::Z, exact);
+    // A tilted ellipse off to one side (the mirror turns its front down),
+    // against a 4096-gon of its rim.
+    let ellipse = Disk {
+        center: Vec3::new(0.4, -0.2, 1.1),
+        u: Vec3::new(0.6, 0.1, 0.2),
+        v: Vec3::new(-0.05, 0.3, 0.1),
+        flip: true,
+    };
+    assert!(ellipse.normal().z < 0.0);
+    let rim: Vec<Vec3> = (0..4096)
+        .map(|k| {
+            let a = k as f64 / 4096.0 * 2.0 * PI;
+            ellipse.point(Vec2::new(a.cos() as f32, a.sin() as f32)).0
+        })
+        .collect();
+    let exact = polygon_irradiance(&rim, Vec3::ZERO, Vec3::Z, 1.5);
+    check(&disk_light(ellipse, 1.5), Vec3::ZERO, Vec3::Z, exact);
+    // Turned over, it lights nothing below.
+    let up = Disk {
+        flip: false,
+        ..ellipse
+    };
+    let (mean, _) = irradiance(&disk_light(up, 1.5), Vec3::ZERO, Vec3::Z, 10_000);
+    assert_eq!(mean, 0.0);
 }
 
 #[test]

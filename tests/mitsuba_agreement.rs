@@ -67,7 +67,7 @@ use common::*;
 use glam::DVec3;
 use limn::render::film::{Film, Filter};
 use limn::scene::description::{
-    FilterKind, FovAxis, MaterialDesc, SceneDescription, TextureDesc, WrapMode,
+    FilterKind, FovAxis, GeometryDesc, MaterialDesc, SceneDescription, TextureDesc, WrapMode,
 };
 use limn::scene::load_scene;
 use std::path::{Path, PathBuf};
@@ -117,6 +117,7 @@ fn test_spp(name: &str) -> u32 {
         // Texture filtering must converge to the point-sampled image.
         "grazing-checker" | "grazing-texture" => 256,
         "hide-emitters" => 128,
+        "disk" => 256,
         _ => 64,
     }
 }
@@ -596,8 +597,23 @@ fn check_desc(
     );
     let mut fails = Vec::new();
     if !a.passes() {
+        let off_blocks: Vec<String> = a
+            .blocks
+            .iter()
+            .enumerate()
+            .filter(|(_, (b, m, _))| b.abs() > *m)
+            .map(|(i, (b, m, _))| {
+                format!(
+                    "({}, {}) {:+.3}% > {:.3}%",
+                    i % GRID,
+                    i / GRID,
+                    b * 100.0,
+                    m * 100.0
+                )
+            })
+            .collect();
         fails.push(format!(
-            "{name}: disagrees with Mitsuba: {}; largest χ² terms (term, block x, y, channel, limn, Mitsuba, σ): {:.3?}",
+            "{name}: disagrees with Mitsuba: {}; largest χ² terms (term, block x, y, channel, limn, Mitsuba, σ): {:.3?}; blocks outside their margin: {off_blocks:?}",
             a.summary(),
             a.worst_terms
         ));
@@ -992,6 +1008,34 @@ fn a_texture_wrapped_or_decoded_another_way_or_a_tint_three_percent_off_is_rejec
         &render_estimate(&desc),
         &r,
     );
+}
+
+#[test]
+fn a_disk_turned_about_its_normal_or_facing_the_other_way_is_rejected() {
+    // The floor's sectors start at its local +x: turned by 15° (a quarter
+    // of a sector) about its normal, they must show; so must the mirrored
+    // light read without its mirror (lighting the camera, not the ball).
+    let (desc, r) = convention("disk");
+    let disk = |d: &mut SceneDescription, name: &str| -> glam::DMat4 {
+        let sd = d.shapes.iter_mut().find(|s| s.name == name).unwrap();
+        match &mut sd.geometry {
+            GeometryDesc::Disk { transform } => *transform,
+            g => panic!("{name} is not a disk: {g:?}"),
+        }
+    };
+    let set = |d: &mut SceneDescription, name: &str, m: glam::DMat4| {
+        let sd = d.shapes.iter_mut().find(|s| s.name == name).unwrap();
+        sd.geometry = GeometryDesc::Disk { transform: m };
+    };
+    let mut turned = desc.clone();
+    let m = disk(&mut turned, "floor") * glam::DMat4::from_rotation_z(15f64.to_radians());
+    set(&mut turned, "floor", m);
+    assert_rejected("disk, floor turned 15°", &render_estimate(&turned), &r);
+    let mut unflipped = desc.clone();
+    let m =
+        disk(&mut unflipped, "turned") * glam::DMat4::from_scale(glam::DVec3::new(1.0, 1.0, -1.0));
+    set(&mut unflipped, "turned", m);
+    assert_rejected("disk, mirror left out", &render_estimate(&unflipped), &r);
 }
 
 #[test]

@@ -474,7 +474,6 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
         ),
         (r#"<emitter type="envmap"/>"#, "needs a filename"),
         (r#"<emitter type="spot"/>"#, "spot emitter"),
-        (r#"<shape type="disk"/>"#, "disk shape"),
         (r#"<shape type="cylinder"/>"#, "cylinder shape"),
         (
             r#"<shape type="serialized"><string name="filename" value="a.serialized"/></shape>"#,
@@ -602,6 +601,48 @@ fn hide_emitters_is_read_from_the_path_and_direct_integrators() {
     assert!(!std::fs::read_to_string(&xml)
         .unwrap()
         .contains("hide_emitters"));
+}
+
+/// Mitsuba's disk is the unit disk at z = 0 placed by to_world, facing
+/// the inverse transpose of +z; flip_normals mirrors its local z.
+#[test]
+fn a_disk_is_placed_by_to_world_and_turned_over_by_flip_normals() {
+    let body = r#"<shape type="disk"><transform name="to_world">
+        <scale x="2" y="0.5" z="3"/><rotate x="1" angle="90"/><translate x="1" y="2" z="3"/>
+    </transform>BOOL</shape>"#;
+    let room = u64::MAX;
+    for (flip, bool) in [
+        (false, ""),
+        (true, r#"<boolean name="flip_normals" value="true"/>"#),
+    ] {
+        let d = load(&format!("disk-{flip}"), &scene(&body.replace("BOOL", bool)));
+        let GeometryDesc::Disk { .. } = d.shapes[0].geometry else {
+            panic!("{:?}", d.shapes[0].geometry)
+        };
+        let g = limn::scene::geometry::shape_geometry(&d.shapes[0], room).unwrap();
+        let limn::scene::geometry::WorldGeometry::Disk {
+            center,
+            u,
+            v,
+            flip: f,
+        } = g
+        else {
+            panic!("not a disk")
+        };
+        // +90° about x takes y to z and z to −y.
+        assert!(close(center, DVec3::new(1.0, 2.0, 3.0)), "{center}");
+        assert!(close(u, DVec3::new(2.0, 0.0, 0.0)), "{u}");
+        assert!(close(v, DVec3::new(0.0, 0.0, 0.5)), "{v}");
+        // u × v = (0, −1, 0): the front is −y, the image of +z, unless flipped.
+        assert_eq!(f, flip);
+    }
+    let e = load_err(
+        "disk-singular",
+        &scene(
+            r#"<shape type="disk"><transform name="to_world"><scale z="0"/></transform></shape>"#,
+        ),
+    );
+    assert!(e.contains("invertible") && e.contains(":9:"), "{e}");
 }
 
 #[test]
@@ -1002,7 +1043,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     <shape type="sphere"><point name="center" x="2" y="0" z="0"/>
         <bsdf type="roughdielectric"><float name="alpha" value="0.1"/><float name="int_ior" value="1.33"/></bsdf></shape>
     <shape type="sphere"><point name="center" x="-2" y="0" z="0"/><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.4"/></bsdf></shape>
-    <shape type="disk"/>
+    <shape type="cylinder"/>
     <emitter type="spot"/>
     <emitter type="constant"/>"#,
     );
@@ -1021,7 +1062,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
         (10, "principled"),
         (12, "roughdielectric"),
         (13, "anisotropic"),
-        (14, "disk"),
+        (14, "cylinder"),
         (15, "spot"),
     ]) {
         assert!(
@@ -1029,7 +1070,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
             "{w}"
         );
     }
-    assert_eq!(d.shapes.len(), 3, "the disk is left out");
+    assert_eq!(d.shapes.len(), 3, "the cylinder is left out");
     assert!(d.point_lights.is_empty() && d.environment.is_some());
     match &d.materials[d.shapes[0].material] {
         MaterialDesc::Diffuse {
@@ -1220,7 +1261,27 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
                     "{here}: normals"
                 );
             }
-            _ => panic!("{here}: a sphere became a mesh or a mesh a sphere"),
+            (
+                G::Disk {
+                    center: c1,
+                    u: u1,
+                    v: v1,
+                    flip: f1,
+                },
+                G::Disk {
+                    center: c2,
+                    u: u2,
+                    v: v2,
+                    flip: f2,
+                },
+            ) => {
+                let size = c1.abs().max_element().max(u1.length()).max(v1.length());
+                for (a, b) in [(c1, c2), (u1, u2), (v1, v2)] {
+                    assert!(rel_close(a, b, size), "{here}: disk {a} vs {b}");
+                }
+                assert_eq!(f1, f2, "{here}: which way the disk faces");
+            }
+            _ => panic!("{here}: a shape became another kind of shape"),
         }
     }
 }

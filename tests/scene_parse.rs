@@ -608,6 +608,45 @@ fn matrix_is_row_major() {
 }
 
 #[test]
+fn a_disk_takes_a_transform_and_nothing_a_sphere_has() {
+    let s = parse(&with_camera(&[
+        "[materials.m]",
+        "type = \"diffuse\"",
+        "[[shapes]]",
+        "type = \"disk\"",
+        "material = \"m\"",
+        "transform = { scale = [2, 1, -1], translate = [0, 1, 0] }",
+    ]));
+    let GeometryDesc::Disk { transform } = s.shapes[0].geometry else {
+        panic!("{:?}", s.shapes[0].geometry)
+    };
+    assert!(close(
+        transform.transform_point3(DVec3::new(1.0, 1.0, 0.0)),
+        DVec3::new(2.0, 2.0, 0.0)
+    ));
+    // The mirroring scale turns its front to −z.
+    let g = limn::scene::geometry::shape_geometry(&s.shapes[0], u64::MAX).unwrap();
+    let limn::scene::geometry::WorldGeometry::Disk { flip, .. } = g else {
+        panic!("not a disk")
+    };
+    assert!(flip);
+    let e = fails_at(
+        &with_camera(&[
+            "[materials.m]",
+            "type = \"diffuse\"",
+            "[[shapes]]",
+            "type = \"disk\"",
+            "material = \"m\"",
+            "radius = 2",
+        ]),
+        "shapes[0].radius",
+        10,
+        1,
+    );
+    message_has(&e, &["a disk"]);
+}
+
+#[test]
 fn tiny_but_invertible_matrix_is_accepted() {
     let s = parse(&rectangle_with(
         "{ matrix = [1e-200, 0, 0, 0,  0, 1e-200, 0, 0,  0, 0, 1e-200, 0,  0, 0, 0, 1] }",
@@ -1283,7 +1322,7 @@ fn missing_required_keys_point_at_their_table() {
         7,
         1,
     );
-    message_has(&e, &["\"sphere\", \"rectangle\" or \"mesh\""]);
+    message_has(&e, &["\"sphere\", \"rectangle\", \"disk\" or \"mesh\""]);
 
     let e = fails_at(
         &with_camera(&["[materials.m]", "type = \"conductor\"", "eta = 1"]),

@@ -84,7 +84,7 @@ fn assert_first_order(what: &str, err: impl Fn(f32) -> f32, h: f32, bound: f32) 
     }
 }
 
-fn sphere_uv(s: &Sphere, ray: &Ray) -> (Vec2, limn::geometry::sphere::SphereGeometry) {
+fn sphere_uv(s: &Sphere, ray: &Ray) -> (Vec2, limn::geometry::interaction::LocalGeometry) {
     let t = s.intersect(ray).expect("ray hits the sphere");
     let g = s.geometry_at(ray, t, true);
     (g.uv, g)
@@ -194,7 +194,7 @@ impl Plane {
 }
 
 /// The bounce at sphere point `g` of `ray`, leaving from the hit itself.
-fn specular_vertex(g: &limn::geometry::sphere::SphereGeometry, ray: &Ray) -> SpecularVertex {
+fn specular_vertex(g: &limn::geometry::interaction::LocalGeometry, ray: &Ray) -> SpecularVertex {
     SpecularVertex {
         origin: g.p,
         d: ray.direction,
@@ -260,7 +260,7 @@ fn refract(d: Vec3, n: Vec3, eta: f32) -> Vec3 {
 }
 
 /// The far hit of a ray on the sphere, from inside (f64).
-fn far_hit(s: &Sphere, ray: &Ray) -> limn::geometry::sphere::SphereGeometry {
+fn far_hit(s: &Sphere, ray: &Ray) -> limn::geometry::interaction::LocalGeometry {
     let (o, d) = (
         ray.origin.as_dvec3() - s.center_f64(),
         ray.direction.as_dvec3(),

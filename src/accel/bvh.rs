@@ -403,14 +403,18 @@ impl Bvh {
             return false;
         }
         let first = self.leaves.first_block[index] as usize;
-        let spheres = self.leaves.sphere_bits.get(index).map_or(0, |s| s & prims);
+        let analytic = self
+            .leaves
+            .analytic_bits
+            .get(index)
+            .map_or(0, |s| s & prims);
         for k in (0..3).rev() {
             let lanes = (prims >> (8 * k)) & 0xff;
             if lanes == 0 {
                 continue;
             }
-            let sphere_lanes = (spheres >> (8 * k)) & 0xff;
-            let triangle_lanes = lanes & !sphere_lanes;
+            let analytic_lanes = (analytic >> (8 * k)) & 0xff;
+            let triangle_lanes = lanes & !analytic_lanes;
             let block = &self.leaves.blocks[first + k];
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 = true only in the traversals that run when
@@ -426,12 +430,12 @@ impl Bvh {
                 let _ = (block, triangle_lanes, &out);
                 unreachable!("AVX2 traversals exist only on x86-64")
             };
-            let mut m = triangles | sphere_lanes;
+            let mut m = triangles | analytic_lanes;
             while m != 0 {
                 let lane = 31 - m.leading_zeros();
                 m &= !(1 << lane);
                 let id = base + 8 * k as u32 + lane;
-                let lane_hit = (sphere_lanes >> lane & 1 == 0).then(|| out.lane(lane as usize));
+                let lane_hit = (analytic_lanes >> lane & 1 == 0).then(|| out.lane(lane as usize));
                 if hit(id, lane_hit, t_max, sheared) {
                     return true;
                 }

@@ -7,7 +7,7 @@
 //! bits 0..24 of its mask. Each node's primitives are copied, in that order,
 //! into 1–3 blocks of their own (lane `l` of block `k` is primitive
 //! `base + 8k + l`), so a block is 288 contiguous bytes and needs no gather.
-//! Lanes without a triangle (padding, spheres) hold NaN, which the test
+//! Lanes without a triangle (padding, spheres, disks) hold NaN, which the test
 //! rejects.
 //!
 //! The block test repeats [`intersect_triangle_sheared`]'s operations in its
@@ -55,16 +55,15 @@ pub struct LeafBlocks {
     /// Per node: its first block (nodes without leaves: unused).
     pub first_block: Vec<u32>,
     /// Per node: which of its leaf primitives (bits as in the hit mask) are
-    /// spheres. Empty when the BVH holds no spheres.
-    pub sphere_bits: Vec<u32>,
+    /// analytic (spheres and disks, tested one by one). Empty when the BVH
+    /// holds none.
+    pub analytic_bits: Vec<u32>,
 }
 
 impl LeafBlocks {
     /// `primitives` in BVH order (`CwBvh::primitive_indices` applied).
     pub fn build(nodes: &[WideNode], primitives: &[Primitive]) -> Self {
-        let has_spheres = primitives
-            .iter()
-            .any(|p| matches!(p, Primitive::Sphere { .. }));
+        let has_analytic = primitives.iter().any(|p| p.analytic_shape().is_some());
         // One past each node's last leaf primitive, relative to its base.
         let ends: Vec<u32> = nodes
             .iter()
@@ -94,10 +93,10 @@ impl LeafBlocks {
             parts.push((node.primitive_base_idx as usize, end as usize, part));
             rest = tail;
         }
-        let sphere_bits: Vec<u32> = parts
+        let analytic_bits: Vec<u32> = parts
             .into_par_iter()
             .map(|(base, end, part)| {
-                let mut spheres = 0u32;
+                let mut analytic = 0u32;
                 for (k, block) in part.iter_mut().enumerate() {
                     for lane in 0..LANES {
                         let local = k * LANES + lane;
@@ -112,23 +111,29 @@ impl LeafBlocks {
                                     }
                                 }
                             }
-                            Primitive::Sphere { .. } => spheres |= 1 << local,
+                            Primitive::Sphere { .. } | Primitive::Disk { .. } => {
+                                analytic |= 1 << local
+                            }
                         }
                     }
                 }
-                spheres
+                analytic
             })
             .collect();
         LeafBlocks {
             blocks,
             first_block,
-            sphere_bits: if has_spheres { sphere_bits } else { Vec::new() },
+            analytic_bits: if has_analytic {
+                analytic_bits
+            } else {
+                Vec::new()
+            },
         }
     }
 
     pub fn bytes(&self) -> usize {
         self.blocks.len() * std::mem::size_of::<TriangleBlock>()
-            + (self.first_block.len() + self.sphere_bits.len()) * 4
+            + (self.first_block.len() + self.analytic_bits.len()) * 4
     }
 }
 

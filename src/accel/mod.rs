@@ -1,4 +1,4 @@
-//! The BVH over all primitives, spheres and triangles together.
+//! The BVH over all primitives, triangles, spheres and disks together.
 
 pub mod bvh;
 pub mod leaf;

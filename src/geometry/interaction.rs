@@ -28,3 +28,52 @@ pub struct SurfaceInteraction {
     /// Index of the shape in the render scene.
     pub shape: u32,
 }
+
+/// The local geometry at a point of an analytic shape (a sphere or a disk),
+/// before it becomes a [`SurfaceInteraction`] (whose shading normal is the
+/// geometric one there).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LocalGeometry {
+    pub p: Vec3,
+    pub p_error: Vec3,
+    /// Unit normal on the front side (the side an area light emits to).
+    pub n: Vec3,
+    pub uv: Vec2,
+    pub dpdu: Vec3,
+    pub dpdv: Vec3,
+    pub dndu: Vec3,
+    pub dndv: Vec3,
+}
+
+impl LocalGeometry {
+    /// Position, error bound and normal only, uv and partials zero.
+    pub fn point(p: Vec3, p_error: Vec3, n: Vec3) -> Self {
+        LocalGeometry {
+            p,
+            p_error,
+            n,
+            uv: Vec2::ZERO,
+            dpdu: Vec3::ZERO,
+            dpdv: Vec3::ZERO,
+            dndu: Vec3::ZERO,
+            dndv: Vec3::ZERO,
+        }
+    }
+
+    /// The interaction of a hit at distance `t` on shape `shape`.
+    pub fn interaction(self, t: f32, shape: u32) -> SurfaceInteraction {
+        SurfaceInteraction {
+            p: self.p,
+            p_error: self.p_error,
+            n: self.n,
+            ns: self.n,
+            uv: self.uv,
+            dpdu: self.dpdu,
+            dpdv: self.dpdv,
+            dndu: self.dndu,
+            dndv: self.dndv,
+            t,
+            shape,
+        }
+    }
+}

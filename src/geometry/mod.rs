@@ -1,6 +1,7 @@
 //! Rays, shapes and their intersection, surface interactions.
 
 pub mod differentials;
+pub mod disk;
 pub mod frame;
 pub mod interaction;
 pub mod primitive;

@@ -1,5 +1,6 @@
-//! What the BVH holds: triangles and spheres in one flat array.
+//! What the BVH holds: triangles, spheres and disks in one flat array.
 
+use crate::geometry::disk::Disk;
 use crate::geometry::sphere::Sphere;
 use crate::geometry::triangle::{intersect_triangle_sheared, LazySheared};
 use crate::geometry::Ray;
@@ -17,9 +18,14 @@ pub enum Primitive {
         sphere: Sphere,
         shape: u32,
     },
+    Disk {
+        disk: Disk,
+        shape: u32,
+    },
 }
 
-/// Local coordinates of a hit: distance and barycentrics (unused for spheres).
+/// Local coordinates of a hit: distance and barycentrics (unused for spheres
+/// and disks).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PrimitiveHit {
     pub t: f32,
@@ -39,6 +45,16 @@ impl Primitive {
                 let pad = |v: Vec3| v.abs() * (2.0 * f32::EPSILON) + Vec3::splat(f32::MIN_POSITIVE);
                 (lo - pad(lo), hi + pad(hi))
             }
+            Primitive::Disk { disk, .. } => disk.bounds(),
+        }
+    }
+
+    /// The shape an analytic primitive (sphere or disk) belongs to; None
+    /// for a triangle, whose shape is its mesh's.
+    pub fn analytic_shape(&self) -> Option<u32> {
+        match *self {
+            Primitive::Triangle { .. } => None,
+            Primitive::Sphere { shape, .. } | Primitive::Disk { shape, .. } => Some(shape),
         }
     }
 
@@ -54,6 +70,19 @@ impl Primitive {
             Primitive::Sphere { sphere, .. } => sphere
                 .intersect(ray)
                 .map(|t| PrimitiveHit { t, b: [0.0; 3] }),
+            Primitive::Disk { disk, .. } => {
+                disk.intersect(ray).map(|t| PrimitiveHit { t, b: [0.0; 3] })
+            }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// A disk fits in the room a triangle takes: adding it costs the
+    /// triangle-only scenes no memory.
+    #[test]
+    fn a_primitive_is_as_large_as_a_triangle() {
+        assert_eq!(std::mem::size_of::<super::Primitive>(), 48);
     }
 }

@@ -2,6 +2,7 @@
 //! the lecture notes derive them,
 //! `p(u,v) = c + r (sin πv cos 2πu, sin πv sin 2πu, cos πv)`.
 
+use crate::geometry::interaction::LocalGeometry;
 use crate::geometry::ray::{gamma, Ray};
 use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
@@ -21,20 +22,6 @@ pub struct Sphere {
     pub center_lo: Vec3,
     /// What `radius` leaves out of the f64 radius.
     pub radius_lo: f32,
-}
-
-/// The local geometry at a point of a sphere.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SphereGeometry {
-    pub p: Vec3,
-    pub p_error: Vec3,
-    /// Outward unit normal (the side a sphere light emits to).
-    pub n: Vec3,
-    pub uv: Vec2,
-    pub dpdu: Vec3,
-    pub dpdv: Vec3,
-    pub dndu: Vec3,
-    pub dndv: Vec3,
 }
 
 impl Sphere {
@@ -166,7 +153,7 @@ impl Sphere {
     /// With `parametric` false, uv and the partials are left zero (hits
     /// whose scene reads neither: no textures, no differentials, no uv
     /// AOV), which saves an atan2 and an acos.
-    pub fn geometry_at(&self, ray: &Ray, t: f32, parametric: bool) -> SphereGeometry {
+    pub fn geometry_at(&self, ray: &Ray, t: f32, parametric: bool) -> LocalGeometry {
         let hit = ray.origin.as_dvec3() + ray.direction.as_dvec3() * t as f64;
         // Projected onto the sphere there.
         self.geometry_from_local_with(hit - self.center_f64(), parametric)
@@ -175,17 +162,17 @@ impl Sphere {
     /// Geometry at a point given relative to the centre, projected onto
     /// the sphere first (a sampled direction is a unit vector only up to
     /// rounding).
-    pub fn geometry_from_local(&self, local: DVec3) -> SphereGeometry {
+    pub fn geometry_from_local(&self, local: DVec3) -> LocalGeometry {
         self.geometry_from_local_with(local, true)
     }
 
     /// Position, error bound and normal only (uv and partials zero), as
     /// light sampling needs them.
-    pub fn point_from_local(&self, local: DVec3) -> SphereGeometry {
+    pub fn point_from_local(&self, local: DVec3) -> LocalGeometry {
         self.geometry_from_local_with(local, false)
     }
 
-    fn geometry_from_local_with(&self, local: DVec3, parametric: bool) -> SphereGeometry {
+    fn geometry_from_local_with(&self, local: DVec3, parametric: bool) -> LocalGeometry {
         let r = self.radius_f64();
         let center = self.center_f64();
         let len = local.length();
@@ -202,16 +189,7 @@ impl Sphere {
             + Vec3::splat((16.0 * f64::EPSILON * (center.abs().max_element() + r)) as f32);
         let n = (local / r).as_vec3();
         if !parametric {
-            return SphereGeometry {
-                p,
-                p_error,
-                n,
-                uv: Vec2::ZERO,
-                dpdu: Vec3::ZERO,
-                dpdv: Vec3::ZERO,
-                dndu: Vec3::ZERO,
-                dndv: Vec3::ZERO,
-            };
+            return LocalGeometry::point(p, p_error, n);
         }
         let rho = (local.x * local.x + local.y * local.y).sqrt();
         let mut phi = local.y.atan2(local.x);
@@ -236,7 +214,7 @@ impl Sphere {
                 -rho as f32,
             );
         let inv_r = (1.0 / r) as f32;
-        SphereGeometry {
+        LocalGeometry {
             p,
             p_error,
             n,

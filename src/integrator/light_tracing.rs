@@ -127,7 +127,7 @@ impl LightTracer {
             .filter(|&i| {
                 matches!(
                     scene.lights.lights[i],
-                    Light::Sphere { .. } | Light::Triangles { .. }
+                    Light::Sphere { .. } | Light::Disk { .. } | Light::Triangles { .. }
                 ) && scene.lights.lights[i].power() > 0.0
             })
             .collect();
@@ -141,9 +141,9 @@ impl LightTracer {
         let mut boxes: Vec<Option<(DVec3, DVec3)>> = vec![None; scene.shapes.len()];
         let mut targets = Vec::new();
         for prim in &scene.bvh.primitives {
-            let shape = match prim {
-                Primitive::Sphere { shape, .. } => *shape,
-                Primitive::Triangle { mesh, .. } => scene.meshes[*mesh as usize].shape,
+            let shape = match *prim {
+                Primitive::Triangle { mesh, .. } => scene.meshes[mesh as usize].shape,
+                Primitive::Sphere { shape, .. } | Primitive::Disk { shape, .. } => shape,
             };
             let material = &scene.materials[scene.shapes[shape as usize].material as usize];
             if !is_delta(material) {
@@ -154,7 +154,7 @@ impl LightTracer {
                     center: sphere.center_f64(),
                     radius: sphere.radius_f64(),
                 }),
-                Primitive::Triangle { .. } => {
+                Primitive::Triangle { .. } | Primitive::Disk { .. } => {
                     let (lo, hi) = prim.bounds();
                     let b = &mut boxes[shape as usize];
                     let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
@@ -274,6 +274,10 @@ impl LightTracer {
                 let local = sample_uniform_sphere(u_point).as_dvec3() * sphere.radius_f64();
                 let g = sphere.point_from_local(local);
                 (g.p, g.p_error, g.n, 1.0 / sphere.area() as f64, *emission)
+            }
+            Light::Disk { disk, emission, .. } => {
+                let (q, err) = disk.point(crate::material::bsdf::sample_concentric_disk(u_point));
+                (q, err, disk.normal(), 1.0 / disk.area() as f64, *emission)
             }
             Light::Triangles {
                 triangles,

@@ -36,39 +36,39 @@ pub struct GeometryCache {
     key: [u64; 3],
 }
 
-/// A shape's built geometry: a sphere in scene coordinates, or a mesh in
-/// the render frame.
-pub enum CachedShape<M> {
-    Sphere { center: DVec3, radius: f64 },
-    Mesh(M),
-}
+/// A shape's built geometry: a sphere or a disk in scene coordinates, or a
+/// mesh in the render frame.
+pub use crate::scene::geometry::PlacedShape as CachedShape;
 
-/// A primitive by what it is: a mesh's face or a sphere shape.
+/// A primitive by what it is: a mesh's face, or the one primitive of an
+/// analytic shape (a sphere or a disk).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PrimitiveKey {
     Triangle { mesh: u32, face: u32 },
-    Sphere { shape: u32 },
+    Analytic { shape: u32 },
 }
 
 impl PrimitiveKey {
     pub fn of(p: &Primitive) -> Self {
         match *p {
             Primitive::Triangle { mesh, face, .. } => PrimitiveKey::Triangle { mesh, face },
-            Primitive::Sphere { shape, .. } => PrimitiveKey::Sphere { shape },
+            Primitive::Sphere { shape, .. } | Primitive::Disk { shape, .. } => {
+                PrimitiveKey::Analytic { shape }
+            }
         }
     }
 
-    /// A sphere as mesh u32::MAX (no scene has that many meshes).
+    /// An analytic shape as mesh u32::MAX (no scene has that many meshes).
     fn pack(self) -> u64 {
         match self {
             PrimitiveKey::Triangle { mesh, face } => (mesh as u64) << 32 | face as u64,
-            PrimitiveKey::Sphere { shape } => (u32::MAX as u64) << 32 | shape as u64,
+            PrimitiveKey::Analytic { shape } => (u32::MAX as u64) << 32 | shape as u64,
         }
     }
 
     fn unpack(v: u64) -> Self {
         match ((v >> 32) as u32, v as u32) {
-            (u32::MAX, shape) => PrimitiveKey::Sphere { shape },
+            (u32::MAX, shape) => PrimitiveKey::Analytic { shape },
             (mesh, face) => PrimitiveKey::Triangle { mesh, face },
         }
     }
@@ -207,6 +207,13 @@ fn write_geometry<W: Write>(
                 w.dvec3(*center)?;
                 w.f64(*radius)?;
             }
+            CachedShape::Disk { center, u, v, flip } => {
+                w.u64(2)?;
+                w.dvec3(*center)?;
+                w.dvec3(*u)?;
+                w.dvec3(*v)?;
+                w.u64(*flip as u64)?;
+            }
             CachedShape::Mesh(m) => {
                 w.u64(1)?;
                 w.u64(m.shape as u64)?;
@@ -266,6 +273,12 @@ fn read_geometry<R: Read>(
             0 => CachedShape::Sphere {
                 center: r.dvec3()?,
                 radius: r.f64()?,
+            },
+            2 => CachedShape::Disk {
+                center: r.dvec3()?,
+                u: r.dvec3()?,
+                v: r.dvec3()?,
+                flip: r.u64()? != 0,
             },
             1 => {
                 let shape = r.u64()? as u32;

@@ -225,6 +225,23 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
                 );
                 let _ = writeln!(xml, "        <float name=\"radius\" value=\"{radius}\"/>");
             }
+            WorldGeometry::Disk { center, u, v, flip } => {
+                // Local z goes to the front normal (unit), so the matrix's
+                // determinant has the sign that puts Mitsuba's normal
+                // (the inverse transpose of +z) on the same side.
+                let n = u.cross(v).normalize() * if flip { -1.0 } else { 1.0 };
+                let cols = [u, v, n, center];
+                let value: Vec<String> = (0..3)
+                    .flat_map(|r| (0..4).map(move |c| cols[c][r].to_string()))
+                    .chain(["0", "0", "0", "1"].map(String::from))
+                    .collect();
+                let _ = writeln!(xml, "    <shape type=\"disk\">");
+                let _ = writeln!(
+                    xml,
+                    "        <transform name=\"to_world\"><matrix value=\"{}\"/></transform>",
+                    value.join(" ")
+                );
+            }
             WorldGeometry::Mesh(md) => {
                 let file = format!("meshes/shape{i}.ply");
                 let flat = md.normals.is_empty();
@@ -494,14 +511,20 @@ fn bounds(desc: &SceneDescription) -> Result<(DVec3, DVec3)> {
                 lo = lo.min(*center - *radius);
                 hi = hi.max(*center + *radius);
             }
-            _ => {
-                if let WorldGeometry::Mesh(md) = shape_geometry(sd, room)? {
+            _ => match shape_geometry(sd, room)? {
+                WorldGeometry::Mesh(md) => {
                     for p in &md.positions {
                         lo = lo.min(*p);
                         hi = hi.max(*p);
                     }
                 }
-            }
+                WorldGeometry::Disk { center, u, v, .. } => {
+                    let e = (u * u + v * v).powf(0.5);
+                    lo = lo.min(center - e);
+                    hi = hi.max(center + e);
+                }
+                WorldGeometry::Sphere { .. } => {}
+            },
         }
     }
     if !(lo.x <= hi.x) {

@@ -126,6 +126,17 @@ impl LightBounds {
                 let r = sphere.radius;
                 area_or_dark(sphere.center, r, Vec3::Z, -1.0, PI * r * r, *emission)
             }
+            Light::Disk { disk, emission, .. } => {
+                let radius = (disk.u.length_squared() + disk.v.length_squared()).sqrt();
+                area_or_dark(
+                    disk.center,
+                    radius,
+                    disk.normal(),
+                    1.0,
+                    disk.area(),
+                    *emission,
+                )
+            }
             Light::Triangles {
                 triangles,
                 normals,

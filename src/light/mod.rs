@@ -1,4 +1,4 @@
-//! Lights: area lights on spheres and triangles, point lights, a constant
+//! Lights: area lights on spheres, disks and triangles, point lights, a constant
 //! environment; chosen per shading point by the irradiance each gives it,
 //! equally, or by power (`render.light_selection`).
 
@@ -10,6 +10,7 @@ pub use distribution::Distribution1D;
 pub use envmap::EnvironmentMap;
 pub use importance::{ImportanceSum, LightBounds, LightSampleContext};
 
+use crate::geometry::disk::Disk;
 use crate::geometry::sphere::Sphere;
 use crate::geometry::trig::sin_cos;
 use crate::geometry::Frame;
@@ -35,6 +36,12 @@ pub enum Light {
         /// The sphere's index in the BVH's primitives (`NO_PRIMITIVE` until
         /// the scene is built), which shadow rays to it skip.
         primitive: u32,
+    },
+    /// An emitting disk, sampled uniformly by area.
+    Disk {
+        shape: u32,
+        disk: Disk,
+        emission: Vec3,
     },
     /// The emitting triangles of one shape, sampled by area
     /// ([`Light::triangles`] fills in the normals).
@@ -130,6 +137,7 @@ impl Light {
             Light::Sphere {
                 sphere, emission, ..
             } => PI * sphere.area() * luminance(*emission),
+            Light::Disk { disk, emission, .. } => PI * disk.area() * luminance(*emission),
             Light::Triangles {
                 areas, emission, ..
             } => PI * areas.total() as f32 * luminance(*emission),
@@ -527,6 +535,10 @@ impl LightSet {
                 ..
             } => TrianglePick::new((&triangles[..], &normals[..], areas), *emission, u, 1.0)
                 .sample_area(p),
+            Light::Disk { disk, emission, .. } => {
+                let (q, p_error) = disk.point(crate::material::bsdf::sample_concentric_disk(u));
+                area_sample(p, q, disk.normal(), p_error, *emission, 1.0 / disk.area())
+            }
             Light::Sphere {
                 sphere,
                 emission,
@@ -577,6 +589,7 @@ impl LightSet {
             Light::Triangles { areas, .. } => {
                 area_to_solid_angle(p, q, n, 1.0 / (areas.total() as f32))
             }
+            Light::Disk { disk, .. } => area_to_solid_angle(p, q, n, 1.0 / disk.area()),
             Light::Sphere { sphere, .. } => {
                 if self.sphere_sampling == SphereSampling::Area || sphere.contains(p) {
                     area_to_solid_angle(p, q, n, 1.0 / sphere.area())

@@ -10,6 +10,7 @@
 
 use crate::accel::Bvh;
 use crate::error::{Error, Result};
+use crate::geometry::disk::Disk;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::integrator::light_tracing::LightTracer;
@@ -25,6 +26,7 @@ use crate::scene::geometry::{shape_geometry, WorldGeometry};
 use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};
 use glam::{DVec3, Vec2, Vec3};
 use std::collections::HashMap;
+use std::convert::Infallible;
 use std::path::PathBuf;
 
 pub fn build_scene(desc: &SceneDescription) -> Result<Scene> {
@@ -40,8 +42,15 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         let g = c.load()?;
         let fits = g.shapes.len() == desc.shapes.len()
             && g.shapes.iter().zip(&desc.shapes).all(|(cs, sd)| {
-                matches!(cs, CachedShape::Sphere { .. })
-                    == matches!(sd.geometry, GeometryDesc::Sphere { .. })
+                matches!(
+                    (cs, &sd.geometry),
+                    (CachedShape::Sphere { .. }, GeometryDesc::Sphere { .. })
+                        | (CachedShape::Disk { .. }, GeometryDesc::Disk { .. })
+                        | (
+                            CachedShape::Mesh(_),
+                            GeometryDesc::Rectangle { .. } | GeometryDesc::Mesh { .. }
+                        )
+                )
             });
         if !fits {
             eprintln!(
@@ -56,7 +65,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             .iter()
             .map(|s| match s {
                 CachedShape::Mesh(m) => m.triangles.len() as u64,
-                CachedShape::Sphere { .. } => 0,
+                CachedShape::Sphere { .. } | CachedShape::Disk { .. } => 0,
             })
             .sum();
         let within = triangles <= crate::scene::limits::max_triangles(desc.render.allow_huge);
@@ -134,21 +143,23 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         (Some(geometries), _) => geometries
             .into_iter()
             .enumerate()
-            .map(|(i, g)| match g {
-                WorldGeometry::Sphere { center, radius } => CachedShape::Sphere { center, radius },
-                WorldGeometry::Mesh(md) => {
+            .map(|(i, g)| {
+                g.map_mesh(|md| {
                     let material = &materials[desc.shapes[i].material];
                     let partials = material.uses_textures()
                         || material.may_sample_delta()
                         || desc.render.integrator == IntegratorKind::Footprint;
-                    CachedShape::Mesh(render_mesh(&md, &frame, i as u32, partials))
-                }
+                    render_mesh(&md, &frame, i as u32, partials)
+                })
             })
             .collect(),
         (None, Some(g)) => std::mem::take(&mut g.shapes),
         (None, None) => unreachable!("the geometry is either built or cached"),
     };
-    let mut spheres_placed = Vec::new();
+    // The analytic shapes: by shape index, each as it is in scene
+    // coordinates (for the cache) and as its primitive in the render frame.
+    let mut analytic_placed: Vec<(usize, CachedShape<Infallible>)> = Vec::new();
+    let mut analytic: Vec<(u32, Primitive)> = Vec::new();
     let mut meshes = Vec::new();
     let mut shapes = Vec::with_capacity(desc.shapes.len());
     let mut lights = Vec::new();
@@ -162,7 +173,14 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         match g {
             CachedShape::Sphere { center, radius } => {
                 let sphere = Sphere::from_f64(frame.to_render(center), radius * s);
-                spheres_placed.push((i, center, radius, sphere));
+                analytic_placed.push((i, CachedShape::Sphere { center, radius }));
+                analytic.push((
+                    shape_id,
+                    Primitive::Sphere {
+                        sphere,
+                        shape: shape_id,
+                    },
+                ));
                 if let Some(e) = emission {
                     light = Some(lights.len() as u32);
                     lights.push(Light::Sphere {
@@ -170,6 +188,30 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                         sphere,
                         emission: e,
                         primitive: NO_PRIMITIVE,
+                    });
+                }
+            }
+            CachedShape::Disk { center, u, v, flip } => {
+                let disk = Disk {
+                    center: frame.to_render(center).as_vec3(),
+                    u: (u * s).as_vec3(),
+                    v: (v * s).as_vec3(),
+                    flip,
+                };
+                analytic_placed.push((i, CachedShape::Disk { center, u, v, flip }));
+                analytic.push((
+                    shape_id,
+                    Primitive::Disk {
+                        disk,
+                        shape: shape_id,
+                    },
+                ));
+                if let Some(e) = emission.filter(|_| disk.area() > 0.0) {
+                    light = Some(lights.len() as u32);
+                    lights.push(Light::Disk {
+                        shape: shape_id,
+                        disk,
+                        emission: e,
                     });
                 }
             }
@@ -217,9 +259,8 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         }
     }
 
-    let spheres: Vec<(u32, Sphere)> = spheres_placed.iter().map(|s| (s.0 as u32, s.3)).collect();
     let from_cache = cached.take().map(|g| {
-        let ordered = cached_primitives(&g.primitives, &meshes, &spheres);
+        let ordered = cached_primitives(&g.primitives, &meshes, &analytic);
         ordered.and_then(|ordered| Bvh::from_ordered(ordered, g.links))
     });
     let built_here = !matches!(from_cache, Some(Some(_)));
@@ -233,7 +274,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                     c.file.display()
                 );
             }
-            Bvh::build(scene_primitives(&meshes, &spheres, desc.shapes.len()))
+            Bvh::build(scene_primitives(&meshes, &analytic, desc.shapes.len()))
         }
     };
     // Where the BVH put each sphere, for the lights on spheres.
@@ -244,7 +285,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             .enumerate()
             .filter_map(|(i, p)| match p {
                 Primitive::Sphere { shape, .. } => Some((*shape, i as u32)),
-                Primitive::Triangle { .. } => None,
+                _ => None,
             })
             .collect();
         for light in &mut lights {
@@ -325,14 +366,14 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
     scene.light_tracer = LightTracer::new(&scene);
     if let (Some(c), true) = (cache, built_here) {
         let mut meshes = scene.meshes.iter();
-        let mut spheres = spheres_placed.into_iter().peekable();
+        let mut analytic = analytic_placed.into_iter().peekable();
         let shapes = (0..desc.shapes.len())
-            .map(|i| match spheres.next_if(|s| s.0 == i) {
-                Some((_, center, radius, _)) => Some(CachedShape::Sphere { center, radius }),
+            .map(|i| match analytic.next_if(|s| s.0 == i) {
+                Some((_, placed)) => Some(placed.map_mesh(|never| match never {})),
                 None => meshes.next().map(CachedShape::Mesh),
             })
             .collect::<Option<Vec<_>>>()
-            .expect("one sphere or mesh per shape");
+            .expect("one analytic shape or mesh per shape");
         let stored = CachedGeometry {
             frame,
             bounds: (lo, hi),
@@ -362,17 +403,21 @@ fn mesh_triangles(mesh: &Mesh) -> impl Iterator<Item = (u32, [Vec3; 3], f64)> + 
     })
 }
 
-/// Every primitive, shape by shape: `spheres` by shape index, the meshes
-/// in shape order.
-fn scene_primitives(meshes: &[Mesh], spheres: &[(u32, Sphere)], shapes: usize) -> Vec<Primitive> {
-    let count = spheres.len() + meshes.iter().map(|m| m.triangles.len()).sum::<usize>();
+/// Every primitive, shape by shape: the `analytic` ones by shape index,
+/// the meshes in shape order.
+fn scene_primitives(
+    meshes: &[Mesh],
+    analytic: &[(u32, Primitive)],
+    shapes: usize,
+) -> Vec<Primitive> {
+    let count = analytic.len() + meshes.iter().map(|m| m.triangles.len()).sum::<usize>();
     let mut out = Vec::with_capacity(count);
     let mut mesh = meshes.iter().enumerate().peekable();
-    let mut sphere = spheres.iter().peekable();
+    let mut one = analytic.iter().peekable();
     for shape in 0..shapes as u32 {
-        if let Some(&&(_, s)) = sphere.peek().filter(|s| s.0 == shape) {
-            sphere.next();
-            out.push(Primitive::Sphere { sphere: s, shape });
+        if let Some(&&(_, p)) = one.peek().filter(|s| s.0 == shape) {
+            one.next();
+            out.push(p);
         } else if let Some((id, m)) = mesh.next_if(|(_, m)| m.shape == shape) {
             out.extend(mesh_triangles(m).map(|(face, p, _)| Primitive::Triangle {
                 p,
@@ -385,20 +430,20 @@ fn scene_primitives(meshes: &[Mesh], spheres: &[(u32, Sphere)], shapes: usize) -
 }
 
 /// The primitives a cache lists, in its (BVH) order; None where one names
-/// a mesh face or sphere the scene does not have, or appears twice.
+/// a mesh face or analytic shape the scene does not have, or appears twice.
 fn cached_primitives(
     keys: &[PrimitiveKey],
     meshes: &[Mesh],
-    spheres: &[(u32, Sphere)],
+    analytic: &[(u32, Primitive)],
 ) -> Option<Vec<Primitive>> {
     let mut seen: Vec<Vec<bool>> = meshes
         .iter()
         .map(|m| vec![false; m.triangles.len()])
         .collect();
-    let mut seen_spheres = vec![false; spheres.len()];
-    let mut sphere_of_shape: HashMap<u32, usize> = HashMap::with_capacity(spheres.len());
-    for (k, s) in spheres.iter().enumerate() {
-        sphere_of_shape.insert(s.0, k);
+    let mut seen_analytic = vec![false; analytic.len()];
+    let mut of_shape: HashMap<u32, usize> = HashMap::with_capacity(analytic.len());
+    for (k, s) in analytic.iter().enumerate() {
+        of_shape.insert(s.0, k);
     }
     keys.iter()
         .map(|k| match *k {
@@ -412,15 +457,12 @@ fn cached_primitives(
                 let p = t.map(|i| m.positions[i as usize]);
                 Some(Primitive::Triangle { p, mesh, face })
             }
-            PrimitiveKey::Sphere { shape } => {
-                let k = *sphere_of_shape.get(&shape)?;
-                if std::mem::replace(&mut seen_spheres[k], true) {
+            PrimitiveKey::Analytic { shape } => {
+                let k = *of_shape.get(&shape)?;
+                if std::mem::replace(&mut seen_analytic[k], true) {
                     return None;
                 }
-                Some(Primitive::Sphere {
-                    sphere: spheres[k].1,
-                    shape,
-                })
+                Some(analytic[k].1)
             }
         })
         .collect()
@@ -576,6 +618,10 @@ fn render_frame(geometries: &[WorldGeometry], eye: DVec3) -> (RenderFrame, (DVec
 fn shape_bounds(g: &WorldGeometry) -> (DVec3, DVec3) {
     match g {
         WorldGeometry::Sphere { center, radius } => (*center - *radius, *center + *radius),
+        WorldGeometry::Disk { center, u, v, .. } => {
+            let e = (*u * *u + *v * *v).powf(0.5);
+            (*center - e, *center + e)
+        }
         WorldGeometry::Mesh(md) => union(md.positions.iter().map(|&p| (p, p))),
     }
 }

@@ -466,6 +466,11 @@ pub enum GeometryDesc {
     Rectangle {
         transform: DMat4,
     },
+    /// Local unit disk x² + y² ≤ 1 at z = 0, normal +z, placed by
+    /// `transform`.
+    Disk {
+        transform: DMat4,
+    },
     Mesh {
         source: MeshSource,
         transform: DMat4,

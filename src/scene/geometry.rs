@@ -9,13 +9,40 @@ use crate::scene::description::*;
 use glam::{DMat3, DMat4, DVec3};
 use std::collections::HashMap;
 
+/// A shape's geometry once placed: a sphere or a disk in scene
+/// coordinates (f64), or a mesh of type `M` (in scene coordinates as
+/// [`WorldGeometry`]; in the render frame as the geometry cache holds it).
+pub enum PlacedShape<M> {
+    Sphere {
+        center: DVec3,
+        radius: f64,
+    },
+    /// `center + x·u + y·v` over the unit disk; the front is u × v, or
+    /// its opposite where `flip` (a mirroring transform).
+    Disk {
+        center: DVec3,
+        u: DVec3,
+        v: DVec3,
+        flip: bool,
+    },
+    Mesh(M),
+}
+
+impl<M> PlacedShape<M> {
+    /// The same shape with its mesh (if it is one) made into another form.
+    pub fn map_mesh<N>(self, f: impl FnOnce(M) -> N) -> PlacedShape<N> {
+        match self {
+            PlacedShape::Sphere { center, radius } => PlacedShape::Sphere { center, radius },
+            PlacedShape::Disk { center, u, v, flip } => PlacedShape::Disk { center, u, v, flip },
+            PlacedShape::Mesh(m) => PlacedShape::Mesh(f(m)),
+        }
+    }
+}
+
 /// A shape's geometry in scene coordinates. A mesh's `normals` are the
 /// shading normals (empty for flat shading), already resolved from the
 /// shape's `normals` mode.
-pub enum WorldGeometry {
-    Sphere { center: DVec3, radius: f64 },
-    Mesh(MeshData),
-}
+pub type WorldGeometry = PlacedShape<MeshData>;
 
 /// Load and place a shape's geometry in scene coordinates (f64). A mesh
 /// may have at most `room` triangles once subdivided: the estimate is
@@ -25,6 +52,13 @@ pub fn shape_geometry(sd: &ShapeDesc, room: u64) -> Result<WorldGeometry> {
         GeometryDesc::Sphere { center, radius } => Ok(WorldGeometry::Sphere {
             center: *center,
             radius: *radius,
+        }),
+        GeometryDesc::Disk { transform } => Ok(WorldGeometry::Disk {
+            center: transform.transform_point3(DVec3::ZERO),
+            u: transform.transform_vector3(DVec3::X),
+            v: transform.transform_vector3(DVec3::Y),
+            // The inverse transpose carries +z to (u × v) / det.
+            flip: transform.determinant() < 0.0,
         }),
         GeometryDesc::Rectangle { transform } => {
             let mut md = MeshData {

@@ -1130,16 +1130,22 @@ impl Ctx<'_> {
         enum Kind {
             Sphere,
             Rectangle,
+            Disk,
             Mesh,
         }
         let p = KeyPath::root().key("shapes").index(i);
         let type_key = p.key("type");
         let kind = self.choice(
-            self.required(&s.kind, &type_key, "\"sphere\", \"rectangle\" or \"mesh\"")?,
+            self.required(
+                &s.kind,
+                &type_key,
+                "\"sphere\", \"rectangle\", \"disk\" or \"mesh\"",
+            )?,
             &type_key,
             &[
                 ("sphere", Kind::Sphere),
                 ("rectangle", Kind::Rectangle),
+                ("disk", Kind::Disk),
                 ("mesh", Kind::Mesh),
             ],
         )?;
@@ -1147,6 +1153,7 @@ impl Ctx<'_> {
         let (what, own): (&str, &[&str]) = match kind {
             Kind::Sphere => ("a sphere", &["center", "radius"]),
             Kind::Rectangle => ("a rectangle", &["transform"]),
+            Kind::Disk => ("a disk", &["transform"]),
             Kind::Mesh => (
                 "a mesh",
                 &[
@@ -1211,6 +1218,9 @@ impl Ctx<'_> {
                 }
             }
             Kind::Rectangle => GeometryDesc::Rectangle {
+                transform: self.transform(s.transform.as_deref(), &p.key("transform"))?,
+            },
+            Kind::Disk => GeometryDesc::Disk {
                 transform: self.transform(s.transform.as_deref(), &p.key("transform"))?,
             },
             Kind::Mesh => self.mesh(s, &p)?,

@@ -163,22 +163,12 @@ impl Scene {
         partials: bool,
     ) -> SurfaceInteraction {
         match *prim {
-            Primitive::Sphere { sphere, shape } => {
-                let g = sphere.geometry_at(ray, t, self.parametric);
-                SurfaceInteraction {
-                    p: g.p,
-                    p_error: g.p_error,
-                    n: g.n,
-                    ns: g.n,
-                    uv: g.uv,
-                    dpdu: g.dpdu,
-                    dpdv: g.dpdv,
-                    dndu: g.dndu,
-                    dndv: g.dndv,
-                    t,
-                    shape,
-                }
-            }
+            Primitive::Sphere { sphere, shape } => sphere
+                .geometry_at(ray, t, self.parametric)
+                .interaction(t, shape),
+            Primitive::Disk { disk, shape } => disk
+                .geometry_at(ray, t, self.parametric)
+                .interaction(t, shape),
             Primitive::Triangle { p, mesh, face } => {
                 let m = &self.meshes[mesh as usize];
                 let f = face as usize;

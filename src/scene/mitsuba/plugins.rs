@@ -51,8 +51,16 @@ const MICROFACET_PARAMS: [&str; 5] = [
     "sample_visible",
 ];
 /// The shape plugins `Importer::shape` reads, as its refusal names them.
-const SHAPE_PLUGINS: [&str; 6] = ["obj", "ply", "serialized", "rectangle", "cube", "sphere"];
-const SHAPES: &str = "obj, ply, serialized, rectangle, cube and sphere";
+const SHAPE_PLUGINS: [&str; 7] = [
+    "obj",
+    "ply",
+    "serialized",
+    "rectangle",
+    "cube",
+    "disk",
+    "sphere",
+];
+const SHAPES: &str = "obj, ply, serialized, rectangle, cube, disk and sphere";
 const EMITTERS: &str = "area, point, constant and envmap";
 
 fn error(place: &Place, message: impl Into<String>) -> Error {
@@ -852,7 +860,9 @@ impl<'a> Importer<'a> {
             .id
             .clone()
             .unwrap_or_else(|| format!("shape {} ({})", index + 1, clip(&o.plugin, MAX_QUOTED)));
-        if self.boolean(o, "flip_normals", false)? {
+        // A disk turns over by mirroring its local z, as Mitsuba does it.
+        let flip_disk = o.plugin == "disk" && self.boolean(o, "flip_normals", false)?;
+        if !flip_disk && self.boolean(o, "flip_normals", false)? {
             return Err(error(
                 &self.place_of(o, "flip_normals"),
                 "flip_normals is not supported",
@@ -946,6 +956,22 @@ impl<'a> Importer<'a> {
             "rectangle" => {
                 self.known(o, &["to_world", "flip_normals"])?;
                 GeometryDesc::Rectangle { transform }
+            }
+            "disk" => {
+                self.known(o, &["to_world", "flip_normals"])?;
+                let transform = if flip_disk {
+                    transform * DMat4::from_scale(glam::DVec3::new(1.0, 1.0, -1.0))
+                } else {
+                    transform
+                };
+                let det = transform.determinant();
+                if !(det != 0.0 && det.is_finite()) {
+                    return Err(error(
+                        &self.place_of(o, "to_world"),
+                        "a disk's to_world must be invertible",
+                    ));
+                }
+                GeometryDesc::Disk { transform }
             }
             "cube" => {
                 self.known(o, &["to_world", "flip_normals"])?;
