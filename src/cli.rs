@@ -275,7 +275,7 @@ fn check_inputs_kept(job: &RenderJob, desc: &SceneDescription) -> Result<()> {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
         if gltf {
-            inputs.extend(limn::io::meshfile::buffer_files(&f));
+            inputs.extend(limn::io::gltf_mesh::buffer_files(&f));
         }
         inputs.push(f);
     }

@@ -475,6 +475,12 @@ fn what_limn_does_not_model_is_refused_by_name_and_place() {
         (r#"<emitter type="envmap"/>"#, "needs a filename"),
         (r#"<emitter type="spot"/>"#, "spot emitter"),
         (r#"<shape type="cylinder"/>"#, "cylinder shape"),
+        // Instancing: a shape group and its instances.
+        (
+            r#"<shape type="shapegroup" id="g"><shape type="sphere"/></shape><shape type="instance"><ref id="g"/></shape>"#,
+            "shapegroup shape",
+        ),
+        (r#"<shape type="instance"/>"#, "instance shape"),
         (
             r#"<shape type="serialized"><string name="filename" value="a.serialized"/></shape>"#,
             "cannot read the serialized mesh",
