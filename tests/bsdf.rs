@@ -1,8 +1,10 @@
 //! BSDFs: the density integrates to the probability of a sample, sampled
 //! densities equal `pdf()`, sample weights equal eval/pdf, reciprocity,
-//! energy at most 1, and the sampled distribution matches eval.
+//! energy at most 1, and the sampled distribution matches eval; an
+//! anisotropic BSDF turned by 90° is the one with its alphas swapped.
 
 use glam::{Vec2, Vec3};
+use limn::geometry::Frame;
 use limn::light::sample_uniform_sphere;
 use limn::material::microfacet::{Microfacet, MicrofacetKind};
 use limn::material::plastic::PlasticCoating;
@@ -50,7 +52,8 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::BeckmannConductor {
                 eta: Vec3::new(0.143, 0.374, 1.442),
                 k: Vec3::new(3.983, 2.385, 1.603),
-                alpha: 0.3,
+                alpha_u: 0.3,
+                alpha_v: 0.3,
                 tint: Vec3::ONE,
             },
         ),
@@ -59,7 +62,8 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::BeckmannConductor {
                 eta: Vec3::splat(1.5),
                 k: Vec3::splat(3.0),
-                alpha: 0.05,
+                alpha_u: 0.05,
+                alpha_v: 0.05,
                 tint: Vec3::ONE,
             },
         ),
@@ -74,7 +78,8 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::RoughConductor {
                 eta: Vec3::new(0.143, 0.374, 1.442),
                 k: Vec3::new(3.983, 2.385, 1.603),
-                alpha: 0.3,
+                alpha_u: 0.3,
+                alpha_v: 0.3,
                 tint: Vec3::ONE,
             },
         ),
@@ -83,7 +88,8 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::RoughConductor {
                 eta: Vec3::new(1.657, 0.880, 0.521),
                 k: Vec3::new(9.224, 6.270, 4.837),
-                alpha: 0.05,
+                alpha_u: 0.05,
+                alpha_v: 0.05,
                 tint: Vec3::ONE,
             },
         ),
@@ -92,7 +98,8 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::RoughConductor {
                 eta: Vec3::new(0.143, 0.374, 1.442),
                 k: Vec3::new(3.983, 2.385, 1.603),
-                alpha: 0.3,
+                alpha_u: 0.3,
+                alpha_v: 0.3,
                 tint: Vec3::new(0.9, 0.5, 0.2),
             },
         ),
@@ -101,8 +108,49 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::BeckmannConductor {
                 eta: Vec3::splat(1.5),
                 k: Vec3::splat(3.0),
-                alpha: 0.2,
+                alpha_u: 0.2,
+                alpha_v: 0.2,
                 tint: Vec3::new(0.3, 0.6, 1.0),
+            },
+        ),
+        (
+            "rough alu anisotropic 0.05 × 0.4",
+            Bsdf::RoughConductor {
+                eta: Vec3::new(1.657, 0.880, 0.521),
+                k: Vec3::new(9.224, 6.270, 4.837),
+                alpha_u: 0.05,
+                alpha_v: 0.4,
+                tint: Vec3::ONE,
+            },
+        ),
+        (
+            "rough gold anisotropic 0.4 × 0.05 tinted",
+            Bsdf::RoughConductor {
+                eta: Vec3::new(0.143, 0.374, 1.442),
+                k: Vec3::new(3.983, 2.385, 1.603),
+                alpha_u: 0.4,
+                alpha_v: 0.05,
+                tint: Vec3::new(0.9, 0.5, 0.2),
+            },
+        ),
+        (
+            "rough beckmann anisotropic 0.05 × 0.4",
+            Bsdf::BeckmannConductor {
+                eta: Vec3::splat(1.5),
+                k: Vec3::splat(3.0),
+                alpha_u: 0.05,
+                alpha_v: 0.4,
+                tint: Vec3::ONE,
+            },
+        ),
+        (
+            "rough beckmann gold anisotropic 0.3 × 0.1",
+            Bsdf::BeckmannConductor {
+                eta: Vec3::new(0.143, 0.374, 1.442),
+                k: Vec3::new(3.983, 2.385, 1.603),
+                alpha_u: 0.3,
+                alpha_v: 0.1,
+                tint: Vec3::ONE,
             },
         ),
         (
@@ -110,7 +158,8 @@ fn smooth_bsdfs() -> Vec<(&'static str, Bsdf<'static>)> {
             Bsdf::RoughConductor {
                 eta: Vec3::splat(1.5),
                 k: Vec3::splat(3.0),
-                alpha: 0.8,
+                alpha_u: 0.8,
+                alpha_v: 0.8,
                 tint: Vec3::ONE,
             },
         ),
@@ -122,6 +171,8 @@ fn wos() -> Vec<Vec3> {
         Vec3::new(0.0, 0.0, 1.0),
         Vec3::new(0.5, 0.1, 0.8).normalize(),
         Vec3::new(-0.9, 0.3, 0.15).normalize(),
+        // Mostly along t, where an anisotropic surface has its other alpha.
+        Vec3::new(-0.15, 0.8, 0.45).normalize(),
         Vec3::new(0.3, -0.2, -0.9).normalize(), // from below: two-sided
     ]
 }
@@ -305,4 +356,74 @@ fn dielectric_sampling_splits_by_fresnel_and_conserves_energy() {
         assert!(b.sample(inside, sm.next_2d()).unwrap().wi.z < 0.0);
     }
     let _ = Vec2::ZERO;
+}
+
+/// Turning an anisotropic BSDF's tangent by 90° about the normal (s onto
+/// t) is swapping its α_u and α_v: the values and densities between
+/// world directions are the same in the turned frame with the alphas
+/// swapped, and not the same with them kept.
+#[test]
+fn turning_the_tangent_by_90_degrees_swaps_alpha_u_and_alpha_v() {
+    let n = Vec3::new(0.2, 0.9, -0.3).normalize();
+    let dpdu = Vec3::new(1.0, 0.1, 0.4);
+    let frame = Frame::from_normal_and_tangent(n, dpdu);
+    let turned = Frame::from_normal_and_tangent(n, n.cross(dpdu));
+    let (eta, k) = (
+        Vec3::new(1.657, 0.880, 0.521),
+        Vec3::new(9.224, 6.270, 4.837),
+    );
+    type Make = fn(Vec3, Vec3, f32, f32) -> Bsdf<'static>;
+    let kinds: [(&str, Make); 2] = [
+        ("ggx", |eta, k, alpha_u, alpha_v| Bsdf::RoughConductor {
+            eta,
+            k,
+            alpha_u,
+            alpha_v,
+            tint: Vec3::ONE,
+        }),
+        ("beckmann", |eta, k, alpha_u, alpha_v| {
+            Bsdf::BeckmannConductor {
+                eta,
+                k,
+                alpha_u,
+                alpha_v,
+                tint: Vec3::ONE,
+            }
+        }),
+    ];
+    for (name, make) in kinds {
+        for (au, av) in [(0.05, 0.4), (0.3, 0.12)] {
+            let b = make(eta, k, au, av);
+            let swapped = make(eta, k, av, au);
+            let mut kept_differs = 0;
+            for i in 0..4000 {
+                let mut sm = Sampler::new(12, i, 0, 0);
+                let mut upper = || {
+                    let w = sample_uniform_sphere(sm.next_2d());
+                    if w.dot(n) < 0.0 {
+                        -w
+                    } else {
+                        w
+                    }
+                };
+                let (wo, wi) = (upper(), upper());
+                let (lo, li) = (frame.to_local(wo), frame.to_local(wi));
+                let (to, ti) = (turned.to_local(wo), turned.to_local(wi));
+                let f = b.eval(lo, li);
+                let g = swapped.eval(to, ti);
+                assert!(
+                    (f - g).abs().max_element() <= 1e-3 * f.max_element().max(1e-3),
+                    "{name} {au} × {av}: {f} vs {g}"
+                );
+                let (p, q) = (b.pdf(lo, li), swapped.pdf(to, ti));
+                assert!(
+                    (p - q).abs() <= 1e-3 * p.max(1e-3),
+                    "{name} {au} × {av}: pdf {p} vs {q}"
+                );
+                let kept = b.eval(to, ti);
+                kept_differs += ((kept - f).abs().max_element() > 0.1 * f.max_element()) as u32;
+            }
+            assert!(kept_differs > 400, "{name} {au} × {av}: {kept_differs}");
+        }
+    }
 }

@@ -47,7 +47,8 @@ fn config(name: &str) -> Bsdf<'static> {
         "roughconductor-beckmann-0.2" => Bsdf::BeckmannConductor {
             eta: Vec3::new(0.2, 0.9, 1.1),
             k: Vec3::new(3.9, 2.4, 1.6),
-            alpha: 0.2,
+            alpha_u: 0.2,
+            alpha_v: 0.2,
             tint: Vec3::ONE,
         },
         _ => panic!("unknown configuration {name} in the data file"),

@@ -368,10 +368,12 @@ fn the_diffuse_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
 fn the_conductor_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
     let (shadows, ended, went_on) = lanes_against_finish_vertex::<ConductorLane>(11, |g| {
         let rgb = |g: &mut Lcg, s: f32| Vec3::new(g.next(), g.next(), g.next()) * s;
+        let alpha = g.pick(&[1e-4, 0.05, 0.3, 1.0]);
         Bsdf::RoughConductor {
             eta: rgb(g, 2.0),
             k: rgb(g, 5.0),
-            alpha: g.pick(&[1e-4, 0.05, 0.3, 1.0]),
+            alpha_u: alpha,
+            alpha_v: alpha,
             tint: Vec3::ONE,
         }
     });
@@ -379,6 +381,23 @@ fn the_conductor_lanes_finish_a_vertex_as_finish_vertex_does_at_the_edges() {
         shadows > 3000 && ended > 2000 && went_on > 3000,
         "{shadows} {ended} {went_on}"
     );
+}
+
+/// The conductor lanes take GGX conductors that are isotropic and
+/// untinted only: their slots hold one alpha and no tint, and their frame
+/// is the normal's alone.
+#[test]
+fn the_conductor_lanes_refuse_anisotropic_and_tinted_conductors() {
+    let conductor = |alpha_u, alpha_v, tint| Bsdf::RoughConductor {
+        eta: Vec3::splat(1.5),
+        k: Vec3::splat(3.0),
+        alpha_u,
+        alpha_v,
+        tint,
+    };
+    assert!(ConductorLane::from_bsdf(&conductor(0.2, 0.2, Vec3::ONE)).is_some());
+    assert!(ConductorLane::from_bsdf(&conductor(0.05, 0.4, Vec3::ONE)).is_none());
+    assert!(ConductorLane::from_bsdf(&conductor(0.2, 0.2, Vec3::splat(0.5))).is_none());
 }
 
 fn root() -> PathBuf {

@@ -71,4 +71,33 @@ mod tests {
             assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
         }
     }
+
+    /// Mitsuba's shading frame: s is ∂p/∂u less its part along the
+    /// shading normal, normalized; t = n × s; with no ∂p/∂u (a sphere's
+    /// pole) the normal's own frame, which is Mitsuba's coordinate_system.
+    #[test]
+    fn a_tangent_frame_follows_dpdu_in_the_shading_plane() {
+        let n = Vec3::new(0.3, -0.4, 0.866).normalize();
+        for dpdu in [
+            Vec3::new(2.0, 0.5, -1.0),
+            Vec3::new(0.0, -3.0, 0.1),
+            n * 3.0 + Vec3::new(0.0, 0.2, 0.0),
+        ] {
+            let f = Frame::from_normal_and_tangent(n, dpdu);
+            let in_plane = dpdu - n * n.dot(dpdu);
+            assert!((f.s.length() - 1.0).abs() < 1e-5, "{dpdu}");
+            assert!(f.s.dot(n).abs() < 1e-5, "{dpdu}");
+            assert!(
+                f.s.cross(in_plane).length() < 1e-4 * in_plane.length(),
+                "{dpdu}"
+            );
+            assert!(f.s.dot(dpdu) > 0.0, "{dpdu}");
+            assert!((f.t - n.cross(f.s)).length() < 1e-6, "{dpdu}");
+            assert_eq!(f.n, n);
+        }
+        assert_eq!(
+            Frame::from_normal_and_tangent(n, Vec3::ZERO),
+            Frame::from_normal(n)
+        );
+    }
 }

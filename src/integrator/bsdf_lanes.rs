@@ -187,7 +187,7 @@ impl LaneBsdf for DiffuseLane {
     }
 }
 
-/// `Bsdf::RoughConductor` without a tint.
+/// `Bsdf::RoughConductor`, isotropic, without a tint.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ConductorLane {
     eta: Vec3,
@@ -200,14 +200,20 @@ impl LaneBsdf for ConductorLane {
 
     fn from_bsdf(bsdf: &Bsdf) -> Option<Self> {
         match *bsdf {
-            // A tinted conductor is finished one at a time (the lanes'
-            // slots hold no tint).
+            // A tinted or anisotropic conductor is finished one at a time
+            // (the lanes' slots hold no tint and one alpha, and their
+            // frames are about the normal alone).
             Bsdf::RoughConductor {
                 eta,
                 k,
-                alpha,
+                alpha_u,
+                alpha_v,
                 tint,
-            } if tint == Vec3::ONE => Some(ConductorLane { eta, k, alpha }),
+            } if tint == Vec3::ONE && alpha_u == alpha_v => Some(ConductorLane {
+                eta,
+                k,
+                alpha: alpha_u,
+            }),
             _ => None,
         }
     }

@@ -84,7 +84,7 @@ const CHAIN_CAP: u32 = 1024;
 fn is_delta(m: &Material) -> bool {
     match m {
         Material::Dielectric { .. } => true,
-        Material::Conductor { alpha, .. } => *alpha == 0.0,
+        Material::Conductor { .. } => m.is_mirror(),
         Material::Diffuse { .. } | Material::Plastic { .. } => false,
     }
 }

@@ -1,13 +1,16 @@
-//! BSDFs in the local shading frame (normal = +z). `eval` and `sample`
+//! BSDFs in the local shading frame (normal = +z; for an anisotropic one
+//! the s axis, x, follows the surface's ∂p/∂u). `eval` and `sample`
 //! return the BSDF times |cos θ_i|, so a sample's `weight` is the Monte
 //! Carlo weight `f·|cos θ_i| / pdf`.
 //!
 //! `Diffuse`, `Mirror`, the rough conductors and `Plastic` reflect on both
 //! sides: a direction pair below the surface is mirrored to the upper side
-//! first.
+//! first, through the origin. Mitsuba's `twosided` mirrors z alone; the
+//! two differ by a half turn about the normal, which no BSDF here sees
+//! (an anisotropic distribution is symmetric under (x, y) → (−x, −y)).
 
 use crate::material::fresnel::{fresnel_conductor, fresnel_dielectric};
-use crate::material::microfacet::{Ggx, Microfacet, MicrofacetKind};
+use crate::material::microfacet::{Anisotropic, Microfacet, MicrofacetKind, Roughness};
 use crate::material::plastic::PlasticCoating;
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -25,10 +28,14 @@ pub enum Bsdf<'m> {
         k: Vec3,
         tint: Vec3,
     },
+    /// A rough conductor with GGX microfacets of roughness `alpha_u`
+    /// along the shading frame's s axis and `alpha_v` along t (equal for
+    /// an isotropic surface, the only kind the eight-lane kernel takes).
     RoughConductor {
         eta: Vec3,
         k: Vec3,
-        alpha: f32,
+        alpha_u: f32,
+        alpha_v: f32,
         tint: Vec3,
     },
     /// A rough conductor with Beckmann microfacets (GGX's has its own arm,
@@ -36,7 +43,8 @@ pub enum Bsdf<'m> {
     BeckmannConductor {
         eta: Vec3,
         k: Vec3,
-        alpha: f32,
+        alpha_u: f32,
+        alpha_v: f32,
         tint: Vec3,
     },
     /// Smooth dielectric; `eta` = η_inside / η_outside, outside being the
@@ -165,7 +173,13 @@ pub fn rough_conductor_reflect(
 
 /// A rough conductor's f·|cos θ_i| for either microfacet distribution.
 #[inline(always)]
-fn microfacet_conductor_eval(eta: Vec3, k: Vec3, mf: Microfacet, wo: Vec3, wi: Vec3) -> Vec3 {
+fn microfacet_conductor_eval<R: Roughness>(
+    eta: Vec3,
+    k: Vec3,
+    mf: Microfacet<R>,
+    wo: Vec3,
+    wi: Vec3,
+) -> Vec3 {
     let (wo, wi) = flip_up(wo, wi);
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return Vec3::ZERO;
@@ -176,7 +190,7 @@ fn microfacet_conductor_eval(eta: Vec3, k: Vec3, mf: Microfacet, wo: Vec3, wi: V
 }
 
 #[inline(always)]
-fn microfacet_conductor_pdf(mf: Microfacet, wo: Vec3, wi: Vec3) -> f32 {
+fn microfacet_conductor_pdf<R: Roughness>(mf: Microfacet<R>, wo: Vec3, wi: Vec3) -> f32 {
     let (wo, wi) = flip_up(wo, wi);
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return 0.0;
@@ -190,10 +204,10 @@ fn microfacet_conductor_pdf(mf: Microfacet, wo: Vec3, wi: Vec3) -> f32 {
 }
 
 #[inline(always)]
-fn microfacet_conductor_reflect(
+fn microfacet_conductor_reflect<R: Roughness>(
     eta: Vec3,
     k: Vec3,
-    mf: Microfacet,
+    mf: Microfacet<R>,
     wo_up: Vec3,
     m: Vec3,
 ) -> Option<(Vec3, Vec3, f32)> {
@@ -213,10 +227,93 @@ fn microfacet_conductor_reflect(
     Some((wi_up, f * mf.g1(wi_up, m), pdf))
 }
 
+/// A rough conductor's sample for `wo` on either side: the direction (on
+/// wo's side), the weight f·|cos θ_i|/pdf and the density.
+#[inline(always)]
+fn microfacet_conductor_sample<R: Roughness>(
+    eta: Vec3,
+    k: Vec3,
+    mf: Microfacet<R>,
+    wo: Vec3,
+    u: Vec2,
+) -> Option<(Vec3, Vec3, f32)> {
+    let side = wo.z.signum();
+    let wo_up = wo * side;
+    let m = mf.sample_visible(wo_up, u);
+    let (wi_up, weight, pdf) = microfacet_conductor_reflect(eta, k, mf, wo_up, m)?;
+    Some((wi_up * side, weight, pdf))
+}
+
+/// A rough conductor's microfacets: isotropic where α_u = α_v, so that
+/// such a surface takes the isotropic formulas (the eight-lane kernel's)
+/// and rounds as they do.
+#[derive(Clone, Copy, Debug)]
+enum ConductorMicrofacets {
+    Isotropic(Microfacet),
+    Anisotropic(Microfacet<Anisotropic>),
+}
+
+impl ConductorMicrofacets {
+    #[inline(always)]
+    fn new(kind: MicrofacetKind, alpha_u: f32, alpha_v: f32) -> Self {
+        if alpha_u == alpha_v {
+            Self::Isotropic(Microfacet::new(kind, alpha_u))
+        } else {
+            Self::Anisotropic(Microfacet::new(kind, Anisotropic { alpha_u, alpha_v }))
+        }
+    }
+
+    #[inline(always)]
+    fn eval(self, eta: Vec3, k: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+        match self {
+            Self::Isotropic(mf) => microfacet_conductor_eval(eta, k, mf, wo, wi),
+            Self::Anisotropic(mf) => microfacet_conductor_eval(eta, k, mf, wo, wi),
+        }
+    }
+
+    #[inline(always)]
+    fn pdf(self, wo: Vec3, wi: Vec3) -> f32 {
+        match self {
+            Self::Isotropic(mf) => microfacet_conductor_pdf(mf, wo, wi),
+            Self::Anisotropic(mf) => microfacet_conductor_pdf(mf, wo, wi),
+        }
+    }
+
+    #[inline(always)]
+    fn sample(self, eta: Vec3, k: Vec3, tint: Vec3, wo: Vec3, u: Vec2) -> Option<BsdfSample> {
+        let (wi, weight, pdf) = match self {
+            Self::Isotropic(mf) => microfacet_conductor_sample(eta, k, mf, wo, u),
+            Self::Anisotropic(mf) => microfacet_conductor_sample(eta, k, mf, wo, u),
+        }?;
+        Some(BsdfSample {
+            wi,
+            weight: weight * tint,
+            pdf,
+            delta: false,
+            eta: 1.0,
+        })
+    }
+}
+
 impl Bsdf<'_> {
     /// True if the BSDF has no smooth component (emitter sampling is useless).
     pub fn is_delta(&self) -> bool {
         matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
+    }
+
+    /// True if the BSDF changes when turned about the normal (a rough
+    /// conductor with α_u ≠ α_v): its shading frame must follow the
+    /// surface's tangent.
+    pub fn is_anisotropic(&self) -> bool {
+        match *self {
+            Bsdf::RoughConductor {
+                alpha_u, alpha_v, ..
+            }
+            | Bsdf::BeckmannConductor {
+                alpha_u, alpha_v, ..
+            } => alpha_u != alpha_v,
+            _ => false,
+        }
     }
 
     /// f(wo, wi)·|cos θ_i|; zero for delta lobes.
@@ -226,15 +323,25 @@ impl Bsdf<'_> {
             Bsdf::RoughConductor {
                 eta,
                 k,
-                alpha,
+                alpha_u,
+                alpha_v,
                 tint,
-            } => rough_conductor_eval(eta, k, alpha, wo, wi) * tint,
+            } => {
+                ConductorMicrofacets::new(MicrofacetKind::Ggx, alpha_u, alpha_v)
+                    .eval(eta, k, wo, wi)
+                    * tint
+            }
             Bsdf::BeckmannConductor {
                 eta,
                 k,
-                alpha,
+                alpha_u,
+                alpha_v,
                 tint,
-            } => microfacet_conductor_eval(eta, k, beckmann(alpha), wo, wi) * tint,
+            } => {
+                ConductorMicrofacets::new(MicrofacetKind::Beckmann, alpha_u, alpha_v)
+                    .eval(eta, k, wo, wi)
+                    * tint
+            }
             Bsdf::Plastic { rho, coating } => coating.eval(rho, wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Vec3::ZERO,
         }
@@ -244,10 +351,12 @@ impl Bsdf<'_> {
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match *self {
             Bsdf::Diffuse { .. } => diffuse_pdf(wo, wi),
-            Bsdf::RoughConductor { alpha, .. } => rough_conductor_pdf(alpha, wo, wi),
-            Bsdf::BeckmannConductor { alpha, .. } => {
-                microfacet_conductor_pdf(beckmann(alpha), wo, wi)
-            }
+            Bsdf::RoughConductor {
+                alpha_u, alpha_v, ..
+            } => ConductorMicrofacets::new(MicrofacetKind::Ggx, alpha_u, alpha_v).pdf(wo, wi),
+            Bsdf::BeckmannConductor {
+                alpha_u, alpha_v, ..
+            } => ConductorMicrofacets::new(MicrofacetKind::Beckmann, alpha_u, alpha_v).pdf(wo, wi),
             Bsdf::Plastic { coating, .. } => coating.pdf(wo, wi),
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
         }
@@ -291,38 +400,19 @@ impl Bsdf<'_> {
             Bsdf::RoughConductor {
                 eta,
                 k,
-                alpha,
+                alpha_u,
+                alpha_v,
                 tint,
-            } => {
-                let wo_up = wo * side;
-                let m = Ggx { alpha }.sample_visible(wo_up, u);
-                let (wi_up, weight, pdf) = rough_conductor_reflect(eta, k, alpha, wo_up, m)?;
-                Some(BsdfSample {
-                    wi: wi_up * side,
-                    weight: weight * tint,
-                    pdf,
-                    delta: false,
-                    eta: 1.0,
-                })
-            }
+            } => ConductorMicrofacets::new(MicrofacetKind::Ggx, alpha_u, alpha_v)
+                .sample(eta, k, tint, wo, u),
             Bsdf::BeckmannConductor {
                 eta,
                 k,
-                alpha,
+                alpha_u,
+                alpha_v,
                 tint,
-            } => {
-                let wo_up = wo * side;
-                let mf = beckmann(alpha);
-                let m = mf.sample_visible(wo_up, u);
-                let (wi_up, weight, pdf) = microfacet_conductor_reflect(eta, k, mf, wo_up, m)?;
-                Some(BsdfSample {
-                    wi: wi_up * side,
-                    weight: weight * tint,
-                    pdf,
-                    delta: false,
-                    eta: 1.0,
-                })
-            }
+            } => ConductorMicrofacets::new(MicrofacetKind::Beckmann, alpha_u, alpha_v)
+                .sample(eta, k, tint, wo, u),
             Bsdf::Plastic { rho, coating } => {
                 let (wi, weight, pdf, delta) = coating.sample(rho, wo, u)?;
                 Some(BsdfSample {
@@ -360,10 +450,6 @@ impl Bsdf<'_> {
             }
         }
     }
-}
-
-fn beckmann(alpha: f32) -> Microfacet {
-    Microfacet::new(MicrofacetKind::Beckmann, alpha)
 }
 
 #[inline(always)]

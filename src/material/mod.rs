@@ -24,10 +24,13 @@ pub enum Material {
     Diffuse {
         reflectance: Texture,
     },
+    /// A mirror where `alpha_u` and `alpha_v` are both 0, else rough with
+    /// both > 0 (along the shading frame's s and t axes).
     Conductor {
         eta: Vec3,
         k: Vec3,
-        alpha: f32,
+        alpha_u: f32,
+        alpha_v: f32,
         distribution: MicrofacetKind,
         /// Multiplies the Fresnel reflectance (Mitsuba's
         /// `specular_reflectance`).
@@ -51,25 +54,28 @@ impl Material {
             Material::Conductor {
                 eta,
                 k,
-                alpha,
+                alpha_u,
+                alpha_v,
                 distribution,
                 tint,
             } => {
-                let (eta, k, tint) = (*eta, *k, *tint);
-                if *alpha == 0.0 {
+                let (eta, k, alpha_u, alpha_v, tint) = (*eta, *k, *alpha_u, *alpha_v, *tint);
+                if self.is_mirror() {
                     Bsdf::Mirror { eta, k, tint }
                 } else if *distribution == MicrofacetKind::Beckmann {
                     Bsdf::BeckmannConductor {
                         eta,
                         k,
-                        alpha: *alpha,
+                        alpha_u,
+                        alpha_v,
                         tint,
                     }
                 } else {
                     Bsdf::RoughConductor {
                         eta,
                         k,
-                        alpha: *alpha,
+                        alpha_u,
+                        alpha_v,
                         tint,
                     }
                 }
@@ -112,10 +118,22 @@ impl Material {
     pub fn may_sample_delta(&self) -> bool {
         match self {
             Material::Diffuse { .. } => false,
-            Material::Conductor { alpha, .. } => *alpha == 0.0,
+            Material::Conductor { .. } => self.is_mirror(),
             Material::Dielectric { .. } => true,
             Material::Plastic { coating, .. } => coating.rough.is_none(),
         }
+    }
+
+    /// A smooth conductor.
+    pub fn is_mirror(&self) -> bool {
+        matches!(self, Material::Conductor { alpha_u, alpha_v, .. } if *alpha_u == 0.0 && *alpha_v == 0.0)
+    }
+
+    /// Whether its BSDF changes when turned about the normal
+    /// (`Bsdf::is_anisotropic`): then hits need ∂p/∂u for the shading
+    /// frame.
+    pub fn is_anisotropic(&self) -> bool {
+        matches!(self, Material::Conductor { alpha_u, alpha_v, .. } if alpha_u != alpha_v)
     }
 
     pub fn uses_textures(&self) -> bool {

@@ -93,7 +93,8 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             } => Material::Conductor {
                 eta: eta.as_vec3(),
                 k: k.as_vec3(),
-                alpha: *roughness as f32,
+                alpha_u: *roughness as f32,
+                alpha_v: *roughness as f32,
                 distribution: microfacet_kind(*distribution),
                 tint: specular_reflectance.as_vec3(),
             },
