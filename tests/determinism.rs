@@ -22,7 +22,8 @@ fn scene(filter: FilterKind) -> limn::scene::Scene {
         MaterialDesc::Conductor {
             eta: DVec3::splat(0.2),
             k: DVec3::splat(3.0),
-            roughness: 0.2,
+            alpha_u: 0.2,
+            alpha_v: 0.2,
             distribution: Distribution::Ggx,
             specular_reflectance: DVec3::ONE,
             one_sided: false,
@@ -35,6 +36,20 @@ fn scene(filter: FilterKind) -> limn::scene::Scene {
     ));
     d.shapes.push(sphere([-0.6, 0.5, 0.0], 0.5, glass, None));
     d.shapes.push(sphere([0.6, 0.5, 0.0], 0.5, metal, None));
+    // Anisotropic: shaded one vertex at a time, in the frame of ∂p/∂u.
+    let brushed = add_material(
+        &mut d,
+        MaterialDesc::Conductor {
+            eta: DVec3::splat(0.2),
+            k: DVec3::splat(3.0),
+            alpha_u: 0.05,
+            alpha_v: 0.4,
+            distribution: Distribution::Beckmann,
+            specular_reflectance: DVec3::ONE,
+            one_sided: false,
+        },
+    );
+    d.shapes.push(sphere([0.0, 0.25, 0.9], 0.25, brushed, None));
     d.shapes
         .push(sphere([0.0, 2.5, 1.0], 0.3, white, Some(10.0)));
     d.environment = Some(DVec3::splat(0.1));

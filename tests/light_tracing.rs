@@ -378,6 +378,26 @@ transform = { scale = [0.8, 0.4, 1], translate = [0, 0.6, 2] }
     check("spheres behind a hidden emitter", &text, true);
 }
 
+/// The spheres' caustics on an anisotropic rough metal floor (its
+/// tangent, its rectangle's local x, turned 35° off the x axis): the light
+/// tracer evaluates the floor's BSDF toward the eye in the frame of ∂p/∂u,
+/// as the path tracer does.
+#[test]
+fn caustics_on_an_anisotropic_floor_are_light_traced_as_path_traced() {
+    let text = SPHERES
+        .replace(
+            "[materials.floor]\ntype = \"diffuse\"\nreflectance = [0.7, 0.7, 0.7]",
+            "[materials.floor]\ntype = \"conductor\"\neta = [1.66, 0.88, 0.52]\n\
+             k = [9.22, 6.27, 4.84]\nalpha_u = 0.08\nalpha_v = 0.5",
+        )
+        .replace(
+            "transform = { scale = 6, rotate = { axis = [1, 0, 0], angle = -90 } }",
+            "transform = { matrix = [4.9149, -3.44148, 0, 0, 0, 0, 6, 0, -3.44148, -4.9149, 0, 0, 0, 0, 0, 1] }",
+        );
+    assert!(text.contains("alpha_u") && text.contains("matrix"));
+    check("anisotropic floor", &text, true);
+}
+
 #[test]
 fn glass_mesh_and_light_in_glass_agree_with_path_traced_and_would_catch_3_percent() {
     check("meshes", MESHES, true);

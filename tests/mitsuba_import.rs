@@ -293,14 +293,15 @@ fn bsdfs_get_mitsubas_defaults_and_sides() {
         MaterialDesc::Conductor {
             eta: DVec3::ZERO,
             k: DVec3::ONE,
-            roughness: 0.0,
+            alpha_u: 0.0,
+            alpha_v: 0.0,
             distribution: Distribution::Ggx,
             specular_reflectance: DVec3::ONE,
             one_sided: true
         }
     );
     assert!(
-        matches!(m(2), MaterialDesc::Conductor { roughness, one_sided: false, .. } if roughness == 0.3)
+        matches!(m(2), MaterialDesc::Conductor { alpha_u, alpha_v, one_sided: false, .. } if (alpha_u, alpha_v) == (0.3, 0.3))
     );
     // A named preset: the values Mitsuba 3.9.1 loads for gold.
     let d = load(
@@ -426,10 +427,11 @@ fn plastics_and_rough_conductors_get_mitsubas_defaults() {
     assert!(matches!(
         m(3),
         MaterialDesc::Conductor {
-            roughness,
+            alpha_u,
+            alpha_v,
             distribution: Distribution::Beckmann,
             ..
-        } if roughness == 0.1
+        } if (alpha_u, alpha_v) == (0.1, 0.1)
     ));
 }
 
@@ -1014,13 +1016,13 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     for w in &warnings {
         eprintln!("{w}");
     }
-    assert_eq!(warnings.len(), 6, "{warnings:#?}");
-    // Each names its place (the body starts on line 9, after the sensor).
+    assert_eq!(warnings.len(), 5, "{warnings:#?}");
+    // Each names its place (the body starts on line 9, after the sensor);
+    // the anisotropic conductor on line 13 is no substitution.
     for (w, (line, what)) in warnings.iter().zip([
         (9, "medium"),
         (10, "principled"),
         (12, "roughdielectric"),
-        (13, "anisotropic"),
         (14, "disk"),
         (15, "spot"),
     ]) {
@@ -1046,9 +1048,11 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
             ext_ior: 1.000277
         }
     );
-    // Anisotropic roughness becomes the isotropic geometric mean.
+    // Anisotropic roughness is imported as it is.
     match d.materials[d.shapes[2].material] {
-        MaterialDesc::Conductor { roughness, .. } => assert!((roughness - 0.2).abs() < 1e-12),
+        MaterialDesc::Conductor {
+            alpha_u, alpha_v, ..
+        } => assert_eq!((alpha_u, alpha_v), (0.1, 0.4)),
         ref m => panic!("{m:?}"),
     }
     let out = p.with_file_name("out.exr");
@@ -1066,7 +1070,7 @@ fn lenient_substitutes_what_limn_does_not_model_and_says_where() {
     let o = run(true);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");
-    assert_eq!(stderr.matches("--lenient").count(), 6, "{stderr}");
+    assert_eq!(stderr.matches("--lenient").count(), 5, "{stderr}");
     assert!(out.exists());
 }
 
@@ -1077,7 +1081,7 @@ fn rel_close(a: DVec3, b: DVec3, scale: f64) -> bool {
 /// What a scene means to both renderers, compared after TOML → export →
 /// import: the film, depth and filter; the camera's eye, direction and up;
 /// materials, emission and lights; and each shape's geometry in scene
-/// coordinates (PLY holds f32, so positions and normals agree to f32
+/// coordinates (PLY holds f32, so positions, normals and uvs agree to f32
 /// rounding). limn's own extensions (sampler, light selection, ...) have no
 /// Mitsuba meaning and are not compared.
 /// A material with its image's path and place cleared (an exported
@@ -1219,6 +1223,27 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
                     m2.normals.is_empty(),
                     "{here}: normals"
                 );
+                // The uvs orient an anisotropic BSDF's tangents as well as
+                // the textures; a triangle without uvs means corners at
+                // (0, 0), (1, 0), (0, 1), which the PLY states.
+                let uv = |m: &limn::io::mesh::MeshData, f: usize, c: usize| {
+                    m.uv_triangles
+                        .get(f)
+                        .copied()
+                        .flatten()
+                        .map_or([DVec2::ZERO, DVec2::X, DVec2::Y][c], |t| {
+                            m.uvs[t[c] as usize]
+                        })
+                };
+                for f in 0..m1.triangles.len() {
+                    for c in 0..3 {
+                        let (a, b) = (uv(&m1, f, c), uv(&m2, f, c));
+                        assert!(
+                            (a - b).abs().max_element() <= 1e-6 * a.abs().max_element().max(1.0),
+                            "{here}: uv {a} vs {b}"
+                        );
+                    }
+                }
             }
             _ => panic!("{here}: a sphere became a mesh or a mesh a sphere"),
         }
@@ -1406,5 +1431,69 @@ fn textures_map_onto_limns_uv_as_mitsuba_reads_them() {
                 "shape {shape} at ({u}, {v})"
             );
         }
+    }
+}
+
+/// roughconductor's `alpha_u` and `alpha_v` become the conductor's, floored
+/// at 1e-4 as Mitsuba floors them; what Mitsuba refuses (one without the
+/// other, both with `alpha`, anisotropic roughplastic) and what limn's
+/// shapes cannot orient as Mitsuba's do (a cube, which has no uvs here; a
+/// sphere whose z axis is turned) are refused at their place.
+#[test]
+fn roughconductor_anisotropy_maps_through() {
+    let d = load(
+        "anisotropic",
+        &scene(
+            r#"<shape type="sphere"><bsdf type="roughconductor"><string name="distribution" value="ggx"/>
+                   <float name="alpha_u" value="0.05"/><float name="alpha_v" value="0.4"/></bsdf></shape>
+               <shape type="sphere"><transform name="to_world"><rotate z="1" angle="30"/></transform>
+                   <bsdf type="roughconductor"><float name="alpha_u" value="0.3"/><float name="alpha_v" value="0"/></bsdf></shape>
+               <shape type="sphere"><bsdf type="roughconductor"><float name="alpha_u" value="0.2"/><float name="alpha_v" value="0.2"/></bsdf></shape>"#,
+        ),
+    );
+    let alphas: Vec<_> = (0..3)
+        .map(|i| conductor_microfacets(&d.materials[d.shapes[i].material]))
+        .collect();
+    assert_eq!(
+        alphas,
+        [
+            (0.05, 0.4, Distribution::Ggx),
+            (0.3, 1e-4, Distribution::Beckmann),
+            (0.2, 0.2, Distribution::Beckmann),
+        ]
+    );
+    let bsdf = |alphas: &str| format!(r#"<bsdf type="roughconductor">{alphas}</bsdf>"#);
+    let aniso = bsdf(r#"<float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/>"#);
+    let cases = [
+        (
+            format!(
+                "<shape type=\"sphere\">{}</shape>",
+                bsdf(r#"<float name="alpha_u" value="0.1"/>"#)
+            ),
+            "give both alpha_u and alpha_v",
+        ),
+        (
+            format!(
+                "<shape type=\"sphere\">{}</shape>",
+                bsdf(
+                    r#"<float name="alpha" value="0.1"/><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/>"#
+                )
+            ),
+            "either alpha or alpha_u and alpha_v",
+        ),
+        (
+            format!("<shape type=\"cube\">{aniso}</shape>"),
+            "anisotropic BSDF on a cube",
+        ),
+        (
+            format!(
+                "<shape type=\"sphere\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"90\"/></transform>{aniso}</shape>"
+            ),
+            "must keep its z axis",
+        ),
+    ];
+    for (body, says) in cases {
+        let e = load_err("anisotropic-refused", &scene(&body));
+        assert!(e.contains(says) && e.contains(":9:"), "{e}");
     }
 }

@@ -1,5 +1,7 @@
 //! Scene parsing and validation against `docs/scene-format.md`.
 
+mod common;
+
 use glam::{DMat4, DVec2, DVec3};
 use limn::error::{Error, ErrorKind};
 use limn::scene::description::{
@@ -353,7 +355,8 @@ fn material_and_shape_defaults() {
         MaterialDesc::Conductor {
             eta: DVec3::new(0.2, 0.9, 1.1),
             k: DVec3::splat(3.0),
-            roughness: 0.0,
+            alpha_u: 0.0,
+            alpha_v: 0.0,
             distribution: Distribution::Ggx,
             specular_reflectance: DVec3::ONE,
             one_sided: false,
@@ -2048,4 +2051,94 @@ fn tiny_camera_distances_are_fine() {
         "fov = 40",
     ]));
     assert_eq!(s.camera.eye.z, 5e-200);
+}
+
+/// A conductor's anisotropic roughness (limn extension `alpha_u`,
+/// `alpha_v`): the pair in place of `roughness`, which sets both; the two
+/// forms together, half of the pair, one of them 0 without the other, or a
+/// negative one are errors at the key.
+#[test]
+fn a_conductor_takes_alpha_u_and_alpha_v_in_place_of_roughness() {
+    let metal = ["type = \"conductor\"", "eta = 1", "k = 3"];
+    let material = |name: &'static str, keys: &[&'static str]| {
+        let mut v = vec![name];
+        v.extend_from_slice(&metal);
+        v.extend_from_slice(keys);
+        v
+    };
+    let mut lines = material("[materials.a]", &["alpha_u = 0.05", "alpha_v = 0.4"]);
+    lines.extend(material(
+        "[materials.b]",
+        &[
+            "alpha_u = 0.3",
+            "alpha_v = 0.1",
+            "distribution = \"beckmann\"",
+        ],
+    ));
+    lines.extend(material("[materials.c]", &["alpha_u = 0", "alpha_v = 0"]));
+    lines.extend(material("[materials.d]", &["roughness = 0.2"]));
+    let s = parse(&with_camera(&lines));
+    let alphas: Vec<_> = s
+        .materials
+        .iter()
+        .map(common::conductor_microfacets)
+        .collect();
+    assert_eq!(
+        alphas,
+        [
+            (0.05, 0.4, Distribution::Ggx),
+            (0.3, 0.1, Distribution::Beckmann),
+            (0.0, 0.0, Distribution::Ggx),
+            (0.2, 0.2, Distribution::Ggx),
+        ]
+    );
+    // Line 9 is the first key after the conductor's type, eta and k.
+    let cases: [(&[&str], &str, usize, usize, &str); 6] = [
+        (
+            &["roughness = 0.2", "alpha_u = 0.1", "alpha_v = 0.3"],
+            "alpha_u",
+            10,
+            11,
+            "not both",
+        ),
+        (&["alpha_v = 0.3"], "alpha_v", 9, 11, "needs `alpha_u`"),
+        (&["alpha_u = 0.3"], "alpha_u", 9, 11, "needs `alpha_v`"),
+        (
+            &["alpha_u = 0", "alpha_v = 0.3"],
+            "alpha_u",
+            9,
+            11,
+            "both 0 is a mirror",
+        ),
+        (
+            &["alpha_u = 0.2", "alpha_v = 0"],
+            "alpha_v",
+            10,
+            11,
+            "both 0 is a mirror",
+        ),
+        (
+            &["alpha_u = 0.2", "alpha_v = -0.1"],
+            "alpha_v",
+            10,
+            11,
+            ">= 0",
+        ),
+    ];
+    for (keys, key, line, column, says) in cases {
+        let e = fails_at(
+            &with_camera(&material("[materials.m]", keys)),
+            &format!("materials.m.{key}"),
+            line,
+            column,
+        );
+        message_has(&e, &[says]);
+    }
+    // Plastic's coating is isotropic.
+    let e = fail(&with_camera(&[
+        "[materials.p]",
+        "type = \"plastic\"",
+        "alpha_u = 0.1",
+    ]));
+    message_has(&e, &["`alpha_u` is not a key of a plastic material"]);
 }

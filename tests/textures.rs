@@ -612,7 +612,8 @@ fn smooth_mirror() -> MaterialDesc {
     MaterialDesc::Conductor {
         eta: DVec3::splat(0.2),
         k: DVec3::splat(3.0),
-        roughness: 0.0,
+        alpha_u: 0.0,
+        alpha_v: 0.0,
         distribution: Distribution::Ggx,
         specular_reflectance: DVec3::ONE,
         one_sided: false,

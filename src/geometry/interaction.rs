@@ -14,7 +14,8 @@ pub struct SurfaceInteraction {
     pub ns: Vec3,
     pub uv: Vec2,
     /// ∂p/∂u and ∂p/∂v: on triangles computed only when the scene uses
-    /// differentials (their only reader), zero otherwise.
+    /// differentials or the mesh's material is anisotropic (whose shading
+    /// frame follows ∂p/∂u), zero otherwise.
     pub dpdu: Vec3,
     pub dpdv: Vec3,
     /// Derivatives of the shading normal `ns` along u and v: analytic on

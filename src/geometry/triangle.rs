@@ -269,9 +269,9 @@ pub fn triangle_geometry(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGe
     g
 }
 
-/// [`triangle_geometry`] without the partials (left zero): for hits whose
-/// scene has no use for them (no ray differentials; every BSDF here is
-/// isotropic, so the shading frame needs only the normal).
+/// [`triangle_geometry`] without the partials (left zero): for hits that
+/// have no use for them (no ray differentials, and an isotropic BSDF,
+/// whose shading frame needs only the normal).
 pub fn triangle_point(p: [Vec3; 3], uv: [Vec2; 3], b: [f32; 3]) -> TriangleGeometry {
     let pos = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
     let p_error = gamma(7) * ((p[0] * b[0]).abs() + (p[1] * b[1]).abs() + (p[2] * b[2]).abs());

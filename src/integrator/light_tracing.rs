@@ -26,7 +26,7 @@
 //! not belong to the class, so no direction that could start one is left
 //! out.
 
-use super::path::spawn_ray;
+use super::path::{shading_frame, spawn_ray};
 use super::RayCounts;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::{offset_ray_origin, Frame, Ray, SurfaceDifferentials};
@@ -372,7 +372,7 @@ impl LightTracer {
             centre: Vec2::ZERO,
         };
         let bsdf = material.bsdf(&tc, &scene.images, scene.settings.texture_filter);
-        let frame = Frame::from_normal(si.ns);
+        let frame = shading_frame(&si, &bsdf);
         let wl = -ray.direction;
         // What the path tracer computes at this vertex for a camera ray
         // from the eye and a BSDF sample toward the light: f·|cos| to the

@@ -61,6 +61,20 @@ fn light_context(si: &SurfaceInteraction, d: Vec3) -> LightSampleContext {
     LightSampleContext::new(si.p, facing(si.ns, d))
 }
 
+/// The frame `bsdf` is evaluated in at `si`: about the shading normal,
+/// its s axis along ∂p/∂u (projected onto the shading plane, as Mitsuba 3
+/// builds its shading frame) where the BSDF is anisotropic. An isotropic
+/// BSDF does not see the frame's turn about the normal, so there the
+/// frame is the normal's alone, which needs no ∂p/∂u.
+#[inline(always)]
+pub(super) fn shading_frame(si: &SurfaceInteraction, bsdf: &Bsdf) -> Frame {
+    if bsdf.is_anisotropic() {
+        Frame::from_normal_and_tangent(si.ns, si.dpdu)
+    } else {
+        Frame::from_normal(si.ns)
+    }
+}
+
 /// A ray from the surface toward `wi`, starting off the surface by its
 /// error bound.
 pub fn spawn_ray(si: &SurfaceInteraction, wi: Vec3) -> Ray {
@@ -381,9 +395,7 @@ impl PathState {
     ) -> (Option<ShadowTest>, bool) {
         let (si, bsdf) = (&sh.si, &sh.bsdf);
         let ray = self.ray;
-        // Every BSDF here is isotropic, so the frame's rotation about the
-        // normal does not matter: skip aligning it with dpdu.
-        let frame = Frame::from_normal(si.ns);
+        let frame = shading_frame(si, bsdf);
         let wo = frame.to_local(-ray.direction);
 
         let mut shadow = None;

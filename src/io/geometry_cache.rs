@@ -211,6 +211,7 @@ fn write_geometry<W: Write>(
                 w.u64(1)?;
                 w.u64(m.shape as u64)?;
                 w.u64(m.partials as u64)?;
+                w.u64(m.tangents as u64)?;
                 w.vec3s(&m.positions)?;
                 w.triples(m.triangles.iter().copied())?;
                 w.u64(m.uvs.len() as u64)?;
@@ -270,6 +271,7 @@ fn read_geometry<R: Read>(
             1 => {
                 let shape = r.u64()? as u32;
                 let partials = r.u64()? != 0;
+                let tangents = r.u64()? != 0;
                 let positions = r.vec3s()?;
                 let triangles = r.triples(positions.len())?;
                 let n = r.count(8)?;
@@ -295,6 +297,7 @@ fn read_geometry<R: Read>(
                     normals,
                     normal_triangles,
                     partials,
+                    tangents,
                 })
             }
             k => return Err(format!("holds a shape of unknown kind {k}")),

@@ -311,7 +311,8 @@ fn material_xml(
         MaterialDesc::Conductor {
             eta,
             k,
-            roughness,
+            alpha_u,
+            alpha_v,
             distribution,
             specular_reflectance,
             one_sided,
@@ -320,7 +321,16 @@ fn material_xml(
                 "<rgb name=\"specular_reflectance\" value=\"{}\"/>",
                 rgb(*specular_reflectance)
             );
-            let body = if *roughness == 0.0 {
+            // An isotropic surface is written with `alpha`, the form
+            // Mitsuba documents for it.
+            let alpha = if alpha_u == alpha_v {
+                format!("<float name=\"alpha\" value=\"{alpha_u}\"/>")
+            } else {
+                format!(
+                    "<float name=\"alpha_u\" value=\"{alpha_u}\"/><float name=\"alpha_v\" value=\"{alpha_v}\"/>"
+                )
+            };
+            let body = if *alpha_u == 0.0 && *alpha_v == 0.0 {
                 format!(
                     "type=\"conductor\">\
                      <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>{tint}",
@@ -330,7 +340,7 @@ fn material_xml(
             } else {
                 format!(
                     "type=\"roughconductor\">\
-                     <string name=\"distribution\" value=\"{}\"/><float name=\"alpha\" value=\"{roughness}\"/>\
+                     <string name=\"distribution\" value=\"{}\"/>{alpha}\
                      <boolean name=\"sample_visible\" value=\"true\"/>\
                      <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>{tint}",
                     distribution_name(*distribution),

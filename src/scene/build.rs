@@ -86,15 +86,16 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             MaterialDesc::Conductor {
                 eta,
                 k,
-                roughness,
+                alpha_u,
+                alpha_v,
                 distribution,
                 specular_reflectance,
                 ..
             } => Material::Conductor {
                 eta: eta.as_vec3(),
                 k: k.as_vec3(),
-                alpha_u: *roughness as f32,
-                alpha_v: *roughness as f32,
+                alpha_u: *alpha_u as f32,
+                alpha_v: *alpha_v as f32,
                 distribution: microfacet_kind(*distribution),
                 tint: specular_reflectance.as_vec3(),
             },
@@ -142,7 +143,8 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                     let partials = material.uses_textures()
                         || material.may_sample_delta()
                         || desc.render.integrator == IntegratorKind::Footprint;
-                    CachedShape::Mesh(render_mesh(&md, &frame, i as u32, partials))
+                    let tangents = material.is_anisotropic();
+                    CachedShape::Mesh(render_mesh(&md, &frame, i as u32, partials, tangents))
                 }
             })
             .collect(),
@@ -291,6 +293,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
     // The render frame scales distances by s.
     .with_clip(cam.clip.map(|(near, far)| (near * s, far * s)));
     let has_textures = materials.iter().any(|m| m.uses_textures());
+    let anisotropic = materials.iter().any(|m| m.is_anisotropic());
     // Differentials only where something reads them: a filter over a
     // footprint with a texture to filter, or the footprint AOV.
     let differentials = (has_textures && desc.render.texture_filter.uses_footprint())
@@ -319,7 +322,10 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         has_textures,
         differentials,
         differential_step: differential_step(desc.footprint_spp().unwrap_or(desc.render.spp)),
-        parametric: has_textures || differentials || desc.render.integrator == IntegratorKind::Uv,
+        parametric: has_textures
+            || differentials
+            || desc.render.integrator == IntegratorKind::Uv
+            || anisotropic,
         light_tracer: None,
         geometry_cached: !built_here,
     };
@@ -672,10 +678,17 @@ fn check_frame(desc: &SceneDescription, frame: &RenderFrame) -> Result<()> {
     Ok(())
 }
 
-fn render_mesh(md: &MeshData, frame: &RenderFrame, shape: u32, partials: bool) -> Mesh {
+fn render_mesh(
+    md: &MeshData,
+    frame: &RenderFrame,
+    shape: u32,
+    partials: bool,
+    tangents: bool,
+) -> Mesh {
     Mesh {
         shape,
         partials,
+        tangents,
         positions: md
             .positions
             .iter()

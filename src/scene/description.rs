@@ -332,8 +332,12 @@ pub enum MaterialDesc {
     Conductor {
         eta: Rgb,
         k: Rgb,
-        /// The microfacets' alpha; 0 is a perfect mirror.
-        roughness: f64,
+        /// The microfacets' alpha along the shading frame's s axis (∂p/∂u)
+        /// and along t (limn extension `alpha_u`, `alpha_v`, Mitsuba's;
+        /// `roughness` sets both): both 0 is a perfect mirror, else both
+        /// are > 0.
+        alpha_u: f64,
+        alpha_v: f64,
         /// limn extension `distribution` (GGX unless set).
         distribution: Distribution,
         /// limn extension `specular_reflectance` (Mitsuba's): multiplies
@@ -387,6 +391,12 @@ impl MaterialDesc {
             | MaterialDesc::Plastic { reflectance, .. } => Some(reflectance),
             _ => None,
         }
+    }
+
+    /// A rough conductor with α_u ≠ α_v, whose shading frame follows
+    /// the surface's ∂p/∂u.
+    pub fn is_anisotropic(&self) -> bool {
+        matches!(self, MaterialDesc::Conductor { alpha_u, alpha_v, .. } if alpha_u != alpha_v)
     }
 
     /// Black from behind (`two_sided = false`).

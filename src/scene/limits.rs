@@ -102,7 +102,9 @@ fn may_light_trace(desc: &SceneDescription) -> bool {
     let r = &desc.render;
     let delta = |m: &MaterialDesc| match m {
         MaterialDesc::Dielectric { .. } => true,
-        MaterialDesc::Conductor { roughness, .. } => *roughness == 0.0,
+        MaterialDesc::Conductor {
+            alpha_u, alpha_v, ..
+        } => *alpha_u == 0.0 && *alpha_v == 0.0,
         MaterialDesc::Diffuse { .. } | MaterialDesc::Plastic { .. } => false,
     };
     r.light_paths > 0.0

@@ -924,11 +924,14 @@ impl Ctx<'_> {
                         "eta",
                         "k",
                         "roughness",
+                        "alpha_u",
+                        "alpha_v",
                         "distribution",
                         "specular_reflectance",
                         "two_sided",
                     ],
                 )?;
+                let (alpha_u, alpha_v) = self.conductor_alphas(m, p, roughness)?;
                 let colour = |field: &Option<Node>, key: &str| {
                     let k = p.key(key);
                     self.colour(self.required(field, &k, COLOUR)?, &k, Bound::NonNegative)
@@ -942,7 +945,8 @@ impl Ctx<'_> {
                 MaterialDesc::Conductor {
                     eta: colour(&m.eta, "eta")?,
                     k: colour(&m.k, "k")?,
-                    roughness,
+                    alpha_u,
+                    alpha_v,
                     distribution,
                     specular_reflectance,
                     one_sided,
@@ -1004,6 +1008,57 @@ impl Ctx<'_> {
                 }
             }
         })
+    }
+
+    /// A conductor's (α_u, α_v): `roughness` for both, or the limn
+    /// extension `alpha_u` and `alpha_v`, which Mitsuba's
+    /// `roughconductor` means: both or neither, never with `roughness`,
+    /// and both 0 (a mirror) or both > 0.
+    fn conductor_alphas(
+        &self,
+        m: &schema::Material,
+        p: &KeyPath,
+        roughness: f64,
+    ) -> Result<(f64, f64)> {
+        let (u, v) = match (&m.alpha_u, &m.alpha_v) {
+            (None, None) => return Ok((roughness, roughness)),
+            (Some(u), Some(v)) => (u, v),
+            (Some(n), None) | (None, Some(n)) => {
+                let (given, other) = if m.alpha_u.is_some() {
+                    ("alpha_u", "alpha_v")
+                } else {
+                    ("alpha_v", "alpha_u")
+                };
+                return Err(self.error_at(
+                    n,
+                    &p.key(given),
+                    format!("`{given}` needs `{other}` too (anisotropic roughness gives both)"),
+                ));
+            }
+        };
+        if m.roughness.is_some() {
+            return Err(self.error_at(
+                u,
+                &p.key("alpha_u"),
+                "give either `roughness` (isotropic) or `alpha_u` and `alpha_v`, not both"
+                    .to_owned(),
+            ));
+        }
+        let alpha_u = self.number_where(u, &p.key("alpha_u"), |a| a >= 0.0, ">= 0")?;
+        let alpha_v = self.number_where(v, &p.key("alpha_v"), |a| a >= 0.0, ">= 0")?;
+        if (alpha_u == 0.0) != (alpha_v == 0.0) {
+            let (zero, key, other) = if alpha_u == 0.0 {
+                (u, "alpha_u", "alpha_v")
+            } else {
+                (v, "alpha_v", "alpha_u")
+            };
+            return Err(self.error_at(
+                zero,
+                &p.key(key),
+                format!("must be > 0 where `{other}` is (both 0 is a mirror), got 0"),
+            ));
+        }
+        Ok((alpha_u, alpha_v))
     }
 
     fn reflectance(&self, r: Option<&schema::Reflectance>, p: &KeyPath) -> Result<TextureDesc> {

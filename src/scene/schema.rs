@@ -158,6 +158,9 @@ pub(crate) struct Material {
     pub eta: Option<Node>,
     pub k: Option<Node>,
     pub roughness: Option<Node>,
+    // conductor (limn extension)
+    pub alpha_u: Option<Node>,
+    pub alpha_v: Option<Node>,
     // dielectric
     pub ior: Option<Node>,
     pub ext_ior: Option<Node>,

@@ -57,6 +57,9 @@ pub struct Mesh {
     /// specularly (which carries the differentials on). Elsewhere the
     /// differentials end at the hit unused.
     pub partials: bool,
+    /// Whether every hit needs ∂p/∂u, with differentials or without: its
+    /// material is anisotropic, and the shading frame follows ∂p/∂u.
+    pub tangents: bool,
 }
 
 pub struct Scene {
@@ -81,7 +84,8 @@ pub struct Scene {
     /// sides of a sample's film cell.
     pub differential_step: Vec2,
     /// Whether hits need uv and ∂p/∂u, ∂p/∂v (textures, differentials, the
-    /// uv AOV); without, sphere hits skip their parametrization.
+    /// uv AOV, an anisotropic material's shading frame); without, sphere
+    /// hits skip their parametrization.
     pub parametric: bool,
     /// Light tracing for the paths it takes from the path tracer, where
     /// the scene has any (`integrator::light_tracing`).
@@ -193,7 +197,7 @@ impl Scene {
                     None => [Vec2::ZERO, Vec2::X, Vec2::Y],
                 };
                 let partials = partials && m.partials;
-                let g = if partials {
+                let g = if partials || m.tangents {
                     triangle_geometry(p, uv, b)
                 } else {
                     triangle_point(p, uv, b)

@@ -50,6 +50,20 @@ pub fn diffuse(r: f64) -> MaterialDesc {
     }
 }
 
+/// A conductor's (alpha_u, alpha_v, distribution); panics on any other
+/// material.
+pub fn conductor_microfacets(m: &MaterialDesc) -> (f64, f64, Distribution) {
+    match *m {
+        MaterialDesc::Conductor {
+            alpha_u,
+            alpha_v,
+            distribution,
+            ..
+        } => (alpha_u, alpha_v, distribution),
+        ref m => panic!("not a conductor: {m:?}"),
+    }
+}
+
 pub fn add_material(d: &mut SceneDescription, m: MaterialDesc) -> usize {
     d.materials.push(m);
     d.materials.len() - 1

@@ -958,6 +958,13 @@ impl<'a> Importer<'a> {
                         "a textured cube is not supported (limn's cube has no texture coordinates)",
                     ));
                 }
+                if self.materials[material].is_anisotropic() {
+                    return Err(error(
+                        &o.place,
+                        "an anisotropic BSDF on a cube is not supported (limn's cube has no \
+                         texture coordinates, which Mitsuba's tangents follow)",
+                    ));
+                }
                 GeometryDesc::Mesh {
                     source: MeshSource::Inline(cube()),
                     transform,
@@ -982,6 +989,17 @@ impl<'a> Importer<'a> {
                     return Err(error(
                         &self.place_of(o, "to_world"),
                         "a sphere's to_world must scale all axes alike (limn's spheres are round)",
+                    ));
+                }
+                // Mitsuba's ∂p/∂u circles the sphere's own z axis, limn's
+                // the scene's z axis.
+                if self.materials[material].is_anisotropic()
+                    && (lin.z_axis / s).cross(DVec3::Z).length() > 1e-9
+                {
+                    return Err(error(
+                        &self.place_of(o, "to_world"),
+                        "a sphere with an anisotropic BSDF must keep its z axis (to_world may \
+                         turn it about z only): limn's sphere tangents circle the scene's z axis",
                     ));
                 }
                 let r = radius * s;
@@ -1104,15 +1122,16 @@ impl<'a> Importer<'a> {
                 };
                 non_negative(b, "eta", eta, &self.place_of(b, "eta"))?;
                 non_negative(b, "k", k, &self.place_of(b, "k"))?;
-                let (roughness, distribution) = if rough {
+                let (alpha_u, alpha_v, distribution) = if rough {
                     self.microfacet(b)?
                 } else {
-                    (0.0, Distribution::Ggx)
+                    (0.0, 0.0, Distribution::Ggx)
                 };
                 MaterialDesc::Conductor {
                     eta,
                     k,
-                    roughness,
+                    alpha_u,
+                    alpha_v,
                     distribution,
                     specular_reflectance,
                     one_sided,
@@ -1172,7 +1191,15 @@ impl<'a> Importer<'a> {
                     ));
                 }
                 let (roughness, distribution) = if rough {
-                    self.microfacet(b)?
+                    let (alpha_u, alpha_v, distribution) = self.microfacet(b)?;
+                    if alpha_u != alpha_v {
+                        return Err(error(
+                            &self.place_of(b, "alpha_u"),
+                            "anisotropic roughness (alpha_u ≠ alpha_v) on a roughplastic: \
+                             Mitsuba's roughplastic refuses it too",
+                        ));
+                    }
+                    (alpha_u, distribution)
                 } else {
                     (0.0, Distribution::Ggx)
                 };
@@ -1230,12 +1257,12 @@ impl<'a> Importer<'a> {
         .unwrap_or(DVec3::splat(0.5))
     }
 
-    /// A rough BSDF's microfacets: Mitsuba's `distribution` (default
-    /// beckmann) and isotropic `alpha` (default 0.1, floored at 1e-4 as
-    /// Mitsuba floors it); `sample_visible` changes only the noise.
-    /// `alpha_u` ≠ `alpha_v` is refused, or under `--lenient` made
-    /// isotropic.
-    fn microfacet(&mut self, b: &Object) -> Result<(f64, Distribution)> {
+    /// A rough BSDF's microfacets (α_u, α_v, distribution): Mitsuba's
+    /// `distribution` (default beckmann), and `alpha` (default 0.1) or
+    /// `alpha_u` and `alpha_v` (both or neither, and not with `alpha`, as
+    /// Mitsuba requires), each floored at 1e-4 as Mitsuba floors it;
+    /// `sample_visible` changes only the noise.
+    fn microfacet(&self, b: &Object) -> Result<(f64, f64, Distribution)> {
         // Mitsuba lower-cases the distribution's name.
         let distribution = self.named(
             b,
@@ -1266,22 +1293,22 @@ impl<'a> Importer<'a> {
                 ));
             }
         }
-        // Under --lenient the closest isotropic surface: the geometric
-        // mean, whose slopes' spread (the product of the two) is the same.
-        let alpha = if au != av {
-            let mean = (au * av).sqrt();
-            self.substitute(
-                error(
-                    &self.place_of(b, "alpha_u"),
-                    "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
-                ),
-                &format!("the isotropic alpha √(alpha_u·alpha_v) = {mean}"),
-            )?;
-            mean
-        } else {
-            au
-        };
-        Ok((alpha.max(1e-4), distribution))
+        match (b.prop("alpha_u"), b.prop("alpha_v")) {
+            (Some(p), None) | (None, Some(p)) => {
+                return Err(error(
+                    &p.place,
+                    "give both alpha_u and alpha_v (Mitsuba refuses one without the other)",
+                ))
+            }
+            (Some(p), Some(_)) if b.prop("alpha").is_some() => {
+                return Err(error(
+                    &p.place,
+                    "give either alpha or alpha_u and alpha_v, not both (Mitsuba refuses both)",
+                ))
+            }
+            _ => {}
+        }
+        Ok((au.max(1e-4), av.max(1e-4), distribution))
     }
 
     /// Refuse a nested or referenced object of BSDF `b` other than a
