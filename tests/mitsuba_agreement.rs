@@ -994,6 +994,32 @@ fn a_texture_wrapped_or_decoded_another_way_or_a_tint_three_percent_off_is_rejec
     );
 }
 
+/// Every alpha_u swapped with its alpha_v (the same surfaces with their
+/// tangents turned by 90°) must show: the check sees which way the
+/// anisotropic highlights are drawn out, not only how bright they are.
+#[test]
+fn anisotropic_roughness_turned_by_90_degrees_is_rejected() {
+    let (mut desc, r) = convention("anisotropic-conductor");
+    let mut swapped = 0;
+    for m in &mut desc.materials {
+        if let MaterialDesc::Conductor {
+            alpha_u, alpha_v, ..
+        } = m
+        {
+            if alpha_u != alpha_v {
+                std::mem::swap(alpha_u, alpha_v);
+                swapped += 1;
+            }
+        }
+    }
+    assert_eq!(swapped, 3);
+    assert_rejected(
+        "anisotropic-conductor, alpha_u and alpha_v swapped",
+        &render_estimate(&desc),
+        &r,
+    );
+}
+
 #[test]
 fn an_environment_map_brighter_or_turned_the_other_way_is_rejected() {
     // 3% more radiance, or the map turned by −40° about +y where the scene
