@@ -14,7 +14,7 @@
 //! Arguments: `--rounds N` (default 9), `--threads N` (default: all
 //! cores), `--size N` (camera rays N×N, default 512), `--dump-rays DIR`
 //! (also write each set in scene coordinates, for tracing the same rays
-//! elsewhere: scripts/traversal_vs_embree.py), a scene path.
+//! elsewhere: scripts/measure/traversal_vs_embree.py), a scene path.
 
 use glam::{Vec2, Vec3};
 use limn::accel::NodeTest;

@@ -1,5 +1,5 @@
 //! A deterministic mutation fuzzer for the stable toolchain, running the
-//! same harness as the libFuzzer targets (fuzz/harness.rs); scripts/fuzz.sh
+//! same harness as the libFuzzer targets (fuzz/harness.rs); scripts/measure/fuzz.sh
 //! uses it when no nightly toolchain or cargo-fuzz is at hand.
 //!
 //! `fuzz TARGET CORPUS_DIR ARTIFACT_DIR SECONDS [SEED]`

@@ -277,7 +277,7 @@ fn help_explains() {
     }
 }
 
-/// `render info`'s BVH lines, which `scripts/scaling.sh` parses: the
+/// `render info`'s BVH lines, which `scripts/measure/scaling.sh` parses: the
 /// build by phase and the leaf blocks' memory, which only an AVX2
 /// traversal builds (`LIMN_NODE_TEST=baseline` does without them).
 #[test]

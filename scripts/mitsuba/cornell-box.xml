@@ -13,7 +13,7 @@
       matrices row-major), and the area light emits toward its +z, turned to -y;
     - camera: fov 39.3 along x, eye (0,1,3.9) looking at (0,1,0), up +y.
 
-    Render: mitsuba scripts/mitsuba/cornell-box.xml, or scripts/bench_mitsuba.py.
+    Render: mitsuba scripts/mitsuba/cornell-box.xml, or scripts/measure/bench_mitsuba.py.
 -->
 <scene version="3.0.0">
     <integrator type="path">

@@ -606,7 +606,7 @@ fn crowded(aabbs: &[Aabb]) -> bool {
 }
 
 /// obvhs's build preset: `medium_build`, or for measurements the one
-/// [`crate::tuning`] names (scripts/bvh_build.sh; the tree, not the image,
+/// [`crate::tuning`] names (scripts/measure/bvh_build.sh; the tree, not the image,
 /// depends on it).
 fn build_params() -> BvhBuildParams {
     match crate::tuning::get().bvh_preset {

@@ -273,7 +273,7 @@ pub fn render(scene: &Scene, samples: Range<u32>, progress: Progress) -> (Film, 
 }
 
 fn tile_size(filter: Filter) -> u32 {
-    // For benchmarks only (scripts/tile_sizes.sh): every tile computes its
+    // For benchmarks only (scripts/measure/tile_sizes.sh): every tile computes its
     // own pixels' complete sums, so the image does not depend on it.
     if let Some(n) = crate::tuning::get().tile_size {
         return n;

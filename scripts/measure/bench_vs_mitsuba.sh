@@ -5,7 +5,7 @@
 # each (render call only: no scene loading or JIT set-up for Mitsuba, no
 # scene building for limn) and the ratios to limn.
 #
-#   scripts/bench_vs_mitsuba.sh [--runs N] [--spp N] [--no-build] [scene.toml ...]
+#   scripts/measure/bench_vs_mitsuba.sh [--runs N] [--spp N] [--no-build] [scene.toml ...]
 #
 # Without scenes: the Cornell box (scripts/mitsuba/cornell-box.xml, 256x256,
 # 256 spp). Other scenes are exported with `render export-mitsuba`. --spp
@@ -17,7 +17,7 @@
 # Needs scripts/mitsuba_env.sh (a venv with Mitsuba 3.9 and, for
 # llvm_ad_rgb, libllvm19). Not a test: report medians from the same run.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 runs=3 spp="" build=1 scenes=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -53,7 +53,7 @@ for scene in "${scenes[@]}"; do
   # pays for loading and, for llvm_ad_rgb, kernel compilation).
   mitsuba() { # variant -> seconds of the second render
     local out
-    out=$("$py" scripts/bench_mitsuba.py "$xml" --variant "$1" --runs 2 "${mi_spp[@]}" --json 2>&1) \
+    out=$("$py" scripts/measure/bench_mitsuba.py "$xml" --variant "$1" --runs 2 "${mi_spp[@]}" --json 2>&1) \
       || { printf 'bench_mitsuba.py failed (%s):\n%s\n' "$1" "$out" >&2; echo nan; return; }
     grep '^{' <<<"$out" | "$py" -c 'import json,sys; print(json.loads(sys.stdin.read())["runs"][1])'
   }

@@ -8,7 +8,7 @@
 # scene in N sample pieces one after another and as one run, and report
 # the measured efficiency (one run's seconds over the pieces' sum).
 #
-#   scripts/slurm/piece_overhead.sh [--rounds R] [--threads T] [--validate N SPP] SCENE[:ARGS]...
+#   scripts/measure/piece_overhead.sh [--rounds R] [--threads T] [--validate N SPP] SCENE[:ARGS]...
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 render=${LIMN_RENDER:-$root/target/release/render}

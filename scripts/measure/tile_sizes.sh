@@ -3,9 +3,9 @@
 # src/render/mod.rs's tile_size), interleaved rounds, median render seconds,
 # and a check that every tile size gives the same pixels.
 #
-#   scripts/tile_sizes.sh [ROUNDS] [SPP] [SCENE...]
+#   scripts/measure/tile_sizes.sh [ROUNDS] [SPP] [SCENE...]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 rounds="${1:-5}"; spp="${2:-64}"; shift 2 || true
 scenes=("$@"); [ ${#scenes[@]} -gt 0 ] || scenes=(scenes/cornell-box.toml scenes/mesh-knot.toml)
 cargo build --release --quiet

@@ -6,12 +6,12 @@
 # render seconds at each spp. Not a test: the machine is shared, compare
 # only numbers from one run.
 #
-#   scripts/bvh_build.sh [ROUNDS] [SCENE [SUBDIV_LEVELS]]
+#   scripts/measure/bvh_build.sh [ROUNDS] [SCENE [SUBDIV_LEVELS]]
 #
 # Default: 3 rounds of benches/scenes/spot-subdivision.toml at level 6
 # (1.5 M triangles; needs ../shared/meshes), spp 16, 64 and 256 at 128×128.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 rounds="${1:-3}"; scene="${2:-benches/scenes/spot-subdivision.toml}"; levels="${3:-6}"
 render="${LIMN_RENDER:-./target/release/render}"
 [ -n "${LIMN_RENDER:-}" ] || cargo build --release --quiet

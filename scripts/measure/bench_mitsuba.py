@@ -5,7 +5,7 @@ Run inside the venv that scripts/mitsuba_env.sh makes, with the environment
 it prints (DRJIT_LIBLLVM_PATH for the llvm_* variants):
 
     eval "$(scripts/mitsuba_env.sh)"
-    "$LIMN_MITSUBA_VENV/bin/python" scripts/bench_mitsuba.py \
+    "$LIMN_MITSUBA_VENV/bin/python" scripts/measure/bench_mitsuba.py \
         scripts/mitsuba/cornell-box.xml --variant llvm_ad_rgb --runs 3 --exr out.exr
 
 The scene is loaded once; then `mi.render` is called --runs times with the

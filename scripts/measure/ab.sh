@@ -6,7 +6,7 @@
 # `git worktree add ../old HEAD~1 && (cd ../old && cargo build --release)`)
 # and pass its binary as A.
 #
-#   scripts/ab.sh [--runs N] [--spp N] [--threads N] A_BIN B_BIN SCENE...
+#   scripts/measure/ab.sh [--runs N] [--spp N] [--threads N] A_BIN B_BIN SCENE...
 #
 # Also checks that A and B render the same pixels (`render compare`, MSE 0),
 # which holds for pure speed changes. Not a test: report medians and ratios.

@@ -4,7 +4,7 @@ and Mitsuba's relMSE against the reference at the spp of
 tests/mitsuba_agreement.rs, and their seconds.
 
     eval "$(scripts/mitsuba_env.sh)"
-    "$LIMN_MITSUBA_VENV/bin/python" scripts/agreement_table.py [--scalar] [NAME ...]
+    "$LIMN_MITSUBA_VENV/bin/python" scripts/measure/agreement_table.py [--scalar] [NAME ...]
 
 limn: `render SCENE --spp N --seed 1000003` (the test's seed), its own
 timing of the render (scene loading and BVH building excluded), then
@@ -24,7 +24,7 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 RENDER = os.environ.get("LIMN_RENDER", os.path.join(ROOT, "target", "release", "render"))
 
 # Keep in step with test_spp() in tests/mitsuba_agreement.rs.

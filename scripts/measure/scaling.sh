@@ -7,11 +7,11 @@
 #   - render time against threads: the bunny (benches/scenes/bunny.toml).
 # Medians of --runs runs. Writes docs/data/scaling-*.csv and, with the
 # Mitsuba venv's matplotlib, docs/images/scaling-*.png
-# (scripts/scaling_plots.py). Needs ../shared/meshes. Not a test.
+# (scripts/measure/scaling_plots.py). Needs ../shared/meshes. Not a test.
 #
-#   scripts/scaling.sh [--runs N] [--spp N] [--max-level L] [--max-threads T]
+#   scripts/measure/scaling.sh [--runs N] [--spp N] [--max-level L] [--max-threads T]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 runs=3 spp=16 max_level=7 max_threads=4
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -72,7 +72,7 @@ echo "(median of $runs runs, $spp spp; $(nproc) cores, load $(cut -d' ' -f1-3 /p
 
 py="${LIMN_MITSUBA_VENV:-$(dirname "$PWD")/mitsuba-scratch/venv}/bin/python"
 if [ -x "$py" ]; then
-  "$py" scripts/scaling_plots.py
+  "$py" scripts/measure/scaling_plots.py
 else
   echo "no matplotlib ($py): plots not made" >&2
 fi

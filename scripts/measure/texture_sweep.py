@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Texture filtering: error against time, per filter (docs/textures.md).
 
-For each scene in scripts/texture-sweep/ (a grazing checkerboard plane, a
+For each scene in scripts/measure/texture-sweep/ (a grazing checkerboard plane, a
 mirror sphere reflecting it, a glass sphere refracting it, an image-textured
 mesh), render at spp 1, 4, 16, 64, 256 with each texture filter and record
 the render seconds (the render loop, from --stats) and the error against a
@@ -33,7 +33,8 @@ import statistics
 import subprocess
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SWEEP_SCENES = os.path.join(ROOT, "scripts", "measure", "texture-sweep")
 SCENES = ["grazing-plane", "mirror-sphere", "glass-sphere", "image-mesh"]
 FILTERS = ["none", "bilinear", "trilinear", "ewa"]
 SPPS = [1, 4, 16, 64, 256]
@@ -95,7 +96,7 @@ def main():
     scenes = args.scenes.split(",")
     rows = []
     for name in [] if args.timing_only else scenes:
-        scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
+        scene = os.path.join(SWEEP_SCENES, name + ".toml")
         ref = os.path.join(args.out, f"ref-{name}-{args.ref_filter}-{args.ref_spp}.exr")
         if not os.path.exists(ref):
             s = render(args.bin, scene, ref, args.ref_spp, args.ref_filter, 0,
@@ -116,7 +117,7 @@ def main():
     # interleaved so that load on the machine hits every filter alike.
     timing = {}
     for name in scenes:
-        scene = os.path.join(ROOT, "scripts", "texture-sweep", name + ".toml")
+        scene = os.path.join(SWEEP_SCENES, name + ".toml")
         times = {f: [] for f in FILTERS}
         cpus = {f: [] for f in FILTERS}
         for _ in range(args.repeats):

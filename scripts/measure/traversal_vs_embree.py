@@ -2,7 +2,7 @@
 """Raw traversal, limn against Embree through Mitsuba 3, on the same rays.
 
     eval "$(scripts/mitsuba_env.sh)"
-    "$LIMN_MITSUBA_VENV/bin/python" scripts/traversal_vs_embree.py [--rounds N] [SCENE]
+    "$LIMN_MITSUBA_VENV/bin/python" scripts/measure/traversal_vs_embree.py [--rounds N] [SCENE]
 
 `cargo bench --bench traversal -- --dump-rays DIR` makes limn's three ray
 sets on SCENE (default benches/scenes/bunny.toml: camera rays through
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def limn(scene, rounds, dump):

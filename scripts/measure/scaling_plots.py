@@ -1,4 +1,4 @@
-"""Plots of scripts/scaling.sh's tables: docs/data/scaling-*.csv to
+"""Plots of scripts/measure/scaling.sh's tables: docs/data/scaling-*.csv to
 docs/images/scaling-*.png."""
 
 import csv
@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-root = pathlib.Path(__file__).resolve().parent.parent
+root = pathlib.Path(__file__).resolve().parents[2]
 data, images = root / "docs" / "data", root / "docs" / "images"
 conditions = (data / "scaling-conditions.txt").read_text().strip()
 

@@ -26,13 +26,13 @@ Runs with a Python that has numpy and mitsuba (EXRs are read through
 mitsuba.Bitmap), for instance the venv scripts/mitsuba_env.sh makes:
 
     eval "$(scripts/mitsuba_env.sh)"
-    "$LIMN_MITSUBA_VENV/bin/python" scripts/sampler_variance.py \\
+    "$LIMN_MITSUBA_VENV/bin/python" scripts/measure/sampler_variance.py \\
         benches/scenes/gltf-textured-gaussian.toml scenes/checker.toml \\
         --spp 16 64 --seeds 8 --mitsuba --out out/sampler-variance
 
 Without --mitsuba only limn renders (target/release/render, or --render,
 or $LIMN_RENDER). --mitsuba exports each scene with `render
-export-mitsuba` and renders it with scripts/bench_mitsuba.py (variant
+export-mitsuba` and renders it with scripts/measure/bench_mitsuba.py (variant
 llvm_ad_rgb unless --variant) and each of --mitsuba-samplers.
 
 Output: a table per scene on stdout, results.json in --out (one record per
@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 MITSUBA_SAMPLERS = ["independent", "multijitter", "ldsampler", "orthogonal"]
 
 
@@ -88,7 +88,7 @@ def render_limn(render, scene, out, spp, seed, sampler, threads):
 
 def render_mitsuba(xml, out, spp, seed, sampler, variant, threads):
     py = os.environ.get("LIMN_MITSUBA_PYTHON", sys.executable)
-    p = run([py, ROOT / "scripts/bench_mitsuba.py", xml, "--variant", variant, "--runs", 1,
+    p = run([py, ROOT / "scripts/measure/bench_mitsuba.py", xml, "--variant", variant, "--runs", 1,
              "--spp", spp, "--seed", seed, "--exr", out, "--json", "--sampler", sampler,
              *(["--threads", threads] if threads else [])])
     res = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])

@@ -4,7 +4,7 @@
 # minimised and copied to tests/inputs/, which tests/bad_input.rs replays
 # (each must load to an error, never a panic).
 #
-#   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]
+#   scripts/measure/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]
 #
 # Default: 120 s for each of scene, obj, gltf, image, each run within
 # LIMN_FUZZ_RSS_MB (default 2048) of memory. With a nightly
@@ -12,7 +12,7 @@
 # (fuzz/); otherwise the stable mutation fuzzer in examples/fuzz.rs, which
 # runs the same harness (fuzz/harness.rs).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 secs="${1:-120}"; shift || true
 targets=("$@"); [ ${#targets[@]} -gt 0 ] || targets=(scene obj gltf image)
 # Memory per run: a file that makes a loader allocate what it claims,

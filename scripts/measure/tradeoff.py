@@ -2,7 +2,7 @@
 """Speed against accuracy, measured: limn (and Mitsuba 3 beside it) over
 samples per pixel and over the knobs that buy speed with error.
 
-Run through scripts/tradeoff.sh, which builds limn, sets up the Mitsuba
+Run through scripts/measure/tradeoff.sh, which builds limn, sets up the Mitsuba
 venv and calls this with that venv's Python (it needs matplotlib, and
 Mitsuba for the side-by-side study).
 
@@ -79,7 +79,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 RENDER = Path(os.environ.get("LIMN_RENDER", ROOT / "target/release/render"))
 # Seeds for Mitsuba's sweep renders: the references used seeds 0..passes-1.
 MITSUBA_SEED = 7777
@@ -127,7 +127,7 @@ def mitsuba(xml, variant, spp, out, py, seed=MITSUBA_SEED):
     seconds and the spp it rendered (its sampler may round `spp` up)."""
     variant, _, sampler = variant.partition(":")
     runs = 2 if variant.startswith("llvm") else 1
-    p = run([py, ROOT / "scripts/bench_mitsuba.py", xml, "--variant", variant,
+    p = run([py, ROOT / "scripts/measure/bench_mitsuba.py", xml, "--variant", variant,
              "--runs", runs, "--spp", spp, "--seed", seed, "--exr", out, "--json",
              *(["--sampler", sampler] if sampler else [])])
     res = json.loads([l for l in p.stdout.splitlines() if l.startswith("{")][-1])

@@ -2,13 +2,13 @@
 # Render each scene at a fixed spp several times and print the median
 # render seconds and Msamples/s (from the CLI's summary line).
 #
-#   scripts/bench.sh [--runs N] [--spp N] [--threads N] [SCENE...]
+#   scripts/measure/bench.sh [--runs N] [--spp N] [--threads N] [SCENE...]
 #
 # Defaults: 5 runs, the scenes' own spp, all cores, every scene in scenes/.
 # Not a test: the machines are shared and noisy, so compare medians taken in
-# the same run (scripts/bench_vs_mitsuba.sh puts Mitsuba beside limn).
+# the same run (scripts/measure/bench_vs_mitsuba.sh puts Mitsuba beside limn).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 runs=5; spp=""; threads=""; scenes=()
 while [ $# -gt 0 ]; do
   case "$1" in

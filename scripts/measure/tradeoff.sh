@@ -3,16 +3,16 @@
 # Mitsuba 3 (llvm_ad_rgb with each of its samplers, and scalar_rgb) beside
 # it in the same run.
 #
-#   scripts/tradeoff.sh [--quick] [ARGS for scripts/tradeoff.py]
+#   scripts/measure/tradeoff.sh [--quick] [ARGS for scripts/measure/tradeoff.py]
 #
 # Writes out/tradeoff/tradeoff.csv and summary.md, and the plots to
 # docs/images/tradeoff-*.png (docs/tradeoff.md explains them). The
 # convergence study alone (spp up to 1024, four seeds, six scenes) takes
 # about an hour on 2 cores, before the knob studies; --quick (spp up to 64,
 # limn's references at 1024 spp) a fraction of that.
-# `scripts/tradeoff.py --help` lists the studies and options. Not a test.
+# `scripts/measure/tradeoff.py --help` lists the studies and options. Not a test.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 quick=()
 if [ "${1:-}" = "--quick" ]; then quick=(--max-spp 64 --ref-spp 1024 --headline-spp 64); shift; fi
 [ -n "${LIMN_RENDER:-}" ] || cargo build --release --quiet
@@ -27,4 +27,4 @@ else
   [ -x "$py" ] || py=python3
 fi
 "$py" -c 'import matplotlib' 2>/dev/null || "$py" -m pip install --quiet matplotlib
-exec "$py" scripts/tradeoff.py ${quick[@]+"${quick[@]}"} ${mpy[@]+"${mpy[@]}"} "$@"
+exec "$py" scripts/measure/tradeoff.py ${quick[@]+"${quick[@]}"} ${mpy[@]+"${mpy[@]}"} "$@"
