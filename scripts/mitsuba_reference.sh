@@ -52,7 +52,7 @@ SCENE_REL="${SCENE_ABS#"$ROOT"/}"
 if ENV_LINES="$("$ROOT/scripts/mitsuba_env.sh")"; then
     eval "$ENV_LINES"
 else
-    # mitsuba_env.sh fails when LLVM >= 16 cannot be installed (not root):
+    # mitsuba_env.sh fails when LLVM >= 16 is missing (and not installed):
     # scalar_rgb needs no LLVM, so go on with the venv if it is there.
     export LIMN_MITSUBA_VENV="${LIMN_MITSUBA_VENV:-$(dirname "$ROOT")/mitsuba-scratch/venv}"
     unset DRJIT_LIBLLVM_PATH

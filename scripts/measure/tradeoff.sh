@@ -26,5 +26,6 @@ else
   py="${LIMN_MITSUBA_VENV:-$(dirname "$PWD")/mitsuba-scratch/venv}/bin/python"
   [ -x "$py" ] || py=python3
 fi
-"$py" -c 'import matplotlib' 2>/dev/null || "$py" -m pip install --quiet matplotlib
+"$py" -c 'import matplotlib' 2>/dev/null ||
+  "$py" -m pip install --quiet "$(grep '^matplotlib==' scripts/requirements.txt)"
 exec "$py" scripts/measure/tradeoff.py ${quick[@]+"${quick[@]}"} ${mpy[@]+"${mpy[@]}"} "$@"
