@@ -1,5 +1,6 @@
 //! Ray–sphere intersection variants, for the accuracy table
-//! (`robustness_table.rs`) and the cost benchmark (`sphere_bench.rs`).
+//! (`robustness_table.rs`) and the cost benchmark
+//! (`benches/sphere_bench.rs`).
 //! Each returns the first hit distance in (0, ∞). The renderer uses
 //! `Sphere::intersect` (f64, `ours`).
 #![allow(dead_code)]

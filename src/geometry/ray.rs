@@ -90,7 +90,7 @@ fn step_float(v: f32, dir: f32) -> f32 {
 /// to, far enough that the rounded origin lies strictly on that side
 /// (pbrt-v4's offset-by-error-bounds rule). A fixed epsilon would be too
 /// large for small scenes and too small for large ones.
-// Inline across crates too: examples/wavefront_probe.rs vectorizes it in
+// Inline across crates too: benches/wavefront_probe.rs vectorizes it in
 // its shading loop (called, the loop stays scalar).
 #[inline(always)]
 pub fn offset_ray_origin(p: Vec3, p_error: Vec3, n: Vec3, w: Vec3) -> Vec3 {

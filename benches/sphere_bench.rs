@@ -4,8 +4,10 @@
 //! reconstructs the f64 centre and applies the on-surface rule). Medians of
 //! 15 interleaved rounds over 1M rays (about half of them hit), one thread.
 //!
-//! `cargo run --release --example sphere_bench`
+//! `cargo bench --bench sphere_bench`
 
+// Shared with the accuracy table, examples/robustness_table.rs.
+#[path = "../examples/sphere_variants/mod.rs"]
 mod sphere_variants;
 
 use glam::Vec3;

@@ -20,11 +20,13 @@
 //! (a hash per random number, no `Bsdf`/`Frame` dispatch, no variance
 //! sums): docs/performance.md separates the two.
 //!
-//!   cargo run --release --example wavefront_probe -- SCENE SPP OUT.exr
+//!   cargo bench --bench wavefront_probe -- [SCENE [SPP [OUT.exr]]]
 //!
-//! prints the render seconds (one thread, loading and BVH excluded). Time
-//! `render SCENE --spp SPP --threads 1 --sampler independent` beside it and
-//! compare both images with the reference (`render compare`).
+//! prints the render seconds (one thread, loading and BVH excluded) and,
+//! with OUT.exr, writes the image. Defaults: scenes/cornell-box.toml at 64
+//! spp, no image. Time `render SCENE --spp SPP --threads 1 --sampler
+//! independent` beside it and compare both images with the reference
+//! (`render compare`).
 
 use glam::{DVec3, Vec2, Vec3};
 use limn::geometry::primitive::Primitive;
@@ -449,10 +451,21 @@ fn render(ctx: &Ctx, spp: u32, avx2: bool) -> Vec<Vec3> {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let [scene_path, spp, out] = &args[..] else {
-        eprintln!("usage: wavefront_probe SCENE SPP OUT.exr");
-        std::process::exit(2);
+    // `cargo bench` adds `--bench`.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    let default_scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/cornell-box.toml");
+    let (scene_path, spp, out) = match &args[..] {
+        [] => (default_scene, "64", None),
+        [scene] => (scene.as_str(), "64", None),
+        [scene, spp] => (scene.as_str(), spp.as_str(), None),
+        [scene, spp, out] => (scene.as_str(), spp.as_str(), Some(out)),
+        _ => {
+            eprintln!("usage: wavefront_probe [SCENE [SPP [OUT.exr]]]");
+            std::process::exit(2);
+        }
     };
     let spp: u32 = spp.parse().expect("SPP is a number");
     let desc = limn::scene::load_scene(scene_path.as_ref()).unwrap_or_else(|e| panic!("{e}"));
@@ -507,8 +520,10 @@ fn main() {
         integrator: "wavefront_probe".into(),
         footprint_spp: None,
     };
-    limn::io::film_exr::write_film(out.as_ref(), &film, &meta, false, false)
-        .unwrap_or_else(|e| panic!("{e}"));
+    if let Some(out) = out {
+        limn::io::film_exr::write_film(out.as_ref(), &film, &meta, false, false)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
     println!(
         "{scene_path}: {spp} spp in {secs:.3} s ({:.2} Msamples/s, one thread, {})",
         (w * h * spp) as f64 / secs / 1e6,

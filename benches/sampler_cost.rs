@@ -1,4 +1,4 @@
-//! ns per draw of each sampler (not a test): `cargo run --release --example sampler_cost`.
+//! ns per draw of each sampler (not a test): `cargo bench --bench sampler_cost`.
 use limn::render::sampler::{Sampler, SamplerKind};
 use std::time::Instant;
 
