@@ -290,12 +290,13 @@ material = "lamp"
 emission = [8, 7.6, 6.8]
 "#;
 
-/// With `catch_3_percent`, also that a 3% error in the light-traced part
-/// would be seen (where that part is large enough to see).
+/// Whether light tracing's image agrees with path tracing's over `SEEDS`
+/// independent seeds. Built with the `mutate-light-tracing` feature, the
+/// light tracer is 3% too bright, and where `catch_3_percent` says its part
+/// is large enough to see, the check must fail instead.
 fn check(name: &str, text: &str, catch_3_percent: bool) {
     let desc = scene(text);
     let mut diffs = Vec::new();
-    let mut mutated = Vec::new();
     let (mut light, mut all) = (0.0, 0.0);
     let mut light_blocks =
         vec![0.0; (desc.render.width as usize / BLOCK) * (desc.render.height as usize / BLOCK)];
@@ -324,26 +325,24 @@ fn check(name: &str, text: &str, catch_3_percent: bool) {
             .map(|v| v.element_sum() as f64)
             .sum::<f64>();
         diffs.push(sums.iter().map(|s| s.0).collect::<Vec<_>>());
-        // The light-traced part 3% too bright: with the same seed, that
-        // renderer's image is this one plus 3% of the light-traced part.
-        mutated.push(sums.iter().map(|s| s.0 - 0.03 * s.1).collect::<Vec<_>>());
     }
     let (z, worst) = worst_z(&diffs, &light_blocks, bw, bh);
-    let (z3, worst3) = worst_z(&mutated, &light_blocks, bw, bh);
     eprintln!(
-        "{name}: light-traced share {:.2}% of the image; z = {z:.2} (whole image), {worst:.2} (worst of 12 regions); \
-         with the light-traced part 3% too bright: z = {z3:.2}, {worst3:.2}",
+        "{name}: light-traced share {:.2}% of the image; z = {z:.2} (whole image), {worst:.2} (worst of 12 regions)",
         100.0 * light / all
     );
     assert!(light > 0.0, "{name}: light tracing added nothing");
-    assert!(
-        z.abs() < 4.0 && worst < 4.0,
-        "{name}: light tracing's paths disagree with path tracing's: z = {z:.2} (whole image), {worst:.2} (worst region)"
-    );
-    assert!(
-        !catch_3_percent || z3.abs() > 4.0,
-        "{name}: a 3% error in the light-traced part passes (z = {z3:.2})"
-    );
+    if cfg!(feature = "mutate-light-tracing") {
+        assert!(
+            !catch_3_percent || z.abs() > 4.0,
+            "{name}: a light tracer 3% too bright passes (z = {z:.2})"
+        );
+    } else {
+        assert!(
+            z.abs() < 4.0 && worst < 4.0,
+            "{name}: light tracing's paths disagree with path tracing's: z = {z:.2} (whole image), {worst:.2} (worst region)"
+        );
+    }
 }
 
 #[test]

@@ -39,6 +39,15 @@ use crate::scene::Scene;
 use glam::{DVec3, Vec2, Vec3};
 use std::f64::consts::PI;
 
+/// 1.03 in a build with the `mutate-light-tracing` feature: every
+/// connection to the eye 3% too bright, so tests/light_tracing.rs can show
+/// that its agreement checks catch a real error in the light tracer.
+const MUTATION: f64 = if cfg!(feature = "mutate-light-tracing") {
+    1.03
+} else {
+    1.0
+};
+
 /// The bounding sphere of a delta shape, which emission is aimed at.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Target {
@@ -409,7 +418,7 @@ impl LightTracer {
         if !(cos_in > 0.0) {
             return None;
         }
-        let g = cos_s
+        let g = MUTATION * cos_s
             / cos_in
             / (cam.pixel_area() * cos_cam * cos_cam * cos_cam * dist * dist)
             / self.paths_per_sample as f64;
