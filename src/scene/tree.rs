@@ -1,29 +1,36 @@
-//! A generic TOML tree that keeps the byte span of every key and value.
+//! A TOML tree that keeps the byte span of every key and value, and a
+//! serde deserializer over it.
 //!
-//! `toml::Spanned<T>` cannot wrap a table that has no span of its own (an
-//! implicit parent table such as `materials` in `[materials.glass]`, or a
-//! dotted-key table such as `transform` in `transform.scale = 2`): it fails
-//! on them. [`Node`] asks the TOML deserializer for a span the same way
-//! `Spanned` does, but falls back to "no span" where there is none, so any
-//! document that parses gives a tree. The parser uses it to find the key
-//! path and the position of everything it reports on.
+//! The tree is built from `toml_edit`'s parse of the document, through its
+//! public `span()` on keys, values and tables. Tables without a span of
+//! their own (an implicit parent such as `materials` in `[materials.glass]`,
+//! or a dotted-key table such as `transform` in `transform.scale = 2`) are
+//! kept without one, so any document that parses gives a tree. The parser
+//! uses it to find the key path and the position of everything it reports
+//! on.
 //!
-//! The names below are the ones `serde_spanned` 0.6 and `toml_datetime` 0.6
-//! (what `toml` 0.8 uses) recognise. Should they ever change, spans are
-//! simply absent and messages lose their line and column, nothing worse;
-//! the tests check that spans are present.
+//! The scene schema is then deserialized from the tree, not from the text:
+//! its leaves are [`Node`]s, which receive their spans from
+//! [`Deserializer`] under the private field names below (a protocol between
+//! the two, as `toml::Spanned` has with `toml`). Errors carry the span of
+//! the key or value they arose on, as `toml`'s own do.
 
-use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::de::value::BorrowedStrDeserializer;
+use serde::de::{
+    self, Deserialize, DeserializeSeed, IntoDeserializer, MapAccess, SeqAccess, Visitor,
+};
 use std::fmt;
 use std::ops::Range;
 
-const SPANNED_NAME: &str = "$__serde_spanned_private_Spanned";
-const SPANNED_START: &str = "$__serde_spanned_private_start";
-const SPANNED_END: &str = "$__serde_spanned_private_end";
-const SPANNED_VALUE: &str = "$__serde_spanned_private_value";
-static SPANNED_FIELDS: [&str; 3] = [SPANNED_START, SPANNED_END, SPANNED_VALUE];
-/// The key under which the TOML deserializer presents a date-time.
-pub(crate) const DATETIME_FIELD: &str = "$__toml_private_datetime";
+const NODE_NAME: &str = "$__limn_tree_Node";
+const KEY_NAME: &str = "$__limn_tree_Key";
+const SPAN_START: &str = "$__limn_tree_start";
+const SPAN_END: &str = "$__limn_tree_end";
+const SPAN_VALUE: &str = "$__limn_tree_value";
+static SPAN_FIELDS: [&str; 3] = [SPAN_START, SPAN_END, SPAN_VALUE];
+/// The key under which [`Deserializer`] presents a date-time as a table,
+/// so that a schema table given a date-time names it in its error.
+pub(crate) const DATETIME_FIELD: &str = "$__limn_tree_datetime";
 
 /// A TOML value and, where the document gives one, its byte span.
 #[derive(Clone, Debug, PartialEq)]
@@ -92,15 +99,336 @@ impl Node {
     }
 }
 
+// -------------------------------------------------------------- parsing ----
+
+/// The tree of a TOML document; the error is a syntax error.
+pub(crate) fn parse(text: &str) -> Result<Node, toml_edit::TomlError> {
+    let doc = toml_edit::ImDocument::parse(text)?;
+    Ok(table_node(doc.as_table()))
+}
+
+fn table_node(t: &toml_edit::Table) -> Node {
+    let entries = t
+        .iter()
+        .filter_map(|(name, item)| {
+            let key = Key {
+                span: t.key(name).and_then(|k| k.span()),
+                name: name.to_owned(),
+            };
+            Some((key, item_node(item)?))
+        })
+        .collect();
+    Node {
+        span: t.span(),
+        value: Value::Table(Table::new(entries)),
+    }
+}
+
+fn item_node(item: &toml_edit::Item) -> Option<Node> {
+    Some(match item {
+        toml_edit::Item::None => return None,
+        toml_edit::Item::Value(v) => value_node(v),
+        toml_edit::Item::Table(t) => table_node(t),
+        toml_edit::Item::ArrayOfTables(a) => Node {
+            span: a.span(),
+            value: Value::Array(a.iter().map(table_node).collect()),
+        },
+    })
+}
+
+fn value_node(v: &toml_edit::Value) -> Node {
+    use toml_edit::Value as V;
+    let value = match v {
+        V::String(s) => Value::Str(s.value().clone()),
+        V::Integer(i) => Value::Int(*i.value()),
+        V::Float(f) => Value::Float(*f.value()),
+        V::Boolean(b) => Value::Bool(*b.value()),
+        V::Datetime(d) => Value::Datetime(d.value().to_string()),
+        V::Array(a) => Value::Array(a.iter().map(value_node).collect()),
+        V::InlineTable(t) => Value::Table(Table::new(
+            t.iter()
+                .map(|(name, v)| {
+                    let key = Key {
+                        span: t.key(name).and_then(|k| k.span()),
+                        name: name.to_owned(),
+                    };
+                    (key, value_node(v))
+                })
+                .collect(),
+        )),
+    };
+    Node {
+        span: v.span(),
+        value,
+    }
+}
+
+// --------------------------------------------------------- deserializing ----
+
+/// A schema error: its message and the span of the key or value it is
+/// about, where that has one.
+#[derive(Debug)]
+pub(crate) struct DeError {
+    pub message: String,
+    pub span: Option<Range<usize>>,
+}
+
+impl DeError {
+    /// This error, placed at `span` unless it is already placed deeper.
+    fn at(mut self, span: Option<&Range<usize>>) -> Self {
+        if self.span.is_none() {
+            self.span = span.cloned();
+        }
+        self
+    }
+}
+
+impl fmt::Display for DeError {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for DeError {}
+
+impl de::Error for DeError {
+    fn custom<T: fmt::Display>(msg: T) -> Self {
+        DeError {
+            message: msg.to_string(),
+            span: None,
+        }
+    }
+}
+
+/// Deserializes any serde type from a tree, the way `toml` deserializes
+/// from text, with spans for [`Node`] and [`Key`].
+#[derive(Clone, Copy)]
+pub(crate) struct Deserializer<'t>(pub &'t Node);
+
+impl<'de> de::Deserializer<'de> for Deserializer<'de> {
+    type Error = DeError;
+
+    fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, DeError> {
+        let node = self.0;
+        match &node.value {
+            Value::Int(i) => visitor.visit_i64(*i),
+            Value::Float(f) => visitor.visit_f64(*f),
+            Value::Bool(b) => visitor.visit_bool(*b),
+            Value::Str(s) => visitor.visit_borrowed_str(s),
+            Value::Datetime(d) => visitor.visit_map(DatetimeAccess(Some(d))),
+            Value::Array(items) => visitor.visit_seq(ArrayAccess(items.iter())),
+            Value::Table(t) => visitor.visit_map(TableAccess {
+                entries: t.entries.iter(),
+                value: None,
+            }),
+        }
+        .map_err(|e| e.at(node.span.as_ref()))
+    }
+
+    fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, DeError> {
+        visitor
+            .visit_some(self)
+            .map_err(|e| e.at(self.0.span.as_ref()))
+    }
+
+    fn deserialize_newtype_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        visitor: V,
+    ) -> Result<V::Value, DeError> {
+        visitor
+            .visit_newtype_struct(self)
+            .map_err(|e| e.at(self.0.span.as_ref()))
+    }
+
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        name: &'static str,
+        fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, DeError> {
+        if name == NODE_NAME && fields == SPAN_FIELDS {
+            let node = self.0;
+            return visitor
+                .visit_map(SpanAccess::new(node.span.clone(), self))
+                .map_err(|e| e.at(node.span.as_ref()));
+        }
+        self.deserialize_any(visitor)
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+        bytes byte_buf unit unit_struct seq tuple tuple_struct map enum
+        identifier ignored_any
+    }
+}
+
+/// A key, for the schema's field names and for [`Key`].
+struct KeyDeserializer<'t>(&'t Key);
+
+impl<'de> de::Deserializer<'de> for KeyDeserializer<'de> {
+    type Error = DeError;
+
+    fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, DeError> {
+        visitor.visit_borrowed_str(&self.0.name)
+    }
+
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        name: &'static str,
+        fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, DeError> {
+        if name == KEY_NAME && fields == SPAN_FIELDS {
+            let name: BorrowedStrDeserializer<'de, DeError> =
+                BorrowedStrDeserializer::new(&self.0.name);
+            return visitor.visit_map(SpanAccess::new(self.0.span.clone(), name));
+        }
+        self.deserialize_any(visitor)
+    }
+
+    serde::forward_to_deserialize_any! {
+        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string
+        bytes byte_buf option unit unit_struct newtype_struct seq tuple
+        tuple_struct map enum identifier ignored_any
+    }
+}
+
+struct ArrayAccess<'t>(std::slice::Iter<'t, Node>);
+
+impl<'de> SeqAccess<'de> for ArrayAccess<'de> {
+    type Error = DeError;
+
+    fn next_element_seed<T: DeserializeSeed<'de>>(
+        &mut self,
+        seed: T,
+    ) -> Result<Option<T::Value>, DeError> {
+        match self.0.next() {
+            None => Ok(None),
+            Some(item) => seed
+                .deserialize(Deserializer(item))
+                .map(Some)
+                .map_err(|e| e.at(item.span.as_ref())),
+        }
+    }
+}
+
+struct TableAccess<'t> {
+    entries: std::slice::Iter<'t, (Key, Node)>,
+    value: Option<&'t (Key, Node)>,
+}
+
+impl<'de> MapAccess<'de> for TableAccess<'de> {
+    type Error = DeError;
+
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, DeError> {
+        let Some(entry) = self.entries.next() else {
+            return Ok(None);
+        };
+        self.value = Some(entry);
+        seed.deserialize(KeyDeserializer(&entry.0))
+            .map(Some)
+            .map_err(|e| e.at(entry.0.span.as_ref()))
+    }
+
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, DeError> {
+        let (key, node) = self
+            .value
+            .take()
+            .ok_or_else(|| de::Error::custom("a value asked for before its key"))?;
+        seed.deserialize(Deserializer(node))
+            .map_err(|e| e.at(node.span.as_ref().or(key.span.as_ref())))
+    }
+}
+
+/// A date-time, as a table of one key.
+struct DatetimeAccess<'t>(Option<&'t str>);
+
+impl<'de> MapAccess<'de> for DatetimeAccess<'de> {
+    type Error = DeError;
+
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, DeError> {
+        if self.0.is_none() {
+            return Ok(None);
+        }
+        let key: BorrowedStrDeserializer<'de, DeError> =
+            BorrowedStrDeserializer::new(DATETIME_FIELD);
+        seed.deserialize(key).map(Some)
+    }
+
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, DeError> {
+        let d = self
+            .0
+            .take()
+            .ok_or_else(|| de::Error::custom("a value asked for before its key"))?;
+        let d: BorrowedStrDeserializer<'de, DeError> = BorrowedStrDeserializer::new(d);
+        seed.deserialize(d)
+    }
+}
+
+/// A span (where there is one) and the value it belongs to, as the three
+/// fields [`Node`] and [`Key`] read.
+struct SpanAccess<D> {
+    span: Option<Range<usize>>,
+    value: Option<D>,
+    next: usize,
+}
+
+impl<D> SpanAccess<D> {
+    fn new(span: Option<Range<usize>>, value: D) -> Self {
+        let next = if span.is_some() { 0 } else { 2 };
+        SpanAccess {
+            span,
+            value: Some(value),
+            next,
+        }
+    }
+}
+
+impl<'de, D: de::Deserializer<'de, Error = DeError>> MapAccess<'de> for SpanAccess<D> {
+    type Error = DeError;
+
+    fn next_key_seed<K: DeserializeSeed<'de>>(
+        &mut self,
+        seed: K,
+    ) -> Result<Option<K::Value>, DeError> {
+        let Some(&field) = SPAN_FIELDS.get(self.next) else {
+            return Ok(None);
+        };
+        let key: BorrowedStrDeserializer<'de, DeError> = BorrowedStrDeserializer::new(field);
+        seed.deserialize(key).map(Some)
+    }
+
+    fn next_value_seed<V: DeserializeSeed<'de>>(&mut self, seed: V) -> Result<V::Value, DeError> {
+        let field = self.next;
+        self.next += 1;
+        let span = self.span.clone().unwrap_or_default();
+        match field {
+            0 => seed.deserialize(IntoDeserializer::<DeError>::into_deserializer(span.start)),
+            1 => seed.deserialize(IntoDeserializer::<DeError>::into_deserializer(span.end)),
+            _ => match self.value.take() {
+                Some(value) => seed.deserialize(value),
+                None => Err(de::Error::custom("a span's value read twice")),
+            },
+        }
+    }
+}
+
 impl<'de> Deserialize<'de> for Node {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_struct(SPANNED_NAME, &SPANNED_FIELDS, NodeVisitor)
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_struct(NODE_NAME, &SPAN_FIELDS, NodeVisitor)
     }
 }
 
 impl<'de> Deserialize<'de> for Key {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_struct(SPANNED_NAME, &SPANNED_FIELDS, KeyVisitor)
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_struct(KEY_NAME, &SPAN_FIELDS, KeyVisitor)
     }
 }
 
@@ -108,9 +436,30 @@ impl<'de> Deserialize<'de> for Key {
 struct Bare(Value);
 
 impl<'de> Deserialize<'de> for Bare {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         d.deserialize_any(BareVisitor).map(Bare)
     }
+}
+
+/// The span fields of a map, as [`SpanAccess`] gives them.
+fn read_span<'de, A: MapAccess<'de>, T: Deserialize<'de>>(
+    mut map: A,
+) -> Result<(Option<Range<usize>>, T), A::Error> {
+    let (mut start, mut end, mut value) = (None, None, None);
+    while let Some(field) = map.next_key::<&str>()? {
+        match field {
+            SPAN_START => start = Some(map.next_value::<usize>()?),
+            SPAN_END => end = Some(map.next_value::<usize>()?),
+            SPAN_VALUE => value = Some(map.next_value::<T>()?),
+            _ => return Err(de::Error::custom("unexpected field in a span")),
+        }
+    }
+    let value = value.ok_or_else(|| de::Error::custom("a span without a value"))?;
+    let span = match (start, end) {
+        (Some(s), Some(e)) if s <= e => Some(s..e),
+        _ => None,
+    };
+    Ok((span, value))
 }
 
 struct KeyVisitor;
@@ -129,23 +478,8 @@ impl<'de> Visitor<'de> for KeyVisitor {
         })
     }
 
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Key, A::Error> {
-        let mut start = None;
-        let mut end = None;
-        let mut name = None;
-        while let Some(field) = map.next_key::<String>()? {
-            match field.as_str() {
-                SPANNED_START => start = Some(map.next_value::<usize>()?),
-                SPANNED_END => end = Some(map.next_value::<usize>()?),
-                SPANNED_VALUE => name = Some(map.next_value::<String>()?),
-                _ => return Err(de::Error::custom("unexpected table in a key")),
-            }
-        }
-        let name = name.ok_or_else(|| de::Error::custom("key without a name"))?;
-        let span = match (start, end) {
-            (Some(s), Some(e)) if s <= e => Some(s..e),
-            _ => None,
-        };
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Key, A::Error> {
+        let (span, name) = read_span::<A, String>(map)?;
         Ok(Key { span, name })
     }
 }
@@ -212,28 +546,9 @@ impl<'de> Visitor<'de> for NodeVisitor {
 
     scalar_visits!(Node::bare);
 
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Node, A::Error> {
-        let first = map.next_key::<Key>()?;
-        match first {
-            // The deserializer gave the span triple: start, end, value.
-            Some(k) if k.span.is_none() && k.name == SPANNED_START => {
-                let start = map.next_value::<usize>()?;
-                let mut end = None;
-                let mut value = None;
-                while let Some(field) = map.next_key::<Key>()? {
-                    match field.name.as_str() {
-                        SPANNED_END => end = Some(map.next_value::<usize>()?),
-                        SPANNED_VALUE => value = Some(map.next_value::<Bare>()?.0),
-                        _ => return Err(de::Error::custom("unexpected field in a span")),
-                    }
-                }
-                let value = value.ok_or_else(|| de::Error::custom("span without a value"))?;
-                let span = end.filter(|&e| start <= e).map(|e| start..e);
-                Ok(Node { span, value })
-            }
-            // A table without a span of its own.
-            first => Ok(Node::bare(rest_of_table(first, map)?)),
-        }
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Node, A::Error> {
+        let (span, Bare(value)) = read_span::<A, Bare>(map)?;
+        Ok(Node { span, value })
     }
 }
 
@@ -458,4 +773,91 @@ pub(crate) fn path_of_span(root: &Node, span: &Range<usize>) -> Option<KeyPath> 
         found
     }
     walk(root, &mut KeyPath::root(), span)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DOC: &str = r#"top = 1979-05-27T07:32:00Z
+[materials.glass]
+type = "dielectric"
+transform.scale = [1, 2.5, -3]
+[[shapes]]
+inline = { a = true, "b c" = "x" }
+[[shapes]]
+"#;
+
+    fn text_of<'a>(span: &Option<Range<usize>>) -> &'a str {
+        &DOC[span.clone().expect("a span")]
+    }
+
+    #[test]
+    fn spans_cover_their_source_and_implicit_tables_have_none() {
+        let root = parse(DOC).unwrap();
+        let (key, materials) = root.get("materials").unwrap();
+        assert_eq!(text_of(&key.span), "materials");
+        assert_eq!(materials.span, None, "an implicit parent table");
+        let (_, glass) = materials.get("glass").unwrap();
+        let (key, kind) = glass.get("type").unwrap();
+        assert_eq!(text_of(&key.span), "type");
+        assert_eq!(text_of(&kind.span), "\"dielectric\"");
+        let (_, transform) = glass.get("transform").unwrap();
+        assert_eq!(transform.span, None, "a dotted-key table");
+        let (_, scale) = transform.get("scale").unwrap();
+        assert_eq!(text_of(&scale.span), "[1, 2.5, -3]");
+        let Value::Array(items) = &scale.value else {
+            panic!("an array")
+        };
+        assert_eq!(items[1].value, Value::Float(2.5));
+        assert_eq!(text_of(&items[2].span), "-3");
+        let (_, shapes) = root.get("shapes").unwrap();
+        let Value::Array(shapes) = &shapes.value else {
+            panic!("an array of tables")
+        };
+        assert_eq!(shapes.len(), 2);
+        let (key, _) = shapes[0].get("inline").unwrap().1.get("b c").unwrap();
+        assert_eq!(text_of(&key.span), "\"b c\"");
+        let (_, top) = root.get("top").unwrap();
+        assert_eq!(top.value, Value::Datetime("1979-05-27T07:32:00Z".into()));
+    }
+
+    #[test]
+    fn a_node_deserialized_from_the_tree_is_the_tree() {
+        let root = parse(DOC).unwrap();
+        assert_eq!(Node::deserialize(Deserializer(&root)).unwrap(), root);
+    }
+
+    #[test]
+    fn errors_carry_the_span_of_their_key_or_value() {
+        #[derive(serde::Deserialize, Debug)]
+        #[serde(deny_unknown_fields)]
+        #[allow(dead_code)]
+        struct Glass {
+            #[serde(rename = "type")]
+            kind: Option<Node>,
+        }
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Materials {
+            glass: Glass,
+        }
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Doc {
+            materials: Materials,
+        }
+        let root = parse(DOC).unwrap();
+        let e = Doc::deserialize(Deserializer(&root)).unwrap_err();
+        assert!(e.message.starts_with("unknown field `transform`"), "{e}");
+        assert_eq!(text_of(&e.span), "transform");
+
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Top {
+            top: i64,
+        }
+        let e = Top::deserialize(Deserializer(&root)).unwrap_err();
+        assert_eq!(text_of(&e.span), "1979-05-27T07:32:00Z");
+    }
 }
