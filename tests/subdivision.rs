@@ -1458,3 +1458,181 @@ fn the_cli_overrides_levels_and_info_reports_them() {
     assert!(text.contains("--subdiv-levels"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ------------------------------------------ an independent implementation --
+
+/// For each of `ours`' positions, the index of the position in `theirs`
+/// within `tol` of it; panics unless that pairs the two one to one.
+fn match_positions(ours: &[DVec3], theirs: &[DVec3], tol: f64) -> Vec<u32> {
+    let cell = |p: DVec3| (p / (4.0 * tol)).floor().as_i64vec3();
+    let mut grid: HashMap<glam::I64Vec3, Vec<u32>> = HashMap::new();
+    for (i, &p) in theirs.iter().enumerate() {
+        grid.entry(cell(p)).or_default().push(i as u32);
+    }
+    let mut taken = vec![false; theirs.len()];
+    let map: Vec<u32> = ours
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            let c = cell(p);
+            let mut found = None;
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        for &j in grid
+                            .get(&(c + glam::I64Vec3::new(dx, dy, dz)))
+                            .into_iter()
+                            .flatten()
+                        {
+                            if theirs[j as usize].distance(p) <= tol {
+                                assert!(
+                                    found.is_none(),
+                                    "two of libigl's positions within {tol:e} of our {i}"
+                                );
+                                found = Some(j);
+                            }
+                        }
+                    }
+                }
+            }
+            let j = found.unwrap_or_else(|| {
+                panic!("our position {i} at {p} is not libigl's (within {tol:e})")
+            });
+            assert!(
+                !taken[j as usize],
+                "libigl's position {j} matches two of ours"
+            );
+            taken[j as usize] = true;
+            j
+        })
+        .collect();
+    assert_eq!(ours.len(), theirs.len(), "vertex counts differ");
+    map
+}
+
+/// A triangle as its corners from the smallest index on, keeping the
+/// orientation.
+fn canonical(t: [u32; 3]) -> [u32; 3] {
+    let k = (0..3).min_by_key(|&k| t[k]).unwrap();
+    [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+}
+
+/// `control` refined `levels` times (no limit projection, Warren's weights)
+/// against libigl's `igl.loop` of the same control mesh
+/// (`scripts/independent_subdivision.py`, its output committed beside the
+/// control mesh): the same positions to rounding, and the same triangles
+/// with the same orientation.
+fn check_against_libigl(control: &MeshData, levels: u32, reference: &Path) {
+    let ours = run(
+        control,
+        &SubdivisionDesc {
+            beta: BetaRule::Warren,
+            ..sub(levels, false)
+        },
+    );
+    let theirs = load(reference);
+    let extent = theirs
+        .positions
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), &p| {
+            (lo.min(p), hi.max(p))
+        });
+    let tol = 1e-10 * (extent.1 - extent.0).length();
+    let map = match_positions(&ours.positions, &theirs.positions, tol);
+    let mut our_triangles: Vec<[u32; 3]> = ours
+        .triangles
+        .iter()
+        .map(|t| canonical(t.map(|i| map[i as usize])))
+        .collect();
+    let mut their_triangles: Vec<[u32; 3]> =
+        theirs.triangles.iter().map(|&t| canonical(t)).collect();
+    our_triangles.sort_unstable();
+    their_triangles.sort_unstable();
+    assert_eq!(
+        our_triangles.len(),
+        their_triangles.len(),
+        "triangle counts differ"
+    );
+    assert!(
+        our_triangles == their_triangles,
+        "the triangles differ from libigl's"
+    );
+}
+
+fn libigl_reference(name: &str) -> PathBuf {
+    manifest().join("tests/data/subdivision").join(name)
+}
+
+/// An open surface: boundary edges, boundary vertices and the grid's four
+/// corners (a boundary vertex with one triangle), every rule of the
+/// contract's boundary.
+#[test]
+fn refinement_of_an_open_grid_matches_libigl() {
+    let control = load(&libigl_reference("bumpy-grid.obj"));
+    check_against_libigl(&control, 3, &libigl_reference("bumpy-grid.libigl-3.obj"));
+}
+
+/// A closed, real control mesh with vertices of valence 3 to 7.
+#[test]
+fn refinement_of_spot_matches_libigl() {
+    let Some(dir) = shared_meshes() else { return };
+    let control = load(&dir.join("spot_control_mesh.obj"));
+    check_against_libigl(
+        &control,
+        2,
+        &libigl_reference("spot_control_mesh.libigl-2.obj"),
+    );
+}
+
+/// Every control vertex of valence 5, where Loop's and Warren's weights
+/// differ most.
+#[test]
+fn refinement_of_the_icosahedron_matches_libigl() {
+    check_against_libigl(
+        &icosahedron(),
+        2,
+        &libigl_reference("icosahedron.libigl-2.obj"),
+    );
+}
+
+/// The comparison sees a wrong rule: Loop's weights in place of Warren's,
+/// on the icosahedron.
+#[test]
+#[should_panic(expected = "is not libigl's")]
+fn the_libigl_comparison_sees_another_beta() {
+    let ours = run(&icosahedron(), &sub(2, false));
+    let theirs = load(&libigl_reference("icosahedron.libigl-2.obj"));
+    match_positions(&ours.positions, &theirs.positions, 1e-9);
+}
+
+/// ... and the rule the contract replaced: a boundary vertex with one
+/// triangle kept in place, here the grid's four corners moved back to
+/// their control positions.
+#[test]
+#[should_panic(expected = "is not libigl's")]
+fn the_libigl_comparison_sees_corners_kept_in_place() {
+    let control = load(&libigl_reference("bumpy-grid.obj"));
+    let mut ours = run(
+        &control,
+        &SubdivisionDesc {
+            beta: BetaRule::Warren,
+            ..sub(3, false)
+        },
+    );
+    let corners = [0, 6, 42, 48].map(|i| control.positions[i]);
+    assert!(corners
+        .iter()
+        .all(|c| (c.x == 0.0 || c.x == 1.0) && (c.y == 0.0 || c.y == 1.0)));
+    for c in corners {
+        let nearest = (0..ours.positions.len())
+            .min_by(|&a, &b| {
+                ours.positions[a]
+                    .distance(c)
+                    .total_cmp(&ours.positions[b].distance(c))
+            })
+            .unwrap();
+        ours.positions[nearest] = c;
+    }
+    let theirs = load(&libigl_reference("bumpy-grid.libigl-3.obj"));
+    match_positions(&ours.positions, &theirs.positions, 1e-9);
+}
