@@ -86,7 +86,16 @@ fn root() -> PathBuf {
 /// above hold and the whole file stays well under a minute on 2 cores).
 ///
 /// For investigating a scene: `LIMN_AGREEMENT_ONLY=NAME[,NAME…]` checks only
-/// those scenes and `LIMN_AGREEMENT_SPP=N` renders them at N spp.
+/// those scenes, `LIMN_AGREEMENT_SPP=N` renders them at N spp and
+/// `LIMN_AGREEMENT_SEED=S` with seed S (to see the statistics' spread
+/// over seeds).
+fn test_seed() -> u64 {
+    std::env::var("LIMN_AGREEMENT_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1_000_003)
+}
+
 fn test_spp(name: &str) -> u32 {
     if let Some(n) = std::env::var("LIMN_AGREEMENT_SPP")
         .ok()
@@ -99,10 +108,13 @@ fn test_spp(name: &str) -> u32 {
         "materials" => 256,
         "checker" => 16,
         "mesh-knot" => 64,
-        // The sharp GGX highlight (alpha 0.08) on the limit surface is heavy-tailed:
-        // below ~512 spp the sample variance underestimates it (chi2 427, 576, 544
-        // at 64, 128, 256 spp; 446 at 512, limit 554), as for glass and mirrors.
-        "subdivision" => 512,
+        // Seeds 1-8 (LIMN_AGREEMENT_SEED) at 128 spp: chi2 218-347 (limit 554),
+        // every block inside its margin. The sharp GGX highlight (alpha 0.08) on
+        // the limit surface is skewed at low spp: at 64, 5 seeds in 12 put one
+        // block 0.3-0.6% low (one of them 4.0 sigma, just outside its margin),
+        // its rare bright samples missed; by 256 spp the worst block is within
+        // 0.17% on every seed tried.
+        "subdivision" => 128,
         "gltf-pillars" => 256,
         "filter-box" | "filter-gaussian" => 512,
         "one-sided-emission" => 256,
@@ -584,7 +596,7 @@ fn check_desc(
 ) -> Vec<String> {
     let r = r.clone();
     desc.render.spp = test_spp(name);
-    desc.render.seed = 1_000_003;
+    desc.render.seed = test_seed();
     let t0 = std::time::Instant::now();
     let ours = render_estimate(&desc);
     let secs = t0.elapsed().as_secs_f64();
