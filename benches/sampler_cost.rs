@@ -1,5 +1,5 @@
 //! ns per draw of each sampler (not a test): `cargo bench --bench sampler_cost`.
-use limn::render::sampler::{Sampler, SamplerKind};
+use limn::sampling::sampler::{Sampler, SamplerKind};
 use std::time::Instant;
 
 fn main() {

@@ -13,8 +13,8 @@
 
 use glam::{DVec3, Vec3};
 use limn::accel::Bvh;
+use limn::geometry::mesh::MeshData;
 use limn::geometry::primitive::Primitive;
-use limn::io::mesh::MeshData;
 use limn::scene::description::{BetaRule, SubdivisionDesc};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -17,7 +17,7 @@ use limn::accel::Bvh;
 use limn::geometry::triangle::LazySheared;
 use limn::geometry::{Frame, Ray};
 use limn::integrator::path::spawn_ray;
-use limn::render::sampler::Sampler;
+use limn::sampling::sampler::Sampler;
 use limn::scene::description::*;
 use limn::scene::{build_scene, load_scene, Scene};
 use std::path::{Path, PathBuf};
@@ -245,7 +245,7 @@ fn cube_leaks(f: fn(&Subject, &Ray) -> Closest, n: usize) -> (usize, usize) {
     let bvh = Subject::new(&bvh);
     let mut state = 1u64;
     let mut next = || {
-        state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
+        state = limn::sampling::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
         (state >> 40) as f32 / (1u64 << 24) as f32
     };
     let mut leaks = 0;

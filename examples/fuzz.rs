@@ -26,7 +26,7 @@ struct Rng(u64);
 impl Rng {
     fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        limn::render::sampler::mix64(self.0)
+        limn::sampling::sampler::mix64(self.0)
     }
     fn below(&mut self, n: usize) -> usize {
         if n == 0 {

@@ -6,8 +6,7 @@ use crate::io::output::{write_image, Image, ImageMeta};
 use glam::Vec3;
 use std::path::Path;
 
-/// Added to b² in relMSE so dark pixels do not dominate (the usual 0.01).
-pub const RELMSE_EPSILON: f64 = 0.01;
+pub use crate::render::convergence::RELMSE_EPSILON;
 /// The block grid for the worst local bias.
 pub const BLOCKS: usize = 4;
 

@@ -12,9 +12,11 @@
 pub mod error;
 pub mod io;
 pub mod scene;
+pub mod settings;
 
 pub use error::{Error, ErrorKind, Result};
 pub mod accel;
+pub mod camera;
 pub mod compare;
 pub mod geometry;
 pub mod integrator;
@@ -22,5 +24,6 @@ pub mod light;
 pub mod material;
 pub mod merge;
 pub mod render;
+pub mod sampling;
 pub mod subdivision;
 pub mod tuning;

@@ -9,7 +9,7 @@ use limn::light::sample_uniform_sphere;
 use limn::material::microfacet::{Microfacet, MicrofacetKind};
 use limn::material::plastic::PlasticCoating;
 use limn::material::Bsdf;
-use limn::render::sampler::Sampler;
+use limn::sampling::sampler::Sampler;
 use std::f32::consts::PI;
 
 /// A plastic coating for the life of the test process.

@@ -131,7 +131,7 @@ fn node_child_boxes_contain_their_contents() {
     // Awkward coordinates, far from the origin and on no grid.
     let mut state = 7u64;
     let mut next = || {
-        state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
+        state = limn::sampling::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
         (state >> 40) as f32 / (1u64 << 24) as f32
     };
     let mut prims = Vec::new();
@@ -256,7 +256,7 @@ fn the_node_test_never_misses_a_box_the_exact_ray_meets() {
     struct Rng(u64);
     impl Rng {
         fn next(&mut self) -> u64 {
-            self.0 = limn::render::sampler::mix64(self.0.wrapping_add(0x9E37_79B9_7F4A_7C15));
+            self.0 = limn::sampling::sampler::mix64(self.0.wrapping_add(0x9E37_79B9_7F4A_7C15));
             self.0
         }
         fn unit(&mut self) -> f32 {

@@ -110,7 +110,7 @@ fn the_bvh_is_the_same_for_any_thread_count() {
     // parallelizes its PLOC search from 500 000 primitives on).
     let mut state = 11u64;
     let mut next = || {
-        state = limn::render::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
+        state = limn::sampling::sampler::mix64(state.wrapping_add(0x9E37_79B9_7F4A_7C15));
         (state >> 40) as f32 / (1u64 << 24) as f32
     };
     let prims: Vec<Primitive> = (0..600_000u32)

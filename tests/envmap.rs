@@ -8,7 +8,7 @@ mod common;
 use glam::{DMat3, DVec3, Mat3, Vec2, Vec3};
 use limn::light::envmap::{direction_to_uv, uv_to_direction};
 use limn::light::EnvironmentMap;
-use limn::render::sampler::Sampler;
+use limn::sampling::sampler::Sampler;
 use limn::scene::description::SamplerKind;
 use limn::scene::description::{EnvironmentMapDesc, MaterialDesc};
 use std::f64::consts::PI;

@@ -14,7 +14,7 @@ use glam::{DMat4, DVec3, Vec3};
 use limn::accel::Bvh;
 use limn::geometry::primitive::Primitive;
 use limn::geometry::Ray;
-use limn::render::sampler::mix64;
+use limn::sampling::sampler::mix64;
 use limn::scene::Scene;
 
 /// A closed, outward-wound triangle mesh in f64.

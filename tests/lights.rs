@@ -6,7 +6,7 @@ use glam::{Vec2, Vec3};
 use limn::geometry::disk::Disk;
 use limn::geometry::sphere::Sphere;
 use limn::light::{Distribution1D, Light, LightSampleContext, LightSet, NO_PRIMITIVE};
-use limn::render::sampler::Sampler;
+use limn::sampling::sampler::Sampler;
 use limn::scene::description::{LightSelection, SphereSampling};
 use std::f64::consts::PI;
 

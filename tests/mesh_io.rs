@@ -2,7 +2,7 @@
 
 mod common;
 use glam::{DVec2, DVec3};
-use limn::io::mesh::MeshData;
+use limn::geometry::mesh::MeshData;
 use limn::io::meshfile::load_mesh;
 use limn::{Error, ErrorKind};
 use std::path::PathBuf;

@@ -1273,7 +1273,7 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
                 // The uvs orient an anisotropic BSDF's tangents as well as
                 // the textures; a triangle without uvs means corners at
                 // (0, 0), (1, 0), (0, 1), which the PLY states.
-                let uv = |m: &limn::io::mesh::MeshData, f: usize, c: usize| {
+                let uv = |m: &limn::geometry::mesh::MeshData, f: usize, c: usize| {
                     m.uv_triangles
                         .get(f)
                         .copied()
@@ -1454,7 +1454,7 @@ fn textures_map_onto_limns_uv_as_mitsuba_reads_them() {
     let mut i = 0;
     let mut next = || {
         i += 1;
-        limn::render::sampler::Sampler::new(7, i, 0, 0).next_1d() as f64
+        limn::sampling::sampler::Sampler::new(7, i, 0, 0).next_1d() as f64
     };
     for (shape, flipped) in [(0, false), (1, true), (2, false)] {
         let TextureDesc::Checkerboard {

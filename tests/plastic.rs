@@ -14,7 +14,7 @@ use limn::material::plastic::{
     fresnel_diffuse_reflectance, gauss_legendre, PlasticCoating, RoughCoating,
 };
 use limn::material::Bsdf;
-use limn::render::sampler::Sampler;
+use limn::sampling::sampler::Sampler;
 use std::f32::consts::PI;
 
 const RHO: Vec3 = Vec3::new(0.8, 0.3, 0.1);

@@ -8,7 +8,7 @@
 mod common;
 use common::shared_meshes;
 use glam::{DMat3, DMat4, DVec3};
-use limn::io::mesh::MeshData;
+use limn::geometry::mesh::MeshData;
 use limn::scene::description::{BetaRule, Crease, SubdivisionDesc};
 use limn::subdivision::subdivide;
 use std::collections::{HashMap, HashSet};

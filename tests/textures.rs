@@ -844,8 +844,8 @@ fn the_footprint_aov_is_the_predicted_size_in_any_frame() {
 /// `cell_centre` is the way from a sample to its own cell's centre.
 #[test]
 fn the_first_power_of_two_sobol_samples_of_a_pixel_fill_its_footprint_cells_one_each() {
-    use limn::render::camera::cell_centre;
-    use limn::render::sampler::PixelSampler;
+    use limn::camera::cell_centre;
+    use limn::sampling::sampler::PixelSampler;
     use limn::scene::build::differential_step;
     for spp in [1u32, 2, 4, 8, 16, 32, 64, 256] {
         let step = differential_step(spp);

@@ -142,7 +142,7 @@ pub struct Rng(pub u64);
 impl Rng {
     pub fn next(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        (limn::render::sampler::mix64(self.0) >> 11) as f64 / (1u64 << 53) as f64
+        (limn::sampling::sampler::mix64(self.0) >> 11) as f64 / (1u64 << 53) as f64
     }
 
     pub fn unit(&mut self) -> DVec3 {

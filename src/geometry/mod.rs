@@ -4,6 +4,7 @@ pub mod differentials;
 pub mod disk;
 pub mod frame;
 pub mod interaction;
+pub mod mesh;
 pub mod primitive;
 pub mod ray;
 pub mod sphere;

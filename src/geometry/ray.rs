@@ -143,7 +143,7 @@ mod tests {
             f32::from_bits(0xffbf_ffff),
         ];
         for _ in 0..100_000 {
-            h = crate::render::sampler::mix64(h);
+            h = crate::sampling::sampler::mix64(h);
             let v = f32::from_bits(h as u32);
             if v.is_nan() {
                 nans.push(v);

@@ -32,10 +32,10 @@ use crate::geometry::primitive::Primitive;
 use crate::geometry::{offset_ray_origin, Frame, Ray, SurfaceDifferentials};
 use crate::light::{sample_triangle, sample_uniform_sphere, Distribution1D, Light};
 use crate::material::{Material, TexCoord};
-use crate::render::film::Filter;
-use crate::render::sampler::Sampler;
-use crate::scene::description::IntegratorKind;
+use crate::sampling::filter::Filter;
+use crate::sampling::sampler::Sampler;
 use crate::scene::Scene;
+use crate::settings::IntegratorKind;
 use glam::{DVec3, Vec2, Vec3};
 use std::f64::consts::PI;
 

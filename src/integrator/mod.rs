@@ -7,9 +7,9 @@ pub mod path;
 pub mod wavefront;
 
 use crate::geometry::{Ray, RayDifferential};
-use crate::render::sampler::Sampler;
-use crate::scene::description::IntegratorKind;
+use crate::sampling::sampler::Sampler;
 use crate::scene::Scene;
+use crate::settings::IntegratorKind;
 use glam::Vec3;
 
 /// Counts a render keeps about its rays, summed over threads.

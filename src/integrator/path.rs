@@ -11,7 +11,7 @@ use crate::geometry::{
 };
 use crate::light::{Emitter, ImportanceSum, LightSample, LightSampleContext, NO_PRIMITIVE};
 use crate::material::{Bsdf, Material, TexCoord};
-use crate::render::sampler::Sampler;
+use crate::sampling::sampler::Sampler;
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
 

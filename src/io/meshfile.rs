@@ -11,7 +11,7 @@
 //! unreferenced `v` lines).
 
 use crate::error::{Error, Result};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use std::collections::HashMap;
 use std::path::Path;
 

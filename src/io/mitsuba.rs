@@ -19,7 +19,7 @@
 //! [`crate::scene::geometry::shape_geometry`], in scene coordinates.
 
 use crate::error::{Error, Result};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use crate::io::output::write_atomically;
 use crate::scene::description::*;
 use crate::scene::geometry::{shape_geometry, WorldGeometry};

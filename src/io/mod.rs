@@ -5,7 +5,6 @@ pub mod film_exr;
 pub mod geometry_cache;
 pub mod gltf_mesh;
 pub mod image;
-pub mod mesh;
 pub mod meshfile;
 pub mod mitsuba;
 pub mod obj;

@@ -4,7 +4,7 @@
 //! are errors or ignored, never read as something else).
 
 use crate::error::{Error, Result};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use crate::io::meshfile::{drop_absent_attributes, read_file, weld_positions};
 use glam::{DVec2, DVec3};
 use std::path::Path;

@@ -5,7 +5,7 @@
 //! are checked against the file's size before anything is allocated.
 
 use crate::error::{clip, Error, Result, MAX_QUOTED};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use glam::{DVec2, DVec3};
 use std::path::Path;
 

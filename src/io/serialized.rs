@@ -8,7 +8,7 @@
 //! anything is decompressed past them.
 
 use crate::error::{Error, Result};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use glam::{DVec2, DVec3};
 use std::path::Path;
 

@@ -14,7 +14,7 @@ use crate::geometry::disk::Disk;
 use crate::geometry::sphere::Sphere;
 use crate::geometry::trig::sin_cos;
 use crate::geometry::Frame;
-use crate::scene::description::{LightSelection, SphereSampling};
+use crate::settings::{LightSelection, SphereSampling};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 use std::sync::Arc;

@@ -12,7 +12,7 @@ pub use bsdf::{Bsdf, BsdfSample};
 pub use mipmap::MipMap;
 pub use texture::{ImageTexture, TexCoord, Texture};
 
-use crate::scene::description::TextureFilter;
+use crate::settings::TextureFilter;
 use glam::Vec3;
 use microfacet::MicrofacetKind;
 use plastic::PlasticCoating;

@@ -3,8 +3,8 @@
 use crate::geometry::SurfaceDifferentials;
 use crate::material::checker::checker_footprint_average;
 use crate::material::mipmap::MipMap;
-use crate::scene::description::TextureFilter;
-pub use crate::scene::description::WrapMode;
+use crate::settings::TextureFilter;
+pub use crate::settings::WrapMode;
 use glam::{Vec2, Vec3};
 
 /// Where a texture is looked up: the surface coordinates and, when the ray

@@ -25,10 +25,14 @@
 //! 32 bytes a pixel while the render runs.
 
 use super::film::Film;
-use crate::compare::RELMSE_EPSILON;
-use crate::scene::description::SamplerKind;
+use crate::settings::SamplerKind;
+
 use glam::DVec3;
 use std::ops::Range;
+
+/// Added to b² in relMSE so dark pixels do not dominate (the usual 0.01);
+/// `render compare` uses the same.
+pub const RELMSE_EPSILON: f64 = 0.01;
 
 /// What a half needs of a pixel's sums: the camera samples' unweighted
 /// sum and count, and light tracing's sum and batch count.
@@ -140,8 +144,8 @@ fn split_relmse(film: &Film, first: &[HalfSums]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::sampler::{PixelSampler, Sampler};
     use crate::render::PASS_SAMPLES;
+    use crate::sampling::sampler::{PixelSampler, Sampler};
 
     const PIXELS: u32 = 4000;
 

@@ -10,10 +10,8 @@
 //! film is then per-pixel, and crops rendered apart place into the frame
 //! bit for bit.
 
-pub mod camera;
 pub mod convergence;
 pub mod film;
-pub mod sampler;
 
 use crate::geometry::{Ray, RayDifferential};
 use crate::integrator::bsdf_lanes::LaneKernel;
@@ -21,13 +19,13 @@ use crate::integrator::light_tracing::{LightSplat, LightTracer};
 use crate::integrator::path::PathState;
 use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{estimate, RayCounts};
-use crate::scene::description::IntegratorKind;
+use crate::sampling::sampler::{PixelSampler, Sampler, FIRST_DRAWS};
 use crate::scene::Scene;
+use crate::settings::IntegratorKind;
 use crate::tuning::EngineChoice;
 use film::{Film, Filter, PixelSums};
 use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
-use sampler::{PixelSampler, Sampler, FIRST_DRAWS};
 use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

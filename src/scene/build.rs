@@ -9,18 +9,18 @@
 //! light intensities by the square of the scale.
 
 use crate::accel::Bvh;
+use crate::camera::{image_plane_half_extents, Camera};
 use crate::error::{Error, Result};
 use crate::geometry::disk::Disk;
+use crate::geometry::mesh::MeshData;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
 use crate::integrator::light_tracing::LightTracer;
 use crate::io::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
-use crate::io::mesh::MeshData;
 use crate::light::{Distribution1D, EnvironmentMap, Light, LightSet, NO_PRIMITIVE};
 use crate::material::microfacet::{Microfacet, MicrofacetKind};
 use crate::material::plastic::PlasticCoating;
 use crate::material::{ImageTexture, Material, MipMap, Texture};
-use crate::render::camera::{image_plane_half_extents, Camera};
 use crate::scene::description::*;
 use crate::scene::geometry::{shape_geometry, WorldGeometry};
 use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};

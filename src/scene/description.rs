@@ -6,6 +6,12 @@ use crate::error::Place;
 use glam::{DMat3, DMat4, DVec2, DVec3};
 use std::path::PathBuf;
 
+pub use crate::settings::{
+    BetaRule, Crease, Distribution, FilterKind, FovAxis, IntegratorKind, LightSelection,
+    SamplerKind, SphereSampling, SubdivisionDesc, TextureFilter, WrapMode, DEFAULT_LIGHT_PATHS,
+    DEFAULT_TEXTURE_FILTER, MAX_LIGHT_PATHS,
+};
+
 /// Linear RGB.
 pub type Rgb = DVec3;
 
@@ -80,95 +86,6 @@ impl SceneDescription {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FilterKind {
-    Box,
-    Gaussian,
-    /// Mitsuba's `tent` (limn extension `filter = "tent"`).
-    Tent,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IntegratorKind {
-    Path,
-    Normals,
-    Albedo,
-    Depth,
-    Uv,
-    /// log₂ of the texel footprint at the first hit (limn extension).
-    Footprint,
-}
-
-/// How textures are filtered over a sample's footprint (extension
-/// `render.texture_filter`). docs/textures.md defines each.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TextureFilter {
-    /// The nearest texel; checkerboards point-sampled.
-    None,
-    /// Bilinear between the four nearest texels of the full-resolution
-    /// image (limn's lookup before filtering existed); checkerboards
-    /// point-sampled. No ray differentials.
-    Bilinear,
-    /// Bilinear in the two mip-map levels bracketing the footprint's
-    /// width, blended; checkerboards box-filtered analytically.
-    Trilinear,
-    /// An elliptical Gaussian over the footprint's ellipse at the level of
-    /// its minor axis; checkerboards box-filtered analytically.
-    Ewa,
-}
-
-/// The filter a scene gets when it names none (docs/textures.md has the
-/// measurements that chose it).
-pub const DEFAULT_TEXTURE_FILTER: TextureFilter = TextureFilter::Ewa;
-
-impl TextureFilter {
-    /// Whether the filter reads a footprint, so rays carry differentials.
-    pub fn uses_footprint(self) -> bool {
-        matches!(self, TextureFilter::Trilinear | TextureFilter::Ewa)
-    }
-}
-
-/// How a sphere area light is sampled (extension `render.sphere_sampling`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SphereSampling {
-    /// Uniform over the sphere's area.
-    Area,
-    /// Uniform over the cone of directions the sphere subtends.
-    SolidAngle,
-}
-
-/// How emitter sampling picks a light (extension `render.light_selection`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LightSelection {
-    /// In proportion to emitted power (an environment, when there are
-    /// finite lights too, gets a fixed half).
-    Power,
-    /// Every light equally often, as Mitsuba 3's path tracer does.
-    Uniform,
-    /// At each shading point, in proportion to an estimate of the
-    /// irradiance each light gives it (`light::importance`); by power
-    /// beyond `light::MAX_SPATIAL_LIGHTS` lights.
-    Spatial,
-}
-
-/// How a pixel's samples are placed (extension `render.sampler`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SamplerKind {
-    /// Every number an independent hash: white noise, error ∝ 1/spp.
-    Independent,
-    /// Owen-scrambled Sobol' points, padded: each 1D or 2D draw of a path
-    /// is its own randomly scrambled (0,2)-sequence over the pixel's
-    /// samples, in its own randomly shuffled order.
-    Sobol,
-}
-
-/// `render.light_paths` unless a scene says otherwise (docs/scene-format.md
-/// gives the measurements behind it).
-pub const DEFAULT_LIGHT_PATHS: f64 = 0.0625;
-
-/// The largest `render.light_paths` a scene may ask for.
-pub const MAX_LIGHT_PATHS: f64 = 64.0;
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     pub width: u32,
@@ -231,15 +148,6 @@ impl Default for RenderSettings {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FovAxis {
-    X,
-    Y,
-    Diagonal,
-    Smaller,
-    Larger,
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraDesc {
     pub eye: DVec3,
@@ -277,48 +185,6 @@ pub enum TextureDesc {
         /// without sRGB decoding (Mitsuba's `raw`).
         raw: bool,
     },
-}
-
-/// How an image texture reads texels beyond its edges (Mitsuba's
-/// `wrap_mode`): texel i of an n-wide image, for any integer i.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum WrapMode {
-    /// i mod n: the image tiles the plane.
-    #[default]
-    Repeat,
-    /// Every other tile reflected: … 1, 0 | 0, 1, …, n − 1 | n − 1, ….
-    Mirror,
-    /// The edge texel: i clamped to [0, n − 1].
-    Clamp,
-}
-
-impl WrapMode {
-    /// The texel index within [0, n) that index `i` reads (n ≥ 1).
-    #[inline]
-    pub fn index(self, i: i64, n: u32) -> usize {
-        let n = n as i64;
-        (match self {
-            WrapMode::Repeat => i.rem_euclid(n),
-            WrapMode::Mirror => {
-                let m = i.rem_euclid(2 * n);
-                if m < n {
-                    m
-                } else {
-                    2 * n - 1 - m
-                }
-            }
-            WrapMode::Clamp => i.clamp(0, n - 1),
-        }) as usize
-    }
-
-    /// The name the scene file and Mitsuba's `wrap_mode` use.
-    pub fn name(self) -> &'static str {
-        match self {
-            WrapMode::Repeat => "repeat",
-            WrapMode::Mirror => "mirror",
-            WrapMode::Clamp => "clamp",
-        }
-    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -366,13 +232,6 @@ pub enum MaterialDesc {
         nonlinear: bool,
         one_sided: bool,
     },
-}
-
-/// A rough surface's microfacet distribution.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Distribution {
-    Ggx,
-    Beckmann,
 }
 
 impl MaterialDesc {
@@ -432,30 +291,6 @@ pub enum NormalsMode {
     FileElseAngleWeighted,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BetaRule {
-    Loop,
-    Warren,
-}
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct SubdivisionDesc {
-    pub levels: u32,
-    pub beta: BetaRule,
-    pub limit: bool,
-    /// limn extension: edges tagged sharp.
-    pub creases: Vec<Crease>,
-}
-
-/// A crease edge (limn extension `subdivision.creases`).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Crease {
-    /// Position indices of the mesh as loaded (welded, unused dropped).
-    pub edge: [u32; 2],
-    /// Where the pair is in the scene file, for errors found on loading.
-    pub place: Place,
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshSource {
     /// Resolved path; `place` points at the `file` key for load errors.
@@ -463,7 +298,7 @@ pub enum MeshSource {
         path: PathBuf,
         place: Place,
     },
-    Inline(crate::io::mesh::MeshData),
+    Inline(crate::geometry::mesh::MeshData),
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -4,7 +4,7 @@
 //! see exactly the same geometry.
 
 use crate::error::{Error, Result};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use crate::scene::description::*;
 use glam::{DMat3, DMat4, DVec3};
 use std::collections::HashMap;

@@ -3,6 +3,7 @@
 //! integrators.
 
 use crate::accel::{Bvh, Hit, Scratch};
+use crate::camera::Camera;
 use crate::geometry::differentials::shading_normal_partials;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::triangle::{triangle_geometry, triangle_point};
@@ -10,7 +11,6 @@ use crate::geometry::{Ray, SurfaceInteraction};
 use crate::integrator::light_tracing::LightTracer;
 use crate::light::LightSet;
 use crate::material::{Material, MipMap};
-use crate::render::camera::Camera;
 use crate::scene::description::RenderSettings;
 use glam::{DVec3, Vec2, Vec3};
 

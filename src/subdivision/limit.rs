@@ -288,7 +288,7 @@ pub fn finish(
     pos: &[DVec3],
     limit: bool,
     betas: &[f64],
-    rule: crate::scene::description::BetaRule,
+    rule: crate::settings::BetaRule,
 ) -> VertexNormals {
     use rayon::prelude::*;
     let nv = topo.vertex_count();

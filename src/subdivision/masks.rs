@@ -1,7 +1,7 @@
 //! The weights: Loop's and Warren's β, and the limit masks that come from
 //! the left eigenvectors of the subdivision matrix around a vertex.
 
-use crate::scene::description::BetaRule;
+use crate::settings::BetaRule;
 use std::f64::consts::PI;
 
 /// The neighbour weight of an interior vertex with `k` neighbours.

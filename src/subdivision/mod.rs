@@ -13,8 +13,8 @@ pub mod topology;
 pub mod uv;
 
 use crate::error::{Error, Result};
-use crate::io::mesh::MeshData;
-use crate::scene::description::{BetaRule, SubdivisionDesc};
+use crate::geometry::mesh::MeshData;
+use crate::settings::{BetaRule, SubdivisionDesc};
 use glam::DVec3;
 use rayon::prelude::*;
 use topology::{prev, Topology, TopologyError, MIN_LEN, NONE};

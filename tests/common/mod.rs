@@ -107,7 +107,7 @@ pub fn inline_mesh(
         material,
         emission: None,
         geometry: GeometryDesc::Mesh {
-            source: MeshSource::Inline(limn::io::mesh::MeshData {
+            source: MeshSource::Inline(limn::geometry::mesh::MeshData {
                 positions,
                 triangles,
                 uvs,

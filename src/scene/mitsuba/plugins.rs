@@ -6,7 +6,7 @@
 
 use super::xml::{Child, Object, Property, Value};
 use crate::error::{clip, Error, Place, Result, MAX_QUOTED};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use crate::scene::description::*;
 use glam::{DMat3, DMat4, DVec2, DVec3};
 use std::collections::{HashMap, HashSet};

@@ -4,7 +4,7 @@
 use super::values::{direction, invertible, listed, Bound, COLOUR, VECTOR};
 use super::Ctx;
 use crate::error::{clip, Result, MAX_QUOTED};
-use crate::io::mesh::MeshData;
+use crate::geometry::mesh::MeshData;
 use crate::scene::description::{
     BetaRule, Crease, GeometryDesc, MeshSource, NormalsMode, PointLightDesc, ShapeDesc,
     SubdivisionDesc,

@@ -1,7 +1,7 @@
 //! The perspective (pinhole) camera.
 
 use crate::geometry::{Ray, RayDifferential};
-use crate::scene::description::FovAxis;
+use crate::settings::FovAxis;
 use glam::{DVec2, DVec3, Vec2, Vec3};
 
 /// Camera rays are made in f64 and, when the eye is far from the scene,
@@ -475,7 +475,7 @@ mod tests {
     fn camera_rays_in_lanes_are_the_rays_one_at_a_time() {
         let mut state = 0x1234_5678_9abc_def0u64;
         let mut next = || {
-            state = crate::render::sampler::mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            state = crate::sampling::sampler::mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
             (state >> 40) as f32 / (1u64 << 24) as f32
         };
         let near = Camera::new(

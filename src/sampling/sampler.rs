@@ -17,7 +17,7 @@
 //! the Russian roulette numbers, are padded: each has its own index
 //! shuffle.
 
-pub use crate::scene::description::SamplerKind;
+pub use crate::settings::SamplerKind;
 use glam::Vec2;
 
 /// A strong 64-bit mixer (the finalizer of SplitMix64 / Stafford's Mix13).
