@@ -15,6 +15,7 @@ use limn::scene::description::{
 };
 use limn::scene::overrides::SetFlag;
 use limn::scene::{load_scene, Scene};
+use limn::settings::Named;
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -218,7 +219,7 @@ fn meta_for(scene: &Scene, film: &Film, samples: Range<u32>, seconds: f64, hash:
         seed: scene.settings.seed,
         scene_hash: hash,
         seconds,
-        integrator: format!("{:?}", scene.settings.integrator).to_lowercase(),
+        integrator: scene.settings.integrator.name().to_owned(),
         footprint_spp: scene
             .differentials
             .then(|| scene.settings.footprint_spp.unwrap_or(scene.settings.spp)),
@@ -637,10 +638,10 @@ fn write_stats(
             seed: r.seed,
             max_depth: r.max_depth as i64,
             rr_depth: r.rr_depth as i64,
-            filter: format!("{:?}", r.filter),
-            integrator: format!("{:?}", r.integrator),
-            texture_filter: format!("{:?}", r.texture_filter),
-            sampler: format!("{:?}", r.sampler),
+            filter: r.filter.name().to_owned(),
+            integrator: r.integrator.name().to_owned(),
+            texture_filter: r.texture_filter.name().to_owned(),
+            sampler: r.sampler.name().to_owned(),
             light_paths: r.light_paths,
             light_paths_per_sample: scene
                 .light_tracer

@@ -12,8 +12,8 @@ use cli::{
     compare_images, parse_crop, parse_define, parse_samples, run_render, scene_info, Overrides,
     RenderJob,
 };
-use limn::scene::description::{IntegratorKind, SamplerKind, SphereSampling, TextureFilter};
 use limn::scene::overrides::SetFlag;
+use limn::settings::{IntegratorKind, Named, SamplerKind, SphereSampling, TextureFilter};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -132,20 +132,20 @@ struct RenderArgs {
     #[arg(long)]
     height: Option<u32>,
     /// Integrator (overrides render.integrator).
-    #[arg(long, value_enum)]
-    integrator: Option<IntegratorArg>,
+    #[arg(long, value_parser = named::<IntegratorKind>())]
+    integrator: Option<IntegratorKind>,
     /// How sphere lights are sampled (overrides render.sphere_sampling).
-    #[arg(long, value_enum)]
-    sphere_sampling: Option<SphereSamplingArg>,
+    #[arg(long, value_parser = named::<SphereSampling>())]
+    sphere_sampling: Option<SphereSampling>,
     /// How textures are filtered over each sample's footprint (overrides
     /// render.texture_filter; see docs/textures.md).
-    #[arg(long, value_enum)]
-    texture_filter: Option<TextureFilterArg>,
+    #[arg(long, value_parser = named::<TextureFilter>())]
+    texture_filter: Option<TextureFilter>,
     /// How each pixel's samples are placed (overrides render.sampler):
     /// sobol (Owen-scrambled Sobol' points, the default: less noise at the
     /// same spp) or independent (white noise, as Mitsuba's default).
-    #[arg(long, value_enum)]
-    sampler: Option<SamplerArg>,
+    #[arg(long, value_parser = named::<SamplerKind>())]
+    sampler: Option<SamplerKind>,
     /// Override any scene key, validated like the file, e.g.
     /// --set render.spp=256 --set camera.fov=40 --set 'shapes[0].radius=2'.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -235,34 +235,20 @@ enum FormatArg {
     Png,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum IntegratorArg {
-    Path,
-    Normals,
-    Albedo,
-    Depth,
-    Uv,
-    Footprint,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum TextureFilterArg {
-    None,
-    Bilinear,
-    Trilinear,
-    Ewa,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum SamplerArg {
-    Sobol,
-    Independent,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum SphereSamplingArg {
-    SolidAngle,
-    Area,
+/// A flag that takes one of a setting's names, spelled as in the scene
+/// file (`render.integrator` and the others), from the one table the
+/// parser reads too.
+fn named<T: Named + Send + Sync>() -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(T::NAMES.iter().map(|&(n, _)| n)).try_map(
+        |s: String| {
+            T::NAMES
+                .iter()
+                .find(|&&(n, _)| n == s)
+                .map(|&(_, k)| k)
+                .ok_or_else(|| format!("unknown value {s:?}"))
+        },
+    )
 }
 
 fn main() -> ExitCode {
@@ -363,28 +349,10 @@ fn run(cli: Cli) -> ExitCode {
         max_depth: a.max_depth,
         width: a.width,
         height: a.height,
-        integrator: a.integrator.map(|i| match i {
-            IntegratorArg::Path => IntegratorKind::Path,
-            IntegratorArg::Normals => IntegratorKind::Normals,
-            IntegratorArg::Albedo => IntegratorKind::Albedo,
-            IntegratorArg::Depth => IntegratorKind::Depth,
-            IntegratorArg::Uv => IntegratorKind::Uv,
-            IntegratorArg::Footprint => IntegratorKind::Footprint,
-        }),
-        sphere_sampling: a.sphere_sampling.map(|s| match s {
-            SphereSamplingArg::SolidAngle => SphereSampling::SolidAngle,
-            SphereSamplingArg::Area => SphereSampling::Area,
-        }),
-        texture_filter: a.texture_filter.map(|f| match f {
-            TextureFilterArg::None => TextureFilter::None,
-            TextureFilterArg::Bilinear => TextureFilter::Bilinear,
-            TextureFilterArg::Trilinear => TextureFilter::Trilinear,
-            TextureFilterArg::Ewa => TextureFilter::Ewa,
-        }),
-        sampler: a.sampler.map(|s| match s {
-            SamplerArg::Sobol => SamplerKind::Sobol,
-            SamplerArg::Independent => SamplerKind::Independent,
-        }),
+        integrator: a.integrator,
+        sphere_sampling: a.sphere_sampling,
+        texture_filter: a.texture_filter,
+        sampler: a.sampler,
         subdiv_levels: a.subdiv_levels,
     };
     let ext = if a.format == FormatArg::Png {

@@ -176,3 +176,80 @@ pub struct Crease {
     /// Where the pair is in the scene file, for errors found on loading.
     pub place: Place,
 }
+
+/// The names a scene file (and the command line) gives each kind, in the
+/// order messages list them.
+pub trait Named: Copy + 'static {
+    const NAMES: &'static [(&'static str, Self)];
+
+    /// The name of this kind.
+    fn name(self) -> &'static str
+    where
+        Self: PartialEq,
+    {
+        Self::NAMES
+            .iter()
+            .find(|(_, k)| *k == self)
+            .map_or("", |(n, _)| n)
+    }
+}
+
+impl Named for FilterKind {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("box", FilterKind::Box),
+        ("gaussian", FilterKind::Gaussian),
+        ("tent", FilterKind::Tent),
+    ];
+}
+
+impl Named for IntegratorKind {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("path", IntegratorKind::Path),
+        ("normals", IntegratorKind::Normals),
+        ("albedo", IntegratorKind::Albedo),
+        ("depth", IntegratorKind::Depth),
+        ("uv", IntegratorKind::Uv),
+        ("footprint", IntegratorKind::Footprint),
+    ];
+}
+
+impl Named for SphereSampling {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("solid_angle", SphereSampling::SolidAngle),
+        ("area", SphereSampling::Area),
+    ];
+}
+
+impl Named for LightSelection {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("spatial", LightSelection::Spatial),
+        ("power", LightSelection::Power),
+        ("uniform", LightSelection::Uniform),
+    ];
+}
+
+impl Named for TextureFilter {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("none", TextureFilter::None),
+        ("bilinear", TextureFilter::Bilinear),
+        ("trilinear", TextureFilter::Trilinear),
+        ("ewa", TextureFilter::Ewa),
+    ];
+}
+
+impl Named for SamplerKind {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("sobol", SamplerKind::Sobol),
+        ("independent", SamplerKind::Independent),
+    ];
+}
+
+impl Named for FovAxis {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("x", FovAxis::X),
+        ("y", FovAxis::Y),
+        ("diagonal", FovAxis::Diagonal),
+        ("smaller", FovAxis::Smaller),
+        ("larger", FovAxis::Larger),
+    ];
+}

@@ -9,6 +9,7 @@ use crate::scene::description::{
 };
 use crate::scene::schema;
 use crate::scene::tree::{KeyPath, Node};
+use crate::settings::Named;
 use glam::DVec3;
 
 impl Ctx<'_> {
@@ -119,66 +120,36 @@ impl Ctx<'_> {
             out.seed = u64::try_from(s)
                 .map_err(|_| self.error_at(n, &k, format!("must be >= 0, got {}", self.show(n))))?;
         }
-        out.filter = self.optional_choice(
-            &r.filter,
-            &p.key("filter"),
-            &[
-                ("box", FilterKind::Box),
-                ("gaussian", FilterKind::Gaussian),
-                ("tent", FilterKind::Tent),
-            ],
-            out.filter,
-        )?;
+        out.filter =
+            self.optional_choice(&r.filter, &p.key("filter"), FilterKind::NAMES, out.filter)?;
         out.integrator = self.optional_choice(
             &r.integrator,
             &p.key("integrator"),
-            &[
-                ("path", IntegratorKind::Path),
-                ("normals", IntegratorKind::Normals),
-                ("albedo", IntegratorKind::Albedo),
-                ("depth", IntegratorKind::Depth),
-                ("uv", IntegratorKind::Uv),
-                ("footprint", IntegratorKind::Footprint),
-            ],
+            IntegratorKind::NAMES,
             out.integrator,
         )?;
         out.sphere_sampling = self.optional_choice(
             &r.sphere_sampling,
             &p.key("sphere_sampling"),
-            &[
-                ("solid_angle", SphereSampling::SolidAngle),
-                ("area", SphereSampling::Area),
-            ],
+            SphereSampling::NAMES,
             out.sphere_sampling,
         )?;
         out.light_selection = self.optional_choice(
             &r.light_selection,
             &p.key("light_selection"),
-            &[
-                ("spatial", LightSelection::Spatial),
-                ("power", LightSelection::Power),
-                ("uniform", LightSelection::Uniform),
-            ],
+            LightSelection::NAMES,
             out.light_selection,
         )?;
         out.texture_filter = self.optional_choice(
             &r.texture_filter,
             &p.key("texture_filter"),
-            &[
-                ("none", TextureFilter::None),
-                ("bilinear", TextureFilter::Bilinear),
-                ("trilinear", TextureFilter::Trilinear),
-                ("ewa", TextureFilter::Ewa),
-            ],
+            TextureFilter::NAMES,
             out.texture_filter,
         )?;
         out.sampler = self.optional_choice(
             &r.sampler,
             &p.key("sampler"),
-            &[
-                ("sobol", SamplerKind::Sobol),
-                ("independent", SamplerKind::Independent),
-            ],
+            SamplerKind::NAMES,
             out.sampler,
         )?;
         if let Some(n) = &r.footprint_spp {
@@ -225,18 +196,8 @@ impl Ctx<'_> {
             |f| f > 0.0 && f < 180.0,
             "in (0, 180)",
         )?;
-        let fov_axis = self.optional_choice(
-            &c.fov_axis,
-            &p.key("fov_axis"),
-            &[
-                ("x", FovAxis::X),
-                ("y", FovAxis::Y),
-                ("diagonal", FovAxis::Diagonal),
-                ("smaller", FovAxis::Smaller),
-                ("larger", FovAxis::Larger),
-            ],
-            FovAxis::X,
-        )?;
+        let fov_axis =
+            self.optional_choice(&c.fov_axis, &p.key("fov_axis"), FovAxis::NAMES, FovAxis::X)?;
         let clip = match (&c.near_clip, &c.far_clip) {
             (None, None) => None,
             (near, far) => {
