@@ -353,23 +353,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         }
         None => None,
     };
-    let mut desc = limn::scene::load_scene_with(&job.scene, &job.sets, &job.defines, job.lenient)?;
-    job.overrides.apply(&mut desc)?;
-    desc.render.allow_huge = job.allow_huge;
-    check_inputs_kept(job, &desc)?;
-    limn::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
-    // A piece's samples are indices among the render's spp: past them it
-    // would be another render (and, with textures, filter for the wrong
-    // spp). Samples cost time, not memory, so the size budget has no say.
-    if let Some(r) = &job.samples {
-        if r.end > desc.render.spp {
-            return Err(Error::input(format!(
-                "--samples {}..{} reaches past the render's {} spp (give --spp {} or more)",
-                r.start, r.end, desc.render.spp, r.end
-            ))
-            .at_key("--samples"));
-        }
-    }
+    let desc = job_description(job)?;
     // Building first: it reports an unreadable mesh or texture at its key,
     // line and column in the scene; the hash then reads files that exist.
     let cache =
@@ -402,39 +386,10 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
                 .at_key("-o"),
         );
     }
-    let mut start: Option<Film> = None;
-    if let Some(partial) = &job.resume {
-        let (film, meta) = read_film(partial).map_err(|e| e.at_key("--resume"))?;
-        let fail = |m: String| Error::input(m).in_file(partial).at_key("--resume");
-        if let (Some(f), Some(g)) = (meta.footprint_spp, desc.footprint_spp()) {
-            if f != g {
-                return Err(fail(format!(
-                    "the partial render filtered textures over footprints sized for {f} spp, \
-                     this render would size them for {g}: add --set render.footprint_spp={f} \
-                     to continue it with the same footprints"
-                )));
-            }
-        }
-        if meta.scene_hash != hash {
-            return Err(fail(
-                "the partial render is of another scene (or other settings)".into(),
-            ));
-        }
-        if meta.crop != req.crop || meta.samples.start != req.samples.start {
-            return Err(fail(format!(
-                "the partial render holds samples {:?} of {:?}; asked for {:?} of {:?}",
-                meta.samples, meta.crop, req.samples, req.crop
-            )));
-        }
-        if meta.samples.end >= req.samples.end {
-            return Err(fail(format!(
-                "the partial render already has samples {:?}: nothing left to render up to {}",
-                meta.samples, req.samples.end
-            )));
-        }
-        req.samples = meta.samples.end..req.samples.end;
-        start = Some(film);
-    }
+    let start = match &job.resume {
+        Some(partial) => Some(resume_from(partial, &desc, hash, &mut req)?),
+        None => None,
+    };
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = job.threads {
         builder = builder.num_threads(n);
@@ -507,28 +462,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     if let (Some(reference), Some((path, max)), false) =
         (reference, &job.check_against, interrupted)
     {
-        let ours = limn::compare::RgbImage {
-            width: film.x1 - film.x0,
-            height: film.y1 - film.y0,
-            pixels: film.develop(),
-        };
-        let m =
-            limn::compare::compare(&ours, &reference).map_err(|e| e.at_key("--check-against"))?;
-        if !(m.relmse <= *max) {
-            return Err(Error {
-                kind: ErrorKind::CheckFailed,
-                place: Default::default(),
-                message: format!(
-                    "{} is further from {} than allowed: relMSE {:.4e} > {:.4e} (mean bias {:+.3}%, worst block {:.3}%)",
-                    job.output.display(),
-                    path.display(),
-                    m.relmse,
-                    max,
-                    m.mean_bias * 100.0,
-                    m.worst_block_bias * 100.0
-                ),
-            });
-        }
+        check_against(&film, &reference, &job.output, path, *max)?;
     }
     Ok(RenderOutcome {
         stats,
@@ -536,6 +470,103 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
         spp: held.len() as u32,
         estimated_relmse,
     })
+}
+
+/// The job's scene with its flags applied, checked against the size
+/// budget and against its own `--samples`.
+fn job_description(job: &RenderJob) -> Result<SceneDescription> {
+    let mut desc = limn::scene::load_scene_with(&job.scene, &job.sets, &job.defines, job.lenient)?;
+    job.overrides.apply(&mut desc)?;
+    desc.render.allow_huge = job.allow_huge;
+    check_inputs_kept(job, &desc)?;
+    limn::scene::limits::check_render_budget_with(&desc, job.allow_huge)?;
+    // A piece's samples are indices among the render's spp: past them it
+    // would be another render (and, with textures, filter for the wrong
+    // spp). Samples cost time, not memory, so the size budget has no say.
+    if let Some(r) = &job.samples {
+        if r.end > desc.render.spp {
+            return Err(Error::input(format!(
+                "--samples {}..{} reaches past the render's {} spp (give --spp {} or more)",
+                r.start, r.end, desc.render.spp, r.end
+            ))
+            .at_key("--samples"));
+        }
+    }
+    Ok(desc)
+}
+
+/// The film of a partial render to continue (`--resume`), after checking
+/// it is this render's: the same scene and settings, window and first
+/// sample, and footprints; `req` then asks for the samples it lacks.
+fn resume_from(
+    partial: &Path,
+    desc: &SceneDescription,
+    hash: u64,
+    req: &mut RenderRequest,
+) -> Result<Film> {
+    let (film, meta) = read_film(partial).map_err(|e| e.at_key("--resume"))?;
+    let fail = |m: String| Error::input(m).in_file(partial).at_key("--resume");
+    if let (Some(f), Some(g)) = (meta.footprint_spp, desc.footprint_spp()) {
+        if f != g {
+            return Err(fail(format!(
+                "the partial render filtered textures over footprints sized for {f} spp, \
+                 this render would size them for {g}: add --set render.footprint_spp={f} \
+                 to continue it with the same footprints"
+            )));
+        }
+    }
+    if meta.scene_hash != hash {
+        return Err(fail(
+            "the partial render is of another scene (or other settings)".into(),
+        ));
+    }
+    if meta.crop != req.crop || meta.samples.start != req.samples.start {
+        return Err(fail(format!(
+            "the partial render holds samples {:?} of {:?}; asked for {:?} of {:?}",
+            meta.samples, meta.crop, req.samples, req.crop
+        )));
+    }
+    if meta.samples.end >= req.samples.end {
+        return Err(fail(format!(
+            "the partial render already has samples {:?}: nothing left to render up to {}",
+            meta.samples, req.samples.end
+        )));
+    }
+    req.samples = meta.samples.end..req.samples.end;
+    Ok(film)
+}
+
+/// `--check-against`: the render's relMSE against the reference, an error
+/// of kind `CheckFailed` when above `max`.
+fn check_against(
+    film: &Film,
+    reference: &limn::compare::RgbImage,
+    output: &Path,
+    path: &Path,
+    max: f64,
+) -> Result<()> {
+    let ours = limn::compare::RgbImage {
+        width: film.x1 - film.x0,
+        height: film.y1 - film.y0,
+        pixels: film.develop(),
+    };
+    let m = limn::compare::compare(&ours, reference).map_err(|e| e.at_key("--check-against"))?;
+    if !(m.relmse <= max) {
+        return Err(Error {
+            kind: ErrorKind::CheckFailed,
+            place: Default::default(),
+            message: format!(
+                "{} is further from {} than allowed: relMSE {:.4e} > {:.4e} (mean bias {:+.3}%, worst block {:.3}%)",
+                output.display(),
+                path.display(),
+                m.relmse,
+                max,
+                m.mean_bias * 100.0,
+                m.worst_block_bias * 100.0
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Peak resident memory of this process in bytes (Linux), if known.

@@ -15,7 +15,7 @@ use cli::{
 use limn::scene::overrides::SetFlag;
 use limn::settings::{IntegratorKind, Named, SamplerKind, SphereSampling, TextureFilter};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -280,53 +280,8 @@ fn run(cli: Cli) -> ExitCode {
         }
         eprintln!("\ninterrupted: finishing the work in flight, then writing the image (again to quit now)");
     });
-    let printed = |r: limn::Result<String>| match r {
-        Ok(s) => {
-            print!("{s}");
-            ExitCode::SUCCESS
-        }
-        Err(e) => fail(&e),
-    };
-    match cli.command {
-        Some(Command::Info {
-            scene,
-            subdiv_levels,
-            geometry_cache,
-        }) => {
-            let overrides = Overrides {
-                subdiv_levels,
-                ..Default::default()
-            };
-            return printed(scene_info(&scene, &overrides, geometry_cache.as_deref()));
-        }
-        Some(Command::ExportMitsuba { scene, output }) => {
-            return printed(
-                limn::scene::load_scene(&scene)
-                    .and_then(|d| limn::io::mitsuba::export_mitsuba(&d, &output))
-                    .map(|p| format!("wrote {}\n", p.display())),
-            )
-        }
-        Some(Command::Compare {
-            a,
-            b,
-            heatmap,
-            json,
-        }) => return printed(compare_images(&a, &b, heatmap.as_deref(), json)),
-        Some(Command::Merge {
-            pieces,
-            output,
-            keep_sums,
-            check,
-            spp,
-        }) => {
-            return printed(match (check, spp, output) {
-                (true, Some(spp), _) => limn::merge::check_pieces(&pieces, spp),
-                (_, _, Some(out)) => limn::merge::merge_to(&pieces, &out, keep_sums),
-                // clap requires -o unless --check, and --spp with --check.
-                _ => Err(limn::error::Error::input("-o OUTPUT is required")),
-            });
-        }
-        None => {}
+    if let Some(command) = cli.command {
+        return run_command(command);
     }
     let a = cli.render;
     let Some(output) = a.output.clone() else {
@@ -355,6 +310,98 @@ fn run(cli: Cli) -> ExitCode {
         sampler: a.sampler,
         subdiv_levels: a.subdiv_levels,
     };
+    let jobs = render_jobs(&a, &output, many, &overrides);
+    // Two scenes writing one file would lose an image: refuse up front.
+    if let Err(e) = cli::check_distinct_outputs(&jobs) {
+        return fail(&e);
+    }
+    let mut worst: Option<limn::Error> = None;
+    let mut failures = 0;
+    for job in &jobs {
+        match render_one(job) {
+            Ok(true) => return ExitCode::from(130),
+            Ok(false) => {}
+            Err(e) => {
+                eprintln!("error: {e}");
+                failures += 1;
+                // Report the most serious kind (docs/ci.md): a failure of
+                // the run itself (I/O, internal) over bad input, and bad
+                // input over a failed --check-against, which at least
+                // rendered.
+                let rank = |k: limn::ErrorKind| match k {
+                    limn::ErrorKind::Runtime => 3,
+                    limn::ErrorKind::Input => 2,
+                    limn::ErrorKind::CheckFailed => 1,
+                };
+                if worst.as_ref().is_none_or(|w| rank(e.kind) > rank(w.kind)) {
+                    worst = Some(e);
+                }
+            }
+        }
+    }
+    match worst {
+        None => ExitCode::SUCCESS,
+        Some(e) => {
+            if a.scenes.len() > 1 {
+                eprintln!("{failures} of {} scenes failed", a.scenes.len());
+            }
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+/// A subcommand: `info`, `export-mitsuba`, `compare` or `merge`.
+fn run_command(command: Command) -> ExitCode {
+    let printed = |r: limn::Result<String>| match r {
+        Ok(s) => {
+            print!("{s}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(&e),
+    };
+    match command {
+        Command::Info {
+            scene,
+            subdiv_levels,
+            geometry_cache,
+        } => {
+            let overrides = Overrides {
+                subdiv_levels,
+                ..Default::default()
+            };
+            printed(scene_info(&scene, &overrides, geometry_cache.as_deref()))
+        }
+        Command::ExportMitsuba { scene, output } => printed(
+            limn::scene::load_scene(&scene)
+                .and_then(|d| limn::io::mitsuba::export_mitsuba(&d, &output))
+                .map(|p| format!("wrote {}\n", p.display())),
+        ),
+        Command::Compare {
+            a,
+            b,
+            heatmap,
+            json,
+        } => printed(compare_images(&a, &b, heatmap.as_deref(), json)),
+        Command::Merge {
+            pieces,
+            output,
+            keep_sums,
+            check,
+            spp,
+        } => {
+            printed(match (check, spp, output) {
+                (true, Some(spp), _) => limn::merge::check_pieces(&pieces, spp),
+                (_, _, Some(out)) => limn::merge::merge_to(&pieces, &out, keep_sums),
+                // clap requires -o unless --check, and --spp with --check.
+                _ => Err(limn::error::Error::input("-o OUTPUT is required")),
+            })
+        }
+    }
+}
+
+/// One job per scene: its output (NAME.exr or NAME.png in a folder), its
+/// reference and stats file, the flags every job shares.
+fn render_jobs(a: &RenderArgs, output: &Path, many: bool, overrides: &Overrides) -> Vec<RenderJob> {
     let ext = if a.format == FormatArg::Png {
         "png"
     } else {
@@ -369,7 +416,7 @@ fn run(cli: Cli) -> ExitCode {
         let out = if many {
             output.join(format!("{stem}.{ext}"))
         } else {
-            output.clone()
+            output.to_path_buf()
         };
         let check = match (&a.check_against, a.max_relmse) {
             (Some(r), Some(m)) if r.is_dir() => Some((r.join(format!("{stem}.exr")), m)),
@@ -412,43 +459,7 @@ fn run(cli: Cli) -> ExitCode {
         };
         jobs.push(job);
     }
-    // Two scenes writing one file would lose an image: refuse up front.
-    if let Err(e) = cli::check_distinct_outputs(&jobs) {
-        return fail(&e);
-    }
-    let mut worst: Option<limn::Error> = None;
-    let mut failures = 0;
-    for job in &jobs {
-        match render_one(job) {
-            Ok(true) => return ExitCode::from(130),
-            Ok(false) => {}
-            Err(e) => {
-                eprintln!("error: {e}");
-                failures += 1;
-                // Report the most serious kind (docs/ci.md): a failure of
-                // the run itself (I/O, internal) over bad input, and bad
-                // input over a failed --check-against, which at least
-                // rendered.
-                let rank = |k: limn::ErrorKind| match k {
-                    limn::ErrorKind::Runtime => 3,
-                    limn::ErrorKind::Input => 2,
-                    limn::ErrorKind::CheckFailed => 1,
-                };
-                if worst.as_ref().is_none_or(|w| rank(e.kind) > rank(w.kind)) {
-                    worst = Some(e);
-                }
-            }
-        }
-    }
-    match worst {
-        None => ExitCode::SUCCESS,
-        Some(e) => {
-            if a.scenes.len() > 1 {
-                eprintln!("{failures} of {} scenes failed", a.scenes.len());
-            }
-            ExitCode::from(e.exit_code() as u8)
-        }
-    }
+    jobs
 }
 
 /// Render one job with progress and a summary; Ok(true) if interrupted.

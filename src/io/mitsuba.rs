@@ -23,6 +23,7 @@ use crate::geometry::mesh::MeshData;
 use crate::io::output::write_atomically;
 use crate::scene::description::*;
 use crate::scene::geometry::{shape_geometry, WorldGeometry};
+use crate::settings::Named;
 use glam::{DVec2, DVec3};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -44,8 +45,6 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         |e: std::io::Error, p: &Path| Error::runtime(format!("cannot write {}: {e}", p.display()));
     std::fs::create_dir_all(dir.join("meshes")).map_err(|e| fail(e, dir))?;
     let mut xml = String::new();
-    let r = &desc.render;
-    let c = &desc.camera;
     let _ = writeln!(xml, "<?xml version=\"1.0\" encoding=\"utf-8\"?>");
     let _ = writeln!(
         xml,
@@ -53,6 +52,32 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         desc.file.display()
     );
     let _ = writeln!(xml, "<scene version=\"3.0.0\">");
+    integrator_xml(&mut xml, &desc.render)?;
+    sensor_xml(&mut xml, desc)?;
+    let mut textures: HashMap<PathBuf, String> = HashMap::new();
+    for (i, m) in desc.materials.iter().enumerate() {
+        let _ = writeln!(
+            xml,
+            "{}",
+            material_xml(i, m, desc.render.texture_filter, dir, &mut textures)?
+        );
+    }
+    let room = crate::scene::limits::max_triangles(desc.render.allow_huge);
+    for (i, sd) in desc.shapes.iter().enumerate() {
+        shape_xml(&mut xml, i, sd, room, dir)?;
+    }
+    emitters_xml(&mut xml, desc, dir, &mut textures)?;
+    let _ = writeln!(xml, "</scene>");
+    let path = dir.join("scene.xml");
+    write_atomically(&path, |w| {
+        w.write_all(xml.as_bytes()).map_err(|e| e.to_string())
+    })?;
+    Ok(path)
+}
+
+/// The `<integrator>`: `path`, or the `aov` of an AOV integrator Mitsuba
+/// has.
+fn integrator_xml(xml: &mut String, r: &RenderSettings) -> Result<()> {
     match r.integrator {
         IntegratorKind::Path => {
             let _ = writeln!(xml, "    <integrator type=\"path\">");
@@ -99,7 +124,13 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
             .at_key("render.integrator"));
         }
     }
+    Ok(())
+}
 
+/// The `<sensor>`: the camera, its sampler and its film.
+fn sensor_xml(xml: &mut String, desc: &SceneDescription) -> Result<()> {
+    let r = &desc.render;
+    let c = &desc.camera;
     // Without clipping planes of its own, the camera gets ones outside
     // the scene: Mitsuba's near_clip defaults to 0.01, which would cut
     // into a small scene.
@@ -111,13 +142,8 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
     let far = ((hi - c.eye).abs().max(lo - c.eye).abs()).length() * 4.0 + extent;
     let _ = writeln!(xml, "    <sensor type=\"perspective\">");
     let _ = writeln!(xml, "        <float name=\"fov\" value=\"{}\"/>", c.fov);
-    let axis = match c.fov_axis {
-        FovAxis::X => "x",
-        FovAxis::Y => "y",
-        FovAxis::Diagonal => "diagonal",
-        FovAxis::Smaller => "smaller",
-        FovAxis::Larger => "larger",
-    };
+    // Mitsuba's fov_axis names are the scene format's.
+    let axis = c.fov_axis.name();
     let _ = writeln!(xml, "        <string name=\"fov_axis\" value=\"{axis}\"/>");
     let _ = writeln!(
         xml,
@@ -196,70 +222,77 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
     }
     let _ = writeln!(xml, "        </film>");
     let _ = writeln!(xml, "    </sensor>");
+    Ok(())
+}
 
-    let mut textures: HashMap<PathBuf, String> = HashMap::new();
-    for (i, m) in desc.materials.iter().enumerate() {
-        let _ = writeln!(
-            xml,
-            "{}",
-            material_xml(i, m, desc.render.texture_filter, dir, &mut textures)?
-        );
-    }
-
-    let room = crate::scene::limits::max_triangles(desc.render.allow_huge);
-    for (i, sd) in desc.shapes.iter().enumerate() {
-        let geometry = shape_geometry(sd, room)?;
-        let emitter = sd
-            .emission
-            .filter(|e| e.max_element() > 0.0)
-            .map(|e| format!("        <emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>\n", rgb(e)))
-            .unwrap_or_default();
-        let _ = writeln!(xml, "    <!-- {} -->", sd.name.replace("--", "- -"));
-        match geometry {
-            WorldGeometry::Sphere { center, radius } => {
-                let _ = writeln!(xml, "    <shape type=\"sphere\">");
+/// One `<shape>`, its mesh written to `meshes/shapeI.ply` under `dir`.
+fn shape_xml(xml: &mut String, i: usize, sd: &ShapeDesc, room: u64, dir: &Path) -> Result<()> {
+    let geometry = shape_geometry(sd, room)?;
+    let emitter = sd
+        .emission
+        .filter(|e| e.max_element() > 0.0)
+        .map(|e| {
+            format!(
+                "        <emitter type=\"area\"><rgb name=\"radiance\" value=\"{}\"/></emitter>\n",
+                rgb(e)
+            )
+        })
+        .unwrap_or_default();
+    let _ = writeln!(xml, "    <!-- {} -->", sd.name.replace("--", "- -"));
+    match geometry {
+        WorldGeometry::Sphere { center, radius } => {
+            let _ = writeln!(xml, "    <shape type=\"sphere\">");
+            let _ = writeln!(
+                xml,
+                "        <point name=\"center\" x=\"{}\" y=\"{}\" z=\"{}\"/>",
+                center.x, center.y, center.z
+            );
+            let _ = writeln!(xml, "        <float name=\"radius\" value=\"{radius}\"/>");
+        }
+        WorldGeometry::Disk { center, u, v, flip } => {
+            // Local z goes to the front normal (unit), so the matrix's
+            // determinant has the sign that puts Mitsuba's normal
+            // (the inverse transpose of +z) on the same side.
+            let n = u.cross(v).normalize() * if flip { -1.0 } else { 1.0 };
+            let cols = [u, v, n, center];
+            let value: Vec<String> = (0..3)
+                .flat_map(|r| (0..4).map(move |c| cols[c][r].to_string()))
+                .chain(["0", "0", "0", "1"].map(String::from))
+                .collect();
+            let _ = writeln!(xml, "    <shape type=\"disk\">");
+            let _ = writeln!(
+                xml,
+                "        <transform name=\"to_world\"><matrix value=\"{}\"/></transform>",
+                value.join(" ")
+            );
+        }
+        WorldGeometry::Mesh(md) => {
+            let file = format!("meshes/shape{i}.ply");
+            let flat = md.normals.is_empty();
+            write_ply(&dir.join(&file), &md)?;
+            let _ = writeln!(xml, "    <shape type=\"ply\">");
+            let _ = writeln!(xml, "        <string name=\"filename\" value=\"{file}\"/>");
+            if flat {
                 let _ = writeln!(
                     xml,
-                    "        <point name=\"center\" x=\"{}\" y=\"{}\" z=\"{}\"/>",
-                    center.x, center.y, center.z
+                    "        <boolean name=\"face_normals\" value=\"true\"/>"
                 );
-                let _ = writeln!(xml, "        <float name=\"radius\" value=\"{radius}\"/>");
-            }
-            WorldGeometry::Disk { center, u, v, flip } => {
-                // Local z goes to the front normal (unit), so the matrix's
-                // determinant has the sign that puts Mitsuba's normal
-                // (the inverse transpose of +z) on the same side.
-                let n = u.cross(v).normalize() * if flip { -1.0 } else { 1.0 };
-                let cols = [u, v, n, center];
-                let value: Vec<String> = (0..3)
-                    .flat_map(|r| (0..4).map(move |c| cols[c][r].to_string()))
-                    .chain(["0", "0", "0", "1"].map(String::from))
-                    .collect();
-                let _ = writeln!(xml, "    <shape type=\"disk\">");
-                let _ = writeln!(
-                    xml,
-                    "        <transform name=\"to_world\"><matrix value=\"{}\"/></transform>",
-                    value.join(" ")
-                );
-            }
-            WorldGeometry::Mesh(md) => {
-                let file = format!("meshes/shape{i}.ply");
-                let flat = md.normals.is_empty();
-                write_ply(&dir.join(&file), &md)?;
-                let _ = writeln!(xml, "    <shape type=\"ply\">");
-                let _ = writeln!(xml, "        <string name=\"filename\" value=\"{file}\"/>");
-                if flat {
-                    let _ = writeln!(
-                        xml,
-                        "        <boolean name=\"face_normals\" value=\"true\"/>"
-                    );
-                }
             }
         }
-        let _ = writeln!(xml, "        <ref id=\"mat{}\"/>", sd.material);
-        xml.push_str(&emitter);
-        let _ = writeln!(xml, "    </shape>");
     }
+    let _ = writeln!(xml, "        <ref id=\"mat{}\"/>", sd.material);
+    xml.push_str(&emitter);
+    let _ = writeln!(xml, "    </shape>");
+    Ok(())
+}
+
+/// The point lights, the constant environment and the environment map.
+fn emitters_xml(
+    xml: &mut String,
+    desc: &SceneDescription,
+    dir: &Path,
+    textures: &mut HashMap<PathBuf, String>,
+) -> Result<()> {
     for pl in &desc.point_lights {
         let _ = writeln!(xml, "    <emitter type=\"point\">");
         let _ = writeln!(
@@ -282,7 +315,7 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
         );
     }
     if let Some(e) = &desc.environment_map {
-        let name = copy_texture(&e.file, dir, &mut textures)?;
+        let name = copy_texture(&e.file, dir, textures)?;
         let m = e.to_world;
         let rows: Vec<String> = (0..4)
             .flat_map(|r| {
@@ -302,12 +335,7 @@ pub fn export_mitsuba(desc: &SceneDescription, dir: &Path) -> Result<PathBuf> {
             rows.join(" ")
         );
     }
-    let _ = writeln!(xml, "</scene>");
-    let path = dir.join("scene.xml");
-    write_atomically(&path, |w| {
-        w.write_all(xml.as_bytes()).map_err(|e| e.to_string())
-    })?;
-    Ok(path)
+    Ok(())
 }
 
 fn material_xml(

@@ -301,7 +301,6 @@ pub fn render_request(
     let (w, h) = (scene.settings.width, scene.settings.height);
     let c = req.crop;
     let filter = Filter::from(scene.settings.filter);
-    let margin = filter.margin() as i64;
     let ts = tile_size(filter);
     let tiles: Vec<(u32, u32)> = (c.y0..c.y1)
         .step_by(ts as usize)
@@ -317,16 +316,7 @@ pub fn render_request(
         }
         None => Film::window(w, h, c.x0, c.y0, c.x1, c.y1),
     };
-    // Pass boundaries at absolute multiples of PASS_SAMPLES.
-    let mut passes = Vec::new();
-    let mut s = req.samples.start;
-    while s < req.samples.end {
-        // In u64: the next multiple past the last one below 2^32 is 2^32.
-        let next = (s as u64 / PASS_SAMPLES as u64 + 1) * PASS_SAMPLES as u64;
-        let e = next.min(req.samples.end as u64) as u32;
-        passes.push(s..e);
-        s = e;
-    }
+    let passes = passes(req.samples.clone());
     let units = (tiles.len() * passes.len()) as u64;
     let done = AtomicU64::new(0);
     let samples_done = AtomicU64::new(0);
@@ -364,76 +354,15 @@ pub fn render_request(
             .for_each(|(&(x0, y0), (sums, counts))| {
                 let x1 = (x0 + ts).min(c.x1);
                 let y1 = (y0 + ts).min(c.y1);
-                sums.fill(PixelSums::default());
-                *counts = RayCounts::default();
-                let mut bad = 0u64;
-                // Source pixels: the tile and the margin its filter reaches.
-                let sx0 = (x0 as i64 - margin).max(0) as u32;
-                let sy0 = (y0 as i64 - margin).max(0) as u32;
-                let sx1 = (x1 as i64 + margin).min(w as i64) as u32;
-                let sy1 = (y1 as i64 + margin).min(h as i64) as u32;
-                let mut splat = |(qx, qy): (u32, u32), pos: Vec2, l: Vec3| {
-                    let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
-                    if !l.is_finite() {
-                        // Count each dropped sample once, in its own tile.
-                        if own {
-                            bad += 1;
-                        }
-                        return;
-                    }
-                    film::splat(filter, sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
-                };
-                let region = (sx0, sy0, sx1, sy1);
-                if scene.settings.integrator == IntegratorKind::Path
-                    && req.engine == PathEngine::Wavefront
-                {
-                    // The tile's paths in wavefronts of up to BATCH_PATHS,
-                    // splatted in the order the loop below splats them.
-                    // Nothing in here may call into rayon: a stolen tile
-                    // on this thread would find the wavefront borrowed.
-                    WAVEFRONT.with_borrow_mut(|(wf, at)| {
-                        // Whole pixels to a wavefront, so that the loop
-                        // filling it does not also run it (the run inlined
-                        // into it made each push a call).
-                        let pixels = ((sx1 - sx0) * (sy1 - sy0)) as usize;
-                        let per_batch = (BATCH_PATHS / pass.len().max(1)).max(1);
-                        for first in (0..pixels).step_by(per_batch) {
-                            wf.clear();
-                            at.clear();
-                            let batch = first..(first + per_batch).min(pixels);
-                            camera_groups_of(scene, region, batch, pass.clone(), |q, g| {
-                                // A literal None without differentials:
-                                // copying the group's None would copy its
-                                // undefined payload too (1.02-1.03x the
-                                // time without this; docs/performance.md).
-                                wf.paths.extend(g.rays.iter().zip(g.samplers).map(
-                                    |(&(ray, rd), sampler)| {
-                                        let rd = if scene.differentials { rd } else { None };
-                                        PathState::new(ray, rd, sampler.clone())
-                                    },
-                                ));
-                                at.extend(g.pos.iter().map(|&pos| (q, pos)));
-                            });
-                            counts.camera += wf.paths.len() as u64;
-                            wf.run(scene, counts);
-                            for (path, &(q, pos)) in wf.paths.iter().zip(at.iter()) {
-                                splat(q, pos, path.result);
-                            }
-                        }
-                        wf.clear();
-                        at.clear();
-                    });
-                } else {
-                    camera_samples(
-                        scene,
-                        region,
-                        pass.clone(),
-                        |q, pos, ray, rd, mut sampler| {
-                            let l = estimate(scene, &ray, rd.as_ref(), &mut sampler, counts);
-                            splat(q, pos, l);
-                        },
-                    );
-                }
+                let bad = trace_tile(
+                    scene,
+                    req.engine,
+                    filter,
+                    (x0, y0, x1, y1),
+                    &pass,
+                    sums,
+                    counts,
+                );
                 dropped.fetch_add(bad, Ordering::Relaxed);
                 {
                     let band = &bands[((y0 - c.y0) / ts) as usize];
@@ -478,6 +407,106 @@ pub fn render_request(
         samples_done: req.samples.start..reached,
     };
     Ok((film, stats))
+}
+
+/// `samples` in passes whose boundaries are absolute multiples of
+/// `PASS_SAMPLES`, so that a resumed render's passes are the whole
+/// render's.
+fn passes(samples: Range<u32>) -> Vec<Range<u32>> {
+    let mut passes = Vec::new();
+    let mut s = samples.start;
+    while s < samples.end {
+        // In u64: the next multiple past the last one below 2^32 is 2^32.
+        let next = (s as u64 / PASS_SAMPLES as u64 + 1) * PASS_SAMPLES as u64;
+        let e = next.min(samples.end as u64) as u32;
+        passes.push(s..e);
+        s = e;
+    }
+    passes
+}
+
+/// One pass's samples over one tile, `(x0, y0, x1, y1)`: the tile's own
+/// pixels and the margin the filter reaches around it, splatted into the
+/// tile's `sums`. Returns how many samples were dropped as not finite.
+fn trace_tile(
+    scene: &Scene,
+    engine: PathEngine,
+    filter: Filter,
+    (x0, y0, x1, y1): (u32, u32, u32, u32),
+    pass: &Range<u32>,
+    sums: &mut [PixelSums],
+    counts: &mut RayCounts,
+) -> u64 {
+    let (w, h) = (scene.settings.width, scene.settings.height);
+    let margin = filter.margin() as i64;
+    sums.fill(PixelSums::default());
+    *counts = RayCounts::default();
+    let mut bad = 0u64;
+    // Source pixels: the tile and the margin its filter reaches.
+    let sx0 = (x0 as i64 - margin).max(0) as u32;
+    let sy0 = (y0 as i64 - margin).max(0) as u32;
+    let sx1 = (x1 as i64 + margin).min(w as i64) as u32;
+    let sy1 = (y1 as i64 + margin).min(h as i64) as u32;
+    let mut splat = |(qx, qy): (u32, u32), pos: Vec2, l: Vec3| {
+        let own = qx >= x0 && qx < x1 && qy >= y0 && qy < y1;
+        if !l.is_finite() {
+            // Count each dropped sample once, in its own tile.
+            if own {
+                bad += 1;
+            }
+            return;
+        }
+        film::splat(filter, sums, (x0, y0, x1, y1), (qx, qy), own, pos, l);
+    };
+    let region = (sx0, sy0, sx1, sy1);
+    if scene.settings.integrator == IntegratorKind::Path && engine == PathEngine::Wavefront {
+        // The tile's paths in wavefronts of up to BATCH_PATHS,
+        // splatted in the order the loop below splats them.
+        // Nothing in here may call into rayon: a stolen tile
+        // on this thread would find the wavefront borrowed.
+        WAVEFRONT.with_borrow_mut(|(wf, at)| {
+            // Whole pixels to a wavefront, so that the loop
+            // filling it does not also run it (the run inlined
+            // into it made each push a call).
+            let pixels = ((sx1 - sx0) * (sy1 - sy0)) as usize;
+            let per_batch = (BATCH_PATHS / pass.len().max(1)).max(1);
+            for first in (0..pixels).step_by(per_batch) {
+                wf.clear();
+                at.clear();
+                let batch = first..(first + per_batch).min(pixels);
+                camera_groups_of(scene, region, batch, pass.clone(), |q, g| {
+                    // A literal None without differentials:
+                    // copying the group's None would copy its
+                    // undefined payload too (1.02-1.03x the
+                    // time without this; docs/performance.md).
+                    wf.paths
+                        .extend(g.rays.iter().zip(g.samplers).map(|(&(ray, rd), sampler)| {
+                            let rd = if scene.differentials { rd } else { None };
+                            PathState::new(ray, rd, sampler.clone())
+                        }));
+                    at.extend(g.pos.iter().map(|&pos| (q, pos)));
+                });
+                counts.camera += wf.paths.len() as u64;
+                wf.run(scene, counts);
+                for (path, &(q, pos)) in wf.paths.iter().zip(at.iter()) {
+                    splat(q, pos, path.result);
+                }
+            }
+            wf.clear();
+            at.clear();
+        });
+    } else {
+        camera_samples(
+            scene,
+            region,
+            pass.clone(),
+            |q, pos, ray, rd, mut sampler| {
+                let l = estimate(scene, &ray, rd.as_ref(), &mut sampler, counts);
+                splat(q, pos, l);
+            },
+        );
+    }
+    bad
 }
 
 /// Light paths traced in one job of `light_pass`.
