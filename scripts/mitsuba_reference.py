@@ -144,8 +144,12 @@ def main():
             sys.exit(f"--film: the film is {sensor.film().crop_size()} after the change, not {fw}x{fh}")
     width, height = (int(v) for v in sensor.film().crop_size())
     if args.pass_spp == 0:
+        # The largest power of two that divides spp and keeps a pass's
+        # samples under 2^24, leaving at least two passes for --variance.
+        min_passes = 2 if args.variance else 1
         args.pass_spp = 1
         while (args.spp % (2 * args.pass_spp) == 0
+               and args.spp // (2 * args.pass_spp) >= min_passes
                and width * height * 2 * args.pass_spp <= 1 << 24):
             args.pass_spp *= 2
     if args.spp % args.pass_spp != 0:

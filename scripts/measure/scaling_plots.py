@@ -32,15 +32,18 @@ n = [r["triangles"] for r in t]
 
 fig, ax = plt.subplots(figsize=(6, 4))
 ax.plot(n, [r["render_s"] for r in t], "o-", label="limn render")
-# A logarithmic fit through the points: a + b·log2(n).
+# A logarithmic fit through the points, a + b·log2(n), where there are
+# two triangle counts or more to fit.
 xs = [math.log2(v) for v in n]
 ys = [r["render_s"] for r in t]
 mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
-b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
-a = my - b * mx
-ax.plot(n, [a + b * x for x in xs], "--", color="0.5", label=f"{a:.2f} + {b:.3f}·log2(n) s")
+sxx = sum((x - mx) ** 2 for x in xs)
+if sxx > 0:
+    b = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
+    a = my - b * mx
+    ax.plot(n, [a + b * x for x in xs], "--", color="0.5", label=f"{a:.2f} + {b:.3f}·log2(n) s")
 ax.set_xscale("log")
-ax.set_xlabel("triangles (Spot, Loop subdivision levels 0–7)")
+ax.set_xlabel(f"triangles (Spot, {len(n)} Loop subdivision levels)")
 ax.set_ylabel("render seconds")
 ax.set_ylim(bottom=0)
 ax.set_title("Render time against triangle count")
