@@ -4,6 +4,15 @@
 //! serde types) → [`scene::build`] (meshes, transforms, the numeric frame) →
 //! [`accel`] (BVH) → [`integrator`] over the camera's tiles → [`render::film`]
 //! → image files in [`io`].
+//!
+//! The API for programs that render: [`scene::load_scene`] (or
+//! [`scene::parse_scene_str`]), [`scene::build_scene`], [`render::render`]
+//! or [`render::render_request`], then [`io::output`] or the film's
+//! `develop()`; [`compare`] and [`merge`] work on the images and pieces.
+//! The other modules are public so that tests and benches can enter the
+//! pipeline at any stage (a BSDF, a BVH, a sampler), from the bottom up:
+//! [`settings`] and [`sampling`]; [`geometry`], [`camera`] and
+//! [`subdivision`]; [`accel`], [`material`] and [`light`]; [`integrator`].
 
 // `!(x > 0.0)` is how this code says "not positive, or NaN": the negated
 // comparison is deliberate wherever it appears.

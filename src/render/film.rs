@@ -219,7 +219,7 @@ impl Film {
 
     /// The relMSE the image is expected to have against the converged one,
     /// estimated from each pixel's sample variance: the mean over pixels
-    /// and channels of Var[L]/n / (mean² + 0.01) (the `render compare`
+    /// and channels of Var\[L\]/n / (mean² + 0.01) (the `render compare`
     /// relMSE's form). Box-filter exact for independent samples; for wider
     /// filters, an estimate. Stratified (Sobol') samples have the same
     /// per-sample variance but a mean closer to the truth, so for them this

@@ -1,8 +1,8 @@
 //! TOML → validated [`SceneDescription`], following `docs/scene-format.md`.
 //!
 //! Two reads of the text: first into a generic tree that keeps the span of
-//! every key and value ([`tree::Node`]), which only fails on TOML syntax;
-//! then into the serde schema ([`schema`]), which rejects unknown keys and
+//! every key and value (`tree::Node`), which only fails on TOML syntax;
+//! then into the serde schema (`schema`), which rejects unknown keys and
 //! tables of the wrong type. The schema's leaves are checked here, one key
 //! at a time, with the key path at hand; the tree gives every error its key
 //! path, line and column.
