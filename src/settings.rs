@@ -135,15 +135,6 @@ impl WrapMode {
             WrapMode::Clamp => i.clamp(0, n - 1),
         }) as usize
     }
-
-    /// The name the scene file and Mitsuba's `wrap_mode` use.
-    pub fn name(self) -> &'static str {
-        match self {
-            WrapMode::Repeat => "repeat",
-            WrapMode::Mirror => "mirror",
-            WrapMode::Clamp => "clamp",
-        }
-    }
 }
 
 /// A rough surface's microfacet distribution.
@@ -252,4 +243,25 @@ impl Named for FovAxis {
         ("smaller", FovAxis::Smaller),
         ("larger", FovAxis::Larger),
     ];
+}
+
+/// The same names as Mitsuba's `wrap_mode`.
+impl Named for WrapMode {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("repeat", WrapMode::Repeat),
+        ("mirror", WrapMode::Mirror),
+        ("clamp", WrapMode::Clamp),
+    ];
+}
+
+impl Named for Distribution {
+    const NAMES: &'static [(&'static str, Self)] = &[
+        ("ggx", Distribution::Ggx),
+        ("beckmann", Distribution::Beckmann),
+    ];
+}
+
+impl Named for BetaRule {
+    const NAMES: &'static [(&'static str, Self)] =
+        &[("loop", BetaRule::Loop), ("warren", BetaRule::Warren)];
 }

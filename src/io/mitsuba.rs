@@ -388,7 +388,7 @@ fn material_xml(
                      <string name=\"distribution\" value=\"{}\"/>{alpha}\
                      <boolean name=\"sample_visible\" value=\"true\"/>\
                      <rgb name=\"eta\" value=\"{}\"/><rgb name=\"k\" value=\"{}\"/>{tint}",
-                    distribution_name(*distribution),
+                    distribution.name(),
                     rgb(*eta),
                     rgb(*k)
                 )
@@ -414,7 +414,7 @@ fn material_xml(
                 format!(
                     "<string name=\"distribution\" value=\"{}\"/>\
                      <float name=\"alpha\" value=\"{roughness}\"/>",
-                    distribution_name(*distribution)
+                    distribution.name()
                 )
             } else {
                 String::new()
@@ -431,13 +431,6 @@ fn material_xml(
         }
     };
     Ok(format!("    {inner}"))
-}
-
-fn distribution_name(d: Distribution) -> &'static str {
-    match d {
-        Distribution::Ggx => "ggx",
-        Distribution::Beckmann => "beckmann",
-    }
 }
 
 /// A colour or texture as the Mitsuba parameter `param`.

@@ -78,10 +78,6 @@ pub(crate) struct Key {
 }
 
 impl Node {
-    fn bare(value: Value) -> Self {
-        Node { span: None, value }
-    }
-
     /// The entries of a table, or none.
     pub fn entries(&self) -> &[(Key, Node)] {
         match &self.value {
@@ -484,38 +480,6 @@ impl<'de> Visitor<'de> for KeyVisitor {
     }
 }
 
-/// Visits the scalar and array cases shared by [`NodeVisitor`] and
-/// [`BareVisitor`].
-macro_rules! scalar_visits {
-    ($wrap:expr) => {
-        fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
-            Ok($wrap(Value::Bool(v)))
-        }
-        fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
-            Ok($wrap(Value::Int(v)))
-        }
-        fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
-            match i64::try_from(v) {
-                Ok(i) => Ok($wrap(Value::Int(i))),
-                Err(_) => Ok($wrap(Value::Float(v as f64))),
-            }
-        }
-        fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
-            Ok($wrap(Value::Float(v)))
-        }
-        fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
-            Ok($wrap(Value::Str(v.to_owned())))
-        }
-        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
-            let mut items = Vec::new();
-            while let Some(item) = seq.next_element::<Node>()? {
-                items.push(item);
-            }
-            Ok($wrap(Value::Array(items)))
-        }
-    };
-}
-
 /// Reads the rest of a table (or a date-time) whose first key is `first`.
 fn rest_of_table<'de, A: MapAccess<'de>>(
     first: Option<Key>,
@@ -535,6 +499,7 @@ fn rest_of_table<'de, A: MapAccess<'de>>(
     Ok(Value::Table(Table::new(entries)))
 }
 
+/// A node, through [`Deserializer`]'s span fields (its only way in).
 struct NodeVisitor;
 
 impl<'de> Visitor<'de> for NodeVisitor {
@@ -543,8 +508,6 @@ impl<'de> Visitor<'de> for NodeVisitor {
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str("a TOML value")
     }
-
-    scalar_visits!(Node::bare);
 
     fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Node, A::Error> {
         let (span, Bare(value)) = read_span::<A, Bare>(map)?;
@@ -561,7 +524,25 @@ impl<'de> Visitor<'de> for BareVisitor {
         f.write_str("a TOML value")
     }
 
-    scalar_visits!(std::convert::identity);
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
+        Ok(Value::Bool(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+        Ok(Value::Int(v))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+        Ok(Value::Float(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+        Ok(Value::Str(v.to_owned()))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut items = Vec::new();
+        while let Some(item) = seq.next_element::<Node>()? {
+            items.push(item);
+        }
+        Ok(Value::Array(items))
+    }
 
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
         let first = map.next_key::<Key>()?;

@@ -6,6 +6,7 @@ use crate::error::{Error, Result};
 use crate::scene::description::{Distribution, MaterialDesc, Rgb, TextureDesc, WrapMode};
 use crate::scene::schema;
 use crate::scene::tree::{self, KeyPath, Node, Value};
+use crate::settings::Named;
 use glam::{DVec2, DVec3};
 
 impl Ctx<'_> {
@@ -47,14 +48,7 @@ impl Ctx<'_> {
             ],
         )?;
         let distribution = match &m.distribution {
-            Some(n) => self.choice(
-                n,
-                &p.key("distribution"),
-                &[
-                    ("ggx", Distribution::Ggx),
-                    ("beckmann", Distribution::Beckmann),
-                ],
-            )?,
+            Some(n) => self.choice(n, &p.key("distribution"), Distribution::NAMES)?,
             None => Distribution::Ggx,
         };
         let roughness = match &m.roughness {
@@ -324,15 +318,7 @@ impl Ctx<'_> {
                 // limn extensions: Mitsuba's `wrap_mode` and `raw`.
                 let wrap = match &t.wrap {
                     None => WrapMode::Repeat,
-                    Some(n) => self.choice(
-                        n,
-                        &p.key("wrap"),
-                        &[
-                            ("repeat", WrapMode::Repeat),
-                            ("mirror", WrapMode::Mirror),
-                            ("clamp", WrapMode::Clamp),
-                        ],
-                    )?,
+                    Some(n) => self.choice(n, &p.key("wrap"), WrapMode::NAMES)?,
                 };
                 let raw = match &t.raw {
                     None => false,

@@ -11,6 +11,7 @@ use crate::scene::description::{
 };
 use crate::scene::schema;
 use crate::scene::tree::{KeyPath, Node, Value};
+use crate::settings::Named;
 use glam::{DMat4, DQuat, DVec2, DVec3};
 
 impl Ctx<'_> {
@@ -426,12 +427,8 @@ impl Ctx<'_> {
                 ))
             }
         };
-        let beta = self.optional_choice(
-            &d.beta,
-            &p.key("beta"),
-            &[("loop", BetaRule::Loop), ("warren", BetaRule::Warren)],
-            BetaRule::Loop,
-        )?;
+        let beta =
+            self.optional_choice(&d.beta, &p.key("beta"), BetaRule::NAMES, BetaRule::Loop)?;
         let limit = match &d.limit {
             Some(n) => self.boolean(n, &p.key("limit"))?,
             None => true,
