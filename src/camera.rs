@@ -1,6 +1,6 @@
 //! The perspective (pinhole) camera.
 
-use crate::geometry::{Ray, RayDifferential};
+use crate::geometry::{CameraCell, Ray, RayDifferential};
 use crate::settings::FovAxis;
 use glam::{DVec2, DVec3, Vec2, Vec3};
 
@@ -203,6 +203,7 @@ impl Camera {
                         ry_origin: eye,
                         ry_direction: dy.as_vec3(),
                         centre: cell_centre(films[l], step),
+                        camera: Some(self.camera_cell(inv_len[l], step, 0.0)),
                     }),
                 )
             }),
@@ -249,6 +250,18 @@ impl Camera {
         )
     }
 
+    /// The changes of a ray's direction per film step that keep it the
+    /// exact ray through the film (`CameraCell`), for the ray whose
+    /// unnormalized direction has 1 / length `inv_len`, `shift` from the eye.
+    #[inline(always)]
+    fn camera_cell(&self, inv_len: f64, step: Vec2, shift: f64) -> CameraCell {
+        CameraCell {
+            dx: (self.per_pixel_x * (step.x as f64 * inv_len)).as_vec3(),
+            dy: (self.per_pixel_y * (step.y as f64 * inv_len)).as_vec3(),
+            shift: shift as f32,
+        }
+    }
+
     /// The ray through `film` and, for its two offset rays, the rays
     /// through `film + (step, 0)` and `film + (0, step)` (one step right
     /// and one down). The offset rays start as far from the eye along
@@ -266,6 +279,7 @@ impl Camera {
                 ry_origin: from_eye(dy),
                 ry_direction: dy.as_vec3(),
                 centre: cell_centre(film, step),
+                camera: Some(self.camera_cell(inv_len, step, shift)),
             },
         )
     }

@@ -41,16 +41,24 @@ pub enum TextureFilter {
     /// An elliptical Gaussian over the footprint's ellipse at the level of
     /// its minor axis; checkerboards box-filtered analytically.
     Ewa,
+    /// The average over the sample's film cell: images by a grid of
+    /// bilinear lookups over the cell's footprint (exact projective map at
+    /// a camera ray's first hit), checkerboards box-filtered analytically.
+    Box,
 }
 
 /// The filter a scene gets when it names none (docs/textures.md has the
-/// measurements that chose it).
-pub const DEFAULT_TEXTURE_FILTER: TextureFilter = TextureFilter::Ewa;
+/// measurements that chose it: on grazing planes it is below `none`,
+/// `bilinear` and `ewa` at every spp).
+pub const DEFAULT_TEXTURE_FILTER: TextureFilter = TextureFilter::Box;
 
 impl TextureFilter {
     /// Whether the filter reads a footprint, so rays carry differentials.
     pub fn uses_footprint(self) -> bool {
-        matches!(self, TextureFilter::Trilinear | TextureFilter::Ewa)
+        matches!(
+            self,
+            TextureFilter::Trilinear | TextureFilter::Ewa | TextureFilter::Box
+        )
     }
 }
 
@@ -225,6 +233,7 @@ impl Named for TextureFilter {
         ("bilinear", TextureFilter::Bilinear),
         ("trilinear", TextureFilter::Trilinear),
         ("ewa", TextureFilter::Ewa),
+        ("box", TextureFilter::Box),
     ];
 }
 

@@ -127,7 +127,7 @@ fn test_spp(name: &str) -> u32 {
         "envmap" => 1024,
         "mi-matpreview" => 256,
         // Texture filtering must converge to the point-sampled image.
-        "grazing-checker" | "grazing-texture" => 256,
+        "grazing-checker" | "grazing-texture" | "grazing-photo" => 256,
         "hide-emitters" => 128,
         "disk" => 256,
         _ => 64,
@@ -836,6 +836,24 @@ fn every_imported_mitsuba_scene_agrees_with_mitsuba_reading_it() {
 #[test]
 fn every_convention_scene_agrees_with_its_mitsuba_reference() {
     check_all("tests/scenes", 4);
+}
+
+/// The convention scene that reads a photograph from ../shared/meshes
+/// (tests/scenes/shared/, where `every_convention_scene_agrees_…` does
+/// not look): the default filter's image converges to Mitsuba's
+/// point-sampled one.
+#[test]
+fn the_grazing_photograph_agrees_with_its_mitsuba_reference() {
+    if shared_meshes().is_none() {
+        return;
+    }
+    let fails = check_scene(&root().join("tests/scenes/shared/grazing-photo.toml"), 4);
+    assert!(
+        fails.is_empty(),
+        "{} problem(s):\n{}",
+        fails.len(),
+        fails.join("\n")
+    );
 }
 
 fn convention(name: &str) -> (SceneDescription, Reference) {

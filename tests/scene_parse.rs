@@ -957,7 +957,7 @@ fn a_bad_texture_filter_names_its_key_line_and_column() {
     message_has(
         &e,
         &[
-            "one of \"none\", \"bilinear\", \"trilinear\", \"ewa\"",
+            "one of \"none\", \"bilinear\", \"trilinear\", \"ewa\", \"box\"",
             "mipmap",
         ],
     );

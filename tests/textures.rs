@@ -12,7 +12,7 @@ use glam::{DVec3, Vec2, Vec3};
 use limn::geometry::differentials::{shading_normal_partials, SpecularVertex};
 use limn::geometry::sphere::Sphere;
 use limn::geometry::triangle::{intersect_triangle, triangle_geometry};
-use limn::geometry::{Ray, RayDifferential, SurfaceDifferentials};
+use limn::geometry::{CellMap, Ray, RayDifferential, SurfaceDifferentials};
 use limn::material::checker::{checker_box_average, checker_footprint_average};
 use limn::material::{ImageTexture, MipMap, TexCoord, Texture};
 use limn::scene::description::*;
@@ -45,6 +45,7 @@ fn camera_rays(eye: Vec3, d: Vec3, h: f32) -> (Ray, RayDifferential) {
             ry_origin: eye,
             ry_direction: dy,
             centre: Vec2::ZERO,
+            camera: None,
         },
     )
 }
@@ -560,7 +561,11 @@ fn the_filtered_checkerboard_texture_averages_its_footprint() {
     };
     let scale = [10.0f64, 4.0];
     let mut rng = Lcg(9);
-    for filter in [TextureFilter::Trilinear, TextureFilter::Ewa] {
+    for filter in [
+        TextureFilter::Trilinear,
+        TextureFilter::Ewa,
+        TextureFilter::Box,
+    ] {
         for k in 0..100 {
             let uv = Vec2::new(rng.next() as f32, rng.next() as f32);
             let mut r = || (rng.next() - 0.5) as f32 * 0.3;
@@ -574,6 +579,7 @@ fn the_filtered_checkerboard_texture_averages_its_footprint() {
                 uv,
                 footprint: Some((dx, dy)),
                 centre: Vec2::ZERO,
+                cell: None,
             };
             let v = tex.eval_filtered(&tc, &[], filter);
             let sq = |p: Vec2| [p.x as f64 * scale[0], p.y as f64 * scale[1]];
@@ -647,6 +653,7 @@ fn a_scene_without_textures_renders_the_same_bits_with_every_filter() {
         TextureFilter::Bilinear,
         TextureFilter::Trilinear,
         TextureFilter::Ewa,
+        TextureFilter::Box,
     ] {
         let scene = common::build(&textureless_scene(filter));
         assert!(
@@ -682,6 +689,7 @@ fn differentials_are_made_only_for_filters_that_read_them() {
         (TextureFilter::Bilinear, false),
         (TextureFilter::Trilinear, true),
         (TextureFilter::Ewa, true),
+        (TextureFilter::Box, true),
     ] {
         d.render.texture_filter = filter;
         assert_eq!(common::build(&d).differentials, on, "{filter:?}");
@@ -938,7 +946,7 @@ fn relmse(a: &[Vec3], reference: &[Vec3]) -> f64 {
 #[test]
 fn a_checkerboard_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfiltered() {
     let reference = grazing_checker(4096, TextureFilter::None);
-    let filtered_4 = relmse(&grazing_checker(4, TextureFilter::Ewa), &reference);
+    let filtered_4 = relmse(&grazing_checker(4, DEFAULT_TEXTURE_FILTER), &reference);
     let unfiltered_64 = relmse(&grazing_checker(64, TextureFilter::None), &reference);
     let unfiltered_4 = relmse(&grazing_checker(4, TextureFilter::None), &reference);
     eprintln!("relMSE: 4 spp filtered {filtered_4:.3e}, unfiltered {unfiltered_4:.3e}; 64 spp unfiltered {unfiltered_64:.3e}");
@@ -948,7 +956,7 @@ fn a_checkerboard_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfil
     );
     // Never worse than no filter, at higher spp too.
     for spp in [16, 256] {
-        let f = relmse(&grazing_checker(spp, TextureFilter::Ewa), &reference);
+        let f = relmse(&grazing_checker(spp, DEFAULT_TEXTURE_FILTER), &reference);
         let n = relmse(&grazing_checker(spp, TextureFilter::None), &reference);
         eprintln!("{spp} spp: filtered {f:.3e}, unfiltered {n:.3e}");
         assert!(f <= 1.05 * n, "{spp} spp: {f:.3e} against {n:.3e}");
@@ -978,7 +986,7 @@ fn relmse_against_mitsuba(name: &str, spp: u32, filter: TextureFilter) -> f64 {
 /// check can fail.
 #[test]
 fn the_default_filter_is_never_worse_than_none_at_grazing_angles_against_mitsuba() {
-    assert_eq!(DEFAULT_TEXTURE_FILTER, TextureFilter::Ewa);
+    assert_eq!(DEFAULT_TEXTURE_FILTER, TextureFilter::Box);
     for name in ["grazing-checker", "grazing-texture"] {
         for spp in [4, 16, 64, 256] {
             let filtered = relmse_against_mitsuba(name, spp, DEFAULT_TEXTURE_FILTER);
@@ -1000,4 +1008,269 @@ fn the_default_filter_is_never_worse_than_none_at_grazing_angles_against_mitsuba
         trilinear > 1.05 * none,
         "{trilinear:.3e} against {none:.3e}"
     );
+}
+
+// ------------------------------------------------- the box filter ----
+
+/// A camera 0.5 above a floor (a tilted, non-orthogonal uv basis, moved
+/// `far` from the origin), looking at it at grazing angles: the plane's
+/// origin, partials and normal, and the camera.
+fn grazing_floor(far: f32) -> (Vec3, Vec3, Vec3, Vec3, limn::camera::Camera) {
+    let shift = Vec3::new(far, 0.0, -far);
+    let origin = Vec3::new(-3.0, 0.0, 1.0) + shift;
+    let (dpdu, dpdv) = (Vec3::new(0.9, 0.0, -0.2), Vec3::new(0.3, 0.0, -1.1));
+    let n = dpdu.cross(dpdv).normalize();
+    let eye = Vec3::new(0.0, 0.5, 4.0) + shift;
+    let forward = Vec3::new(0.0, -0.15, -8.0).normalize();
+    let camera = limn::camera::Camera::new(eye, forward, Vec3::Y, (0.58, 0.33), 128, 72);
+    (origin, dpdu, dpdv, n, camera)
+}
+
+/// Where `ray` meets the plane through `origin` spanned by `dpdu`, `dpdv`,
+/// as (hit, uv), in f64.
+fn plane_uv(ray: &Ray, origin: Vec3, dpdu: Vec3, dpdv: Vec3) -> Option<(Vec3, Vec2)> {
+    let (o, d) = (ray.origin.as_dvec3(), ray.direction.as_dvec3());
+    let (p0, a, b) = (origin.as_dvec3(), dpdu.as_dvec3(), dpdv.as_dvec3());
+    let n = a.cross(b);
+    let t = n.dot(p0 - o) / n.dot(d);
+    if t.is_nan() || t <= 0.0 {
+        return None;
+    }
+    let q = o + d * t - p0;
+    // q = u a + v b: Cramer on the 2×2 normal equations.
+    let (aa, ab, bb, qa, qb) = (a.dot(a), a.dot(b), b.dot(b), q.dot(a), q.dot(b));
+    let det = aa * bb - ab * ab;
+    let uv = glam::DVec2::new(qa * bb - qb * ab, qb * aa - qa * ab) / det;
+    Some(((o + d * t).as_vec3(), uv.as_vec2()))
+}
+
+/// The box filter's map of the camera ray `ray` (with `rd`) hitting the
+/// plane at `p`.
+fn cell_map(
+    ray: &Ray,
+    rd: &RayDifferential,
+    p: Vec3,
+    plane: (Vec3, Vec3, Vec3),
+) -> Option<CellMap> {
+    let (n, dpdu, dpdv) = plane;
+    let cell = rd.camera.expect("a camera ray knows its cell");
+    CellMap::through_camera(
+        &cell,
+        rd.centre,
+        ray.origin,
+        ray.direction,
+        p,
+        n,
+        dpdu,
+        dpdv,
+    )
+}
+
+/// The film cell's map (`CellMap::through_camera`) is the camera's own
+/// rays through the cell met with the plane: at the cell's corners and
+/// inside it, to within f32 rounding of the footprint, near the origin and
+/// 10⁴ units from it, where the first-order (affine) footprint about the
+/// cell's centre is off by most of a cell near the horizon. Two
+/// samples of one cell give it the same place, so the cells of a pixel
+/// tile it.
+#[test]
+fn a_film_cells_map_is_where_the_cameras_rays_through_it_meet_the_plane() {
+    let mut rng = Lcg(31);
+    for far in [0.0, 1.0e4] {
+        let (origin, dpdu, dpdv, n, camera) = grazing_floor(far);
+        let step = Vec2::new(0.5, 0.5);
+        let (mut checked, mut worst_affine) = (0, 0.0f32);
+        for _ in 0..2000 {
+            let film = Vec2::new(rng.next() as f32 * 128.0, rng.next() as f32 * 72.0);
+            let (ray, rd) = camera.generate_ray_differential(film, step);
+            let Some((p, uv)) = plane_uv(&ray, origin, dpdu, dpdv) else {
+                continue;
+            };
+            let Some(map) = cell_map(&ray, &rd, p, (n, dpdu, dpdv)) else {
+                continue;
+            };
+            let sd = SurfaceDifferentials::at_hit(&rd, p, n, dpdu, dpdv);
+            let affine = CellMap::affine(sd.uv_offset(rd.centre), sd.duvdx, sd.duvdy);
+            let size = map.na.length().max(map.nb.length());
+            let centre_film = film + rd.centre * step;
+            // A second sample elsewhere in the same cell.
+            let other = centre_film
+                + (Vec2::new(rng.next() as f32, rng.next() as f32) - 0.5) * step * 0.999;
+            let (ray2, rd2) = camera.generate_ray_differential(other, step);
+            let (p2, uv2) = plane_uv(&ray2, origin, dpdu, dpdv).expect("same plane");
+            let map2 = cell_map(&ray2, &rd2, p2, (n, dpdu, dpdv)).expect("same cell");
+            for (s, t) in [
+                (-0.5, -0.5),
+                (0.5, -0.5),
+                (-0.5, 0.5),
+                (0.5, 0.5),
+                (0.1, -0.3),
+            ] {
+                let exact_ray = camera.generate_ray(centre_film + Vec2::new(s, t) * step);
+                let Some((_, exact)) = plane_uv(&exact_ray, origin, dpdu, dpdv) else {
+                    continue;
+                };
+                let got = uv + map.at(s, t);
+                assert!(
+                    (got - exact).length() <= 1e-3 * size + 2e-6 * exact.length(),
+                    "far {far}, film {film}, ({s}, {t}): {got} vs {exact} (cell {size})"
+                );
+                let again = uv2 + map2.at(s, t);
+                assert!(
+                    (again - got).length() <= 1e-3 * size + 2e-6 * exact.length(),
+                    "two samples of a cell: {again} vs {got}"
+                );
+                worst_affine = worst_affine.max((uv + affine.at(s, t) - exact).length() / size);
+                checked += 1;
+            }
+        }
+        assert!(checked > 5000, "{checked} corners checked");
+        eprintln!("far {far}: affine footprint off by up to {worst_affine:.3} of a cell");
+        assert!(worst_affine > 0.05, "the check sees the projective part");
+    }
+}
+
+/// A texture of random texels, repeating.
+fn noise_image(w: u32, h: u32, seed: u64) -> ImageTexture {
+    let mut rng = Lcg(seed);
+    let texels = (0..w * h).map(|_| Vec3::splat(rng.next() as f32)).collect();
+    ImageTexture::new(w, h, texels)
+}
+
+/// Over a pixel of a grazing floor, the `box` filter's values for its four
+/// film cells (each from a random sample in the cell) average to the
+/// pixel's film-space average of the bilinear texture (a 48×48 grid of the
+/// camera's rays): across 300 pixels near the camera, where the filter
+/// reads the full-resolution image, their RMS difference is under a
+/// tenth of a point sample's RMS difference. The same lookups about the
+/// samples' own places instead of their cells' fail the check.
+#[test]
+fn the_box_filter_over_a_pixels_film_cells_gives_its_average_of_the_texture() {
+    let (origin, dpdu, dpdv, n, camera) = grazing_floor(0.0);
+    let mip = MipMap::new(noise_image(64, 64, 5));
+    // 6 uv units a side: texels of 0.094 scene units, several a pixel.
+    let uv_scale = Vec2::splat(1.0 / 6.0);
+    let step = Vec2::new(0.5, 0.5);
+    let mut rng = Lcg(77);
+    let (mut box_err, mut about_sample_err, mut point_err, mut pixels) = (0.0, 0.0, 0.0, 0);
+    while pixels < 300 {
+        // Rows in the lower half: the floor, within ~15 units.
+        let px = Vec2::new(
+            (rng.next() * 128.0).floor() as f32,
+            (36.0 + rng.next() * 36.0).floor() as f32,
+        );
+        let mut sum = Vec3::ZERO;
+        let mut sum_sample = Vec3::ZERO;
+        let mut ok = true;
+        for (cx, cy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+            let film =
+                px + (Vec2::new(cx, cy) + Vec2::new(rng.next() as f32, rng.next() as f32)) * step;
+            let (ray, rd) = camera.generate_ray_differential(film, step);
+            let Some((p, uv)) = plane_uv(&ray, origin, dpdu, dpdv) else {
+                ok = false;
+                break;
+            };
+            let Some(map) = cell_map(&ray, &rd, p, (n, dpdu, dpdv)) else {
+                ok = false;
+                break;
+            };
+            sum += mip.cell_box(uv * uv_scale, &map.scaled(uv_scale));
+            let about_sample = CellMap {
+                n0: Vec2::ZERO,
+                ..map
+            };
+            sum_sample += mip.cell_box(uv * uv_scale, &about_sample.scaled(uv_scale));
+        }
+        if !ok {
+            continue;
+        }
+        let k = 48;
+        let mut exact = Vec3::ZERO;
+        for j in 0..k {
+            for i in 0..k {
+                let f = px + Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32);
+                let (_, uv) = plane_uv(&camera.generate_ray(f), origin, dpdu, dpdv).unwrap();
+                exact += mip.base().lookup(uv * uv_scale);
+            }
+        }
+        let exact = exact.x / (k * k) as f32;
+        let f = px + Vec2::new(rng.next() as f32, rng.next() as f32);
+        let (_, uv) = plane_uv(&camera.generate_ray(f), origin, dpdu, dpdv).unwrap();
+        let point = mip.base().lookup(uv * uv_scale).x;
+        box_err += ((sum.x / 4.0 - exact) as f64).powi(2);
+        about_sample_err += ((sum_sample.x / 4.0 - exact) as f64).powi(2);
+        point_err += ((point - exact) as f64).powi(2);
+        pixels += 1;
+    }
+    let rms = |e: f64| (e / pixels as f64).sqrt();
+    let (b, s, p) = (rms(box_err), rms(about_sample_err), rms(point_err));
+    eprintln!(
+        "RMS against the pixel average: box {b:.2e}, about the samples {s:.2e}, a point {p:.2e}"
+    );
+    assert!(b < 0.1 * p, "box {b:.2e} against a point sample's {p:.2e}");
+    assert!(
+        s > 0.1 * p,
+        "about the samples {s:.2e}: the check cannot see the cells"
+    );
+}
+
+/// The moonshot on an image: on the photo-like grazing floor
+/// (tests/scenes/grazing-texture.toml), 4 samples filtered by the default
+/// beat 64 unfiltered ones (the better of `none` and `bilinear`) against
+/// Mitsuba's reference. EWA, filtering about the samples, fails the same
+/// check by two orders of magnitude.
+#[test]
+fn an_image_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfiltered() {
+    let name = "grazing-texture";
+    let filtered_4 = relmse_against_mitsuba(name, 4, DEFAULT_TEXTURE_FILTER);
+    let unfiltered_64 = relmse_against_mitsuba(name, 64, TextureFilter::None)
+        .min(relmse_against_mitsuba(name, 64, TextureFilter::Bilinear));
+    let ewa_4 = relmse_against_mitsuba(name, 4, TextureFilter::Ewa);
+    eprintln!("{name}: 4 spp default {filtered_4:.3e}, ewa {ewa_4:.3e}; 64 spp unfiltered {unfiltered_64:.3e}");
+    assert!(
+        filtered_4 < unfiltered_64,
+        "{filtered_4:.3e} against {unfiltered_64:.3e}"
+    );
+    assert!(ewa_4 > unfiltered_64, "{ewa_4:.3e}: the check can fail");
+}
+
+/// The albedo of tests/scenes/shared/grazing-photo.toml (Spot's
+/// photograph from ../shared/meshes on a grazing floor), looking down far
+/// enough that the floor fills the view (its top row 3° below the
+/// horizon: no silhouette, whose coverage no texture filter changes), at
+/// `spp` with `filter`; None where ../shared is absent and skipped.
+fn grazing_photo_albedo(spp: u32, filter: TextureFilter) -> Option<Vec<Vec3>> {
+    common::shared_meshes()?;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut d = limn::scene::load_scene(&root.join("tests/scenes/shared/grazing-photo.toml"))
+        .expect("the photograph's scene loads");
+    d.render.integrator = IntegratorKind::Albedo;
+    (d.render.width, d.render.height) = (128, 72);
+    d.camera.look_at = DVec3::new(0.0, -2.57, -4.0);
+    d.render.spp = spp;
+    d.render.seed = 3 + spp as u64;
+    d.render.texture_filter = filter;
+    Some(common::render(&common::build(&d)).develop())
+}
+
+/// The moonshot on a photograph, texture alone: 4 samples filtered by
+/// the default beat 64 unfiltered ones (the better of `none` and
+/// `bilinear`) against 4096 point-sampled bilinear ones, which is the
+/// pixel integral Mitsuba's reference converges to. EWA fails the same
+/// check.
+#[test]
+fn a_photographs_albedo_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfiltered() {
+    let Some(reference) = grazing_photo_albedo(4096, TextureFilter::Bilinear) else {
+        return;
+    };
+    let at = |spp, filter| relmse(&grazing_photo_albedo(spp, filter).unwrap(), &reference);
+    let filtered_4 = at(4, DEFAULT_TEXTURE_FILTER);
+    let unfiltered_64 = at(64, TextureFilter::None).min(at(64, TextureFilter::Bilinear));
+    let ewa_4 = at(4, TextureFilter::Ewa);
+    eprintln!("photograph albedo: 4 spp default {filtered_4:.3e}, ewa {ewa_4:.3e}; 64 spp unfiltered {unfiltered_64:.3e}");
+    assert!(
+        filtered_4 < unfiltered_64,
+        "{filtered_4:.3e} against {unfiltered_64:.3e}"
+    );
+    assert!(ewa_4 > unfiltered_64, "{ewa_4:.3e}: the check can fail");
 }

@@ -36,7 +36,7 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SWEEP_SCENES = os.path.join(ROOT, "scripts", "measure", "texture-sweep")
 SCENES = ["grazing-plane", "mirror-sphere", "glass-sphere", "image-mesh"]
-FILTERS = ["none", "bilinear", "trilinear", "ewa"]
+FILTERS = ["none", "bilinear", "trilinear", "ewa", "box"]
 SPPS = [1, 4, 16, 64, 256]
 
 
@@ -167,14 +167,14 @@ def main():
     lines.append("")
     lines.append(f"Goal: a filter at 4 spp reaches an error no higher than unfiltered "
                  f"(`{args.ref_filter}`) at 64 spp:\n")
-    lines.append(f"| scene | {args.ref_filter} 64 spp | trilinear 4 spp | ewa 4 spp | met by |")
-    lines.append("|---|---|---|---|---|")
+    filtered = [f for f in FILTERS if f not in ("none", "bilinear")]
+    lines.append(f"| scene | {args.ref_filter} 64 spp | " + " | ".join(f"{f} 4 spp" for f in filtered) + " | met by |")
+    lines.append("|---|---|" + "---|" * len(filtered) + "---|")
     for name in scenes:
         n64 = get(name, args.ref_filter, 64)["relmse"]
-        t4 = get(name, "trilinear", 4)["relmse"]
-        e4 = get(name, "ewa", 4)["relmse"]
-        met = [f for f, v in (("trilinear", t4), ("ewa", e4)) if v <= n64]
-        lines.append(f"| {name} | {n64:.2e} | {t4:.2e} | {e4:.2e} | "
+        at4 = [(f, get(name, f, 4)["relmse"]) for f in filtered]
+        met = [f for f, v in at4 if v <= n64]
+        lines.append(f"| {name} | {n64:.2e} | " + " | ".join(f"{v:.2e}" for _, v in at4) + " | "
                      f"{', '.join(met) if met else 'no'} |")
     table = "\n".join(lines) + "\n"
     with open(os.path.join(args.out, "table.md"), "w") as f:

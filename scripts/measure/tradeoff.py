@@ -629,7 +629,7 @@ def study_texture(args, table, summary, tmp):
         log("texture: this render has no --texture-filter; skipped")
         return
     refs = manifest()
-    filters = ["none", "bilinear", "trilinear", "ewa"]
+    filters = ["none", "bilinear", "trilinear", "ewa", "box"]
     for scene in ["scenes/checker.toml", "tests/scenes/grazing-checker.toml", "tests/scenes/grazing-texture.toml"]:
         log(f"texture filter: {scene}")
         knob_sweep(args, table, "texture", scene, refs[scene][0], filters,

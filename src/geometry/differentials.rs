@@ -31,6 +31,115 @@ pub struct RayDifferential {
     /// sample's whole cell rather than over a cell-sized box about the
     /// sample. Kept through specular bounces (it is a film position).
     pub centre: Vec2,
+    /// The camera's own rays through the film around the sample, for the
+    /// exact footprint of its cell at the first hit; None after a specular
+    /// bounce.
+    pub camera: Option<CameraCell>,
+}
+
+/// A pinhole camera ray's neighbours: the ray through the film position
+/// `(s, t)` steps from the sample runs from the eye along
+/// `d + s·dx + t·dy` (unnormalized; `d` the ray's unit direction), the eye
+/// lying `shift` behind the ray's origin along `d`. Exact, as the
+/// unnormalized direction is linear in the film position.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraCell {
+    pub dx: Vec3,
+    pub dy: Vec3,
+    pub shift: f32,
+}
+
+/// The map from a film cell to the surface coordinates it sees:
+/// `(s, t) ∈ [−½, ½]²` steps from the cell's centre go to
+/// `uv + (n0 + s·na + t·nb) / (1 + s·da + t·db)`, `uv` being the sample's
+/// own surface coordinates. A plane seen through a pinhole maps the film
+/// to it projectively, so the cells' maps tile the surface exactly, where
+/// first-order footprints would overlap and leave gaps; elsewhere (after a
+/// specular bounce) the map is the affine footprint (`da = db = 0`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellMap {
+    pub n0: Vec2,
+    pub na: Vec2,
+    pub nb: Vec2,
+    pub da: f32,
+    pub db: f32,
+}
+
+impl CellMap {
+    /// The affine footprint with sides `duvdx`, `duvdy` per step, whose
+    /// cell's centre lies `centre` (in uv) from the sample.
+    pub fn affine(centre: Vec2, duvdx: Vec2, duvdy: Vec2) -> Self {
+        CellMap {
+            n0: centre,
+            na: duvdx,
+            nb: duvdy,
+            da: 0.0,
+            db: 0.0,
+        }
+    }
+
+    /// The exact map of the cell `centre` steps from a camera ray (`o`,
+    /// unit `d`) whose neighbours `cell` gives, onto the plane through its
+    /// hit `p` with normal `n` and partials `dpdu`, `dpdv`. None where the
+    /// plane is (nearly) edge-on somewhere in the cell, or the partials
+    /// are degenerate.
+    #[allow(clippy::too_many_arguments)]
+    pub fn through_camera(
+        cell: &CameraCell,
+        centre: Vec2,
+        o: Vec3,
+        d: Vec3,
+        p: Vec3,
+        n: Vec3,
+        dpdu: Vec3,
+        dpdv: Vec3,
+    ) -> Option<Self> {
+        let ls = LeastSquares::new(dpdu, dpdv)?;
+        // The cell's rays leave the eye, `dist` before p along d, along
+        // w = d + Δ, Δ = (centre.x + s)·dx + (centre.y + t)·dy, and meet
+        // the plane `dist·(n·d)/(n·w)` along w: their offset from p is
+        // dist·((n·d)·Δ − (n·Δ)·d)/(n·w), written so that nothing as large
+        // as the distance cancels. Its surface coordinates follow by M.
+        let dist = (p - o).dot(d) + cell.shift;
+        let nd = n.dot(d);
+        let md = ls.solve(d);
+        let part = |delta: Vec3| (ls.solve(delta) * nd - md * n.dot(delta)) * dist;
+        let delta0 = cell.dx * centre.x + cell.dy * centre.y;
+        let d0 = nd + n.dot(delta0);
+        if d0 == 0.0 || !d0.is_finite() {
+            return None;
+        }
+        let inv = 1.0 / d0;
+        let map = CellMap {
+            n0: part(delta0) * inv,
+            na: part(cell.dx) * inv,
+            nb: part(cell.dy) * inv,
+            da: n.dot(cell.dx) * inv,
+            db: n.dot(cell.dy) * inv,
+        };
+        // n·w keeps its sign over the cell (it is linear: its corners
+        // bound it), with a margin that bounds the map's stretch.
+        let low = 1.0 - 0.5 * (map.da.abs() + map.db.abs());
+        (low > 0.25 && map.n0.is_finite() && map.na.is_finite() && map.nb.is_finite())
+            .then_some(map)
+    }
+
+    /// The uv offset from the sample of film position `(s, t)` in the cell.
+    #[inline(always)]
+    pub fn at(&self, s: f32, t: f32) -> Vec2 {
+        (self.n0 + self.na * s + self.nb * t) / (1.0 + self.da * s + self.db * t)
+    }
+
+    /// The map in texture coordinates `uv·scale + offset` (offsets scale
+    /// with it).
+    pub fn scaled(&self, scale: Vec2) -> Self {
+        CellMap {
+            n0: self.n0 * scale,
+            na: self.na * scale,
+            nb: self.nb * scale,
+            ..*self
+        }
+    }
 }
 
 /// How the hit point and its surface coordinates change per film step.
@@ -173,6 +282,7 @@ impl SpecularVertex {
             ry_origin: self.origin + sd.dpdy,
             ry_direction: step(rd.ry_direction, dndy),
             centre: rd.centre,
+            camera: None,
         }
     }
 
@@ -210,6 +320,7 @@ impl SpecularVertex {
             ry_origin: self.origin + sd.dpdy,
             ry_direction: step(rd.ry_direction, dndy),
             centre: rd.centre,
+            camera: None,
         }
     }
 }

@@ -11,7 +11,7 @@ pub mod sphere;
 pub mod triangle;
 pub mod trig;
 
-pub use differentials::{RayDifferential, SurfaceDifferentials};
+pub use differentials::{CameraCell, CellMap, RayDifferential, SurfaceDifferentials};
 pub use frame::Frame;
 pub use interaction::SurfaceInteraction;
 pub use ray::{offset_ray_origin, Ray};

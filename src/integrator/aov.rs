@@ -18,7 +18,9 @@ pub fn value(scene: &Scene, ray: &Ray, rd: Option<&RayDifferential>, kind: Integ
         IntegratorKind::Normals => si.ns * 0.5 + Vec3::splat(0.5),
         IntegratorKind::Albedo => {
             let tc = match (&sd, rd) {
-                (Some(sd), Some(rd)) => TexCoord::over(si.uv, sd, rd.centre),
+                (Some(sd), Some(rd)) => TexCoord::over(si.uv, sd, rd.centre).with_cell(
+                    super::path::film_cell(scene.settings.texture_filter, material, ray, rd, &si),
+                ),
                 _ => TexCoord::point(si.uv),
             };
             material.albedo(&tc, &scene.images, scene.settings.texture_filter)

@@ -383,6 +383,7 @@ impl LightTracer {
             uv: si.uv,
             footprint,
             centre: Vec2::ZERO,
+            cell: None,
         };
         let bsdf = material.bsdf(&tc, &scene.images, scene.settings.texture_filter);
         let frame = shading_frame(&si, &bsdf);

@@ -7,12 +7,14 @@ use super::RayCounts;
 use crate::accel::Scratch;
 use crate::geometry::differentials::SpecularVertex;
 use crate::geometry::{
-    offset_ray_origin, Frame, Ray, RayDifferential, SurfaceDifferentials, SurfaceInteraction,
+    offset_ray_origin, CellMap, Frame, Ray, RayDifferential, SurfaceDifferentials,
+    SurfaceInteraction,
 };
 use crate::light::{Emitter, ImportanceSum, LightSample, LightSampleContext, NO_PRIMITIVE};
-use crate::material::{Bsdf, Material, TexCoord};
+use crate::material::{Bsdf, Material, TexCoord, Texture};
 use crate::sampling::sampler::Sampler;
 use crate::scene::Scene;
+use crate::settings::TextureFilter;
 use glam::{Vec2, Vec3};
 
 #[inline(always)]
@@ -73,6 +75,33 @@ pub(super) fn shading_frame(si: &SurfaceInteraction, bsdf: &Bsdf) -> Frame {
     } else {
         Frame::from_normal(si.ns)
     }
+}
+
+/// The exact map of a camera ray's film cell onto the surface at its hit
+/// `si`, where the `box` filter reads it: an image texture of `material`
+/// (`CellMap::through_camera`; a checkerboard is averaged over the
+/// affine footprint).
+#[inline]
+pub(super) fn film_cell(
+    filter: TextureFilter,
+    material: &Material,
+    ray: &Ray,
+    rd: &RayDifferential,
+    si: &SurfaceInteraction,
+) -> Option<CellMap> {
+    let reads_cell =
+        filter == TextureFilter::Box && matches!(material.texture(), Some(Texture::Image { .. }));
+    let cell = rd.camera.as_ref().filter(|_| reads_cell)?;
+    CellMap::through_camera(
+        cell,
+        rd.centre,
+        ray.origin,
+        ray.direction,
+        si.p,
+        si.n,
+        si.dpdu,
+        si.dpdv,
+    )
 }
 
 /// A ray from the surface toward `wi`, starting off the surface by its
@@ -350,7 +379,13 @@ impl PathState {
             .map(|rd| SurfaceDifferentials::at_hit(rd, si.p, si.n, si.dpdu, si.dpdv));
         // The footprint is the sample's film cell, about the cell's centre.
         let tc = match (&sd, &self.rd) {
-            (Some(sd), Some(rd)) => TexCoord::over(si.uv, sd, rd.centre),
+            (Some(sd), Some(rd)) => TexCoord::over(si.uv, sd, rd.centre).with_cell(film_cell(
+                settings.texture_filter,
+                material,
+                &ray,
+                rd,
+                &si,
+            )),
             _ => TexCoord::point(si.uv),
         };
         let bsdf = material.bsdf(&tc, &scene.images, settings.texture_filter);

@@ -10,8 +10,17 @@
 //! (semi-axes `duv/√3`, the uniform distribution's standard deviation
 //! `L/√12` equals the truncated Gaussian's, to about 10%).
 
+use crate::geometry::CellMap;
 use crate::material::texture::ImageTexture;
 use glam::{Vec2, Vec3};
+
+/// The most bilinear lookups the `box` filter makes over one film cell;
+/// a footprint that needs more is read at a coarser level.
+pub const BOX_LOOKUPS: u32 = 64;
+
+/// The `box` filter's lookups lie at most this many texels apart along
+/// the cell's sides, at the level it reads.
+const BOX_SPACINGS: [f32; 2] = [0.5, 1.0];
 
 /// The most the EWA filter lets an ellipse's major axis exceed its minor
 /// one; beyond it the minor axis is lengthened (more blur across the
@@ -203,6 +212,51 @@ impl MipMap {
             );
             self.ewa_level(l, uv, a * s, b * s)
         })
+    }
+
+    /// The average over the film cell that `cell` maps to the texture
+    /// about `uv` (both in this image's uv): a grid of bilinear lookups,
+    /// uniform over the cell on the film (so the cells of a pixel make one
+    /// grid over it), at most `BOX_SPACING` texels apart, at the finest
+    /// level where at most `BOX_LOOKUPS` of them cover the cell.
+    pub fn cell_box(&self, uv: Vec2, cell: &CellMap) -> Vec3 {
+        let base = self.base();
+        let size = Vec2::new(base.width as f32, base.height as f32);
+        let corner = |s: f32, t: f32| cell.at(s, t) * size;
+        let (c00, c10) = (corner(-0.5, -0.5), corner(0.5, -0.5));
+        let (c01, c11) = (corner(-0.5, 0.5), corner(0.5, 0.5));
+        // The cell's sides, in full-resolution texels.
+        let sides_a = [c10 - c00, c11 - c01];
+        let sides_b = [c01 - c00, c11 - c10];
+        let longest =
+            |sides: &[Vec2; 2], r: Vec2| (sides[0] * r).length().max((sides[1] * r).length());
+        let (mut level, mut na, mut nb) = (0, 1, 1);
+        for (l, img) in self.levels.iter().enumerate() {
+            let r = Vec2::new(img.width as f32, img.height as f32) / size;
+            let (la, lb) = (longest(&sides_a, r), longest(&sides_b, r));
+            if !(la.is_finite() && lb.is_finite()) {
+                return base.lookup(uv);
+            }
+            level = l;
+            let fits = BOX_SPACINGS.iter().find_map(|h| {
+                let (a, b) = ((la / h).ceil().max(1.0), (lb / h).ceil().max(1.0));
+                (a * b <= BOX_LOOKUPS as f32).then_some((a as u32, b as u32))
+            });
+            if let Some(n) = fits {
+                (na, nb) = n;
+                break;
+            }
+        }
+        let img = &self.levels[level];
+        let mut sum = Vec3::ZERO;
+        for j in 0..nb {
+            let t = (j as f32 + 0.5) / nb as f32 - 0.5;
+            for i in 0..na {
+                let s = (i as f32 + 0.5) / na as f32 - 0.5;
+                sum += img.lookup(uv + cell.at(s, t));
+            }
+        }
+        sum / (na * nb) as f32
     }
 
     /// The weighted average at level `l` over the ellipse with conjugate

@@ -1,6 +1,6 @@
 //! Textures: functions of the surface coordinates (u, v).
 
-use crate::geometry::SurfaceDifferentials;
+use crate::geometry::{CellMap, SurfaceDifferentials};
 use crate::material::checker::checker_footprint_average;
 use crate::material::mipmap::MipMap;
 use crate::settings::TextureFilter;
@@ -16,13 +16,17 @@ pub struct TexCoord {
     pub footprint: Option<(Vec2, Vec2)>,
     /// From `uv` to the centre of the footprint: the sample's film cell
     /// centre (`RayDifferential::centre`) in uv. The checkerboard, whose
-    /// filter is the exact average over the footprint, averages about it:
-    /// the cells tile the pixel, so their averages make the pixel's
-    /// exactly. The image filters stay about `uv`: their kernels (mip
-    /// levels' bilinear texels, EWA's Gaussian) do not tile, and about a
-    /// fixed grid of centres their ripple would show as a bias, where
-    /// about the samples it averages out.
+    /// filter is the exact average over the footprint, and the `box`
+    /// filter's images average about it: the cells tile the pixel, so their
+    /// averages make the pixel's. `trilinear` and `ewa` stay about `uv`:
+    /// their kernels (mip levels' bilinear texels, EWA's Gaussian) do not
+    /// tile, and about a fixed grid of centres their ripple would show as
+    /// a bias, where about the samples it averages out.
     pub centre: Vec2,
+    /// The film cell's exact map to uv where it is known (a camera ray's
+    /// first hit, for the `box` filter); else the `box` filter takes the
+    /// footprint about `centre` as the cell's affine map.
+    pub cell: Option<CellMap>,
 }
 
 impl TexCoord {
@@ -34,7 +38,13 @@ impl TexCoord {
             uv,
             footprint: Some((sd.duvdx, sd.duvdy)),
             centre: sd.uv_offset(centre),
+            cell: None,
         }
+    }
+
+    /// With the film cell's exact map `cell` (`CellMap::through_camera`).
+    pub fn with_cell(self, cell: Option<CellMap>) -> Self {
+        TexCoord { cell, ..self }
     }
 
     pub fn point(uv: Vec2) -> Self {
@@ -42,6 +52,7 @@ impl TexCoord {
             uv,
             footprint: None,
             centre: Vec2::ZERO,
+            cell: None,
         }
     }
 }
@@ -150,13 +161,25 @@ impl Texture {
                 Some((dx, dy)),
             ) => images[*image as usize].ewa(tc.uv * *scale + *offset, dx * *scale, dy * *scale),
             (
+                Texture::Image {
+                    image,
+                    scale,
+                    offset,
+                },
+                TextureFilter::Box,
+                Some((dx, dy)),
+            ) => {
+                let cell = tc.cell.unwrap_or(CellMap::affine(tc.centre, dx, dy));
+                images[*image as usize].cell_box(tc.uv * *scale + *offset, &cell.scaled(*scale))
+            }
+            (
                 Texture::Checkerboard {
                     color0,
                     color1,
                     scale,
                     offset,
                 },
-                TextureFilter::Trilinear | TextureFilter::Ewa,
+                TextureFilter::Trilinear | TextureFilter::Ewa | TextureFilter::Box,
                 Some((dx, dy)),
             ) => {
                 // The footprint's parallelogram (±½ of each side about its
