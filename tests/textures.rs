@@ -980,7 +980,7 @@ fn relmse_against_mitsuba(name: &str, spp: u32, filter: TextureFilter) -> f64 {
 
 /// Issue-level promise of the default filter: at grazing angles, where
 /// filters blur most, it is never worse than no filter at all (relMSE
-/// against Mitsuba's point-sampled reference within 5%, at 4 to 256 spp),
+/// against Mitsuba's point-sampled reference within 5%, at 1 to 1024 spp),
 /// on a checkerboard and on a photo-like image. `trilinear`, which blurs a
 /// grazing footprint as wide as it is long, fails it on the image: the
 /// check can fail.
@@ -988,7 +988,7 @@ fn relmse_against_mitsuba(name: &str, spp: u32, filter: TextureFilter) -> f64 {
 fn the_default_filter_is_never_worse_than_none_at_grazing_angles_against_mitsuba() {
     assert_eq!(DEFAULT_TEXTURE_FILTER, TextureFilter::Box);
     for name in ["grazing-checker", "grazing-texture"] {
-        for spp in [4, 16, 64, 256] {
+        for spp in [1, 4, 16, 64, 256, 1024] {
             let filtered = relmse_against_mitsuba(name, spp, DEFAULT_TEXTURE_FILTER);
             // `bilinear` is Mitsuba's own reconstruction of an image;
             // `none` the nearest texel (the same on a checkerboard).

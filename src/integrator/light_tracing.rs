@@ -28,16 +28,13 @@
 
 use super::path::{shading_frame, spawn_ray};
 use super::RayCounts;
-use crate::geometry::primitive::Primitive;
 use crate::geometry::{offset_ray_origin, Frame, Ray, SurfaceDifferentials};
-use crate::light::{sample_triangle, sample_uniform_sphere, Distribution1D, Light};
-use crate::material::{Material, TexCoord};
+use crate::light::{sample_triangle, sample_uniform_sphere, Light, LightTracer};
+use crate::material::TexCoord;
 use crate::sampling::filter::Filter;
 use crate::sampling::sampler::Sampler;
 use crate::scene::Scene;
-use crate::settings::IntegratorKind;
 use glam::{DVec3, Vec2, Vec3};
-use std::f64::consts::PI;
 
 /// 1.03 in a build with the `mutate-light-tracing` feature: every
 /// connection to the eye 3% too bright, so tests/light_tracing.rs can show
@@ -48,13 +45,6 @@ const MUTATION: f64 = if cfg!(feature = "mutate-light-tracing") {
     1.0
 };
 
-/// The bounding sphere of a delta shape, which emission is aimed at.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Target {
-    center: DVec3,
-    radius: f64,
-}
-
 /// A light path's share of the image: its film position and the radiance
 /// it adds there, before the filter spreads it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,200 +53,12 @@ pub struct LightSplat {
     pub value: Vec3,
 }
 
-/// What light tracing needs of a scene, built once.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LightTracer {
-    /// Indices of the finite area lights in `scene.lights.lights`.
-    lights: Vec<usize>,
-    /// Chooses among them by power.
-    choice: Distribution1D,
-    targets: Vec<Target>,
-    /// Light paths a sample index has.
-    pub paths_per_sample: u32,
-    /// The most delta vertices a path the path tracer counts can have
-    /// between the first hit and the light (`max_depth` − 2); `None`:
-    /// unbounded.
-    max_chain: Option<u32>,
-    rr_depth: u32,
-    filter: Filter,
-    /// ∫ over the image of the filter around each column and row
-    /// (pixel units): the normalization a pixel's estimate has.
-    norm_x: Vec<f64>,
-    norm_y: Vec<f64>,
-}
-
 /// No chain is followed further than this, whatever `max_depth` says: a
 /// path with more delta vertices than this in a row (total internal
 /// reflection in a mesh can keep one) is lost.
 const CHAIN_CAP: u32 = 1024;
 
-fn is_delta(m: &Material) -> bool {
-    match m {
-        Material::Dielectric { .. } => true,
-        Material::Conductor { .. } => m.is_mirror(),
-        Material::Diffuse { .. } | Material::Plastic { .. } => false,
-    }
-}
-
-/// ∫_{lo}^{hi} of the 1D filter centred at `c`, by Simpson's rule on the
-/// filter's support (smooth there).
-fn filter_integral(filter: Filter, c: f64, lo: f64, hi: f64) -> f64 {
-    let r = filter.margin() as f64 + 0.5;
-    let (a, b) = ((c - r).max(lo), (c + r).min(hi));
-    if !(b > a) {
-        return 0.0;
-    }
-    if filter == Filter::Box {
-        let (a, b) = ((c - 0.5).max(lo), (c + 0.5).min(hi));
-        return (b - a).max(0.0);
-    }
-    let n = 2048;
-    let h = (b - a) / n as f64;
-    let f = |x: f64| filter.eval_1d((x - c) as f32) as f64;
-    let mut s = f(a) + f(b);
-    for i in 1..n {
-        s += f(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
-    }
-    s * h / 3.0
-}
-
 impl LightTracer {
-    /// The light tracer of `scene`, or None where the class is empty or
-    /// the scene asks for none: no finite area light, no delta shape,
-    /// `max_depth` below 3, an AOV integrator, `render.light_paths = 0`.
-    pub fn new(scene: &Scene) -> Option<LightTracer> {
-        let s = &scene.settings;
-        if s.integrator != IntegratorKind::Path
-            || !(s.light_paths > 0.0)
-            || (s.max_depth >= 0 && s.max_depth < 3)
-        {
-            return None;
-        }
-        let lights: Vec<usize> = (0..scene.lights.lights.len())
-            .filter(|&i| {
-                matches!(
-                    scene.lights.lights[i],
-                    Light::Sphere { .. } | Light::Disk { .. } | Light::Triangles { .. }
-                ) && scene.lights.lights[i].power() > 0.0
-            })
-            .collect();
-        let weights: Vec<f64> = lights
-            .iter()
-            .map(|&i| scene.lights.lights[i].power())
-            .collect();
-        let choice = Distribution1D::new(&weights)?;
-        // Bounding spheres of the delta shapes: spheres as they are, meshes
-        // from their triangles' bounds.
-        let mut boxes: Vec<Option<(DVec3, DVec3)>> = vec![None; scene.shapes.len()];
-        let mut targets = Vec::new();
-        for prim in &scene.bvh.primitives {
-            let shape = match *prim {
-                Primitive::Triangle { mesh, .. } => scene.meshes[mesh as usize].shape,
-                Primitive::Sphere { shape, .. } | Primitive::Disk { shape, .. } => shape,
-            };
-            let material = &scene.materials[scene.shapes[shape as usize].material as usize];
-            if !is_delta(material) {
-                continue;
-            }
-            match prim {
-                Primitive::Sphere { sphere, .. } => targets.push(Target {
-                    center: sphere.center_f64(),
-                    radius: sphere.radius_f64(),
-                }),
-                Primitive::Triangle { .. } | Primitive::Disk { .. } => {
-                    let (lo, hi) = prim.bounds();
-                    let b = &mut boxes[shape as usize];
-                    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-                    *b = Some(match *b {
-                        Some((l, h)) => (l.min(lo), h.max(hi)),
-                        None => (lo, hi),
-                    });
-                }
-            }
-        }
-        for (lo, hi) in boxes.into_iter().flatten() {
-            targets.push(Target {
-                center: 0.5 * (lo + hi),
-                radius: 0.5 * (hi - lo).length(),
-            });
-        }
-        if targets.is_empty() {
-            return None;
-        }
-        // A little larger, so that rounding in the sampled direction never
-        // puts a direction that meets the shape outside its cone.
-        for t in &mut targets {
-            t.radius = t.radius * (1.0 + 1e-3) + 1e-6 * t.center.abs().max_element();
-        }
-        let (w, h) = (s.width, s.height);
-        let filter = Filter::from(s.filter);
-        let norm = |n: u32| -> Vec<f64> {
-            (0..n)
-                .map(|i| filter_integral(filter, i as f64 + 0.5, 0.0, n as f64))
-                .collect()
-        };
-        let paths = (s.light_paths * w as f64 * h as f64).round().max(1.0);
-        Some(LightTracer {
-            lights,
-            choice,
-            targets,
-            paths_per_sample: paths.min(u32::MAX as f64) as u32,
-            max_chain: (s.max_depth >= 0).then(|| s.max_depth as u32 - 2),
-            rr_depth: s.rr_depth,
-            filter,
-            norm_x: norm(w),
-            norm_y: norm(h),
-        })
-    }
-
-    /// How many shapes emission is aimed at.
-    pub fn targets(&self) -> usize {
-        self.targets.len()
-    }
-
-    /// The density (solid angle) with which `sample_direction` picks `d`
-    /// from `p`.
-    fn direction_pdf(&self, p: DVec3, d: DVec3) -> f64 {
-        let mut pdf = 0.0;
-        for t in &self.targets {
-            let f = t.center - p;
-            let dc2 = f.length_squared();
-            let r2 = t.radius * t.radius;
-            if dc2 <= r2 {
-                pdf += 1.0 / (4.0 * PI);
-                continue;
-            }
-            let sin2 = r2 / dc2;
-            if d.dot(f) > 0.0 && d.cross(f).length_squared() <= sin2 * dc2 {
-                let omc = sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt());
-                pdf += 1.0 / (2.0 * PI * omc);
-            }
-        }
-        pdf / self.targets.len() as f64
-    }
-
-    /// A direction from `p` toward one of the targets, chosen by `u`.
-    fn sample_direction(&self, p: DVec3, u: f32, u2: Vec2) -> DVec3 {
-        let n = self.targets.len();
-        let k = ((u * n as f32) as usize).min(n - 1);
-        let t = &self.targets[k];
-        let f = t.center - p;
-        let dc2 = f.length_squared();
-        let r2 = t.radius * t.radius;
-        if dc2 <= r2 {
-            return sample_uniform_sphere(u2).as_dvec3();
-        }
-        let sin2 = r2 / dc2;
-        let omc = sin2 / (1.0 + (1.0 - sin2).max(0.0).sqrt());
-        let om = u2.x as f64 * omc;
-        let sin_t = (om * (2.0 - om)).max(0.0).sqrt();
-        let phi = 2.0 * PI * u2.y as f64;
-        let axis = f / dc2.sqrt();
-        let frame = Frame::from_normal(axis.as_vec3());
-        let local = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), 1.0 - om);
-        (frame.s.as_dvec3() * local.x + frame.t.as_dvec3() * local.y + axis * local.z).normalize()
-    }
-
     /// Light path `path` of sample index `sample_index`: where it lands on
     /// the film and what it adds there (already divided by
     /// `paths_per_sample`; the caller drops a value that is not finite), if
@@ -325,7 +127,7 @@ impl LightTracer {
             let si = scene.intersect(&ray)?;
             let shape = &scene.shapes[si.shape as usize];
             let material = &scene.materials[shape.material as usize];
-            if !is_delta(material) {
+            if !material.is_delta() {
                 break (si, material);
             }
             if shape.one_sided && si.ns.dot(ray.direction) >= 0.0 {
@@ -472,25 +274,5 @@ impl LightTracer {
                 acc[k] += v * (wx * wy / (self.norm_x[x as usize] * self.norm_y[y as usize]));
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn filter_integrals() {
-        // The box integrates to one pixel anywhere; the Gaussian to its
-        // full integral inside and to less at the border, where half of
-        // its support lies outside.
-        assert_eq!(filter_integral(Filter::Box, 3.5, 0.0, 8.0), 1.0);
-        let g = Filter::Gaussian;
-        let full = filter_integral(g, 4.5, 0.0, 9.0);
-        // σ = 0.5, shifted down by e^-8 over [-2, 2]: √(2π)·σ·erf(2√2) − 4e^-8.
-        let expected = (2.0 * PI).sqrt() * 0.5 * 0.999_936_657_516_333_8 - 4.0 * (-8.0f64).exp();
-        assert!((full - expected).abs() < 1e-6, "{full} vs {expected}");
-        let edge = filter_integral(g, 0.5, 0.0, 9.0);
-        assert!(edge < full && edge > 0.5 * full);
     }
 }

@@ -5,10 +5,12 @@
 pub mod distribution;
 pub mod envmap;
 pub mod importance;
+pub mod tracing;
 
 pub use distribution::Distribution1D;
 pub use envmap::EnvironmentMap;
 pub use importance::{ImportanceSum, LightBounds, LightSampleContext};
+pub use tracing::{LightTracer, Target};
 
 use crate::geometry::disk::Disk;
 use crate::geometry::sphere::Sphere;

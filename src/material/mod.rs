@@ -112,6 +112,16 @@ impl Material {
         }
     }
 
+    /// Whether its BSDF is a delta as a whole (a mirror, smooth glass):
+    /// the vertices light tracing passes through.
+    pub fn is_delta(&self) -> bool {
+        match self {
+            Material::Dielectric { .. } => true,
+            Material::Conductor { .. } => self.is_mirror(),
+            Material::Diffuse { .. } | Material::Plastic { .. } => false,
+        }
+    }
+
     /// Whether a sample of its BSDF may be a delta (a mirror, glass, a
     /// smooth plastic's coating): there ray differentials go on, and need
     /// the surface's partials.

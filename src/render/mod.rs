@@ -15,10 +15,11 @@ pub mod film;
 
 use crate::geometry::{Ray, RayDifferential};
 use crate::integrator::bsdf_lanes::LaneKernel;
-use crate::integrator::light_tracing::{LightSplat, LightTracer};
+use crate::integrator::light_tracing::LightSplat;
 use crate::integrator::path::PathState;
 use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{estimate, RayCounts};
+use crate::light::LightTracer;
 use crate::sampling::sampler::{PixelSampler, Sampler, FIRST_DRAWS};
 use crate::scene::Scene;
 use crate::settings::IntegratorKind;

@@ -15,12 +15,14 @@ use crate::geometry::disk::Disk;
 use crate::geometry::mesh::MeshData;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
-use crate::integrator::light_tracing::LightTracer;
 use crate::io::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
-use crate::light::{Distribution1D, EnvironmentMap, Light, LightSet, NO_PRIMITIVE};
+use crate::light::{
+    Distribution1D, EnvironmentMap, Light, LightSet, LightTracer, Target, NO_PRIMITIVE,
+};
 use crate::material::microfacet::{Microfacet, MicrofacetKind};
 use crate::material::plastic::PlasticCoating;
 use crate::material::{ImageTexture, Material, MipMap, Texture};
+use crate::sampling::filter::Filter;
 use crate::scene::description::*;
 use crate::scene::geometry::{shape_geometry, WorldGeometry};
 use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};
@@ -370,7 +372,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         light_tracer: None,
         geometry_cached: !built_here,
     };
-    scene.light_tracer = LightTracer::new(&scene);
+    scene.light_tracer = light_tracer(&scene);
     if let (Some(c), true) = (cache, built_here) {
         let mut meshes = scene.meshes.iter();
         let mut analytic = analytic_placed.into_iter().peekable();
@@ -503,6 +505,58 @@ fn world_geometries(desc: &SceneDescription) -> Result<Vec<WorldGeometry>> {
         }
     }
     Ok(geometries)
+}
+
+/// Light tracing for `scene` (`light::LightTracer`), where it asks for
+/// it: the path integrator, `render.light_paths` > 0, `max_depth` −1 or
+/// ≥ 3; aimed at the bounding spheres of its delta shapes (spheres as
+/// they are, meshes from their triangles' bounds).
+fn light_tracer(scene: &Scene) -> Option<LightTracer> {
+    let s = &scene.settings;
+    if s.integrator != IntegratorKind::Path
+        || !(s.light_paths > 0.0)
+        || (s.max_depth >= 0 && s.max_depth < 3)
+    {
+        return None;
+    }
+    let mut boxes: Vec<Option<(DVec3, DVec3)>> = vec![None; scene.shapes.len()];
+    let mut targets = Vec::new();
+    for prim in &scene.bvh.primitives {
+        let shape = match *prim {
+            Primitive::Triangle { mesh, .. } => scene.meshes[mesh as usize].shape,
+            Primitive::Sphere { shape, .. } | Primitive::Disk { shape, .. } => shape,
+        };
+        if !scene.materials[scene.shapes[shape as usize].material as usize].is_delta() {
+            continue;
+        }
+        match prim {
+            Primitive::Sphere { sphere, .. } => targets.push(Target {
+                center: sphere.center_f64(),
+                radius: sphere.radius_f64(),
+            }),
+            Primitive::Triangle { .. } | Primitive::Disk { .. } => {
+                let (lo, hi) = prim.bounds();
+                let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+                let b = &mut boxes[shape as usize];
+                *b = Some(match *b {
+                    Some((l, h)) => (l.min(lo), h.max(hi)),
+                    None => (lo, hi),
+                });
+            }
+        }
+    }
+    targets.extend(boxes.into_iter().flatten().map(|(lo, hi)| Target {
+        center: 0.5 * (lo + hi),
+        radius: 0.5 * (hi - lo).length(),
+    }));
+    LightTracer::new(
+        &scene.lights,
+        targets,
+        (s.width, s.height),
+        Filter::from(s.filter),
+        s.light_paths,
+        (s.max_depth, s.rr_depth),
+    )
 }
 
 /// The film steps of the offset rays along x and y, in pixels: the sides
