@@ -41,9 +41,9 @@ pub enum TextureFilter {
     /// An elliptical Gaussian over the footprint's ellipse at the level of
     /// its minor axis; checkerboards box-filtered analytically.
     Ewa,
-    /// The average over the sample's film cell: images by a grid of
-    /// bilinear lookups over the cell's footprint (exact projective map at
-    /// a camera ray's first hit), checkerboards box-filtered analytically.
+    /// The average over the sample's film cell (its exact projective map
+    /// at a camera ray's first hit): images by a grid of bilinear lookups
+    /// over it, checkerboards in closed form over its pieces.
     Box,
 }
 

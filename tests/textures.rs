@@ -13,7 +13,9 @@ use limn::geometry::differentials::{shading_normal_partials, SpecularVertex};
 use limn::geometry::sphere::Sphere;
 use limn::geometry::triangle::{intersect_triangle, triangle_geometry};
 use limn::geometry::{CellMap, Ray, RayDifferential, SurfaceDifferentials};
-use limn::material::checker::{checker_box_average, checker_footprint_average};
+use limn::material::checker::{
+    checker_box_average, checker_cell_average, checker_footprint_average,
+};
 use limn::material::{ImageTexture, MipMap, TexCoord, Texture};
 use limn::scene::description::*;
 
@@ -895,6 +897,11 @@ fn the_first_power_of_two_sobol_samples_of_a_pixel_fill_its_footprint_cells_one_
 /// the floor fills it (its top row 3° below the horizon): no silhouette,
 /// whose coverage no texture filter changes, only texture.
 fn grazing_checker(spp: u32, filter: TextureFilter) -> Vec<Vec3> {
+    grazing_checker_of(100.0, spp, filter)
+}
+
+/// `grazing_checker` with `squares` squares across each uv unit.
+fn grazing_checker_of(squares: f64, spp: u32, filter: TextureFilter) -> Vec<Vec3> {
     let mut d = common::empty_scene(
         common::settings(96, 54, spp),
         common::camera([0.0, 0.5, 4.0], [0.0, -2.57, -4.0], 60.0),
@@ -908,7 +915,7 @@ fn grazing_checker(spp: u32, filter: TextureFilter) -> Vec<Vec3> {
             reflectance: TextureDesc::Checkerboard {
                 color0: DVec3::splat(0.75),
                 color1: DVec3::splat(0.1),
-                scale: glam::DVec2::splat(100.0),
+                scale: glam::DVec2::splat(squares),
                 offset: glam::DVec2::ZERO,
             },
             one_sided: false,
@@ -942,7 +949,9 @@ fn relmse(a: &[Vec3], reference: &[Vec3]) -> f64 {
 /// filtered render stays 100 times below the unfiltered one at 16 and 256
 /// spp. Footprints about the samples themselves (the cells' size, not
 /// their place) give 56 times the error at 4 spp, which fails the first
-/// check.
+/// check. With squares twice as dense the default still beats 64
+/// unfiltered samples, by reading the cell's exact map; the first-order
+/// footprint about the cell's centre (`ewa`) fails that.
 #[test]
 fn a_checkerboard_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfiltered() {
     let reference = grazing_checker(4096, TextureFilter::None);
@@ -953,6 +962,22 @@ fn a_checkerboard_filtered_over_each_samples_film_cell_makes_4_spp_beat_64_unfil
     assert!(
         filtered_4 < unfiltered_64,
         "{filtered_4:.3e} against {unfiltered_64:.3e}"
+    );
+    let dense_reference = grazing_checker_of(200.0, 4096, TextureFilter::None);
+    let dense = |spp, filter| relmse(&grazing_checker_of(200.0, spp, filter), &dense_reference);
+    let (dense_4, dense_affine_4, dense_none_64) = (
+        dense(4, DEFAULT_TEXTURE_FILTER),
+        dense(4, TextureFilter::Ewa),
+        dense(64, TextureFilter::None),
+    );
+    eprintln!("twice as dense: 4 spp {dense_4:.3e} (affine {dense_affine_4:.3e}); 64 spp unfiltered {dense_none_64:.3e}");
+    assert!(
+        dense_4 < dense_none_64,
+        "{dense_4:.3e} against {dense_none_64:.3e}"
+    );
+    assert!(
+        dense_affine_4 > dense_none_64,
+        "{dense_affine_4:.3e}: the check can fail"
     );
     // Never worse than no filter, at higher spp too.
     for spp in [16, 256] {
@@ -1273,4 +1298,94 @@ fn a_photographs_albedo_filtered_over_each_samples_film_cell_makes_4_spp_beat_64
         "{filtered_4:.3e} against {unfiltered_64:.3e}"
     );
     assert!(ewa_4 > unfiltered_64, "{ewa_4:.3e}: the check can fail");
+}
+
+/// As the image test above, for a checkerboard (4 squares a uv unit) on
+/// the grazing floor, in the rows near the horizon where the cells are
+/// most projective: a pixel's four cells' `checker_cell_average` makes
+/// its film-space average (a 48×48 grid of the camera's rays) far closer
+/// than a point sample, and closer than the first-order footprints about
+/// the cells' centres (what `ewa` and `trilinear` read), whose pieces do
+/// not tile the pixel there.
+#[test]
+fn the_checkers_cell_average_over_a_pixels_film_cells_gives_its_average() {
+    let (origin, dpdu, dpdv, n, camera) = grazing_floor(0.0);
+    let squares = Vec2::splat(4.0);
+    let checker = |uv: Vec2| {
+        let (i, j) = (
+            (uv.x * squares.x).floor() as i64,
+            (uv.y * squares.y).floor() as i64,
+        );
+        ((i + j).rem_euclid(2)) as f64
+    };
+    let step = Vec2::new(0.5, 0.5);
+    let mut rng = Lcg(13);
+    let (mut cell_err, mut affine_err, mut point_err, mut pixels) = (0.0, 0.0, 0.0, 0);
+    while pixels < 300 {
+        // Rows 37-44: the floor from about 10 to 40 units away.
+        let px = Vec2::new(
+            (rng.next() * 128.0).floor() as f32,
+            (37.0 + rng.next() * 8.0).floor() as f32,
+        );
+        let (mut cells, mut affine) = (0.0, 0.0);
+        let mut ok = true;
+        for (cx, cy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+            let film =
+                px + (Vec2::new(cx, cy) + Vec2::new(rng.next() as f32, rng.next() as f32)) * step;
+            let (ray, rd) = camera.generate_ray_differential(film, step);
+            let Some((p, uv)) = plane_uv(&ray, origin, dpdu, dpdv) else {
+                ok = false;
+                break;
+            };
+            let Some(map) = cell_map(&ray, &rd, p, (n, dpdu, dpdv)) else {
+                ok = false;
+                break;
+            };
+            cells += checker_cell_average(uv * squares, &map.scaled(squares));
+            let sd = SurfaceDifferentials::at_hit(&rd, p, n, dpdu, dpdv);
+            let c = ((uv + sd.uv_offset(rd.centre)) * squares).as_dvec2();
+            let (a, b) = (
+                (sd.duvdx * squares).as_dvec2(),
+                (sd.duvdy * squares).as_dvec2(),
+            );
+            affine += checker_footprint_average(c.into(), a.into(), b.into());
+        }
+        if !ok {
+            continue;
+        }
+        let k = 48;
+        let mut exact = 0.0;
+        for j in 0..k {
+            for i in 0..k {
+                let f = px + Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32);
+                exact += checker(
+                    plane_uv(&camera.generate_ray(f), origin, dpdu, dpdv)
+                        .unwrap()
+                        .1,
+                );
+            }
+        }
+        let exact = exact / (k * k) as f64;
+        let f = px + Vec2::new(rng.next() as f32, rng.next() as f32);
+        let point = checker(
+            plane_uv(&camera.generate_ray(f), origin, dpdu, dpdv)
+                .unwrap()
+                .1,
+        );
+        cell_err += (cells / 4.0 - exact).powi(2);
+        affine_err += (affine / 4.0 - exact).powi(2);
+        point_err += (point - exact).powi(2);
+        pixels += 1;
+    }
+    let rms = |e: f64| (e / pixels as f64).sqrt();
+    let (c, a, p) = (rms(cell_err), rms(affine_err), rms(point_err));
+    eprintln!("checker RMS against the pixel average: cells {c:.2e}, affine footprints {a:.2e}, a point {p:.2e}");
+    assert!(
+        c < 0.1 * p,
+        "cells {c:.2e} against a point sample's {p:.2e}"
+    );
+    assert!(
+        c < a,
+        "cells {c:.2e} against the affine footprints' {a:.2e}"
+    );
 }

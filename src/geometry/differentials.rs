@@ -49,6 +49,17 @@ pub struct CameraCell {
     pub shift: f32,
 }
 
+impl CameraCell {
+    /// How far from affine the map of the cell `centre` steps away, of a
+    /// ray along `d`, onto a plane with normal `n` is: the relative change
+    /// of `n·w` across the cell (`CellMap`'s `|da| + |db|`), for a few
+    /// products.
+    pub fn bend(&self, centre: Vec2, d: Vec3, n: Vec3) -> f32 {
+        let d0 = n.dot(d + self.dx * centre.x + self.dy * centre.y);
+        (n.dot(self.dx).abs() + n.dot(self.dy).abs()) / d0.abs()
+    }
+}
+
 /// The map from a film cell to the surface coordinates it sees:
 /// `(s, t) ∈ [−½, ½]²` steps from the cell's centre go to
 /// `uv + (n0 + s·na + t·nb) / (1 + s·da + t·db)`, `uv` being the sample's

@@ -11,6 +11,7 @@ use crate::geometry::{
     SurfaceInteraction,
 };
 use crate::light::{Emitter, ImportanceSum, LightSample, LightSampleContext, NO_PRIMITIVE};
+use crate::material::checker::EXACT_CELL_BEND;
 use crate::material::{Bsdf, Material, TexCoord, Texture};
 use crate::sampling::sampler::Sampler;
 use crate::scene::Scene;
@@ -78,9 +79,10 @@ pub(super) fn shading_frame(si: &SurfaceInteraction, bsdf: &Bsdf) -> Frame {
 }
 
 /// The exact map of a camera ray's film cell onto the surface at its hit
-/// `si`, where the `box` filter reads it: an image texture of `material`
-/// (`CellMap::through_camera`; a checkerboard is averaged over the
-/// affine footprint).
+/// `si`, where the `box` filter reads it (`CellMap::through_camera`): for
+/// an image always, for a checkerboard where the map is far enough from
+/// affine to change its average (`checker::EXACT_CELL_BEND`); elsewhere a
+/// checkerboard's first-order footprint is the same to second order.
 #[inline]
 pub(super) fn film_cell(
     filter: TextureFilter,
@@ -89,9 +91,15 @@ pub(super) fn film_cell(
     rd: &RayDifferential,
     si: &SurfaceInteraction,
 ) -> Option<CellMap> {
-    let reads_cell =
-        filter == TextureFilter::Box && matches!(material.texture(), Some(Texture::Image { .. }));
-    let cell = rd.camera.as_ref().filter(|_| reads_cell)?;
+    let cell = rd
+        .camera
+        .as_ref()
+        .filter(|_| filter == TextureFilter::Box)?;
+    if matches!(material.texture(), Some(Texture::Checkerboard { .. }))
+        && !(cell.bend(rd.centre, ray.direction, si.n) >= EXACT_CELL_BEND)
+    {
+        return None;
+    }
     CellMap::through_camera(
         cell,
         rd.centre,

@@ -8,6 +8,9 @@
 //! `G(x) = 1 − |x mod 2 − 1|`, so the box average of the weight is exact:
 //! `(1 − ḡ_s ḡ_t) / 2` with `ḡ = (G(x1) − G(x0)) / (x1 − x0)`.
 
+use crate::geometry::CellMap;
+use glam::Vec2;
+
 /// `x mod 2` in [0, 2), by floor: `rem_euclid` is a call to fmod, several
 /// times slower, and this runs at every filtered hit.
 #[inline]
@@ -127,4 +130,53 @@ pub fn checker_footprint_average(c: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
         sum += (1.0 - gs * gt) * 0.5;
     }
     sum / n as f64
+}
+
+/// How far from affine a film cell's map must be (`CellMap`'s
+/// `|da| + |db|`, the relative change of its denominator across the cell)
+/// for [`checker_cell_average`] to cut it into pieces; below it the
+/// first-order footprint about the cell's centre is used, which is the
+/// same to second order.
+pub const EXACT_CELL_BEND: f32 = 0.01;
+
+/// The fraction of a film cell that is color1, the cell's map to the
+/// squares being `cell` about `s` (`CellMap`, in squares): where the map
+/// is projective enough to matter, the cell is cut into 2 × 2 pieces,
+/// each averaged over its own parallelogram (the map's first order at the
+/// piece's centre), so that the pieces tile the cell's true footprint to
+/// second order in half the cell instead of in the whole cell (4 × 4
+/// pieces measured no better on the grazing scenes, for twice the cost).
+pub fn checker_cell_average(s: Vec2, cell: &CellMap) -> f64 {
+    // A cell inside one square (its corners' box is: the map is
+    // projective, so the cell is the convex hull of its corners) is that
+    // square's colour.
+    let corners = [(-0.5, -0.5), (0.5, -0.5), (-0.5, 0.5), (0.5, 0.5)]
+        .map(|(u, t)| (s + cell.at(u, t)).as_dvec2());
+    let lo = corners.iter().fold(corners[0], |a, c| a.min(*c));
+    let hi = corners.iter().fold(corners[0], |a, c| a.max(*c));
+    let (i, j) = (floor(lo.x), floor(lo.y));
+    if floor(hi.x) == i && floor(hi.y) == j {
+        return mod2(i + j);
+    }
+    let k = if cell.da.abs() + cell.db.abs() < EXACT_CELL_BEND {
+        1
+    } else {
+        2
+    };
+    let step = 1.0 / k as f32;
+    let mut sum = 0.0;
+    for j in 0..k {
+        let t = (j as f32 + 0.5) * step - 0.5;
+        for i in 0..k {
+            let u = (i as f32 + 0.5) * step - 0.5;
+            let at = cell.at(u, t);
+            let inv = 1.0 / (1.0 + cell.da * u + cell.db * t);
+            // ∂(N/D)/∂s = (na − (N/D)·da)/D, and likewise along t.
+            let a = (cell.na - at * cell.da) * (inv * step);
+            let b = (cell.nb - at * cell.db) * (inv * step);
+            let c = (s + at).as_dvec2();
+            sum += checker_footprint_average(c.into(), a.as_dvec2().into(), b.as_dvec2().into());
+        }
+    }
+    sum / (k * k) as f64
 }

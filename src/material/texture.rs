@@ -1,7 +1,7 @@
 //! Textures: functions of the surface coordinates (u, v).
 
 use crate::geometry::{CellMap, SurfaceDifferentials};
-use crate::material::checker::checker_footprint_average;
+use crate::material::checker::{checker_cell_average, checker_footprint_average};
 use crate::material::mipmap::MipMap;
 use crate::settings::TextureFilter;
 pub use crate::settings::WrapMode;
@@ -182,11 +182,19 @@ impl Texture {
                 TextureFilter::Trilinear | TextureFilter::Ewa | TextureFilter::Box,
                 Some((dx, dy)),
             ) => {
-                // The footprint's parallelogram (±½ of each side about its
-                // centre), in squares.
-                let s = ((tc.uv + tc.centre) * *scale + *offset).as_dvec2();
-                let (a, b) = ((dx * *scale).as_dvec2(), (dy * *scale).as_dvec2());
-                let w1 = checker_footprint_average(s.into(), a.into(), b.into());
+                let w1 = match tc.cell.filter(|_| filter == TextureFilter::Box) {
+                    // The cell's exact map, in squares.
+                    Some(cell) => {
+                        checker_cell_average(tc.uv * *scale + *offset, &cell.scaled(*scale))
+                    }
+                    None => {
+                        // The footprint's parallelogram (±½ of each side
+                        // about its centre), in squares.
+                        let s = ((tc.uv + tc.centre) * *scale + *offset).as_dvec2();
+                        let (a, b) = ((dx * *scale).as_dvec2(), (dy * *scale).as_dvec2());
+                        checker_footprint_average(s.into(), a.into(), b.into())
+                    }
+                };
                 color0.lerp(*color1, w1 as f32)
             }
             _ => self.eval(tc.uv, images),
