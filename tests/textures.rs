@@ -1162,6 +1162,30 @@ fn noise_image(w: u32, h: u32, seed: u64) -> ImageTexture {
     ImageTexture::new(w, h, texels)
 }
 
+/// A random sample in each of pixel `px`'s four film cells (the cells of
+/// 4 spp) on the grazing floor (`origin`, `dpdu`, `dpdv`, `n`): its
+/// differentials, hit, uv and cell map; None where one misses the floor
+/// or has no map.
+fn pixel_cell_samples(
+    camera: &limn::camera::Camera,
+    (origin, dpdu, dpdv, n): (Vec3, Vec3, Vec3, Vec3),
+    px: Vec2,
+    rng: &mut Lcg,
+) -> Option<Vec<(RayDifferential, Vec3, Vec2, CellMap)>> {
+    let step = Vec2::new(0.5, 0.5);
+    [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+        .into_iter()
+        .map(|(cx, cy)| {
+            let film =
+                px + (Vec2::new(cx, cy) + Vec2::new(rng.next() as f32, rng.next() as f32)) * step;
+            let (ray, rd) = camera.generate_ray_differential(film, step);
+            let (p, uv) = plane_uv(&ray, origin, dpdu, dpdv)?;
+            let map = cell_map(&ray, &rd, p, (n, dpdu, dpdv))?;
+            Some((rd, p, uv, map))
+        })
+        .collect()
+}
+
 /// Over a pixel of a grazing floor, the `box` filter's values for its four
 /// film cells (each from a random sample in the cell) average to the
 /// pixel's film-space average of the bilinear texture (a 48×48 grid of the
@@ -1175,7 +1199,6 @@ fn the_box_filter_over_a_pixels_film_cells_gives_its_average_of_the_texture() {
     let mip = MipMap::new(noise_image(64, 64, 5));
     // 6 uv units a side: texels of 0.094 scene units, several a pixel.
     let uv_scale = Vec2::splat(1.0 / 6.0);
-    let step = Vec2::new(0.5, 0.5);
     let mut rng = Lcg(77);
     let (mut box_err, mut about_sample_err, mut point_err, mut pixels) = (0.0, 0.0, 0.0, 0);
     while pixels < 300 {
@@ -1184,30 +1207,19 @@ fn the_box_filter_over_a_pixels_film_cells_gives_its_average_of_the_texture() {
             (rng.next() * 128.0).floor() as f32,
             (36.0 + rng.next() * 36.0).floor() as f32,
         );
+        let Some(samples) = pixel_cell_samples(&camera, (origin, dpdu, dpdv, n), px, &mut rng)
+        else {
+            continue;
+        };
         let mut sum = Vec3::ZERO;
         let mut sum_sample = Vec3::ZERO;
-        let mut ok = true;
-        for (cx, cy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-            let film =
-                px + (Vec2::new(cx, cy) + Vec2::new(rng.next() as f32, rng.next() as f32)) * step;
-            let (ray, rd) = camera.generate_ray_differential(film, step);
-            let Some((p, uv)) = plane_uv(&ray, origin, dpdu, dpdv) else {
-                ok = false;
-                break;
-            };
-            let Some(map) = cell_map(&ray, &rd, p, (n, dpdu, dpdv)) else {
-                ok = false;
-                break;
-            };
+        for (_, _, uv, map) in samples {
             sum += mip.cell_box(uv * uv_scale, &map.scaled(uv_scale));
             let about_sample = CellMap {
                 n0: Vec2::ZERO,
                 ..map
             };
             sum_sample += mip.cell_box(uv * uv_scale, &about_sample.scaled(uv_scale));
-        }
-        if !ok {
-            continue;
         }
         let k = 48;
         let mut exact = Vec3::ZERO;
@@ -1318,7 +1330,6 @@ fn the_checkers_cell_average_over_a_pixels_film_cells_gives_its_average() {
         );
         ((i + j).rem_euclid(2)) as f64
     };
-    let step = Vec2::new(0.5, 0.5);
     let mut rng = Lcg(13);
     let (mut cell_err, mut affine_err, mut point_err, mut pixels) = (0.0, 0.0, 0.0, 0);
     while pixels < 300 {
@@ -1327,20 +1338,12 @@ fn the_checkers_cell_average_over_a_pixels_film_cells_gives_its_average() {
             (rng.next() * 128.0).floor() as f32,
             (37.0 + rng.next() * 8.0).floor() as f32,
         );
+        let Some(samples) = pixel_cell_samples(&camera, (origin, dpdu, dpdv, n), px, &mut rng)
+        else {
+            continue;
+        };
         let (mut cells, mut affine) = (0.0, 0.0);
-        let mut ok = true;
-        for (cx, cy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-            let film =
-                px + (Vec2::new(cx, cy) + Vec2::new(rng.next() as f32, rng.next() as f32)) * step;
-            let (ray, rd) = camera.generate_ray_differential(film, step);
-            let Some((p, uv)) = plane_uv(&ray, origin, dpdu, dpdv) else {
-                ok = false;
-                break;
-            };
-            let Some(map) = cell_map(&ray, &rd, p, (n, dpdu, dpdv)) else {
-                ok = false;
-                break;
-            };
+        for (rd, p, uv, map) in samples {
             cells += checker_cell_average(uv * squares, &map.scaled(squares));
             let sd = SurfaceDifferentials::at_hit(&rd, p, n, dpdu, dpdv);
             let c = ((uv + sd.uv_offset(rd.centre)) * squares).as_dvec2();
@@ -1349,9 +1352,6 @@ fn the_checkers_cell_average_over_a_pixels_film_cells_gives_its_average() {
                 (sd.duvdy * squares).as_dvec2(),
             );
             affine += checker_footprint_average(c.into(), a.into(), b.into());
-        }
-        if !ok {
-            continue;
         }
         let k = 48;
         let mut exact = 0.0;
