@@ -123,9 +123,9 @@ pub enum Texture {
 impl Texture {
     /// The texture at `tc` as `filter` reads it. `none` is the nearest
     /// texel, `bilinear` the four nearest at full resolution (both point
-    /// samples, the checker too); `trilinear` and `ewa` filter over the
-    /// footprint when there is one (a ray after a diffuse or rough bounce
-    /// has none and is point-sampled bilinearly).
+    /// samples, the checker too); `trilinear`, `ewa` and `box` filter over
+    /// the footprint when there is one (a ray after a diffuse or rough
+    /// bounce has none and is point-sampled bilinearly).
     pub fn eval_filtered(&self, tc: &TexCoord, images: &[MipMap], filter: TextureFilter) -> Vec3 {
         match (self, filter, tc.footprint) {
             (Texture::Constant(c), _, _) => *c,
