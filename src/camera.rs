@@ -1,5 +1,6 @@
 //! The perspective (pinhole) camera.
 
+use crate::geometry::floor::floor_f32;
 use crate::geometry::{CameraCell, Ray, RayDifferential};
 use crate::settings::FovAxis;
 use glam::{DVec2, DVec3, Vec2, Vec3};
@@ -357,8 +358,8 @@ impl Camera {
 /// is that without any variance from the texture.
 #[inline(always)]
 pub fn cell_centre(film: Vec2, step: Vec2) -> Vec2 {
-    let inside = film - film.floor();
-    let offset = |x: f32, s: f32| ((x / s).floor() + 0.5) - x / s;
+    let inside = Vec2::new(film.x - floor_f32(film.x), film.y - floor_f32(film.y));
+    let offset = |x: f32, s: f32| (floor_f32(x / s) + 0.5) - x / s;
     Vec2::new(offset(inside.x, step.x), offset(inside.y, step.y))
 }
 

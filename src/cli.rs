@@ -796,8 +796,11 @@ pub fn scene_info(
     let ph = b.build_phases;
     let _ = writeln!(
         s,
-        "BVH build: tree (obvhs) {:.1} ms, reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB)",
+        "BVH build: tree (obvhs) {:.1} ms (PLOC {:.1}, reinsertion {:.1}, wide {:.1}), reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB)",
         ph.tree * 1e3,
+        ph.ploc * 1e3,
+        ph.reinsertion * 1e3,
+        ph.wide * 1e3,
         ph.reorder * 1e3,
         ph.nodes * 1e3,
         ph.leaf_blocks * 1e3,

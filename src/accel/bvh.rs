@@ -24,23 +24,21 @@
 //! (`tests/bvh_extremes.rs`). docs/robustness.md has the measurements
 //! (`examples/bvh_near.rs`).
 
+use super::collapse::{collapse, WideTree};
 #[cfg(target_arch = "x86_64")]
 use crate::accel::leaf::intersect_block_avx2;
 use crate::accel::leaf::{BlockHits, LaneHit, LeafBlocks};
-use crate::accel::node::{
-    cwbvh_links, tree_depth, wide_nodes, NodeLinks, NodeRay, NodeTest, WideNode,
-};
+use crate::accel::node::{tree_depth, wide_nodes, NodeLinks, NodeRay, NodeTest, WideNode};
 use crate::geometry::primitive::{Primitive, PrimitiveHit};
 use crate::geometry::triangle::LazySheared;
 use crate::geometry::Ray;
 use crate::tuning::BvhPreset;
 use glam::{UVec2, Vec3A};
 use obvhs::aabb::Aabb;
-use obvhs::cwbvh::builder::build_cwbvh;
-use obvhs::cwbvh::CwBvh;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
+use obvhs::ploc::PlocBuilder;
 use obvhs::BvhBuildParams;
 use rayon::prelude::*;
-use std::time::Duration;
 
 pub struct Bvh {
     /// obvhs's tree with f32 child boxes (`crate::accel::node`).
@@ -85,8 +83,15 @@ pub struct BvhStats {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BuildPhases {
     /// obvhs: the primitives' boxes, PLOC and the CWBVH conversion (or
-    /// the median-split fallback).
+    /// the median-split fallback): the sum of the next three and the
+    /// boxes and checks before them.
     pub tree: f64,
+    /// Of `tree`, obvhs's PLOC (the binary tree).
+    pub ploc: f64,
+    /// Of `tree`, obvhs's reinsertion passes over the binary tree.
+    pub reinsertion: f64,
+    /// Of `tree`, the binary tree collapsed into the 8-wide one.
+    pub wide: f64,
     /// The primitives copied into BVH order.
     pub reorder: f64,
     /// The traversal's nodes: every child's exact f32 box.
@@ -115,19 +120,18 @@ impl Bvh {
         // scenes get a balanced median-split tree instead. So do boxes that
         // all overlap (a fan of triangles around one apex): PLOC then merges
         // few pairs per pass, and its passes take quadratic time.
-        let mut cwbvh = if crowded(&aabbs) || overlapping(&aabbs) {
-            median_split_cwbvh(&aabbs)
+        let mut stages = [0.0; 3];
+        let mut tree = if crowded(&aabbs) || overlapping(&aabbs) {
+            median_split_tree(&aabbs)
         } else {
-            build_cwbvh(&aabbs, build_params(), &mut Duration::default())
+            ploc_tree(&aabbs, build_params(), &mut stages)
         };
-        let mut depth = cwbvh_depth(&cwbvh);
-        if depth >= MAX_DEPTH {
-            cwbvh = median_split_cwbvh(&aabbs);
-            depth = cwbvh_depth(&cwbvh);
+        if tree.depth >= MAX_DEPTH {
+            tree = median_split_tree(&aabbs);
         }
         let tree_seconds = start.elapsed().as_secs_f64();
-        let links = cwbvh_links(&cwbvh);
-        let ordered: Vec<Primitive> = cwbvh
+        let (links, depth) = (tree.links, tree.depth);
+        let ordered: Vec<Primitive> = tree
             .primitive_indices
             .par_iter()
             .map(|&i| primitives[i as usize])
@@ -135,6 +139,11 @@ impl Bvh {
         let mut bvh = Self::assemble(ordered, links, depth, start);
         bvh.build_phases.reorder += bvh.build_phases.tree - tree_seconds;
         bvh.build_phases.tree = tree_seconds;
+        [
+            bvh.build_phases.ploc,
+            bvh.build_phases.reinsertion,
+            bvh.build_phases.wide,
+        ] = stages;
         bvh
     }
 
@@ -564,21 +573,6 @@ pub struct Scratch {
     block: BlockHits,
 }
 
-fn cwbvh_depth(cwbvh: &CwBvh) -> usize {
-    let mut stack = vec![(0usize, 1usize)];
-    let mut depth = 0;
-    while let Some((n, d)) = stack.pop() {
-        depth = depth.max(d);
-        let node = &cwbvh.nodes[n];
-        for c in 0..8 {
-            if !node.is_child_empty(c) && !node.is_leaf(c) {
-                stack.push((node.child_node_index(c) as usize, d + 1));
-            }
-        }
-    }
-    depth
-}
-
 /// Whether more than 48 box centres share one cell of a 2^16-per-axis grid
 /// over the centres' bounds: the input that makes PLOC build a chain.
 fn crowded(aabbs: &[Aabb]) -> bool {
@@ -616,6 +610,32 @@ fn build_params() -> BvhBuildParams {
     }
 }
 
+/// obvhs's `build_cwbvh` with the wide conversion done on every core
+/// ([`collapse`], the same tree), its stages timed into `stages` (PLOC,
+/// reinsertion, the wide conversion).
+fn ploc_tree(aabbs: &[Aabb], params: BvhBuildParams, stages: &mut [f64; 3]) -> WideTree {
+    let mut lap = std::time::Instant::now();
+    let mut split = || {
+        let now = std::time::Instant::now();
+        let s = (now - lap).as_secs_f64();
+        lap = now;
+        s
+    };
+    let mut bvh2 = PlocBuilder::with_capacity(aabbs.len()).build(
+        params.ploc_search_distance,
+        aabbs,
+        (0..aabbs.len() as u32).collect(),
+        params.sort_precision,
+        params.search_depth_threshold,
+    );
+    stages[0] = split();
+    ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+    stages[1] = split();
+    let tree = collapse(&bvh2);
+    stages[2] = split();
+    tree
+}
+
 /// Whether the boxes cover the scene's bounds more than 256 times over
 /// on average (by surface area), with enough of them for a quadratic
 /// build to matter: the input on which PLOC's passes merge few pairs.
@@ -634,9 +654,9 @@ fn overlapping(aabbs: &[Aabb]) -> bool {
 }
 
 /// A binary tree by object median along the longest axis of the centres
-/// (ties broken by index, so coincident boxes split evenly), converted by
-/// obvhs to its wide form. Depth ~log2(n), whatever the input.
-fn median_split_cwbvh(aabbs: &[Aabb]) -> CwBvh {
+/// (ties broken by index, so coincident boxes split evenly), collapsed
+/// into the wide tree. Depth ~log2(n), whatever the input.
+fn median_split_tree(aabbs: &[Aabb]) -> WideTree {
     use obvhs::bvh2::node::Bvh2Node;
     use obvhs::bvh2::Bvh2;
     let centre = |i: u32| (aabbs[i as usize].min + aabbs[i as usize].max) * 0.5;
@@ -679,5 +699,5 @@ fn median_split_cwbvh(aabbs: &[Aabb]) -> CwBvh {
         primitive_indices: indices,
         ..Bvh2::default()
     };
-    obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, 3, true, false)
+    collapse(&bvh2)
 }

@@ -1,6 +1,7 @@
 //! The BVH over all primitives, triangles, spheres and disks together.
 
 pub mod bvh;
+pub mod collapse;
 pub mod leaf;
 pub mod node;
 

@@ -2,6 +2,7 @@
 
 pub mod differentials;
 pub mod disk;
+pub mod floor;
 pub mod frame;
 pub mod interaction;
 pub mod mesh;

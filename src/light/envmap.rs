@@ -17,6 +17,7 @@
 //! Mitsuba's exact bilinear warp only in noise.
 
 use super::{luminance, Distribution1D};
+use crate::geometry::floor::floor_f32;
 use glam::{Mat3, Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -112,12 +113,12 @@ impl EnvironmentMap {
         let uv = direction_to_uv(d);
         let (w, h) = (self.width, self.height);
         let x = uv.x * w as f32 - 0.5;
-        let x0 = x.floor();
+        let x0 = floor_f32(x);
         let fx = x - x0;
         let i0 = (x0 as i64).rem_euclid(w as i64) as usize;
         let i1 = (i0 + 1) % w;
         let y = uv.y * (h - 1) as f32;
-        let j0 = (y.floor().max(0.0) as usize).min(h - 2);
+        let j0 = (floor_f32(y).max(0.0) as usize).min(h - 2);
         let fy = (y - j0 as f32).clamp(0.0, 1.0);
         let t = |i: usize, j: usize| self.texels[j * w + i];
         let top = t(i0, j0).lerp(t(i1, j0), fx);
@@ -132,7 +133,7 @@ impl EnvironmentMap {
         let (i, _, ux) = self.columns[j].as_ref()?.sample_remapped(u.x);
         let patch_rows = (self.height - 1) as f32;
         let uu = (i as f32 + 0.5 + ux) / self.width as f32;
-        let uv = Vec2::new(uu - uu.floor(), (j as f32 + uy) / patch_rows);
+        let uv = Vec2::new(uu - floor_f32(uu), (j as f32 + uy) / patch_rows);
         let local = uv_to_direction(uv);
         // The density where the direction lands, which is also what
         // `pdf` gives it for MIS.
@@ -156,8 +157,8 @@ impl EnvironmentMap {
         }
         let uv = direction_to_uv(d);
         let (w, patch_rows) = (self.width, self.height - 1);
-        let i = ((uv.x * w as f32 - 0.5).floor() as i64).rem_euclid(w as i64) as usize;
-        let j = ((uv.y * patch_rows as f32).floor().max(0.0) as usize).min(patch_rows - 1);
+        let i = (floor_f32(uv.x * w as f32 - 0.5) as i64).rem_euclid(w as i64) as usize;
+        let j = (floor_f32(uv.y * patch_rows as f32).max(0.0) as usize).min(patch_rows - 1);
         let Some(columns) = &self.columns[j] else {
             return 0.0;
         };
@@ -170,7 +171,7 @@ impl EnvironmentMap {
 /// [0, 1), v in [0, 1].
 pub fn direction_to_uv(d: Vec3) -> Vec2 {
     let u = d.x.atan2(-d.z) / (2.0 * PI);
-    Vec2::new(u - u.floor(), d.y.clamp(-1.0, 1.0).acos() / PI)
+    Vec2::new(u - floor_f32(u), d.y.clamp(-1.0, 1.0).acos() / PI)
 }
 
 /// The unit direction of map coordinates `uv`.

@@ -8,6 +8,7 @@
 //! `G(x) = 1 − |x mod 2 − 1|`, so the box average of the weight is exact:
 //! `(1 − ḡ_s ḡ_t) / 2` with `ḡ = (G(x1) − G(x0)) / (x1 − x0)`.
 
+use crate::geometry::floor::floor_f64 as floor;
 use crate::geometry::CellMap;
 use glam::Vec2;
 
@@ -16,20 +17,6 @@ use glam::Vec2;
 #[inline]
 fn mod2(x: f64) -> f64 {
     x - 2.0 * floor(0.5 * x)
-}
-
-/// `f64::floor` by truncation to an integer: the baseline x86-64 target
-/// has no rounding instruction, so `floor` there is a call into libm, and
-/// a footprint's slices take eight of them each. Exact: every f64 of
-/// magnitude 2⁵² or more is an integer already.
-#[inline(always)]
-fn floor(x: f64) -> f64 {
-    if x.abs() < 4_503_599_627_370_496.0 {
-        let t = x as i64 as f64;
-        t - (t > x) as u8 as f64
-    } else {
-        x
-    }
 }
 
 /// ∫₀ˣ (−1)^⌊ξ⌋ dξ.

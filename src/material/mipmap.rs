@@ -10,6 +10,7 @@
 //! (semi-axes `duv/√3`, the uniform distribution's standard deviation
 //! `L/√12` equals the truncated Gaussian's, to about 10%).
 
+use crate::geometry::floor::floor_f64;
 use crate::geometry::CellMap;
 use crate::material::texture::ImageTexture;
 use glam::{Vec2, Vec3};
@@ -124,8 +125,8 @@ impl MipMap {
     /// The texel `uv` falls in, at full resolution, repeating.
     pub fn nearest(&self, uv: Vec2) -> Vec3 {
         let img = self.base();
-        let x = (uv.x as f64 * img.width as f64).floor();
-        let y = ((1.0 - uv.y as f64) * img.height as f64).floor();
+        let x = floor_f64(uv.x as f64 * img.width as f64);
+        let y = floor_f64((1.0 - uv.y as f64) * img.height as f64);
         if !x.is_finite() || !y.is_finite() {
             return Vec3::ZERO;
         }
@@ -297,11 +298,11 @@ impl MipMap {
         );
         let (x0, x1) = (
             (cx - 0.5 - hx as f64).ceil(),
-            (cx - 0.5 + hx as f64).floor(),
+            floor_f64(cx - 0.5 + hx as f64),
         );
         let (y0, y1) = (
             (cy - 0.5 - hy as f64).ceil(),
-            (cy - 0.5 + hy as f64).floor(),
+            floor_f64(cy - 0.5 + hy as f64),
         );
         let floor_w = (-EWA_ALPHA).exp();
         let mut sum = Vec3::ZERO;

@@ -1,5 +1,6 @@
 //! Textures: functions of the surface coordinates (u, v).
 
+use crate::geometry::floor::floor_f64;
 use crate::geometry::{CellMap, SurfaceDifferentials};
 use crate::material::checker::{checker_cell_average, checker_footprint_average};
 use crate::material::mipmap::MipMap;
@@ -93,7 +94,7 @@ impl ImageTexture {
         if !x.is_finite() || !y.is_finite() {
             return Vec3::ZERO;
         }
-        let (x0, y0) = (x.floor(), y.floor());
+        let (x0, y0) = (floor_f64(x), floor_f64(y));
         let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
         let (x0, y0) = (x0 as i64, y0 as i64);
         let a = self.texel(x0, y0).lerp(self.texel(x0 + 1, y0), fx);
@@ -226,8 +227,8 @@ impl Texture {
                 scale,
                 offset,
             } => {
-                let i = (uv.x as f64 * scale.x as f64 + offset.x as f64).floor() as i64;
-                let j = (uv.y as f64 * scale.y as f64 + offset.y as f64).floor() as i64;
+                let i = floor_f64(uv.x as f64 * scale.x as f64 + offset.x as f64) as i64;
+                let j = floor_f64(uv.y as f64 * scale.y as f64 + offset.y as f64) as i64;
                 if (i + j).rem_euclid(2) == 0 {
                     *color0
                 } else {
