@@ -19,7 +19,7 @@
 use glam::{Vec2, Vec3};
 use limn::accel::NodeTest;
 use limn::geometry::{offset_ray_origin, Ray};
-use limn::scene::Scene;
+use limn::world::Scene;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -171,7 +171,7 @@ fn main() {
         .build_global()
         .unwrap();
     let desc = limn::scene::load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
-    let mut scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
+    let mut scene = limn::build::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
     if !NodeTest::Avx2.available() {
         println!("no AVX2 on this CPU: nothing to compare");
         return;

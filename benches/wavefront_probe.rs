@@ -34,7 +34,7 @@ use limn::geometry::{offset_ray_origin, Ray};
 use limn::light::Light;
 use limn::material::{Material, Texture};
 use limn::render::film::Film;
-use limn::scene::Scene;
+use limn::world::Scene;
 use std::f32::consts::PI;
 use std::time::Instant;
 
@@ -469,7 +469,7 @@ fn main() {
     };
     let spp: u32 = spp.parse().expect("SPP is a number");
     let desc = limn::scene::load_scene(scene_path.as_ref()).unwrap_or_else(|e| panic!("{e}"));
-    let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
+    let scene = limn::build::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
     if scene.environment.is_some() {
         eprintln!("wavefront_probe: scenes without an environment only");
         std::process::exit(2);

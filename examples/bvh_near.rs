@@ -14,12 +14,14 @@
 
 use glam::{DVec3, Vec2, Vec3, Vec3A};
 use limn::accel::Bvh;
+use limn::build::build_scene;
 use limn::geometry::triangle::LazySheared;
 use limn::geometry::{Frame, Ray};
 use limn::integrator::path::spawn_ray;
 use limn::sampling::sampler::Sampler;
 use limn::scene::description::*;
-use limn::scene::{build_scene, load_scene, Scene};
+use limn::scene::load_scene;
+use limn::world::Scene;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

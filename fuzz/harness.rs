@@ -30,7 +30,7 @@ fn exercise(desc: &mut SceneDescription) {
     desc.render.height = 2;
     desc.render.spp = 1;
     desc.render.max_depth = 4;
-    let Ok(scene) = limn::scene::build_scene(desc) else {
+    let Ok(scene) = limn::build::build_scene(desc) else {
         return;
     };
     let (_film, stats) = limn::render::render(&scene, 0..1, &|_, _, _| {});

@@ -354,7 +354,7 @@ impl Camera {
 /// over its cell's footprint there, which on a locally affine surface is
 /// the cell's average exactly, so the pixel's average of them is the
 /// pixel's average for any spp; where the samples fill the cells one each
-/// (Sobol' at a power-of-two spp, `scene::build::differential_step`) it
+/// (Sobol' at a power-of-two spp, `build::differential_step`) it
 /// is that without any variance from the texture.
 #[inline(always)]
 pub fn cell_centre(film: Vec2, step: Vec2) -> Vec2 {

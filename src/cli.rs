@@ -2,20 +2,21 @@
 //! the image written. `main.rs` only parses and exits. Part of the binary,
 //! not of the library's API.
 
+use limn::build::build_scene_cached;
+use limn::build::geometry_cache::GeometryCache;
 use limn::error::{Error, ErrorKind, Result};
 use limn::io::film_exr::{read_film, write_film, FilmMeta};
-use limn::io::geometry_cache::GeometryCache;
 use limn::io::output::{write_image, Image, ImageFormat, ImageMeta};
 use limn::render::convergence::ConvergenceEstimate;
 use limn::render::film::Film;
 use limn::render::{render_request, Crop, Progress, RenderRequest, RenderStats};
-use limn::scene::build::build_scene_cached;
 use limn::scene::description::{
     GeometryDesc, IntegratorKind, SamplerKind, SceneDescription, SphereSampling, TextureFilter,
 };
+use limn::scene::load_scene;
 use limn::scene::overrides::SetFlag;
-use limn::scene::{load_scene, Scene};
 use limn::settings::Named;
+use limn::world::Scene;
 use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -39,36 +40,41 @@ pub struct Overrides {
 }
 
 impl Overrides {
+    /// The flags applied to `desc`, each checked by the rule the scene
+    /// file's key is checked by (`limn::settings::ranges`), so that a flag
+    /// and its key say the same of a bad value.
     pub fn apply(&self, desc: &mut SceneDescription) -> Result<()> {
+        use limn::settings::ranges;
+        fn checked<T>(
+            rule: std::result::Result<T, String>,
+            v: impl std::fmt::Display,
+            flag: &str,
+            key: &str,
+        ) -> Result<T> {
+            rule.map_err(|m| {
+                Error::input(format!("{m}, got {v} (the flag sets {key})")).at_key(flag)
+            })
+        }
         let r = &mut desc.render;
-        if let Some(v) = self.spp {
-            if v == 0 {
-                return Err(Error::input("must be at least 1, got 0").at_key("--spp"));
+        for (v, flag, key, field) in [
+            (self.spp, "--spp", "render.spp", &mut r.spp),
+            (self.width, "--width", "render.width", &mut r.width),
+            (self.height, "--height", "render.height", &mut r.height),
+        ] {
+            if let Some(v) = v {
+                *field = checked(ranges::count(v as i64, 1), v, flag, key)?;
             }
-            r.spp = v;
         }
         if let Some(v) = self.seed {
             r.seed = v;
         }
         if let Some(v) = self.max_depth {
-            if v == 0 || v < -1 {
-                return Err(
-                    Error::input(format!("must be -1 (unbounded) or at least 1, got {v}"))
-                        .at_key("--max-depth"),
-                );
-            }
-            r.max_depth = v;
-        }
-        for (v, key, field) in [
-            (self.width, "--width", &mut r.width),
-            (self.height, "--height", &mut r.height),
-        ] {
-            if let Some(v) = v {
-                if v == 0 {
-                    return Err(Error::input("must be at least 1, got 0").at_key(key));
-                }
-                *field = v;
-            }
+            r.max_depth = checked(
+                ranges::max_depth(v as i64),
+                v,
+                "--max-depth",
+                "render.max_depth",
+            )?;
         }
         if let Some(v) = self.integrator {
             r.integrator = v;
@@ -83,20 +89,19 @@ impl Overrides {
             r.sampler = v;
         }
         if let Some(v) = self.subdiv_levels {
-            let max = limn::subdivision::MAX_LEVELS;
-            if v > max {
-                return Err(
-                    Error::input(format!("must be a level from 0 to {max}, got {v}"))
-                        .at_key("--subdiv-levels"),
-                );
-            }
+            let levels = checked(
+                ranges::subdivision_levels(v as i64),
+                v,
+                "--subdiv-levels",
+                "shapes[i].subdivision.levels",
+            )?;
             for s in &mut desc.shapes {
                 if let GeometryDesc::Mesh {
                     subdivision: Some(sub),
                     ..
                 } = &mut s.geometry
                 {
-                    sub.levels = v;
+                    sub.levels = levels;
                 }
             }
         }
@@ -191,7 +196,7 @@ pub struct RenderJob {
     /// Stop once the estimated relMSE (render::convergence) falls below this.
     pub target_error: Option<f64>,
     /// `--geometry-cache DIR`: take the built geometry from DIR, or store
-    /// it there (`io::geometry_cache`).
+    /// it there (`build::geometry_cache`).
     pub geometry_cache: Option<PathBuf>,
 }
 
@@ -725,7 +730,9 @@ pub fn scene_info(
     let mut desc = load_scene(path)?;
     overrides.apply(&mut desc)?;
     let cache = geometry_cache.and_then(|dir| GeometryCache::for_scene(dir, &desc));
+    let start = std::time::Instant::now();
     let scene = build_scene_cached(&desc, cache.as_ref())?;
+    let build_seconds = start.elapsed().as_secs_f64();
     let mut s = String::new();
     let r = &scene.settings;
     let _ = writeln!(
@@ -751,7 +758,7 @@ pub fn scene_info(
                     subdivision: Some(sub),
                     ..
                 } => {
-                    let before = limn::scene::geometry::source_triangles(source)?;
+                    let before = limn::build::shapes::source_triangles(source)?;
                     let s = if sub.levels == 1 { "" } else { "s" };
                     format!(
                         "{before} → {tris} triangles (Loop subdivision, {} level{s})",
@@ -793,6 +800,13 @@ pub fn scene_info(
         ),
         None => writeln!(s, "light tracing: none (render.light_paths = {}; it needs the path integrator, max_depth -1 or >= 3, an area light and a mirror or smooth glass)", scene.settings.light_paths),
     };
+    let _ = writeln!(
+        s,
+        "scene built in {:.1} ms: meshes read and subdivided, lights and the rest {:.1} ms, BVH {:.1} ms",
+        build_seconds * 1e3,
+        (build_seconds - b.build_seconds) * 1e3,
+        b.build_seconds * 1e3,
+    );
     let ph = b.build_phases;
     let _ = writeln!(
         s,

@@ -373,7 +373,7 @@ fn run_command(command: Command) -> ExitCode {
         }
         Command::ExportMitsuba { scene, output } => printed(
             limn::scene::load_scene(&scene)
-                .and_then(|d| limn::io::mitsuba::export_mitsuba(&d, &output))
+                .and_then(|d| limn::build::export_mitsuba::export_mitsuba(&d, &output))
                 .map(|p| format!("wrote {}\n", p.display())),
         ),
         Command::Compare {

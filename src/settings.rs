@@ -274,3 +274,44 @@ impl Named for BetaRule {
     const NAMES: &'static [(&'static str, Self)] =
         &[("loop", BetaRule::Loop), ("warren", BetaRule::Warren)];
 }
+
+/// The deepest `subdivision.levels` a scene (or `--subdiv-levels`) may ask
+/// for.
+pub const MAX_SUBDIVISION_LEVELS: u32 = 8;
+
+/// The ranges of the numeric settings that both the scene file and the
+/// command line's typed flags set, one rule each so that both say the
+/// same. Each gives the value or what is wrong with it, to be followed by
+/// ", got VALUE" (the value as the user wrote it).
+pub mod ranges {
+    use super::MAX_SUBDIVISION_LEVELS;
+
+    /// A count of at least `min` (`render.spp`, `render.width`, ...).
+    pub fn count(v: i64, min: i64) -> Result<u32, String> {
+        if v < min {
+            return Err(format!("must be >= {min}"));
+        }
+        u32::try_from(v).map_err(|_| format!("must be at most {}", u32::MAX))
+    }
+
+    /// `render.max_depth`: −1 for unbounded, or a length of one or more.
+    pub fn max_depth(v: i64) -> Result<i32, String> {
+        match i32::try_from(v) {
+            Ok(d) if d == -1 || d >= 1 => Ok(d),
+            _ => Err(format!(
+                "must be -1 (unbounded) or an integer from 1 to {}",
+                i32::MAX
+            )),
+        }
+    }
+
+    /// `subdivision.levels`.
+    pub fn subdivision_levels(v: i64) -> Result<u32, String> {
+        match u32::try_from(v) {
+            Ok(l) if l <= MAX_SUBDIVISION_LEVELS => Ok(l),
+            _ => Err(format!(
+                "must be an integer from 0 to {MAX_SUBDIVISION_LEVELS}"
+            )),
+        }
+    }
+}

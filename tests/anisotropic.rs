@@ -24,7 +24,7 @@ fn conductor(alpha_u: f64, alpha_v: f64) -> MaterialDesc {
 }
 
 /// ∂p/∂u where a ray straight down −z at (x, y) hits the scene.
-fn dpdu_at(scene: &limn::scene::Scene, x: f64, y: f64) -> Vec3 {
+fn dpdu_at(scene: &limn::world::Scene, x: f64, y: f64) -> Vec3 {
     let origin = scene.frame.to_render(DVec3::new(x, y, 10.0)).as_vec3();
     let si = scene
         .intersect(&Ray::new(origin, -Vec3::Z, f32::INFINITY))

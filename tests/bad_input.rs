@@ -799,7 +799,7 @@ fn replay_fuzz_inputs() {
             let r = match ext.as_str() {
                 "toml" => limn::scene::load_scene(f)
                     .and_then(|d| limn::scene::limits::check_render_budget(&d).map(|_| d))
-                    .and_then(|d| limn::scene::build_scene(&d).map(|_| ())),
+                    .and_then(|d| limn::build::build_scene(&d).map(|_| ())),
                 "obj" | "gltf" | "glb" => limn::io::meshfile::load_mesh(f).map(|_| ()),
                 "png" | "jpg" | "jpeg" | "exr" => {
                     limn::io::image::load_image_texture(f, &Default::default()).map(|_| ())

@@ -9,7 +9,7 @@ use limn::accel::Bvh;
 use limn::geometry::primitive::Primitive;
 use limn::geometry::sphere::Sphere;
 use limn::geometry::Ray;
-use limn::scene::Scene;
+use limn::world::Scene;
 
 /// A ray given in scene coordinates, moved into the render frame.
 fn scene_ray(scene: &Scene, o: DVec3, d: DVec3) -> Ray {

@@ -233,6 +233,52 @@ fn bad_flags_exit_2() {
     assert_eq!(run(&[s]).status.code(), Some(2));
 }
 
+/// What a message says of the value: from "must" to the value it got.
+fn verdict(msg: &str) -> &str {
+    let start = msg
+        .find("must")
+        .unwrap_or_else(|| panic!("no verdict in {msg}"));
+    let rest = &msg[start..];
+    let got = rest
+        .find(", got ")
+        .unwrap_or_else(|| panic!("no value in {msg}"));
+    let end = got
+        + 6
+        + rest[got + 6..]
+            .find([' ', ')', '\n'])
+            .unwrap_or(rest.len() - got - 6);
+    &rest[..end]
+}
+
+#[test]
+fn a_typed_flag_says_what_its_scene_key_says_of_a_bad_value() {
+    let dir = scratch("flag-rules");
+    let mesh = good().replace(
+        SPHERE,
+        "type = \"mesh\"\npositions = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]\n\
+         indices = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]\nsubdivision = { levels = 1 }",
+    );
+    let base = scene_file(&dir, "base.toml", &mesh);
+    let out = dir.join("out.exr");
+    for (flag, value, from, to) in [
+        ("--spp", "0", "spp = 1", "spp = 0"),
+        ("--width", "0", "width = 8", "width = 0"),
+        ("--max-depth", "0", "spp = 1", "spp = 1\nmax_depth = 0"),
+        ("--max-depth", "-2", "spp = 1", "spp = 1\nmax_depth = -2"),
+        ("--subdiv-levels", "9", "levels = 1", "levels = 9"),
+    ] {
+        let arg = format!("{flag}={value}");
+        let by_flag = run(&[base.to_str().unwrap(), "-o", out.to_str().unwrap(), &arg]);
+        let keyed = scene_file(&dir, "keyed.toml", &mesh.replace(from, to));
+        let by_key = run(&[keyed.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let (f, k) = (stderr(&by_flag), stderr(&by_key));
+        assert_eq!(by_flag.status.code(), Some(2), "{flag} {value}: {f}");
+        assert_eq!(by_key.status.code(), Some(2), "{to}: {k}");
+        assert!(f.contains(flag), "{f}");
+        assert_eq!(verdict(&f), verdict(&k), "{flag} {value}:\n{f}\n{k}");
+    }
+}
+
 #[test]
 fn good_run_replaces_output_and_an_output_in_a_missing_folder_is_refused() {
     let dir = scratch("write");

@@ -5,7 +5,7 @@ use common::*;
 use glam::{DMat4, DVec3};
 use limn::scene::description::{Distribution, FilterKind, MaterialDesc};
 
-fn scene(filter: FilterKind) -> limn::scene::Scene {
+fn scene(filter: FilterKind) -> limn::world::Scene {
     let mut s = settings(40, 24, 4);
     s.filter = filter;
     let mut d = empty_scene(s, camera([0.0, 1.0, 4.0], [0.0, 0.5, 0.0], 50.0));

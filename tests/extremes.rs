@@ -383,7 +383,7 @@ fn a_telephoto_view_from_1e7_scene_sizes_away_is_sharp() {
     let m = limn::compare::compare(&image(&normals(1e7)), &image(&normals(1e3))).unwrap();
     assert!(m.relmse < 1e-3, "normals: {m:?}");
     // Beyond what f64 can place precisely: refused, naming the key.
-    let e = limn::scene::build_scene(&from(1e13))
+    let e = limn::build::build_scene(&from(1e13))
         .err()
         .expect("refused");
     assert_eq!(e.exit_code(), 2);

@@ -1,4 +1,4 @@
-//! The geometry cache (`--geometry-cache`, src/io/geometry_cache.rs): a
+//! The geometry cache (`--geometry-cache`, src/build/geometry_cache.rs): a
 //! scene whose geometry comes from the cache renders the same bits as one
 //! that builds it; a cache file that is damaged, cut short, of another
 //! geometry, or that holds a tree that is not a tree over the scene's
@@ -9,8 +9,8 @@ mod common;
 use common::cli::{run, stderr};
 use common::*;
 use limn::accel::node::NodeLinks;
-use limn::io::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
-use limn::scene::build::build_scene_cached;
+use limn::build::build_scene_cached;
+use limn::build::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
 use limn::scene::{parse_scene_str, SceneDescription};
 use std::path::{Path, PathBuf};
 

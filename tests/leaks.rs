@@ -15,7 +15,7 @@ use limn::accel::Bvh;
 use limn::geometry::primitive::Primitive;
 use limn::geometry::Ray;
 use limn::sampling::sampler::mix64;
-use limn::scene::Scene;
+use limn::world::Scene;
 
 /// A closed, outward-wound triangle mesh in f64.
 #[derive(Clone)]

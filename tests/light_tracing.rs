@@ -7,9 +7,11 @@
 
 mod common;
 use common::*;
+use limn::build::build_scene;
 use limn::render::film::Film;
 use limn::scene::description::SceneDescription;
-use limn::scene::{build_scene, parse_scene_str, Scene};
+use limn::scene::parse_scene_str;
+use limn::world::Scene;
 use std::path::PathBuf;
 
 const BLOCK: usize = 6;

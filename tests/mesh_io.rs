@@ -847,7 +847,7 @@ fn serialized_file(meshes: &[Vec<u8>]) -> Vec<u8> {
 
 #[test]
 fn serialized_meshes_are_read_by_index() {
-    use limn::io::serialized::load_serialized;
+    use limn::scene::mitsuba::serialized::load_serialized;
     let quad = [
         [0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0],
@@ -923,7 +923,7 @@ fn the_matpreview_serialized_meshes_load() {
     let path = dir.join("matpreview.serialized");
     let data = std::fs::read(&path).unwrap();
     for i in 0..3 {
-        let m = limn::io::serialized::load_serialized(&path, &data, i, 10_000_000)
+        let m = limn::scene::mitsuba::serialized::load_serialized(&path, &data, i, 10_000_000)
             .unwrap_or_else(|e| panic!("{e}"));
         assert!(m.triangles.len() > 100, "mesh {i}: {}", m.triangles.len());
         assert_indices_valid(&m);

@@ -605,7 +605,7 @@ fn hide_emitters_is_read_from_the_path_and_direct_integrators() {
     );
     assert!(!d.render.hide_emitters);
     let dir = scratch("hide-export");
-    let xml = limn::io::mitsuba::export_mitsuba(&d, &dir).unwrap();
+    let xml = limn::build::export_mitsuba::export_mitsuba(&d, &dir).unwrap();
     assert!(!std::fs::read_to_string(&xml)
         .unwrap()
         .contains("hide_emitters"));
@@ -627,8 +627,8 @@ fn a_disk_is_placed_by_to_world_and_turned_over_by_flip_normals() {
         let GeometryDesc::Disk { .. } = d.shapes[0].geometry else {
             panic!("{:?}", d.shapes[0].geometry)
         };
-        let g = limn::scene::geometry::shape_geometry(&d.shapes[0], room).unwrap();
-        let limn::scene::geometry::WorldGeometry::Disk {
+        let g = limn::build::shapes::shape_geometry(&d.shapes[0], room).unwrap();
+        let limn::build::shapes::WorldGeometry::Disk {
             center,
             u,
             v,
@@ -852,7 +852,7 @@ material = "front"
             ..
         }
     ));
-    let xml = limn::io::mitsuba::export_mitsuba(&d, &dir.join("out")).unwrap();
+    let xml = limn::build::export_mitsuba::export_mitsuba(&d, &dir.join("out")).unwrap();
     let text = std::fs::read_to_string(&xml).unwrap();
     assert!(
         text.contains(r#"<bsdf id="mat0" type="diffuse">"#),
@@ -1237,9 +1237,9 @@ fn assert_same_meaning(a: &SceneDescription, b: &SceneDescription, what: &str) {
             sb.emission,
             "{here}: emission"
         );
-        let ga = limn::scene::geometry::shape_geometry(sa, room).unwrap();
-        let gb = limn::scene::geometry::shape_geometry(sb, room).unwrap();
-        use limn::scene::geometry::WorldGeometry as G;
+        let ga = limn::build::shapes::shape_geometry(sa, room).unwrap();
+        let gb = limn::build::shapes::shape_geometry(sb, room).unwrap();
+        use limn::build::shapes::WorldGeometry as G;
         match (ga, gb) {
             (
                 G::Sphere {
@@ -1332,7 +1332,7 @@ fn toml_to_mitsuba_and_back_means_the_same_scene() {
         let what = f.file_name().unwrap().to_string_lossy().into_owned();
         let a = limn::scene::load_scene(f).unwrap_or_else(|e| panic!("{e}"));
         let dir = scratch(&format!("roundtrip-{what}"));
-        let xml = match limn::io::mitsuba::export_mitsuba(&a, &dir) {
+        let xml = match limn::build::export_mitsuba::export_mitsuba(&a, &dir) {
             Ok(x) => x,
             // Integrators Mitsuba has no counterpart for.
             Err(e) => {

@@ -628,8 +628,8 @@ fn a_disk_takes_a_transform_and_nothing_a_sphere_has() {
         DVec3::new(2.0, 2.0, 0.0)
     ));
     // The mirroring scale turns its front to −z.
-    let g = limn::scene::geometry::shape_geometry(&s.shapes[0], u64::MAX).unwrap();
-    let limn::scene::geometry::WorldGeometry::Disk { flip, .. } = g else {
+    let g = limn::build::shapes::shape_geometry(&s.shapes[0], u64::MAX).unwrap();
+    let limn::build::shapes::WorldGeometry::Disk { flip, .. } = g else {
         panic!("not a disk")
     };
     assert!(flip);

@@ -1194,7 +1194,7 @@ fn suzanne_is_refused_as_not_manifold() {
         path.display().to_string()
     );
     let desc = limn::scene::parse_scene_str(&scene, Path::new("test.toml")).unwrap();
-    let Err(e) = limn::scene::build_scene(&desc) else {
+    let Err(e) = limn::build::build_scene(&desc) else {
         panic!("suzanne subdivided")
     };
     let msg = e.to_string();
@@ -1206,7 +1206,7 @@ fn suzanne_is_refused_as_not_manifold() {
     // Without subdivision it loads.
     let plain = scene.replace("subdivision = { levels = 1 }\n", "");
     let desc = limn::scene::parse_scene_str(&plain, Path::new("test.toml")).unwrap();
-    assert!(limn::scene::build_scene(&desc).is_ok());
+    assert!(limn::build::build_scene(&desc).is_ok());
 }
 
 #[test]
@@ -1336,7 +1336,7 @@ fn crease_errors_name_the_key() {
     };
     let build = |c: &str| {
         let d = limn::scene::parse_scene_str(&scene(c), Path::new("t.toml"))?;
-        limn::scene::build_scene(&d).map(|_| ())
+        limn::build::build_scene(&d).map(|_| ())
     };
     assert!(build("[[1, 2]]").is_ok());
     assert!(build("[[2, 1], [0, 1]]").is_ok());
@@ -1395,7 +1395,7 @@ fn a_subdivided_mesh_builds_and_renders() {
     for levels in [0u32, 1, 3] {
         let desc =
             limn::scene::parse_scene_str(&ico_scene(levels, ""), Path::new("t.toml")).unwrap();
-        let scene = limn::scene::build_scene(&desc).unwrap();
+        let scene = limn::build::build_scene(&desc).unwrap();
         assert_eq!(scene.meshes[0].triangles.len(), 20 << (2 * levels));
         assert_eq!(scene.bvh.primitives.len(), 20 << (2 * levels));
         // An 8-wide tree with at most 3 primitives a leaf is at least
@@ -1417,7 +1417,7 @@ fn a_subdivided_mesh_builds_and_renders() {
         settings.spp = 1;
         let mut d = desc.clone();
         d.render = settings;
-        let s = limn::scene::build_scene(&d).unwrap();
+        let s = limn::build::build_scene(&d).unwrap();
         let (film, _) = limn::render::render(&s, 0..1, &|_, _, _| {});
         assert_eq!(film.width, 8);
     }

@@ -850,13 +850,13 @@ fn the_footprint_aov_is_the_predicted_size_in_any_frame() {
 
 /// The footprint rule rests on this: the first 2^m Sobol' camera samples
 /// of a pixel lie one in each of its 2^m film cells
-/// (`scene::build::differential_step`), whatever the pixel and seed, and
+/// (`build::differential_step`), whatever the pixel and seed, and
 /// `cell_centre` is the way from a sample to its own cell's centre.
 #[test]
 fn the_first_power_of_two_sobol_samples_of_a_pixel_fill_its_footprint_cells_one_each() {
+    use limn::build::differential_step;
     use limn::camera::cell_centre;
     use limn::sampling::sampler::PixelSampler;
-    use limn::scene::build::differential_step;
     for spp in [1u32, 2, 4, 8, 16, 32, 64, 256] {
         let step = differential_step(spp);
         let (nx, ny) = ((1.0 / step.x).round() as u32, (1.0 / step.y).round() as u32);

@@ -16,7 +16,8 @@ use limn::light::{Emitter, LightPoint, LightSample, TrianglePick, NO_PRIMITIVE};
 use limn::material::Bsdf;
 use limn::render::{camera_samples, render_request, Crop, PathEngine, RenderRequest};
 use limn::sampling::sampler::Sampler;
-use limn::scene::{Scene, SceneDescription};
+use limn::scene::SceneDescription;
+use limn::world::Scene;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -28,7 +29,7 @@ use std::sync::atomic::AtomicBool;
 fn both_ways(name: &str, mut desc: SceneDescription) -> (usize, (u64, u64)) {
     desc.render.width = 48;
     desc.render.height = 36;
-    let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
+    let scene = limn::build::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
     let mut one_by_one = Vec::new();
     let mut counts_li = RayCounts::default();
     let mut starts = Vec::new();
@@ -155,7 +156,7 @@ fn lanes_against_finish_vertex<B: LaneBsdf>(
     seed: u64,
     make: fn(&mut Lcg) -> Bsdf<'static>,
 ) -> (usize, usize, usize) {
-    let scene = limn::scene::build_scene(&load(&root().join("scenes/cornell-box.toml"))).unwrap();
+    let scene = limn::build::build_scene(&load(&root().join("scenes/cornell-box.toml"))).unwrap();
     let mut g = Lcg(seed);
     let (mut shadows_seen, mut ended, mut went_on) = (0, 0, 0);
     for kernel in [LaneKernel::Generic, LaneKernel::Avx2] {
@@ -447,7 +448,7 @@ material = "glass"
 #[test]
 fn the_wavefront_sees_textures_through_specular_bounces_as_li_does() {
     let desc = specular_textured();
-    let scene = limn::scene::build_scene(&desc).unwrap();
+    let scene = limn::build::build_scene(&desc).unwrap();
     assert!(
         scene.differentials,
         "the checker is filtered over footprints"
@@ -510,7 +511,7 @@ fn the_render_loop_gives_the_film_one_path_at_a_time_gives() {
     for (name, mut desc) in scenes {
         desc.render.width = 37;
         desc.render.height = 21;
-        let scene = limn::scene::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
+        let scene = limn::build::build_scene(&desc).unwrap_or_else(|e| panic!("{e}"));
         // Explicitly the wavefront: `full` takes the tuning's engine.
         let full = RenderRequest {
             engine: PathEngine::Wavefront,
@@ -562,7 +563,7 @@ fn a_start_film_of_another_window_is_an_error_not_dropped() {
         std::path::Path::new("start.toml"),
     )
     .unwrap();
-    let scene = limn::scene::build_scene(&desc).unwrap();
+    let scene = limn::build::build_scene(&desc).unwrap();
     let mut req = RenderRequest::full(&scene);
     req.crop = limn::render::Crop {
         x0: 0,

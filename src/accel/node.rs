@@ -100,7 +100,7 @@ impl WideNode {
 
 /// A node's links without its boxes: what the tree is, apart from where
 /// its primitives lie. The boxes follow from the primitives
-/// ([`wide_nodes`]), so a stored tree ([`crate::io::geometry_cache`]) holds only
+/// ([`wide_nodes`]), so a stored tree ([`crate::build::geometry_cache`]) holds only
 /// these.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct NodeLinks {

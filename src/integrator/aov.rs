@@ -2,8 +2,8 @@
 
 use crate::geometry::{Ray, RayDifferential, SurfaceDifferentials};
 use crate::material::TexCoord;
-use crate::scene::Scene;
 use crate::settings::IntegratorKind;
+use crate::world::Scene;
 use glam::Vec3;
 
 /// The AOV at the first hit of `ray` (with its differentials `rd` when the

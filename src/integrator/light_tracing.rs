@@ -33,7 +33,7 @@ use crate::light::{sample_triangle, sample_uniform_sphere, Light, LightTracer};
 use crate::material::TexCoord;
 use crate::sampling::filter::Filter;
 use crate::sampling::sampler::Sampler;
-use crate::scene::Scene;
+use crate::world::Scene;
 use glam::{DVec3, Vec2, Vec3};
 
 /// 1.03 in a build with the `mutate-light-tracing` feature: every

@@ -8,8 +8,8 @@ pub mod wavefront;
 
 use crate::geometry::{Ray, RayDifferential};
 use crate::sampling::sampler::Sampler;
-use crate::scene::Scene;
 use crate::settings::IntegratorKind;
+use crate::world::Scene;
 use glam::Vec3;
 
 /// Counts a render keeps about its rays, summed over threads.

@@ -14,8 +14,8 @@ use crate::light::{Emitter, ImportanceSum, LightSample, LightSampleContext, NO_P
 use crate::material::checker::EXACT_CELL_BEND;
 use crate::material::{Bsdf, Material, TexCoord, Texture};
 use crate::sampling::sampler::Sampler;
-use crate::scene::Scene;
 use crate::settings::TextureFilter;
+use crate::world::Scene;
 use glam::{Vec2, Vec3};
 
 #[inline(always)]

@@ -16,7 +16,7 @@ use super::bsdf_lanes::{ConductorLanes, DiffuseLanes, LaneKernel};
 use super::path::{PathState, ShadowTest};
 use super::RayCounts;
 use crate::accel::{Hit, Scratch};
-use crate::scene::Scene;
+use crate::world::Scene;
 
 /// A batch of paths and the scratch space for tracing it; each render
 /// thread keeps one and reuses it batch after batch instead of allocating

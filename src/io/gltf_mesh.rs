@@ -9,8 +9,8 @@
 //! assert or slice without checks on some malformed files.
 
 use crate::error::{Error, Result};
+use crate::files::read_regular_file;
 use crate::geometry::mesh::MeshData;
-use crate::io::files::read_regular_file;
 use crate::io::meshfile::{drop_absent_attributes, read_file, weld_positions};
 use glam::{DMat3, DMat4, DQuat, DVec2, DVec3};
 use std::path::{Path, PathBuf};

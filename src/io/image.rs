@@ -56,7 +56,7 @@ pub fn load_image_texture_as(
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
-    if let Err(e) = crate::io::files::regular_file_len(path) {
+    if let Err(e) = crate::files::regular_file_len(path) {
         return Err(fail(format!("cannot read image {}: {e}", path.display())));
     }
     if ext == "exr" {

@@ -72,7 +72,7 @@ impl LightTracer {
     /// `light_paths` light paths per camera sample, `max_depth` and
     /// `rr_depth` as the path tracer has them. None where the class is
     /// empty: no finite area light with power, no delta shape
-    /// (`scene::build` also gives none where the scene asks for none).
+    /// (`build` also gives none where the scene asks for none).
     pub fn new(
         lights: &LightSet,
         mut targets: Vec<Target>,

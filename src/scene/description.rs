@@ -1,6 +1,6 @@
 //! The validated scene description: what the TOML file means, in f64, with
 //! every default filled in and every name resolved. Parsing and validation
-//! (`scene::parse`) produce it; scene building (`scene::build`) consumes it.
+//! (`scene::parse`) produce it; scene building (`build`) consumes it.
 
 use crate::error::Place;
 use glam::{DMat3, DMat4, DVec2, DVec3};

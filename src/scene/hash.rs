@@ -26,7 +26,7 @@ pub fn scene_hash(desc: &SceneDescription) -> Result<u64> {
     Ok(h)
 }
 
-/// A hash of what the built geometry depends on (`io::geometry_cache`):
+/// A hash of what the built geometry depends on (`build::geometry_cache`):
 /// the shapes, the materials (which decide where hits need partial
 /// derivatives), the integrator, the camera's eye (the render frame is
 /// centred between it and the shapes), and the bytes of every mesh file;

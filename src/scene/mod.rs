@@ -1,8 +1,9 @@
-//! Scene description (TOML schema, validation) and scene building.
+//! The scene file and what it means: the TOML reader (schema, validation,
+//! `--set`), the Mitsuba XML importer, the validated description every
+//! later stage reads, its hash and its size budget. Building the world
+//! from it is [`crate::build`].
 
-pub mod build;
 pub mod description;
-pub mod geometry;
 pub mod hash;
 pub mod limits;
 pub mod mitsuba;
@@ -10,12 +11,9 @@ pub mod overrides;
 pub mod parse;
 mod schema;
 mod tree;
-pub mod world;
 
-pub use build::build_scene;
 pub use description::SceneDescription;
 pub use parse::parse_scene_str;
-pub use world::Scene;
 
 use crate::error::{Error, Result};
 use std::path::Path;

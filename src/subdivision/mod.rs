@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use topology::{prev, Topology, TopologyError, MIN_LEN, NONE};
 
 /// The deepest level the scene format allows.
-pub const MAX_LEVELS: u32 = 8;
+pub const MAX_LEVELS: u32 = crate::settings::MAX_SUBDIVISION_LEVELS;
 
 /// A subdivided mesh and what was dropped on the way.
 #[derive(Clone, Debug)]

@@ -5,9 +5,10 @@
 pub mod cli;
 
 use glam::{DMat4, DVec2, DVec3};
+use limn::build::build_scene;
 use limn::render::film::Film;
 use limn::scene::description::*;
-use limn::scene::{build_scene, Scene};
+use limn::world::Scene;
 use std::path::PathBuf;
 
 pub fn settings(width: u32, height: u32, spp: u32) -> RenderSettings {

@@ -7,6 +7,7 @@
 
 pub mod plugins;
 pub mod presets;
+pub mod serialized;
 pub mod xml;
 
 use super::description::SceneDescription;

@@ -934,13 +934,14 @@ impl<'a> Importer<'a> {
                 })?;
                 let path = self.resolve_file(&file);
                 let place = self.place_of(o, "filename");
-                let data = crate::io::files::read_regular_file(&path).map_err(|e| {
+                let data = crate::files::read_regular_file(&path).map_err(|e| {
                     Error::input(format!("cannot read the serialized mesh: {e}"))
                         .in_file(&path)
                         .with_place(&place)
                 })?;
                 let max = crate::scene::limits::max_triangles(false);
-                let mesh = crate::io::serialized::load_serialized(&path, &data, index, max)?;
+                let mesh =
+                    crate::scene::mitsuba::serialized::load_serialized(&path, &data, index, max)?;
                 let normals = if self.boolean(o, "face_normals", false)? {
                     NormalsMode::Flat
                 } else {

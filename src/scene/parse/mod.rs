@@ -34,7 +34,7 @@ pub fn load_scene(path: &Path) -> Result<SceneDescription> {
 /// A scene file's text: a regular file, UTF-8 (an error names the line
 /// and column where it is not).
 pub fn read_scene_text(path: &Path) -> Result<String> {
-    let bytes = crate::io::files::read_regular_file(path)
+    let bytes = crate::files::read_regular_file(path)
         .map_err(|e| Error::input(format!("cannot read scene: {e}")).in_file(path))?;
     String::from_utf8(bytes).map_err(|e| {
         let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];

@@ -99,20 +99,8 @@ impl Ctx<'_> {
         if let Some(n) = &r.max_depth {
             let k = p.key("max_depth");
             let d = self.integer(n, &k)?;
-            out.max_depth = match i32::try_from(d) {
-                Ok(d) if d == -1 || d >= 1 => d,
-                _ => {
-                    return Err(self.error_at(
-                        n,
-                        &k,
-                        format!(
-                            "must be -1 (unbounded) or an integer from 1 to {}, got {}",
-                            i32::MAX,
-                            self.show(n)
-                        ),
-                    ))
-                }
-            };
+            out.max_depth = crate::settings::ranges::max_depth(d)
+                .map_err(|m| self.error_at(n, &k, format!("{m}, got {}", self.show(n))))?;
         }
         if let Some(n) = &r.seed {
             let k = p.key("seed");

@@ -405,7 +405,7 @@ impl Ctx<'_> {
             mesh.normals = normals.into_iter().map(DVec3::from_array).collect();
             mesh.normal_triangles = corners;
         }
-        crate::io::meshfile::weld_positions(&mut mesh);
+        crate::geometry::mesh::weld_positions(&mut mesh);
         Ok(mesh)
     }
 
@@ -417,16 +417,8 @@ impl Ctx<'_> {
         let lk = p.key("levels");
         let lnode = self.required(&d.levels, &lk, "an integer from 0 to 8")?;
         let levels = self.integer(lnode, &lk)?;
-        let levels = match u32::try_from(levels) {
-            Ok(l) if l <= 8 => l,
-            _ => {
-                return Err(self.error_at(
-                    lnode,
-                    &lk,
-                    format!("must be an integer from 0 to 8, got {}", self.show(lnode)),
-                ))
-            }
-        };
+        let levels = crate::settings::ranges::subdivision_levels(levels)
+            .map_err(|m| self.error_at(lnode, &lk, format!("{m}, got {}", self.show(lnode))))?;
         let beta =
             self.optional_choice(&d.beta, &p.key("beta"), BetaRule::NAMES, BetaRule::Loop)?;
         let limit = match &d.limit {

@@ -211,20 +211,8 @@ impl Ctx<'_> {
     /// An integer in `min..=u32::MAX`.
     pub(super) fn count(&self, node: &Node, path: &KeyPath, min: i64) -> Result<u32> {
         let i = self.integer(node, path)?;
-        if i < min {
-            return Err(self.error_at(
-                node,
-                path,
-                format!("must be >= {min}, got {}", self.show(node)),
-            ));
-        }
-        u32::try_from(i).map_err(|_| {
-            self.error_at(
-                node,
-                path,
-                format!("must be at most {}, got {}", u32::MAX, self.show(node)),
-            )
-        })
+        crate::settings::ranges::count(i, min)
+            .map_err(|m| self.error_at(node, path, format!("{m}, got {}", self.show(node))))
     }
 
     pub(super) fn string<'n>(&self, node: &'n Node, path: &KeyPath) -> Result<&'n str> {

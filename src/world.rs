@@ -1,5 +1,5 @@
 //! The render-time scene: f32, in the well-conditioned render frame, with
-//! flat geometry in BVH order. Built by `scene::build`, read by the
+//! flat geometry in BVH order. Built by `build`, read by the
 //! integrators.
 
 use crate::accel::{Bvh, Hit, Scratch};
@@ -90,7 +90,7 @@ pub struct Scene {
     /// the scene has any (`integrator::light_tracing`).
     pub light_tracer: Option<LightTracer>,
     /// Whether the geometry came from a geometry cache
-    /// (`io::geometry_cache`) instead of being built.
+    /// (`build::geometry_cache`) instead of being built.
     pub geometry_cached: bool,
 }
 

@@ -1,12 +1,18 @@
-//! Scene building: description (f64) → render scene (f32, render frame).
-//! Shapes are first loaded and placed in scene coordinates by
-//! [`crate::scene::geometry`], which the Mitsuba exporter shares.
+//! Building the world: description (f64) → the scene the integrators read
+//! ([`crate::world::Scene`]: f32, render frame, the BVH). Shapes are first
+//! read, subdivided and placed in scene coordinates by [`shapes`], which
+//! the Mitsuba exporter ([`export_mitsuba`]) shares; [`geometry_cache`]
+//! keeps that work for the next render of the same geometry.
 //!
 //! Meshes are loaded and transformed in f64, then everything moves into a
 //! frame centred on the scene's bounds and scaled to unit size, so f32
 //! keeps its full relative precision wherever the scene sits and whatever
 //! its units. The image does not change: lengths scale uniformly, point
 //! light intensities by the square of the scale.
+
+pub mod export_mitsuba;
+pub mod geometry_cache;
+pub mod shapes;
 
 use crate::accel::Bvh;
 use crate::camera::{image_plane_half_extents, Camera};
@@ -15,7 +21,6 @@ use crate::geometry::disk::Disk;
 use crate::geometry::mesh::MeshData;
 use crate::geometry::primitive::Primitive;
 use crate::geometry::sphere::Sphere;
-use crate::io::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
 use crate::light::{
     Distribution1D, EnvironmentMap, Light, LightSet, LightTracer, Target, NO_PRIMITIVE,
 };
@@ -24,9 +29,10 @@ use crate::material::plastic::PlasticCoating;
 use crate::material::{ImageTexture, Material, MipMap, Texture};
 use crate::sampling::filter::Filter;
 use crate::scene::description::*;
-use crate::scene::geometry::{shape_geometry, WorldGeometry};
-use crate::scene::world::{Mesh, RenderFrame, Scene, Shape};
+use crate::world::{Mesh, RenderFrame, Scene, Shape};
+use geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
 use glam::{DVec3, Vec2, Vec3};
+use shapes::{shape_geometry, WorldGeometry};
 use std::collections::HashMap;
 use std::convert::Infallible;
 use std::path::PathBuf;

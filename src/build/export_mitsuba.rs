@@ -16,13 +16,13 @@
 //! same image, so the references stay valid.
 //!
 //! The geometry is what limn renders: shapes come from
-//! [`crate::scene::geometry::shape_geometry`], in scene coordinates.
+//! [`crate::build::shapes::shape_geometry`], in scene coordinates.
 
+use crate::build::shapes::{shape_geometry, WorldGeometry};
 use crate::error::{Error, Result};
 use crate::geometry::mesh::MeshData;
 use crate::io::output::write_atomically;
 use crate::scene::description::*;
-use crate::scene::geometry::{shape_geometry, WorldGeometry};
 use crate::settings::Named;
 use glam::{DVec2, DVec3};
 use std::collections::HashMap;

@@ -20,7 +20,7 @@
 use crate::accel::node::NodeLinks;
 use crate::geometry::primitive::Primitive;
 use crate::scene::hash::WordHash;
-use crate::scene::world::{Mesh, RenderFrame};
+use crate::world::{Mesh, RenderFrame};
 use glam::{DVec3, Vec2, Vec3};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -38,7 +38,7 @@ pub struct GeometryCache {
 
 /// A shape's built geometry: a sphere or a disk in scene coordinates, or a
 /// mesh in the render frame.
-pub use crate::scene::geometry::PlacedShape as CachedShape;
+pub use crate::build::shapes::PlacedShape as CachedShape;
 
 /// A primitive by what it is: a mesh's face, or the one primitive of an
 /// analytic shape (a sphere or a disk).

@@ -233,7 +233,7 @@ pub fn load_serialized(
             .collect();
         mesh.uv_triangles = mesh.triangles.iter().map(|&t| Some(t)).collect();
     }
-    super::meshfile::weld_positions(&mut mesh);
+    crate::geometry::mesh::weld_positions(&mut mesh);
     Ok(mesh)
 }
 
