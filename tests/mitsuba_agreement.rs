@@ -31,6 +31,13 @@
 //! other filters neighbouring pixels share samples and the sum is a lower
 //! bound, which the first figure covers as before.
 //!
+//! For the whole image and the grid's blocks (not the χ²), the per-sample
+//! variance is floored at the reference's where its variance is known
+//! (`Estimate::tail_floored`): where rare paths carry much of a region's
+//! light, a render that misses them is both too dark and too sure of
+//! itself, and only a variance from other samples does not fall with the
+//! error it judges.
+//!
 //! Three checks, all of which must pass:
 //! - χ² over the per-channel means of small blocks (4×4 px for the
 //!   convention scenes, 8×8 for `scenes/`) must stay below k + 5√(2k), k the
@@ -108,12 +115,14 @@ fn test_spp(name: &str) -> u32 {
         "materials" => 256,
         "checker" => 16,
         "mesh-knot" => 64,
-        // Seeds 1-8 (LIMN_AGREEMENT_SEED) at 128 spp: chi2 218-347 (limit 554),
-        // every block inside its margin. The sharp GGX highlight (alpha 0.08) on
-        // the limit surface is skewed at low spp: at 64, 5 seeds in 12 put one
-        // block 0.3-0.6% low (one of them 4.0 sigma, just outside its margin),
-        // its rare bright samples missed; by 256 spp the worst block is within
-        // 0.17% on every seed tried.
+        // Rare bright paths (the sharp GGX highlight, alpha 0.08, seen in
+        // the diffuse surfaces) make its blocks' means skewed: over seeds
+        // 1-12 at 64 spp they spread 1.6-2.6x their own sigma, and seed 7
+        // puts a block 0.62% low, 4.0 of its own sigma. The block and
+        // whole-image checks take their sigma floored at the reference's
+        // (`tail_floored`), and then all 12 seeds pass at 64 spp as at 128
+        // (chi2 218-347, limit 554); 128 is what keeps the largest block
+        // margin (2.0%) under BLOCK_MAX_MARGIN.
         "subdivision" => 128,
         "gltf-pillars" => 256,
         "filter-box" | "filter-gaussian" => 512,
@@ -129,7 +138,8 @@ fn test_spp(name: &str) -> u32 {
         // Texture filtering must converge to the point-sampled image.
         "grazing-checker" | "grazing-texture" | "grazing-photo" => 256,
         "hide-emitters" => 128,
-        "disk" => 256,
+        // 512: at 256 its darkest block's margin (2.9%) is too wide.
+        "disk" => 512,
         _ => 64,
     }
 }
@@ -317,6 +327,30 @@ impl Estimate {
         e
     }
 
+    /// The per-sample variance floored at the reference's, where the
+    /// manifest gives the reference's variance: for the checks on means
+    /// of large regions (the whole image, the grid's blocks). Where rare
+    /// paths carry much of a region's light (a sharp highlight seen in a
+    /// diffuse surface), a render that misses them comes out both dark and
+    /// with a variance estimate that lacks them: its error and its σ fall
+    /// together, so a σ from the same samples overstates how far off it is
+    /// (on the subdivision scene at 64 spp, over 12 seeds, the blocks'
+    /// means spread 1.6–2.6× their own σ). The reference's variance, from
+    /// 256 times as many samples in independent passes, has seen those
+    /// paths; as a floor it cannot fall with the error it judges. It is
+    /// conservative where limn's noise per sample is below Mitsuba's; the
+    /// margins' own limits (GLOBAL_MAX_MARGIN, BLOCK_MAX_MARGIN) keep the
+    /// checks sharp.
+    fn tail_floored(&self, r: &Reference) -> Self {
+        let mut e = self.clone();
+        if let Some(v) = &r.variance {
+            for (s, rv) in e.sample_var.iter_mut().zip(v) {
+                *s = s.max(*rv * r.spp);
+            }
+        }
+        e
+    }
+
     fn mirrored(&self) -> Self {
         let mut e = self.clone();
         for y in 0..self.h {
@@ -489,6 +523,12 @@ fn sd3(var: DVec3) -> f64 {
 }
 
 fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
+    agreement_with(ours, r, chi_block, true)
+}
+
+/// `agreement`, with the means' variance floored at the reference's
+/// (`tails`) or, to show what the floor is for, from limn's samples alone.
+fn agreement_with(ours: &Estimate, r: &Reference, chi_block: usize, tails: bool) -> Agreement {
     assert_eq!(
         (ours.w, ours.h),
         (r.w, r.h),
@@ -525,7 +565,12 @@ fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
     let k = terms as f64;
     let chi2_limit = k + 5.0 * (2.0 * k).sqrt();
 
-    let (s, var) = ours.region(0, 0, w, h);
+    let means = &if tails {
+        ours.tail_floored(r)
+    } else {
+        ours.clone()
+    };
+    let (s, var) = means.region(0, 0, w, h);
     let t = sum3(r.region(0, 0, w, h));
     let global_bias = (sum3(s) - t) / t;
     let global_margin = Z * sd3(var + r.noise(var, spp, 0, 0, w, h)) / t + 1e-5;
@@ -536,7 +581,7 @@ fn agreement(ours: &Estimate, r: &Reference, chi_block: usize) -> Agreement {
         for bx in 0..GRID {
             let (x0, x1) = (bx * w / GRID, (bx + 1) * w / GRID);
             let (y0, y1) = (by * h / GRID, (by + 1) * h / GRID);
-            let (s, var) = ours.region(x0, y0, x1, y1);
+            let (s, var) = means.region(x0, y0, x1, y1);
             let tb = sum3(r.region(x0, y0, x1, y1));
             let dark = tb < DARK_BLOCK_FLOOR * mean_block;
             let d = tb.max(DARK_BLOCK_FLOOR * mean_block);
@@ -888,6 +933,35 @@ fn a_mirrored_or_upside_down_camera_is_rejected() {
         &render_estimate(&flipped),
         &r,
     );
+}
+
+/// The subdivision scene at 64 spp with seed 7 misses rare bright paths
+/// in one block: judged by its own σ that block is 4σ off, judged with the
+/// reference's variance as the floor it agrees, as it does on every other
+/// seed tried (docs/mitsuba.md, "The statistics").
+#[test]
+fn a_render_that_missed_rare_paths_is_judged_by_a_variance_that_saw_them() {
+    let path = root().join("scenes/subdivision.toml");
+    let r = reference("subdivision", &path).unwrap();
+    let mut desc = load_scene(&path).unwrap();
+    desc.render.spp = 64;
+    desc.render.seed = 7;
+    let ours = render_estimate(&desc);
+    let own = agreement_with(&ours, &r, 16, false);
+    let floored = agreement_with(&ours, &r, 16, true);
+    eprintln!("own σ: {}\nfloored: {}", own.summary(), floored.summary());
+    // How far the worst block is off, in its own σ (the margin is Zσ).
+    let worst_z = own
+        .blocks
+        .iter()
+        .map(|(b, m, _)| b.abs() / (m / Z))
+        .fold(0.0, f64::max);
+    assert!(
+        worst_z >= 3.5,
+        "seed 7 no longer misses the rare paths (worst block {worst_z:.2} of its own σ): \
+         pick a seed whose worst block is 3.5σ or more off, by LIMN_AGREEMENT_SEED"
+    );
+    assert!(floored.passes(), "{}", floored.summary());
 }
 
 #[test]
