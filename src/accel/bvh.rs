@@ -1,7 +1,8 @@
-//! The BVH over all primitives: obvhs builds a compressed wide BVH
-//! (CWBVH), limn keeps its tree with f32 child boxes ([`WideNode`]) and
-//! reorders the primitives once into its leaf order, so that the id a
-//! traversal reports indexes them directly.
+//! The BVH over all primitives: obvhs builds the binary tree (PLOC and
+//! reinsertion), limn collapses it into obvhs's compressed wide tree
+//! (CWBVH) on every core ([`crate::accel::collapse`]), keeps that tree with
+//! f32 child boxes ([`WideNode`]) and reorders the primitives once into its
+//! leaf order, so that the id a traversal reports indexes them directly.
 //!
 //! The traversal visits nodes in the order of obvhs's `traverse!` loop
 //! (Ylitie et al. 2017), with our own node test
