@@ -59,7 +59,10 @@ cluster_start "$tmp/cluster" || fail "the cluster did not start"
 echo "cluster up: $(sinfo -h -N -o '%N %c CPUs %T')"
 
 scene=$root/scenes/cornell-box.toml
-spp=384
+# Each piece must still be rendering 2 s after it starts (it is requeued
+# or cancelled then): at 384 spp a piece took about 3 s on a quiet 2-core
+# machine and could finish its last pass before the requeue took hold.
+spp=1536
 job=$tmp/job
 out=$tmp/out/cornell.exr
 mkdir -p "$tmp/out"
