@@ -556,3 +556,38 @@ fn a_lane_rejected_by_its_f32_signs_stays_rejected() {
     assert!(want_inside.is_some(), "the corner is hit");
     assert_eq!(mask >> 1 & 1, 1);
 }
+
+#[test]
+fn the_tree_finds_the_closest_hit_for_directions_of_any_length() {
+    // The rays' directions are not unit vectors: a third of their
+    // components are below 1e-31, some rays have all three so, and a
+    // direction of 1e-32 reaches its hits at t ~ 1e32. Every closest hit
+    // is the one a test of every primitive finds.
+    use limn::geometry::triangle::LazySheared;
+    let mut rng = Rng(29);
+    let prims = random_primitives(&mut rng, 2_000);
+    let bvh = Bvh::build(prims.clone());
+    let (mut tiny, mut hit) = (0, 0);
+    for i in 0..20_000 {
+        let r = rng.ray(1.5);
+        let Some(mut sheared) = LazySheared::new(&r) else {
+            continue;
+        };
+        let nearest = prims
+            .iter()
+            .filter_map(|p| p.intersect(&r, &mut sheared))
+            .map(|h| h.t)
+            .min_by(f32::total_cmp);
+        let found = bvh.intersect(&r).map(|h| h.local.t);
+        assert_eq!(
+            found.map(f32::to_bits),
+            nearest.map(f32::to_bits),
+            "ray {i}: {r:?}"
+        );
+        assert_eq!(bvh.occluded(&r), nearest.is_some(), "ray {i}: {r:?}");
+        hit += nearest.is_some() as u32;
+        tiny += (nearest.is_some() && r.direction.abs().max_element() < 1e-30) as u32;
+    }
+    assert!(hit > 2_000, "{hit} of 20000 rays hit");
+    assert!(tiny > 50, "{tiny} rays of directions below 1e-30 hit");
+}
