@@ -2,6 +2,7 @@
 //! the image written. `main.rs` only parses and exits. Part of the binary,
 //! not of the library's API.
 
+use limn::accel::bvh::VERY_FAST_SAMPLES_PER_PRIMITIVE;
 use limn::build::build_scene_cached;
 use limn::build::geometry_cache::GeometryCache;
 use limn::error::{Error, ErrorKind, Result};
@@ -16,6 +17,7 @@ use limn::scene::description::{
 use limn::scene::load_scene;
 use limn::scene::overrides::SetFlag;
 use limn::settings::Named;
+use limn::tuning::BvhPreset;
 use limn::world::Scene;
 use std::collections::HashMap;
 use std::ops::Range;
@@ -810,7 +812,7 @@ pub fn scene_info(
     let ph = b.build_phases;
     let _ = writeln!(
         s,
-        "BVH build: tree (obvhs) {:.1} ms (PLOC {:.1}, reinsertion {:.1}, wide {:.1}), reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB)",
+        "BVH build: tree (obvhs) {:.1} ms (PLOC {:.1}, reinsertion {:.1}, wide {:.1}), reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB){}",
         ph.tree * 1e3,
         ph.ploc * 1e3,
         ph.reinsertion * 1e3,
@@ -819,6 +821,19 @@ pub fn scene_info(
         ph.nodes * 1e3,
         ph.leaf_blocks * 1e3,
         b.leaf_block_bytes as f64 / (1024.0 * 1024.0),
+        b.preset.map_or(String::new(), |p| format!(
+            "; preset {} ({})",
+            p.name(),
+            match (limn::tuning::get().bvh_preset, p) {
+                (Some(_), _) => "LIMN_BVH_BUILD".to_string(),
+                (None, BvhPreset::VeryFast) => format!(
+                    "under {VERY_FAST_SAMPLES_PER_PRIMITIVE} camera samples a primitive"
+                ),
+                (None, _) => format!(
+                    "{VERY_FAST_SAMPLES_PER_PRIMITIVE} or more camera samples a primitive"
+                ),
+            }
+        )),
     );
     if let Some(c) = &cache {
         let how = if scene.geometry_cached {

@@ -51,6 +51,17 @@ enum Command {
         /// Subdivision level for every mesh tagged with `subdivision`.
         #[arg(long)]
         subdiv_levels: Option<u32>,
+        /// Samples per pixel of the render to prepare (overrides
+        /// render.spp). With the image's size it chooses the BVH's build
+        /// preset: pass what the render will be given.
+        #[arg(long)]
+        spp: Option<u32>,
+        /// Image width in pixels (overrides render.width).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Image height in pixels (overrides render.height).
+        #[arg(long)]
+        height: Option<u32>,
         /// Store the built geometry in DIR (or read it from there), as
         /// render --geometry-cache does: a farm script prepares it once.
         #[arg(long, value_name = "DIR")]
@@ -363,10 +374,16 @@ fn run_command(command: Command) -> ExitCode {
         Command::Info {
             scene,
             subdiv_levels,
+            spp,
+            width,
+            height,
             geometry_cache,
         } => {
             let overrides = Overrides {
                 subdiv_levels,
+                spp,
+                width,
+                height,
                 ..Default::default()
             };
             printed(scene_info(&scene, &overrides, geometry_cache.as_deref()))

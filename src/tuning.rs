@@ -17,12 +17,24 @@ pub enum NodeTestChoice {
 }
 
 /// obvhs's build preset for the tree.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BvhPreset {
+    VeryFast,
     Fast,
-    #[default]
     Medium,
     Slow,
+}
+
+impl BvhPreset {
+    /// Its name as `LIMN_BVH_BUILD` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            BvhPreset::VeryFast => "very-fast",
+            BvhPreset::Fast => "fast",
+            BvhPreset::Medium => "medium",
+            BvhPreset::Slow => "slow",
+        }
+    }
 }
 
 /// Which code finishes diffuse and GGX conductor vertices eight at a
@@ -48,7 +60,8 @@ pub enum EngineChoice {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Tuning {
     pub node_test: NodeTestChoice,
-    pub bvh_preset: BvhPreset,
+    /// None: chosen per scene (`accel::bvh::preset_for`).
+    pub bvh_preset: Option<BvhPreset>,
     pub lanes: LaneChoice,
     pub engine: EngineChoice,
     /// Image tiles of this many pixels a side (4–256); None: chosen by the
@@ -58,7 +71,7 @@ pub struct Tuning {
 
 impl Tuning {
     /// The knobs from the environment: `LIMN_NODE_TEST=baseline`,
-    /// `LIMN_BVH_BUILD=fast|medium|slow`, `LIMN_LANES=generic|off`,
+    /// `LIMN_BVH_BUILD=very-fast|fast|medium|slow`, `LIMN_LANES=generic|off`,
     /// `LIMN_PATH_ENGINE=one-at-a-time`, `LIMN_TILE_SIZE=N`. Other values
     /// leave the default.
     pub fn from_env() -> Self {
@@ -75,9 +88,11 @@ impl Tuning {
                 NodeTestChoice::Best
             },
             bvh_preset: match var("LIMN_BVH_BUILD").as_deref() {
-                Some("fast") => BvhPreset::Fast,
-                Some("slow") => BvhPreset::Slow,
-                _ => BvhPreset::Medium,
+                Some("very-fast") => Some(BvhPreset::VeryFast),
+                Some("fast") => Some(BvhPreset::Fast),
+                Some("medium") => Some(BvhPreset::Medium),
+                Some("slow") => Some(BvhPreset::Slow),
+                _ => None,
             },
             lanes: match var("LIMN_LANES").as_deref() {
                 Some("generic") => LaneChoice::Generic,
@@ -136,7 +151,7 @@ mod tests {
             t,
             Tuning {
                 node_test: NodeTestChoice::Baseline,
-                bvh_preset: BvhPreset::Slow,
+                bvh_preset: Some(BvhPreset::Slow),
                 lanes: LaneChoice::Off,
                 engine: EngineChoice::OneAtATime,
                 tile_size: Some(64),
@@ -157,7 +172,7 @@ mod tests {
             ])),
             Tuning {
                 lanes: LaneChoice::Generic,
-                bvh_preset: BvhPreset::Fast,
+                bvh_preset: Some(BvhPreset::Fast),
                 ..Tuning::default()
             }
         );

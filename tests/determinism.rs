@@ -105,6 +105,7 @@ impl std::fmt::Write for DebugHash {
 fn the_bvh_is_the_same_for_any_thread_count() {
     use limn::accel::Bvh;
     use limn::geometry::primitive::Primitive;
+    use limn::tuning::BvhPreset;
     use std::fmt::Write;
     // Enough triangles for every parallel stage of the build (obvhs
     // parallelizes its PLOC search from 500 000 primitives on).
@@ -124,17 +125,20 @@ fn the_bvh_is_the_same_for_any_thread_count() {
             }
         })
         .collect();
-    let tree = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let bvh = pool.install(|| Bvh::build(prims.clone()));
-        let mut h = DebugHash(0xcbf2_9ce4_8422_2325);
-        write!(h, "{:?}", bvh.nodes()).unwrap();
-        (h.0, bvh.stats().nodes)
-    };
-    let one = tree(1);
-    assert_eq!(tree(2), one);
-    assert_eq!(tree(3), one);
+    // Both presets a scene is given (`limn::accel::bvh::preset_for`).
+    for preset in [BvhPreset::Medium, BvhPreset::VeryFast] {
+        let tree = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let bvh = pool.install(|| Bvh::build_with(prims.clone(), preset));
+            let mut h = DebugHash(0xcbf2_9ce4_8422_2325);
+            write!(h, "{:?}", bvh.nodes()).unwrap();
+            (h.0, bvh.stats().nodes)
+        };
+        let one = tree(1);
+        assert_eq!(tree(2), one, "{preset:?}");
+        assert_eq!(tree(3), one, "{preset:?}");
+    }
 }

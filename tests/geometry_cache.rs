@@ -8,10 +8,12 @@ mod common;
 
 use common::cli::{run, stderr};
 use common::*;
+use limn::accel::bvh::preset_for;
 use limn::accel::node::NodeLinks;
 use limn::build::build_scene_cached;
 use limn::build::geometry_cache::{CachedGeometry, CachedShape, GeometryCache, PrimitiveKey};
 use limn::scene::{parse_scene_str, SceneDescription};
+use limn::tuning::BvhPreset;
 use std::path::{Path, PathBuf};
 
 /// Every kind of geometry the cache holds: a subdivided mesh from a file
@@ -169,14 +171,25 @@ fn a_cached_geometry_renders_the_same_bits_as_a_built_one() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The BVH preset a build of `d` chooses, and its primitives.
+fn preset_of(d: &SceneDescription) -> (BvhPreset, usize) {
+    let scene = build_scene_cached(d, None).unwrap();
+    (scene.bvh.preset.unwrap(), scene.bvh.primitives.len())
+}
+
 #[test]
 fn the_cache_is_keyed_by_the_geometry_and_not_by_the_samples() {
     let dir = scratch("geometry-cache-key");
-    let d = desc(16, 3, 1.3);
+    let d = desc(32, 3, 1.3);
     let cache = cache_for(&dir, &d);
     render_with(&d, Some(&cache));
     // Another spp and seed: the same geometry, the same file, read.
-    let other_samples = desc(32, 9, 1.3);
+    let other_samples = desc(64, 9, 1.3);
+    assert_eq!(
+        preset_of(&other_samples),
+        preset_of(&d),
+        "one preset for both"
+    );
     let same = cache_for(&dir, &other_samples);
     assert_eq!(same.file, cache.file);
     let (bits, from_cache) = render_with(&other_samples, Some(&same));
@@ -189,6 +202,38 @@ fn the_cache_is_keyed_by_the_geometry_and_not_by_the_samples() {
     let (moved_bits, from_cache) = render_with(&moved, Some(&other));
     assert!(!from_cache);
     assert_ne!(moved_bits, render_with(&d, None).0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_cache_of_a_tree_built_for_fewer_samples_is_rebuilt_for_more() {
+    // At 1 spp the build costs more than the render: the tree is built
+    // with the cheaper preset, which a render of 64 spp would not choose.
+    let dir = scratch("geometry-cache-preset");
+    let few = desc(1, 3, 1.3);
+    let many = desc(64, 3, 1.3);
+    let (p_few, primitives) = preset_of(&few);
+    let (p_many, _) = preset_of(&many);
+    assert_eq!(p_few, preset_for(primitives, 40 * 30));
+    assert_eq!(p_many, preset_for(primitives, 40 * 30 * 64));
+    assert_eq!((p_few, p_many), (BvhPreset::VeryFast, BvhPreset::Medium));
+    let cache = cache_for(&dir, &few);
+    assert_eq!(cache_for(&dir, &many).file, cache.file, "one file");
+    render_with(&few, Some(&cache));
+    assert!(
+        render_with(&few, Some(&cache)).1,
+        "the 1-spp render reads it"
+    );
+    // The 64-spp render builds its own tree, the same bits as without a
+    // cache, and stores it; then it reads it.
+    let (bits, from_cache) = render_with(&many, Some(&cache));
+    assert!(!from_cache, "a tree of another preset is not used");
+    assert_eq!(bits, render_with(&many, None).0);
+    let (again, from_cache) = render_with(&many, Some(&cache));
+    assert!(from_cache);
+    assert_eq!(again, bits);
+    let read = build_scene_cached(&many, Some(&cache)).unwrap();
+    assert_eq!(read.bvh.preset, Some(BvhPreset::Medium));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -272,6 +317,7 @@ fn build_with_changed(
             frame: g.frame,
             bounds: g.bounds,
             shapes,
+            preset: g.preset,
             links,
             primitives: keys,
         })

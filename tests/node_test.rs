@@ -12,6 +12,7 @@ use limn::accel::{Bvh, NodeRay, NodeTest, Scratch, WideNode};
 use limn::geometry::primitive::Primitive;
 use limn::geometry::sphere::Sphere;
 use limn::geometry::Ray;
+use limn::tuning::BvhPreset;
 
 /// SplitMix64: a fixed, seedable stream for the random cases.
 struct Rng(u64);
@@ -429,6 +430,44 @@ fn whole_traversals_find_the_same_hits_with_either_node_test() {
     for (i, (b, a)) in base.iter().zip(&avx).enumerate() {
         assert_eq!(b, a, "ray {i}: {:?}", rays[i]);
         assert_eq!(b.0.is_some(), b.1, "ray {i}: closest and any hit disagree");
+    }
+}
+
+#[test]
+fn every_build_preset_makes_a_tree_that_finds_every_hit() {
+    // A scene's tree is built with `medium_build` or, where its build
+    // would cost more than the render (`limn::accel::bvh::preset_for`),
+    // `very_fast_build`: another tree, the same hits.
+    let mut rng = Rng(29);
+    let prims = random_primitives(&mut rng, 20_000);
+    let rays: Vec<Ray> = (0..50_000).map(|_| rng.ray(1.5)).collect();
+    // The primitive itself (every tree orders them differently), the bits
+    // of t and the barycentrics, and the any-hit answer.
+    type Found = (Option<(Primitive, [u32; 4])>, bool);
+    let trace = |preset: BvhPreset| -> Vec<Found> {
+        let bvh = Bvh::build_with(prims.clone(), preset);
+        assert_eq!(bvh.preset, Some(preset));
+        rays.iter()
+            .map(|r| {
+                let h = bvh.intersect(r).map(|h| {
+                    let b = h.local.b.map(f32::to_bits);
+                    (
+                        bvh.primitives[h.primitive as usize],
+                        [h.local.t.to_bits(), b[0], b[1], b[2]],
+                    )
+                });
+                (h, bvh.occluded(r))
+            })
+            .collect()
+    };
+    let medium = trace(BvhPreset::Medium);
+    let hit = medium.iter().filter(|(h, _)| h.is_some()).count();
+    assert!(hit > 5_000 && hit < 45_000, "{hit} of 50000 rays hit");
+    for preset in [BvhPreset::VeryFast, BvhPreset::Fast, BvhPreset::Slow] {
+        let other = trace(preset);
+        for (i, (m, o)) in medium.iter().zip(&other).enumerate() {
+            assert_eq!(m, o, "{preset:?}, ray {i}: {:?}", rays[i]);
+        }
     }
 }
 

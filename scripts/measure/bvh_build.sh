@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # BVH build time against render time for obvhs's build presets
-# (LIMN_BVH_BUILD=fast|medium|slow, a benchmarking override of
-# src/accel/bvh.rs's build_params; medium is what limn uses): median over
+# (LIMN_BVH_BUILD=very-fast|fast|medium|slow, a benchmarking override of
+# src/accel/bvh.rs's preset_for, which gives a scene very-fast under 16
+# camera samples a primitive and medium from there on): median over
 # interleaved rounds of the build (`render info`'s "built in") and of the
 # render seconds at each spp. Not a test: the machine is shared, compare
 # only numbers from one run.
@@ -16,7 +17,7 @@ rounds="${1:-3}"; scene="${2:-benches/scenes/spot-subdivision.toml}"; levels="${
 render="${LIMN_RENDER:-./target/release/render}"
 [ -n "${LIMN_RENDER:-}" ] || cargo build --release --quiet
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-presets=(fast medium slow) spps=(16 64 256)
+presets=(very-fast fast medium slow) spps=(16 64 256)
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 for r in $(seq "$rounds"); do
   for p in "${presets[@]}"; do

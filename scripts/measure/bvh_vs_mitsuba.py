@@ -13,8 +13,12 @@ SCENE (default benches/scenes/spot-subdivision.toml, which needs
 PLY. Each round, interleaved:
 
 - limn: `render info` on the copy, which reads the control mesh,
-  subdivides it and builds the BVH; its "scene built in" (all of the
-  scene's set-up), its BVH time, and the process's wall time;
+  subdivides it and builds the BVH with the preset the scene's samples
+  choose (`accel::bvh::preset_for`: very-fast for the default scene's
+  256×256 at 16 spp); its "scene built in" (all of the scene's set-up),
+  its BVH time, and the process's wall time; then the same with the
+  medium preset forced (`LIMN_BVH_BUILD=medium`, the preset of scenes with
+  16 or more camera samples a primitive);
 - Mitsuba: a fresh process that times `mi.load_file` (the XML, the PLYs
   and Embree's build; the import of mitsuba itself is not timed), with
   `scalar_rgb` and with `llvm_ad_rgb`.
@@ -61,15 +65,21 @@ def scene_copy(scene: Path, levels: int, out: Path) -> Path:
     return path
 
 
-def limn(render: str, scene: Path):
+def limn(render: str, scene: Path, preset=None):
+    env = dict(os.environ)
+    env.pop("LIMN_BVH_BUILD", None)
+    if preset:
+        env["LIMN_BVH_BUILD"] = preset
     t = time.perf_counter()
-    p = subprocess.run([render, "info", str(scene)], capture_output=True, text=True)
+    p = subprocess.run([render, "info", str(scene)], capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t
     if p.returncode != 0:
         sys.exit(f"render info failed:\n{p.stderr}")
     m = re.search(r"scene built in ([0-9.]+) ms.* BVH ([0-9.]+) ms", p.stdout)
     tris = re.search(r"BVH: (\d+) primitives", p.stdout)
-    return float(m.group(1)) / 1e3, float(m.group(2)) / 1e3, wall, int(tris.group(1))
+    chosen = re.search(r"; preset ([a-z-]+)", p.stdout)
+    return (float(m.group(1)) / 1e3, float(m.group(2)) / 1e3, wall, int(tris.group(1)),
+            chosen.group(1) if chosen else "?")
 
 
 def mitsuba(variant: str, xml: Path) -> float:
@@ -96,25 +106,28 @@ def main():
         subprocess.run([render, "export-mitsuba", str(scene), "-o", str(tmp / "mi")],
                        check=True, capture_output=True)
         xml = tmp / "mi" / "scene.xml"
-        rows = {k: [] for k in ("limn", "limn BVH", "limn process", "scalar_rgb", "llvm_ad_rgb")}
+        rows = {k: [] for k in ("limn", "limn BVH", "limn process", "limn medium",
+                                "scalar_rgb", "llvm_ad_rgb")}
         ratios = {"scalar_rgb": [], "llvm_ad_rgb": []}
-        triangles = 0
+        triangles, chosen = 0, "?"
         for _ in range(args.rounds):
-            built, bvh, wall, triangles = limn(render, scene)
+            built, bvh, wall, triangles, chosen = limn(render, scene)
             rows["limn"].append(built)
             rows["limn BVH"].append(bvh)
             rows["limn process"].append(wall)
+            rows["limn medium"].append(limn(render, scene, "medium")[0])
             for v in ratios:
                 s = mitsuba(v, xml)
                 rows[v].append(s)
                 ratios[v].append(built / s)
     print(f"{Path(args.scene).name} at level {args.levels}: {triangles} primitives, "
-          f"{args.rounds} interleaved rounds, medians")
+          f"BVH preset {chosen} (the scene's own), {args.rounds} interleaved rounds, medians")
     print(f"{'':34} {'seconds':>8}")
     labels = {
         "limn": "limn: read, subdivide, BVH",
         "limn BVH": "limn: of which the BVH",
         "limn process": "limn: the whole `render info`",
+        "limn medium": "limn: read, subdivide, BVH (medium)",
         "scalar_rgb": "Mitsuba scalar_rgb load_file",
         "llvm_ad_rgb": "Mitsuba llvm_ad_rgb load_file",
     }

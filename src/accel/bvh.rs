@@ -57,6 +57,8 @@ pub struct Bvh {
     /// boxes, the leaf blocks.
     pub build_seconds: f64,
     pub build_phases: BuildPhases,
+    /// obvhs's preset the tree was built with (None: given as links).
+    pub preset: Option<BvhPreset>,
 }
 
 /// The closest hit: the primitive's index in `Bvh::primitives` and its
@@ -67,7 +69,7 @@ pub struct Hit {
     pub local: PrimitiveHit,
 }
 
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BvhStats {
     pub nodes: usize,
     /// Levels of nodes from the root to the deepest (1 for a lone root).
@@ -78,6 +80,7 @@ pub struct BvhStats {
     pub leaf_block_bytes: usize,
     pub build_seconds: f64,
     pub build_phases: BuildPhases,
+    pub preset: Option<BvhPreset>,
 }
 
 /// Where `Bvh::build`'s time goes, in seconds.
@@ -101,8 +104,40 @@ pub struct BuildPhases {
     pub leaf_blocks: f64,
 }
 
+/// Camera samples per primitive below which a scene's tree is built with
+/// obvhs's `very_fast_build` rather than `medium_build`. On Spot at level
+/// 6 (1.5 M triangles, two threads, Zen 5) `very_fast_build` takes about
+/// 0.3 s less (0.2 µs a primitive) and its tree costs about 4% more
+/// traversal instructions (callgrind: +2% on Spot, +6% on the bunny), about
+/// 2% of a mesh scene's render time, 0.015 µs a camera sample: the two
+/// cost the same at about 14 samples a primitive (docs/performance.md,
+/// "The build preset").
+pub const VERY_FAST_SAMPLES_PER_PRIMITIVE: u64 = 16;
+
+/// The build preset for a tree over `primitives` primitives that a render
+/// of `samples` camera samples (the whole image's pixels × spp) traces:
+/// the one [`crate::tuning`] forces, else the cheaper build where the
+/// build costs more than its tree's slower tracing would.
+pub fn preset_for(primitives: usize, samples: u64) -> BvhPreset {
+    crate::tuning::get().bvh_preset.unwrap_or(
+        if samples < VERY_FAST_SAMPLES_PER_PRIMITIVE.saturating_mul(primitives as u64) {
+            BvhPreset::VeryFast
+        } else {
+            BvhPreset::Medium
+        },
+    )
+}
+
 impl Bvh {
+    /// The tree with the preset [`crate::tuning`] forces, else
+    /// `medium_build`'s.
     pub fn build(primitives: Vec<Primitive>) -> Self {
+        let preset = crate::tuning::get().bvh_preset.unwrap_or(BvhPreset::Medium);
+        Self::build_with(primitives, preset)
+    }
+
+    /// The tree with obvhs's `preset`.
+    pub fn build_with(primitives: Vec<Primitive>, preset: BvhPreset) -> Self {
         let start = std::time::Instant::now();
         if primitives.is_empty() {
             return Self::assemble(primitives, Vec::new(), 0, start);
@@ -125,7 +160,7 @@ impl Bvh {
         let mut tree = if crowded(&aabbs) || overlapping(&aabbs) {
             median_split_tree(&aabbs)
         } else {
-            ploc_tree(&aabbs, build_params(), &mut stages)
+            ploc_tree(&aabbs, build_params(preset), &mut stages)
         };
         if tree.depth >= MAX_DEPTH {
             tree = median_split_tree(&aabbs);
@@ -145,6 +180,7 @@ impl Bvh {
             bvh.build_phases.reinsertion,
             bvh.build_phases.wide,
         ] = stages;
+        bvh.preset = Some(preset);
         bvh
     }
 
@@ -199,6 +235,7 @@ impl Bvh {
             leaves,
             build_seconds: start.elapsed().as_secs_f64(),
             build_phases: phases,
+            preset: None,
         }
     }
 
@@ -222,6 +259,7 @@ impl Bvh {
             leaf_block_bytes: self.leaves.bytes(),
             build_seconds: self.build_seconds,
             build_phases: self.build_phases,
+            preset: self.preset,
         }
     }
 
@@ -600,11 +638,10 @@ fn crowded(aabbs: &[Aabb]) -> bool {
     keys.chunk_by(|a, b| a == b).any(|run| run.len() > 48)
 }
 
-/// obvhs's build preset: `medium_build`, or for measurements the one
-/// [`crate::tuning`] names (scripts/measure/bvh_build.sh; the tree, not the image,
-/// depends on it).
-fn build_params() -> BvhBuildParams {
-    match crate::tuning::get().bvh_preset {
+/// obvhs's parameters for `preset`.
+fn build_params(preset: BvhPreset) -> BvhBuildParams {
+    match preset {
+        BvhPreset::VeryFast => BvhBuildParams::very_fast_build(),
         BvhPreset::Fast => BvhBuildParams::fast_build(),
         BvhPreset::Medium => BvhBuildParams::medium_build(),
         BvhPreset::Slow => BvhBuildParams::slow_build(),

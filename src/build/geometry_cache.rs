@@ -6,8 +6,11 @@
 //! (`scene::hash::geometry_hash`: shapes, materials, the camera's eye, the
 //! mesh files' bytes; not the spp or other settings) and holds a key of
 //! that hash, the running executable's version, size and modification
-//! time, and the BVH build preset: a file another scene, another limn
-//! binary or another preset wrote is never read as this one's. It is written atomically after a
+//! time, and the BVH build preset a tuning override forces: a file
+//! another scene, another limn binary or another override wrote is never
+//! read as this one's. It also records the preset its tree was built
+//! with, which a render uses only where its own samples choose the same
+//! (`accel::bvh::preset_for`). It is written atomically after a
 //! build and read back only when its key, its length claims (checked
 //! against the file's size before anything is allocated), its checksum and
 //! its structure (every index in range, the tree a tree over exactly the
@@ -20,12 +23,13 @@
 use crate::accel::node::NodeLinks;
 use crate::geometry::primitive::Primitive;
 use crate::scene::hash::WordHash;
+use crate::tuning::BvhPreset;
 use crate::world::{Mesh, RenderFrame};
 use glam::{DVec3, Vec2, Vec3};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-const MAGIC: &[u8; 8] = b"LIMNGEO1";
+const MAGIC: &[u8; 8] = b"LIMNGEO2";
 /// The count that stands for "each face's own triangle indices".
 const SAME_AS_TRIANGLES: u64 = u64::MAX;
 
@@ -81,8 +85,31 @@ pub struct CachedGeometry<M> {
     pub frame: RenderFrame,
     pub bounds: (DVec3, DVec3),
     pub shapes: Vec<CachedShape<M>>,
+    /// The preset the tree was built with (`accel::bvh::preset_for`).
+    pub preset: BvhPreset,
     pub links: Vec<NodeLinks>,
     pub primitives: Vec<PrimitiveKey>,
+}
+
+/// A preset's number in the file.
+fn preset_code(p: BvhPreset) -> u64 {
+    match p {
+        BvhPreset::VeryFast => 0,
+        BvhPreset::Fast => 1,
+        BvhPreset::Medium => 2,
+        BvhPreset::Slow => 3,
+    }
+}
+
+fn preset_of(code: u64) -> Option<BvhPreset> {
+    [
+        BvhPreset::VeryFast,
+        BvhPreset::Fast,
+        BvhPreset::Medium,
+        BvhPreset::Slow,
+    ]
+    .into_iter()
+    .find(|&p| preset_code(p) == code)
 }
 
 impl GeometryCache {
@@ -232,6 +259,7 @@ fn write_geometry<W: Write>(
             }
         }
     }
+    w.u64(preset_code(g.preset))?;
     w.u64(g.links.len() as u64)?;
     for l in &g.links {
         w.bytes(&l.meta)?;
@@ -316,6 +344,7 @@ fn read_geometry<R: Read>(
             k => return Err(format!("holds a shape of unknown kind {k}")),
         });
     }
+    let preset = preset_of(r.u64()?).ok_or("holds a BVH of an unknown build preset")?;
     let n = r.count(17)?;
     let mut links = Vec::with_capacity(n);
     for _ in 0..n {
@@ -349,6 +378,7 @@ fn read_geometry<R: Read>(
         frame,
         bounds,
         shapes: out,
+        preset,
         links,
         primitives,
     }))

@@ -14,6 +14,7 @@ pub mod export_mitsuba;
 pub mod geometry_cache;
 pub mod shapes;
 
+use crate::accel::bvh::preset_for;
 use crate::accel::Bvh;
 use crate::camera::{image_plane_half_extents, Camera};
 use crate::error::{Error, Result};
@@ -77,7 +78,20 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             })
             .sum();
         let within = triangles <= crate::scene::limits::max_triangles(desc.render.allow_huge);
-        (fits && within).then_some(g)
+        // The tree is the one a build would make: its preset depends on
+        // the render's samples, which the cache's name leaves out.
+        let preset = preset_for(g.primitives.len(), camera_samples(desc));
+        let same_tree = g.preset == preset;
+        if fits && !same_tree {
+            eprintln!(
+                "note: geometry cache {} holds a BVH built with the {} preset, for a render of \
+                 another size; this render's is {}: building it instead",
+                c.file.display(),
+                g.preset.name(),
+                preset.name()
+            );
+        }
+        (fits && within && same_tree).then_some(g)
     });
     let (frame, (lo, hi), geometries) = match &mut cached {
         Some(g) => (g.frame, g.bounds, None),
@@ -272,7 +286,13 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
 
     let from_cache = cached.take().map(|g| {
         let ordered = cached_primitives(&g.primitives, &meshes, &analytic);
-        ordered.and_then(|ordered| Bvh::from_ordered(ordered, g.links))
+        let preset = g.preset;
+        ordered
+            .and_then(|ordered| Bvh::from_ordered(ordered, g.links))
+            .map(|mut bvh| {
+                bvh.preset = Some(preset);
+                bvh
+            })
     });
     let built_here = !matches!(from_cache, Some(Some(_)));
     let bvh = match from_cache {
@@ -285,7 +305,9 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                     c.file.display()
                 );
             }
-            Bvh::build(scene_primitives(&meshes, &analytic, desc.shapes.len()))
+            let primitives = scene_primitives(&meshes, &analytic, desc.shapes.len());
+            let preset = preset_for(primitives.len(), camera_samples(desc));
+            Bvh::build_with(primitives, preset)
         }
     };
     // Where the BVH put each sphere, for the lights on spheres.
@@ -393,6 +415,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             frame,
             bounds: (lo, hi),
             shapes,
+            preset: scene.bvh.preset.expect("a BVH built here has a preset"),
             links: scene.bvh.links(),
             primitives: scene.bvh.primitives.iter().map(PrimitiveKey::of).collect(),
         };
@@ -401,6 +424,12 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
         }
     }
     Ok(scene)
+}
+
+/// The camera samples of the whole image, however a render is split into
+/// pieces: what the BVH's build preset is chosen by.
+fn camera_samples(desc: &SceneDescription) -> u64 {
+    u64::from(desc.render.width) * u64::from(desc.render.height) * u64::from(desc.render.spp)
 }
 
 /// A mesh's triangles that can be hit (degenerate ones are left out): face
