@@ -174,7 +174,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                         || material.may_sample_delta()
                         || desc.render.integrator == IntegratorKind::Footprint;
                     let tangents = material.is_anisotropic();
-                    render_mesh(&md, &frame, i as u32, partials, tangents)
+                    render_mesh(md, &frame, i as u32, partials, tangents)
                 })
             })
             .collect(),
@@ -813,8 +813,11 @@ fn check_frame(desc: &SceneDescription, frame: &RenderFrame) -> Result<()> {
     Ok(())
 }
 
+/// `md` in the render frame: its positions and normals converted, its
+/// index lists moved (not copied: for a mesh of 1.5 M triangles they are
+/// 66 MB of fresh pages).
 fn render_mesh(
-    md: &MeshData,
+    md: MeshData,
     frame: &RenderFrame,
     shape: u32,
     partials: bool,
@@ -829,16 +832,16 @@ fn render_mesh(
             .iter()
             .map(|p| frame.to_render(*p).as_vec3())
             .collect(),
-        triangles: md.triangles.clone(),
+        triangles: md.triangles,
         uvs: md.uvs.iter().map(|uv| uv.as_vec2()).collect(),
-        uv_triangles: md.uv_triangles.clone(),
+        uv_triangles: md.uv_triangles,
         // A uniform scale and a translation leave directions alone.
         normals: md
             .normals
             .iter()
             .map(|n| n.normalize_or_zero().as_vec3())
             .collect(),
-        normal_triangles: md.normal_triangles.clone(),
+        normal_triangles: md.normal_triangles,
     }
 }
 
