@@ -107,8 +107,9 @@ impl NodeCosts {
     }
 }
 
-/// The 8-wide tree: links in node order (the root first), the input's
-/// primitive indices in leaf order, and the number of levels.
+/// The 8-wide tree (or, while it is emitted, one of its subtrees, indices
+/// relative to its own start): links in node order (the root first), the
+/// input's primitive indices in leaf order, and the number of levels.
 pub struct WideTree {
     pub links: Vec<NodeLinks>,
     pub primitive_indices: Vec<u32>,
@@ -137,19 +138,7 @@ pub fn collapse(bvh2: &Bvh2) -> WideTree {
         .collect();
     let c = Collapse { bvh2, table };
     c.cost(0, 0);
-    let tree = c.emit(0, 1);
-    WideTree {
-        links: tree.links,
-        primitive_indices: tree.primitives,
-        depth: tree.depth,
-    }
-}
-
-/// A wide subtree: its root first, indices relative to its own start.
-struct Emitted {
-    links: Vec<NodeLinks>,
-    primitives: Vec<u32>,
-    depth: usize,
+    c.emit(0, 1)
 }
 
 impl Collapse<'_> {
@@ -358,20 +347,20 @@ impl Collapse<'_> {
 
     /// `n`'s wide subtree, in obvhs's order: a node's internal children
     /// together, then each one's descendants in turn.
-    fn emit(&self, n: u32, level: usize) -> Emitted {
+    fn emit(&self, n: u32, level: usize) -> WideTree {
         let mut links = vec![UNSET];
         let mut primitives = Vec::new();
         if level > PARALLEL_EMIT_LEVELS {
             let depth = self.emit_into(n, 0, &mut links, &mut primitives, 1);
-            return Emitted {
+            return WideTree {
                 links,
-                primitives,
+                primitive_indices: primitives,
                 depth,
             };
         }
         let (node, internal, inner) = self.node(n, &mut links, &mut primitives);
         links[0] = node;
-        let subtrees: Vec<Emitted> = internal[..inner]
+        let subtrees: Vec<WideTree> = internal[..inner]
             .par_iter()
             .map(|&c| self.emit(c, level + 1))
             .collect();
@@ -379,21 +368,20 @@ impl Collapse<'_> {
         for (k, sub) in subtrees.into_iter().enumerate() {
             // The child's own node goes to its slot among the children,
             // its descendants after everything before them.
-            let at = links.len() as u32;
+            let (at, base) = (links.len() as u32, primitives.len() as u32);
             let shift = |mut l: NodeLinks| {
                 l.child_base_idx = l.child_base_idx + at - 1;
-                l.primitive_base_idx += primitives.len() as u32;
+                l.primitive_base_idx += base;
                 l
             };
             links[node.child_base_idx as usize + k] = shift(sub.links[0]);
-            let rest: Vec<NodeLinks> = sub.links[1..].iter().map(|&l| shift(l)).collect();
-            links.extend(rest);
-            primitives.extend(sub.primitives);
+            links.extend(sub.links[1..].iter().map(|&l| shift(l)));
+            primitives.extend(sub.primitive_indices);
             depth = depth.max(1 + sub.depth);
         }
-        Emitted {
+        WideTree {
             links,
-            primitives,
+            primitive_indices: primitives,
             depth,
         }
     }
@@ -434,7 +422,21 @@ fn direction(s: usize) -> glam::Vec3A {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::accel::node::cwbvh_links;
+    use obvhs::cwbvh::CwBvh;
+
+    /// obvhs's tree as links, in its node order.
+    fn cwbvh_links(cwbvh: &CwBvh) -> Vec<NodeLinks> {
+        cwbvh
+            .nodes
+            .iter()
+            .map(|n| NodeLinks {
+                meta: n.child_meta,
+                child_base_idx: n.child_base_idx,
+                primitive_base_idx: n.primitive_base_idx,
+                imask: n.imask,
+            })
+            .collect()
+    }
     use glam::Vec3A;
     use obvhs::aabb::Aabb;
     use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;

@@ -82,7 +82,9 @@ impl LeafBlocks {
         // sized up front (growing 70 MB by doubling copies it and faults its
         // pages in twice).
         let total: usize = ends.iter().map(|&e| (e as usize).div_ceil(LANES)).sum();
-        let mut blocks = vec![TriangleBlock::EMPTY; total];
+        // Filled on every core: the first touch of each page is a fault.
+        let mut blocks = Vec::with_capacity(total);
+        blocks.par_extend((0..total).into_par_iter().map(|_| TriangleBlock::EMPTY));
         let mut first_block = Vec::with_capacity(nodes.len());
         let mut parts = Vec::with_capacity(nodes.len());
         let mut rest = &mut blocks[..];

@@ -19,7 +19,6 @@ use crate::geometry::Ray;
 use crate::tuning::NodeTestChoice;
 use glam::{Vec3, Vec3A};
 use obvhs::cwbvh::node::extract_byte64;
-use obvhs::cwbvh::CwBvh;
 
 /// Eight child boxes, `lo[axis][child]` and `hi[axis][child]`, and obvhs's
 /// layout of the children: `meta` is its `child_meta` (per child: a leaf's
@@ -119,20 +118,6 @@ impl NodeLinks {
             imask: node.imask,
         }
     }
-}
-
-/// obvhs's tree as links, in its node order.
-pub fn cwbvh_links(cwbvh: &CwBvh) -> Vec<NodeLinks> {
-    cwbvh
-        .nodes
-        .iter()
-        .map(|n| NodeLinks {
-            meta: n.child_meta,
-            child_base_idx: n.child_base_idx,
-            primitive_base_idx: n.primitive_base_idx,
-            imask: n.imask,
-        })
-        .collect()
 }
 
 /// Whether `links` is a tree the traversal can walk over `primitives`

@@ -218,7 +218,7 @@ impl MipMap {
     /// The average over the film cell that `cell` maps to the texture
     /// about `uv` (both in this image's uv): a grid of bilinear lookups,
     /// uniform over the cell on the film (so the cells of a pixel make one
-    /// grid over it), at most `BOX_SPACING` texels apart, at the finest
+    /// grid over it), at most `BOX_SPACINGS` texels apart, at the finest
     /// level where at most `BOX_LOOKUPS` of them cover the cell.
     pub fn cell_box(&self, uv: Vec2, cell: &CellMap) -> Vec3 {
         let base = self.base();
