@@ -810,9 +810,18 @@ pub fn scene_info(
         b.build_seconds * 1e3,
     );
     let ph = b.build_phases;
+    let why = match (limn::tuning::get().bvh_preset, b.preset) {
+        (Some(_), _) => "LIMN_BVH_BUILD".to_string(),
+        (None, BvhPreset::VeryFast) => {
+            format!("under {VERY_FAST_SAMPLES_PER_PRIMITIVE} camera samples a primitive")
+        }
+        (None, _) => {
+            format!("{VERY_FAST_SAMPLES_PER_PRIMITIVE} or more camera samples a primitive")
+        }
+    };
     let _ = writeln!(
         s,
-        "BVH build: tree (obvhs) {:.1} ms (PLOC {:.1}, reinsertion {:.1}, wide {:.1}), reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB){}",
+        "BVH build: tree (obvhs) {:.1} ms (PLOC {:.1}, reinsertion {:.1}, wide {:.1}), reorder {:.1} ms, f32 node boxes {:.1} ms, leaf blocks {:.1} ms ({:.2} MiB); preset {} ({why})",
         ph.tree * 1e3,
         ph.ploc * 1e3,
         ph.reinsertion * 1e3,
@@ -821,19 +830,7 @@ pub fn scene_info(
         ph.nodes * 1e3,
         ph.leaf_blocks * 1e3,
         b.leaf_block_bytes as f64 / (1024.0 * 1024.0),
-        b.preset.map_or(String::new(), |p| format!(
-            "; preset {} ({})",
-            p.name(),
-            match (limn::tuning::get().bvh_preset, p) {
-                (Some(_), _) => "LIMN_BVH_BUILD".to_string(),
-                (None, BvhPreset::VeryFast) => format!(
-                    "under {VERY_FAST_SAMPLES_PER_PRIMITIVE} camera samples a primitive"
-                ),
-                (None, _) => format!(
-                    "{VERY_FAST_SAMPLES_PER_PRIMITIVE} or more camera samples a primitive"
-                ),
-            }
-        )),
+        b.preset.name(),
     );
     if let Some(c) = &cache {
         let how = if scene.geometry_cached {

@@ -174,7 +174,7 @@ fn a_cached_geometry_renders_the_same_bits_as_a_built_one() {
 /// The BVH preset a build of `d` chooses, and its primitives.
 fn preset_of(d: &SceneDescription) -> (BvhPreset, usize) {
     let scene = build_scene_cached(d, None).unwrap();
-    (scene.bvh.preset.unwrap(), scene.bvh.primitives.len())
+    (scene.bvh.preset, scene.bvh.primitives.len())
 }
 
 #[test]
@@ -233,7 +233,35 @@ fn a_cache_of_a_tree_built_for_fewer_samples_is_rebuilt_for_more() {
     assert!(from_cache);
     assert_eq!(again, bits);
     let read = build_scene_cached(&many, Some(&cache)).unwrap();
-    assert_eq!(read.bvh.preset, Some(BvhPreset::Medium));
+    assert_eq!(read.bvh.preset, BvhPreset::Medium);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_scene_without_shapes_is_cached_and_read_back() {
+    let dir = scratch("geometry-cache-empty");
+    let text = r#"
+[render]
+width = 8
+height = 6
+spp = 2
+
+[camera]
+eye = [0, 0, 3]
+look_at = [0, 0, 0]
+fov = 40
+
+[environment]
+radiance = [0.5, 0.4, 0.3]
+"#;
+    let d = parse_scene_str(text, Path::new("empty.toml")).unwrap();
+    let cache = cache_for(&dir, &d);
+    let (built, from_cache) = render_with(&d, Some(&cache));
+    assert!(!from_cache);
+    assert!(cache.file.exists(), "an empty geometry is stored too");
+    let (read, from_cache) = render_with(&d, Some(&cache));
+    assert!(from_cache);
+    assert_eq!(read, built);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

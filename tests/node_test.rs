@@ -446,7 +446,7 @@ fn every_build_preset_makes_a_tree_that_finds_every_hit() {
     type Found = (Option<(Primitive, [u32; 4])>, bool);
     let trace = |preset: BvhPreset| -> Vec<Found> {
         let bvh = Bvh::build_with(prims.clone(), preset);
-        assert_eq!(bvh.preset, Some(preset));
+        assert_eq!(bvh.preset, preset);
         rays.iter()
             .map(|r| {
                 let h = bvh.intersect(r).map(|h| {

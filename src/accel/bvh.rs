@@ -57,8 +57,9 @@ pub struct Bvh {
     /// boxes, the leaf blocks.
     pub build_seconds: f64,
     pub build_phases: BuildPhases,
-    /// obvhs's preset the tree was built with (None: given as links).
-    pub preset: Option<BvhPreset>,
+    /// obvhs's preset the tree was built with (or, given as links, is
+    /// said to have been).
+    pub preset: BvhPreset,
 }
 
 /// The closest hit: the primitive's index in `Bvh::primitives` and its
@@ -80,7 +81,7 @@ pub struct BvhStats {
     pub leaf_block_bytes: usize,
     pub build_seconds: f64,
     pub build_phases: BuildPhases,
-    pub preset: Option<BvhPreset>,
+    pub preset: BvhPreset,
 }
 
 /// Where `Bvh::build`'s time goes, in seconds.
@@ -140,7 +141,7 @@ impl Bvh {
     pub fn build_with(primitives: Vec<Primitive>, preset: BvhPreset) -> Self {
         let start = std::time::Instant::now();
         if primitives.is_empty() {
-            return Self::assemble(primitives, Vec::new(), 0, start);
+            return Self::assemble(primitives, Vec::new(), 0, preset, start);
         }
         let aabbs: Vec<Aabb> = primitives
             .par_iter()
@@ -172,7 +173,7 @@ impl Bvh {
             .par_iter()
             .map(|&i| primitives[i as usize])
             .collect();
-        let mut bvh = Self::assemble(ordered, links, depth, start);
+        let mut bvh = Self::assemble(ordered, links, depth, preset, start);
         bvh.build_phases.reorder += bvh.build_phases.tree - tree_seconds;
         bvh.build_phases.tree = tree_seconds;
         [
@@ -180,18 +181,21 @@ impl Bvh {
             bvh.build_phases.reinsertion,
             bvh.build_phases.wide,
         ] = stages;
-        bvh.preset = Some(preset);
         bvh
     }
 
-    /// A BVH with a tree built before: `links` as [`Bvh::links`] gave them,
-    /// over `ordered`, its primitives in its order. None where the links do
-    /// not make a tree over them (checked in full: a damaged tree is never
-    /// walked).
-    pub fn from_ordered(ordered: Vec<Primitive>, links: Vec<NodeLinks>) -> Option<Self> {
+    /// A BVH with a tree built before, with `preset`: `links` as
+    /// [`Bvh::links`] gave them, over `ordered`, its primitives in its
+    /// order. None where the links do not make a tree over them (checked in
+    /// full: a damaged tree is never walked).
+    pub fn from_ordered(
+        ordered: Vec<Primitive>,
+        links: Vec<NodeLinks>,
+        preset: BvhPreset,
+    ) -> Option<Self> {
         let start = std::time::Instant::now();
         let depth = tree_depth(&links, ordered.len(), MAX_DEPTH - 1)?;
-        Some(Self::assemble(ordered, links, depth, start))
+        Some(Self::assemble(ordered, links, depth, preset, start))
     }
 
     /// The tree's links, node by node (its boxes follow from the primitives).
@@ -205,6 +209,7 @@ impl Bvh {
         ordered: Vec<Primitive>,
         links: Vec<NodeLinks>,
         depth: usize,
+        preset: BvhPreset,
         start: std::time::Instant,
     ) -> Self {
         let mut phases = BuildPhases::default();
@@ -235,7 +240,7 @@ impl Bvh {
             leaves,
             build_seconds: start.elapsed().as_secs_f64(),
             build_phases: phases,
-            preset: None,
+            preset,
         }
     }
 

@@ -286,13 +286,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
 
     let from_cache = cached.take().map(|g| {
         let ordered = cached_primitives(&g.primitives, &meshes, &analytic);
-        let preset = g.preset;
-        ordered
-            .and_then(|ordered| Bvh::from_ordered(ordered, g.links))
-            .map(|mut bvh| {
-                bvh.preset = Some(preset);
-                bvh
-            })
+        ordered.and_then(|ordered| Bvh::from_ordered(ordered, g.links, g.preset))
     });
     let built_here = !matches!(from_cache, Some(Some(_)));
     let bvh = match from_cache {
@@ -415,7 +409,7 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             frame,
             bounds: (lo, hi),
             shapes,
-            preset: scene.bvh.preset.expect("a BVH built here has a preset"),
+            preset: scene.bvh.preset,
             links: scene.bvh.links(),
             primitives: scene.bvh.primitives.iter().map(PrimitiveKey::of).collect(),
         };
