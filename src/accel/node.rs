@@ -296,15 +296,17 @@ pub(crate) fn avx2_detected() -> bool {
     }
 }
 
-/// Inverse direction components are clamped to this magnitude. The node
-/// test's direction is scaled by a power of two to a largest component in
-/// [1, 2) (`NodeRay::t_scale`), so the clamp is reached only for
-/// components below 1e-30 of the largest, where it moves the ray by less
-/// than 1e-30 of its length per unit of distance. A product `(b − o)·inv`
-/// may then overflow to ±∞, which is the right side to fail on; it is
-/// never NaN, since neither factor is ever 0 × ∞ (`inv` is never 0,
-/// `b − o` is infinite only for an empty slot's planes).
-const INV_MAX: f32 = 1e30;
+/// Inverse direction components are clamped to this magnitude, reached
+/// only for subnormal components (below 2.9e-39), where the clamp moves
+/// a ray whose largest component is above 1e-9 by less than 1e-30 of its
+/// length per unit of distance. A lower clamp turns short directions:
+/// at 1e30, a direction whose components are all ~1e-32 is clamped in
+/// every component and misses boxes it meets (`tests/node_test.rs`,
+/// directions of any length). A product `(b − o)·inv` may overflow to
+/// ±∞, which is the right side to fail on (a plane beyond f32's range);
+/// it is never NaN, since neither factor is ever 0 × ∞ (`inv` is finite
+/// and never 0, `b − o` is infinite only for an empty slot's planes).
+const INV_MAX: f32 = f32::MAX;
 
 /// `t·(1 + FAR_SCALE)` bounds from above the exact distance of a slab plane
 /// whose computed distance is t > 0 (three roundings: `b − o`, the inverse
@@ -327,15 +329,8 @@ pub struct NodeRay {
     o_far: Vec3A,
     /// Canonical direction (−0 replaced by +0), for the child order.
     pub(crate) direction: Vec3A,
-    /// 1 / the direction scaled by 2^−e to a largest component in [1, 2).
     inv: Vec3A,
     neg: [bool; 3],
-    /// 2^e: a distance along the ray times this is the distance along the
-    /// scaled direction that `inv` inverts. Power-of-two scalings are
-    /// exact (short of the subnormals), so for a ray of any length the
-    /// slab distances are the unscaled ones' bits times 2^e, and the clamp
-    /// to INV_MAX acts only on components tiny against the others.
-    t_scale: f32,
 }
 
 impl NodeRay {
@@ -347,8 +342,7 @@ impl NodeRay {
         // −0.0 + 0.0 = +0.0: the sign used to order the slab planes and the
         // sign of the inverse then agree.
         let d = Vec3A::from(ray.direction) + Vec3A::ZERO;
-        let (unit, t_scale) = scaled_to_unit(d);
-        let inv = Vec3A::ONE / unit;
+        let inv = Vec3A::ONE / d;
         let inv = Vec3A::select(
             inv.abs().cmple(Vec3A::splat(INV_MAX)),
             inv,
@@ -372,7 +366,6 @@ impl NodeRay {
             direction: d,
             inv,
             neg: [d.x < 0.0, d.y < 0.0, d.z < 0.0],
-            t_scale,
         })
     }
 
@@ -382,7 +375,6 @@ impl NodeRay {
     /// baseline test.
     #[inline(always)]
     pub fn intersect_node(&self, node: &WideNode, t_max: f32, oct_inv4: u32) -> u32 {
-        let t_max = t_max * self.t_scale;
         let masks = slab_masks(node, self.neg, (self.o_near, self.o_far), self.inv, t_max);
         let (child_bits8, bit_index8) = node.child_and_index_bits(oct_inv4);
         let mut hit_mask = 0u32;
@@ -405,7 +397,6 @@ impl NodeRay {
     #[inline]
     pub fn intersect_node_avx2(&self, node: &WideNode, t_max: f32, oct_inv4: u32) -> u32 {
         use std::arch::x86_64::*;
-        let t_max = t_max * self.t_scale;
         let (t0, t1) = avx2_intervals(node, self.neg, (self.o_near, self.o_far), self.inv, t_max);
         let hit_ps = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1);
         // No child hit (a ray into the sky at the root, most often): the
@@ -438,7 +429,6 @@ impl NodeRay {
         if !test.available() {
             return None;
         }
-        let t_max = t_max * self.t_scale;
         let (o, inv) = ((self.o_near, self.o_far), self.inv);
         match test {
             NodeTest::Baseline => Some(baseline_intervals(node, self.neg, o, inv, t_max)),
@@ -465,41 +455,6 @@ impl NodeRay {
         }
         self.intersect_node(node, t_max, oct_inv4)
     }
-}
-
-/// `d` times the power of two 2^−e that brings its largest component into
-/// [1, 2) (exact: the scaled components have the same significands, and
-/// the f64 product holds the subnormals' too), and 2^e. A zero direction
-/// is left as it is.
-#[inline]
-fn scaled_to_unit(d: Vec3A) -> (Vec3A, f32) {
-    let m = d.abs().max_element();
-    let biased = m.to_bits() >> 23;
-    if (1..=253).contains(&biased) {
-        // 2^−e and 2^e are normal f32s: the exponent bits of m, mirrored
-        // and as they are.
-        let up = f32::from_bits((254 - biased) << 23);
-        return (d * up, f32::from_bits(biased << 23));
-    }
-    scaled_to_unit_wide(d, m)
-}
-
-/// `scaled_to_unit` where 2^−e is no normal f32: a largest component
-/// that is subnormal or at least 2^127 (or a zero direction, left as it
-/// is), scaled in f64, where both powers are normal.
-#[cold]
-fn scaled_to_unit_wide(d: Vec3A, m: f32) -> (Vec3A, f32) {
-    if m == 0.0 {
-        return (d, 1.0);
-    }
-    let e = (((m as f64).to_bits() >> 52) & 0x7ff) as i32 - 1023;
-    let up = f64::from_bits(((1023 - e) as u64) << 52);
-    let unit = Vec3A::new(
-        (d.x as f64 * up) as f32,
-        (d.y as f64 * up) as f32,
-        (d.z as f64 * up) as f32,
-    );
-    (unit, f64::from_bits(((1023 + e) as u64) << 52) as f32)
 }
 
 /// Children 4i..4i+4's slab intervals in SSE registers. Per child and
