@@ -26,6 +26,25 @@ pub enum BvhPreset {
 }
 
 impl BvhPreset {
+    /// Every preset, cheapest build first; a preset's place here is its
+    /// number in a geometry cache file.
+    pub const ALL: [BvhPreset; 4] = [
+        BvhPreset::VeryFast,
+        BvhPreset::Fast,
+        BvhPreset::Medium,
+        BvhPreset::Slow,
+    ];
+
+    /// Its place in [`ALL`](Self::ALL) (the declaration order).
+    pub fn code(self) -> u64 {
+        self as u64
+    }
+
+    /// The preset `LIMN_BVH_BUILD` names `name`.
+    pub fn named(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
     /// Its name as `LIMN_BVH_BUILD` spells it.
     pub fn name(self) -> &'static str {
         match self {
@@ -87,13 +106,7 @@ impl Tuning {
             } else {
                 NodeTestChoice::Best
             },
-            bvh_preset: match var("LIMN_BVH_BUILD").as_deref() {
-                Some("very-fast") => Some(BvhPreset::VeryFast),
-                Some("fast") => Some(BvhPreset::Fast),
-                Some("medium") => Some(BvhPreset::Medium),
-                Some("slow") => Some(BvhPreset::Slow),
-                _ => None,
-            },
+            bvh_preset: var("LIMN_BVH_BUILD").as_deref().and_then(BvhPreset::named),
             lanes: match var("LIMN_LANES").as_deref() {
                 Some("generic") => LaneChoice::Generic,
                 Some("off") => LaneChoice::Off,
@@ -165,6 +178,10 @@ mod tests {
             ("LIMN_TILE_SIZE", "2"),
         ]));
         assert_eq!(odd, Tuning::default());
+        for (i, p) in BvhPreset::ALL.into_iter().enumerate() {
+            assert_eq!(p.code(), i as u64);
+            assert_eq!(BvhPreset::named(p.name()), Some(p));
+        }
         assert_eq!(
             Tuning::from_vars(vars(&[
                 ("LIMN_LANES", "generic"),

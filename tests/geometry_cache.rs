@@ -506,6 +506,30 @@ fn render_and_info_take_the_geometry_from_the_cache_folder() {
     let info = run(&["info", s, "--geometry-cache", c]);
     assert!(String::from_utf8_lossy(&info.stdout).contains("geometry: read from"));
 
+    // LIMN_BVH_BUILD forcing another preset: that tree is built, with a
+    // note naming both, and stored for the next such render.
+    let forced = |out: &Path| {
+        common::cli::render_bin()
+            .env("LIMN_BVH_BUILD", "slow")
+            .args([s, "-o", out.to_str().unwrap(), "-q", "--geometry-cache", c])
+            .output()
+            .unwrap()
+    };
+    let slow = forced(&a);
+    assert!(slow.status.success(), "{}", stderr(&slow));
+    assert!(
+        stderr(&slow).contains("preset; this render's is slow: building it instead"),
+        "{}",
+        stderr(&slow)
+    );
+    let again = forced(&a);
+    assert!(stderr(&again).is_empty(), "read: {}", stderr(&again));
+    assert!(
+        run(&[s, "-o", a.to_str().unwrap(), "-q", "--geometry-cache", c])
+            .status
+            .success()
+    );
+
     // A damaged file: a warning naming it, the same image, exit 0.
     let file = std::fs::read_dir(&cache)
         .unwrap()

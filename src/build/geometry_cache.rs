@@ -6,11 +6,11 @@
 //! (`scene::hash::geometry_hash`: shapes, materials, the camera's eye, the
 //! mesh files' bytes; not the spp or other settings) and holds a key of
 //! that hash, the running executable's version, size and modification
-//! time, and the BVH build preset a tuning override forces: a file
-//! another scene, another limn binary or another override wrote is never
-//! read as this one's. It also records the preset its tree was built
-//! with, which a render uses only where its own samples choose the same
-//! (`accel::bvh::preset_for`). It is written atomically after a
+//! time: a file another scene or another limn binary wrote is never read
+//! as this one's. It also records the preset its tree was built with,
+//! which a render uses only where it would build with the same
+//! (`accel::bvh::preset_for`: its samples, or `LIMN_BVH_BUILD`). It is
+//! written atomically after a
 //! build and read back only when its key, its length claims (checked
 //! against the file's size before anything is allocated), its checksum and
 //! its structure (every index in range, the tree a tree over exactly the
@@ -37,7 +37,7 @@ const SAME_AS_TRIANGLES: u64 = u64::MAX;
 #[derive(Clone, Debug)]
 pub struct GeometryCache {
     pub file: PathBuf,
-    key: [u64; 3],
+    key: [u64; 2],
 }
 
 /// A shape's built geometry: a sphere or a disk in scene coordinates, or a
@@ -91,27 +91,6 @@ pub struct CachedGeometry<M> {
     pub primitives: Vec<PrimitiveKey>,
 }
 
-/// A preset's number in the file.
-fn preset_code(p: BvhPreset) -> u64 {
-    match p {
-        BvhPreset::VeryFast => 0,
-        BvhPreset::Fast => 1,
-        BvhPreset::Medium => 2,
-        BvhPreset::Slow => 3,
-    }
-}
-
-fn preset_of(code: u64) -> Option<BvhPreset> {
-    [
-        BvhPreset::VeryFast,
-        BvhPreset::Fast,
-        BvhPreset::Medium,
-        BvhPreset::Slow,
-    ]
-    .into_iter()
-    .find(|&p| preset_code(p) == code)
-}
-
 impl GeometryCache {
     /// The cache of the geometry with hash `geometry_hash` in folder `dir`.
     pub fn new(dir: &Path, geometry_hash: u64) -> std::result::Result<Self, String> {
@@ -131,11 +110,9 @@ impl GeometryCache {
         h.update(env!("CARGO_PKG_VERSION").as_bytes());
         h.update(&meta.len().to_le_bytes());
         h.update(&modified.to_le_bytes());
-        let mut preset = WordHash::default();
-        preset.update(format!("{:?}", crate::tuning::get().bvh_preset).as_bytes());
         Ok(GeometryCache {
             file: dir.join(format!("{geometry_hash:016x}.limn-geometry")),
-            key: [geometry_hash, h.finish(), preset.finish()],
+            key: [geometry_hash, h.finish()],
         })
     }
 
@@ -215,7 +192,7 @@ impl GeometryCache {
 
 fn write_geometry<W: Write>(
     w: &mut Writer<W>,
-    key: &[u64; 3],
+    key: &[u64; 2],
     g: &CachedGeometry<&Mesh>,
 ) -> std::io::Result<()> {
     w.bytes(MAGIC)?;
@@ -259,7 +236,7 @@ fn write_geometry<W: Write>(
             }
         }
     }
-    w.u64(preset_code(g.preset))?;
+    w.u64(g.preset.code())?;
     w.u64(g.links.len() as u64)?;
     for l in &g.links {
         w.bytes(&l.meta)?;
@@ -275,10 +252,10 @@ fn write_geometry<W: Write>(
     w.bytes(&buf)
 }
 
-/// Ok(None): the file holds another key (another scene, binary or preset).
+/// Ok(None): the file holds another key (another scene or binary).
 fn read_geometry<R: Read>(
     r: &mut Reader<R>,
-    key: &[u64; 3],
+    key: &[u64; 2],
 ) -> std::result::Result<Option<CachedGeometry<Mesh>>, String> {
     let mut magic = [0u8; 8];
     r.fill(&mut magic)?;
@@ -344,7 +321,10 @@ fn read_geometry<R: Read>(
             k => return Err(format!("holds a shape of unknown kind {k}")),
         });
     }
-    let preset = preset_of(r.u64()?).ok_or("holds a BVH of an unknown build preset")?;
+    let preset = usize::try_from(r.u64()?)
+        .ok()
+        .and_then(|i| BvhPreset::ALL.get(i).copied())
+        .ok_or("holds a BVH of an unknown build preset")?;
     let n = r.count(17)?;
     let mut links = Vec::with_capacity(n);
     for _ in 0..n {

@@ -79,13 +79,14 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
             .sum();
         let within = triangles <= crate::scene::limits::max_triangles(desc.render.allow_huge);
         // The tree is the one a build would make: its preset depends on
-        // the render's samples, which the cache's name leaves out.
+        // the render's samples (which the cache's name leaves out) or on
+        // LIMN_BVH_BUILD.
         let preset = preset_for(g.primitives.len(), camera_samples(desc));
         let same_tree = g.preset == preset;
         if fits && !same_tree {
             eprintln!(
-                "note: geometry cache {} holds a BVH built with the {} preset, for a render of \
-                 another size; this render's is {}: building it instead",
+                "note: geometry cache {} holds a BVH built with the {} preset; this render's \
+                 is {}: building it instead",
                 c.file.display(),
                 g.preset.name(),
                 preset.name()
