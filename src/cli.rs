@@ -366,6 +366,7 @@ pub fn run_render(job: &RenderJob, progress: Progress, stop: &AtomicBool) -> Res
     let cache =
         (job.geometry_cache.as_deref()).and_then(|dir| GeometryCache::for_scene(dir, &desc));
     let scene = build_scene_cached(&desc, cache.as_ref())?;
+    crate::heap::release_freed_memory();
     let hash = limn::scene::hash::scene_hash(&desc)?;
     let (w, h, spp) = (
         scene.settings.width,

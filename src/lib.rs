@@ -30,6 +30,7 @@
 
 pub mod error;
 pub mod files;
+pub mod prefetch;
 pub mod settings;
 pub mod tuning;
 

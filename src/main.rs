@@ -6,6 +6,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod cli;
+mod heap;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use cli::{
@@ -263,6 +264,7 @@ fn named<T: Named + Send + Sync>() -> impl clap::builder::TypedValueParser<Value
 }
 
 fn main() -> ExitCode {
+    heap::keep_freed_memory();
     // The measurement knobs (src/tuning.rs) are read here, once, before
     // anything renders.
     limn::tuning::set(limn::tuning::Tuning::from_env());

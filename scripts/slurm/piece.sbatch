@@ -29,10 +29,6 @@ if [ -f "$file" ]; then
 fi
 cache=()
 [ -z "${GEOMETRY_CACHE:-}" ] || cache=(--geometry-cache "$GEOMETRY_CACHE")
-# glibc's allocator asks for transparent huge pages: a piece of a
-# 1.5-million-triangle scene spends a third of its start-up faulting in
-# fresh pages (docs/distributed.md). Systems without glibc ignore it.
-export GLIBC_TUNABLES="${GLIBC_TUNABLES:+$GLIBC_TUNABLES:}glibc.malloc.hugetlb=1"
 echo "piece $i: samples $samples, crop $crop, on $(hostname -s), $(date -u +%FT%TZ)"
 # exec: Slurm's SIGTERM (preemption, scancel, the time limit) reaches the
 # render, which finishes its pass, writes the checkpoint and exits non-zero.

@@ -139,14 +139,26 @@ impl Bvh {
 
     /// The tree with obvhs's `preset`.
     pub fn build_with(primitives: Vec<Primitive>, preset: BvhPreset) -> Self {
+        Self::build_from(primitives.len(), |i| primitives[i], preset)
+    }
+
+    /// The tree over `count` primitives with obvhs's `preset`, primitive i
+    /// being `primitive(i)` (asked for twice: for its box, and for its
+    /// place in the tree's order), so that the caller need not hold them
+    /// all in the input's order as well.
+    pub fn build_from(
+        count: usize,
+        primitive: impl Fn(usize) -> Primitive + Sync,
+        preset: BvhPreset,
+    ) -> Self {
         let start = std::time::Instant::now();
-        if primitives.is_empty() {
-            return Self::assemble(primitives, Vec::new(), 0, preset, start);
+        if count == 0 {
+            return Self::assemble(Vec::new(), Vec::new(), 0, preset, start);
         }
-        let aabbs: Vec<Aabb> = primitives
-            .par_iter()
-            .map(|p| {
-                let (lo, hi) = p.bounds();
+        let aabbs: Vec<Aabb> = (0..count)
+            .into_par_iter()
+            .map(|i| {
+                let (lo, hi) = primitive(i).bounds();
                 Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
             })
             .collect();
@@ -171,7 +183,7 @@ impl Bvh {
         let ordered: Vec<Primitive> = tree
             .primitive_indices
             .par_iter()
-            .map(|&i| primitives[i as usize])
+            .map(|&i| primitive(i as usize))
             .collect();
         let mut bvh = Self::assemble(ordered, links, depth, preset, start);
         bvh.build_phases.reorder += bvh.build_phases.tree - tree_seconds;
@@ -617,12 +629,59 @@ pub struct Scratch {
     block: BlockHits,
 }
 
-/// Whether more than 48 box centres share one cell of a 2^16-per-axis grid
-/// over the centres' bounds: the input that makes PLOC build a chain.
+/// More box centres than this in one grid cell make a crowd.
+const CROWD: usize = 48;
+
+/// Whether more than [`CROWD`] box centres share one cell of a
+/// 2^16-per-axis grid over the centres' bounds: the input that makes PLOC
+/// build a chain.
 fn crowded(aabbs: &[Aabb]) -> bool {
-    if aabbs.len() <= 48 {
+    if aabbs.len() <= CROWD {
         return false;
     }
+    let cell = cell_key(aabbs);
+    // Counted first in a hashed table of saturating counts, one per core,
+    // added up: cells that share a slot only add to its count, so where no
+    // slot passes CROWD no cell does, and that is the answer for nearly
+    // every scene at a few ms for a million boxes. Only past it (a crowd,
+    // or cells that collide) are the keys sorted to be sure.
+    let bits = (4 * aabbs.len())
+        .next_power_of_two()
+        .trailing_zeros()
+        .min(22);
+    let slot = |k: u64| (k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize;
+    let chunk = aabbs.len().div_ceil(rayon::current_num_threads());
+    let counts = aabbs
+        .par_chunks(chunk)
+        .map(|boxes| {
+            let mut table = vec![0u8; 1 << bits];
+            for a in boxes {
+                let s = &mut table[slot(cell(a))];
+                *s = s.saturating_add(1);
+            }
+            table
+        })
+        .reduce_with(|mut a, b| {
+            a.iter_mut()
+                .zip(&b)
+                .for_each(|(x, y)| *x = x.saturating_add(*y));
+            a
+        })
+        .unwrap_or_default();
+    counts.iter().any(|&c| c as usize > CROWD) && crowded_exactly(aabbs)
+}
+
+/// [`crowded`] by sorting every centre's cell key: a crowd is a long run.
+fn crowded_exactly(aabbs: &[Aabb]) -> bool {
+    let cell = cell_key(aabbs);
+    let mut keys: Vec<u64> = aabbs.par_iter().map(cell).collect();
+    keys.par_sort_unstable();
+    keys.chunk_by(|a, b| a == b).any(|run| run.len() > CROWD)
+}
+
+/// A box's centre's cell of the 2^16-per-axis grid over all centres, as
+/// one key.
+fn cell_key(aabbs: &[Aabb]) -> impl Fn(&Aabb) -> u64 + Sync {
     let centre = |a: &Aabb| (a.min + a.max) * 0.5;
     let (mut lo, mut hi) = (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
     for a in aabbs {
@@ -630,17 +689,10 @@ fn crowded(aabbs: &[Aabb]) -> bool {
         hi = hi.max(centre(a));
     }
     let scale = Vec3A::splat(65535.0) / (hi - lo).max(Vec3A::splat(f32::MIN_POSITIVE));
-    // Each centre's cell as one key; sorted, a crowd is a long run (a
-    // hash map of counts costs a third of a 1.5M-triangle build).
-    let mut keys: Vec<u64> = aabbs
-        .par_iter()
-        .map(|a| {
-            let q = ((centre(a) - lo) * scale).clamp(Vec3A::ZERO, Vec3A::splat(65535.0));
-            (q.x as u64) << 32 | (q.y as u64) << 16 | q.z as u64
-        })
-        .collect();
-    keys.par_sort_unstable();
-    keys.chunk_by(|a, b| a == b).any(|run| run.len() > 48)
+    move |a: &Aabb| {
+        let q = ((centre(a) - lo) * scale).clamp(Vec3A::ZERO, Vec3A::splat(65535.0));
+        (q.x as u64) << 32 | (q.y as u64) << 16 | q.z as u64
+    }
 }
 
 /// obvhs's parameters for `preset`.
@@ -743,4 +795,48 @@ fn median_split_tree(aabbs: &[Aabb]) -> WideTree {
         ..Bvh2::default()
     };
     collapse(&bvh2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Boxes around random centres in the unit cube, with `crowd` more
+    /// whose centres share one point.
+    fn boxes(n: usize, crowd: usize, seed: u64) -> Vec<Aabb> {
+        let mut state = seed;
+        let mut unit = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut out: Vec<Aabb> = (0..n)
+            .map(|_| {
+                let c = Vec3A::new(unit(), unit(), unit());
+                Aabb::new(c - 0.001, c + 0.001)
+            })
+            .collect();
+        let c = Vec3A::splat(0.5);
+        out.extend((0..crowd).map(|k| Aabb::new(c - 0.001 * k as f32, c + 0.001 * k as f32)));
+        out
+    }
+
+    #[test]
+    fn the_hashed_count_finds_a_crowd_exactly_where_sorting_does() {
+        for (n, crowd, seed) in [
+            (200_000, 0, 1),
+            (200_000, CROWD, 2),
+            (200_000, CROWD + 1, 3),
+            (1_000, CROWD + 1, 4),
+            (60, 0, 5),
+            (0, CROWD + 1, 6),
+            (0, CROWD, 7),
+        ] {
+            let aabbs = boxes(n, crowd, seed);
+            let exact = crowded_exactly(&aabbs);
+            assert_eq!(exact, crowd > CROWD, "{n} boxes, a crowd of {crowd}");
+            assert_eq!(crowded(&aabbs), exact, "{n} boxes, a crowd of {crowd}");
+        }
+    }
 }

@@ -15,6 +15,8 @@
 //! (docs/performance.md, "BVH build").
 
 use super::node::NodeLinks;
+use crate::prefetch::prefetch;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::Bvh2;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU16, AtomicU32, Ordering::Relaxed};
@@ -118,8 +120,17 @@ pub struct WideTree {
 
 struct Collapse<'a> {
     bvh2: &'a Bvh2,
-    /// Seven entries per binary node.
+    /// Seven entries per internal binary node, at half its first child's
+    /// index (the pairs of children are disjoint, so no two internal nodes
+    /// share a slot). A leaf's entries follow from the leaf alone
+    /// ([`leaf_entry`]) and are not stored: half the nodes are leaves.
     table: Vec<NodeCosts>,
+}
+
+/// A leaf's entry, the same for every j: its primitives' cost.
+fn leaf_entry(node: &Bvh2Node) -> Entry {
+    let cost = node.aabb.half_area() * node.prim_count as f32 * PRIMITIVE_COST;
+    Entry::new(cost, LEAF, [(0, LEAF); 2], node.prim_count)
 }
 
 /// `bvh2` (leaves of one primitive or more, every inner node's children
@@ -132,7 +143,7 @@ pub fn collapse(bvh2: &Bvh2) -> WideTree {
             depth: 0,
         };
     }
-    let table = (0..bvh2.nodes.len())
+    let table = (0..bvh2.nodes.len() / 2 + 1)
         .into_par_iter()
         .map(|_| Default::default())
         .collect();
@@ -143,7 +154,21 @@ pub fn collapse(bvh2: &Bvh2) -> WideTree {
 
 impl Collapse<'_> {
     fn entry(&self, n: u32, j: u32) -> Entry {
-        self.table[n as usize].get(j)
+        let node = &self.bvh2.nodes[n as usize];
+        if node.prim_count != 0 {
+            return leaf_entry(node);
+        }
+        self.table[node.first_index as usize / 2].get(j)
+    }
+
+    /// The seven entries of `n`.
+    fn entries(&self, n: u32) -> [Entry; 7] {
+        let node = &self.bvh2.nodes[n as usize];
+        if node.prim_count != 0 {
+            return [leaf_entry(node); 7];
+        }
+        let costs = &self.table[node.first_index as usize / 2];
+        std::array::from_fn(|k| costs.get(k as u32))
     }
 
     /// Fills the table for the subtree under `n`, children before parents.
@@ -173,19 +198,18 @@ impl Collapse<'_> {
         }
     }
 
-    /// The seven entries of `n`, its children's being filled.
+    /// The seven entries of internal node `n` (a leaf's are not stored), its
+    /// children's being filled.
     fn fill(&self, n: u32) {
         let node = &self.bvh2.nodes[n as usize];
-        let area = node.aabb.half_area();
-        let out = &self.table[n as usize];
         if node.prim_count != 0 {
-            let cost = area * node.prim_count as f32 * PRIMITIVE_COST;
-            out.set(&[Entry::new(cost, LEAF, [(0, LEAF); 2], node.prim_count); 7]);
             return;
         }
+        let area = node.aabb.half_area();
+        let out = &self.table[node.first_index as usize / 2];
         let (l, r) = (node.first_index, node.first_index + 1);
-        let left: [Entry; 7] = std::array::from_fn(|k| self.entry(l, k as u32));
-        let right: [Entry; 7] = std::array::from_fn(|k| self.entry(r, k as u32));
+        let left = self.entries(l);
+        let right = self.entries(r);
         let primitives = (left[0].primitives + right[0].primitives) as u32;
         let split =
             |k: usize, k2: usize| [(k as u32, left[k].kind()), (k2 as u32, right[k2].kind())];
@@ -266,24 +290,38 @@ impl Collapse<'_> {
                 *x = direction(s).dot(v);
             }
         }
-        let mut slot_of = [usize::MAX; 8];
-        let mut filled = [false; 8];
-        loop {
-            let (mut best, mut pick) = (f32::MAX, None);
-            for c in 0..count {
-                if slot_of[c] != usize::MAX {
-                    continue;
-                }
-                for s in 0..8 {
-                    if !filled[s] && cost[c][s] < best {
-                        best = cost[c][s];
-                        pick = Some((c, s));
-                    }
+        // Each (child, slot) pair as one key that orders by cost, then by
+        // scan order (child, then slot): the least key among the pairs
+        // whose child and slot are both free is the greedy's next pick,
+        // the first-found cheapest of a scan (a cost of f32::MAX or NaN is
+        // never picked, as a scan's `cost < best` from f32::MAX never
+        // takes it; -0 and +0 tie, as they compare equal).
+        let mut keys = [u64::MAX; 64];
+        for (c, row) in cost.iter().enumerate().take(count) {
+            for (s, &x) in row.iter().enumerate() {
+                if x < f32::MAX {
+                    let bits = (x + 0.0).to_bits();
+                    let ordered = if bits >> 31 == 1 {
+                        !bits
+                    } else {
+                        bits | 1 << 31
+                    };
+                    keys[8 * c + s] = u64::from(ordered) << 32 | (8 * c + s) as u64;
                 }
             }
-            let Some((c, s)) = pick else { break };
-            filled[s] = true;
+        }
+        let mut slot_of = [usize::MAX; 8];
+        for _ in 0..count {
+            let least = keys.iter().copied().min().unwrap_or(u64::MAX);
+            if least == u64::MAX {
+                break;
+            }
+            let (c, s) = ((least as usize & 63) / 8, least as usize & 7);
             slot_of[c] = s;
+            keys[8 * c..8 * c + 8].fill(u64::MAX);
+            for r in 0..count {
+                keys[8 * r + s] = u64::MAX;
+            }
         }
         let mut slots = [(NONE, false); 8];
         for c in 0..count {
@@ -398,6 +436,14 @@ impl Collapse<'_> {
     ) -> usize {
         let (node, internal, inner) = self.node(n, links, primitives);
         links[at] = node;
+        // What each child's gather reads first: its entries and its
+        // children, all at once rather than one miss after another.
+        for &c in &internal[..inner] {
+            let first = self.bvh2.nodes[c as usize].first_index as usize;
+            prefetch(&self.table[first / 2]);
+            prefetch(&self.bvh2.nodes[first]);
+            prefetch(&self.bvh2.nodes[first + 1]);
+        }
         let mut deepest = depth;
         for (k, &c) in internal[..inner].iter().enumerate() {
             let d = self.emit_into(

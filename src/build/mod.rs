@@ -300,9 +300,15 @@ pub fn build_scene_cached(desc: &SceneDescription, cache: Option<&GeometryCache>
                     c.file.display()
                 );
             }
-            let primitives = scene_primitives(&meshes, &analytic, desc.shapes.len());
-            let preset = preset_for(primitives.len(), camera_samples(desc));
-            Bvh::build_with(primitives, preset)
+            // The tree is built from keys, each primitive made where it is
+            // needed: a million triangles' primitives are 48 MB.
+            let keys = scene_primitive_keys(&meshes, &analytic, desc.shapes.len());
+            let preset = preset_for(keys.len(), camera_samples(desc));
+            Bvh::build_from(
+                keys.len(),
+                |i| primitive(keys[i], &meshes, &analytic),
+                preset,
+            )
         }
     };
     // Where the BVH put each sphere, for the lights on spheres.
@@ -442,30 +448,46 @@ fn mesh_triangles(mesh: &Mesh) -> impl Iterator<Item = (u32, [Vec3; 3], f64)> + 
     })
 }
 
-/// Every primitive, shape by shape: the `analytic` ones by shape index,
-/// the meshes in shape order.
-fn scene_primitives(
+/// Every primitive's key, shape by shape: the `analytic` ones by shape
+/// index, the meshes' hittable triangles in shape order.
+fn scene_primitive_keys(
     meshes: &[Mesh],
     analytic: &[(u32, Primitive)],
     shapes: usize,
-) -> Vec<Primitive> {
+) -> Vec<PrimitiveKey> {
     let count = analytic.len() + meshes.iter().map(|m| m.triangles.len()).sum::<usize>();
     let mut out = Vec::with_capacity(count);
     let mut mesh = meshes.iter().enumerate().peekable();
     let mut one = analytic.iter().peekable();
     for shape in 0..shapes as u32 {
-        if let Some(&&(_, p)) = one.peek().filter(|s| s.0 == shape) {
-            one.next();
-            out.push(p);
+        if one.next_if(|s| s.0 == shape).is_some() {
+            out.push(PrimitiveKey::Analytic { shape });
         } else if let Some((id, m)) = mesh.next_if(|(_, m)| m.shape == shape) {
-            out.extend(mesh_triangles(m).map(|(face, p, _)| Primitive::Triangle {
-                p,
-                mesh: id as u32,
-                face,
-            }));
+            out.extend(
+                mesh_triangles(m).map(|(face, _, _)| PrimitiveKey::Triangle {
+                    mesh: id as u32,
+                    face,
+                }),
+            );
         }
     }
     out
+}
+
+/// The primitive `key` (one of [`scene_primitive_keys`]) names.
+fn primitive(key: PrimitiveKey, meshes: &[Mesh], analytic: &[(u32, Primitive)]) -> Primitive {
+    match key {
+        PrimitiveKey::Triangle { mesh, face } => {
+            let m = &meshes[mesh as usize];
+            let t = m.triangles[face as usize];
+            Primitive::Triangle {
+                p: t.map(|i| m.positions[i as usize]),
+                mesh,
+                face,
+            }
+        }
+        PrimitiveKey::Analytic { shape } => analytic[analytic.partition_point(|a| a.0 < shape)].1,
+    }
 }
 
 /// The primitives a cache lists, in its (BVH) order; None where one names

@@ -7,6 +7,7 @@
 
 use super::masks::{self, Trig};
 use super::topology::{Ring, Topology};
+use crate::prefetch::prefetch;
 use glam::DVec3;
 
 /// How the smoothing rules treat a vertex (Hoppe et al. 1994).
@@ -385,19 +386,6 @@ pub fn finish(
         normals,
         normal_triangles,
     }
-}
-
-#[inline(always)]
-fn prefetch<T>(x: &T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is only a hint; any address is allowed.
-    unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-            x as *const T as *const i8,
-        );
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = x;
 }
 
 /// A smooth interior vertex of valence at most 16, the common case, in
