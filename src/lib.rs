@@ -14,7 +14,7 @@
 //! pipeline at any of them (a BSDF, a BVH, a sampler). From the bottom up,
 //! each importing only from the layers below it:
 //!
-//! 1. [`error`], [`settings`], [`tuning`], [`files`];
+//! 1. [`error`], [`settings`], [`tuning`], [`files`], [`prefetch`];
 //! 2. [`sampling`], [`geometry`], [`camera`], [`subdivision`];
 //! 3. [`scene`] (the file and what it means);
 //! 4. [`accel`], [`material`], [`light`];
