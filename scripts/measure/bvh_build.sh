@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # BVH build time against render time for obvhs's build presets
 # (LIMN_BVH_BUILD=very-fast|fast|medium|slow, a benchmarking override of
-# src/accel/bvh.rs's preset_for, which gives a scene very-fast under 16
+# src/accel/bvh.rs's preset_for, which gives a scene very-fast under 8
 # camera samples a primitive and medium from there on): median over
 # interleaved rounds of the build (`render info`'s "built in") and of the
 # render seconds at each spp. Not a test: the machine is shared, compare

@@ -18,7 +18,7 @@ PLY. Each round, interleaved:
   256×256 at 16 spp); its "scene built in" (all of the scene's set-up),
   its BVH time, and the process's wall time; then the same with the
   medium preset forced (`LIMN_BVH_BUILD=medium`, the preset of scenes with
-  16 or more camera samples a primitive);
+  8 or more camera samples a primitive);
 - Mitsuba: a fresh process that times `mi.load_file` (the XML, the PLYs
   and Embree's build; the import of mitsuba itself is not timed), with
   `scalar_rgb` and with `llvm_ad_rgb`.

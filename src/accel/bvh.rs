@@ -108,12 +108,12 @@ pub struct BuildPhases {
 /// Camera samples per primitive below which a scene's tree is built with
 /// obvhs's `very_fast_build` rather than `medium_build`. On Spot at level
 /// 6 (1.5 M triangles, two threads, Zen 5) `very_fast_build` takes about
-/// 0.3 s less (0.2 µs a primitive) and its tree costs about 4% more
+/// 0.17 s less (0.11 µs a primitive) and its tree costs about 4% more
 /// traversal instructions (callgrind: +2% on Spot, +6% on the bunny), about
 /// 2% of a mesh scene's render time, 0.015 µs a camera sample: the two
-/// cost the same at about 14 samples a primitive (docs/performance.md,
+/// cost the same at about 7 samples a primitive (docs/performance.md,
 /// "The build preset").
-pub const VERY_FAST_SAMPLES_PER_PRIMITIVE: u64 = 16;
+pub const VERY_FAST_SAMPLES_PER_PRIMITIVE: u64 = 8;
 
 /// The build preset for a tree over `primitives` primitives that a render
 /// of `samples` camera samples (the whole image's pixels × spp) traces:
