@@ -640,17 +640,20 @@ fn crowded(aabbs: &[Aabb]) -> bool {
         return false;
     }
     let cell = cell_key(aabbs);
-    // Counted first in a hashed table of saturating counts, one per core,
-    // added up: cells that share a slot only add to its count, so where no
-    // slot passes CROWD no cell does, and that is the answer for nearly
-    // every scene at a few ms for a million boxes. Only past it (a crowd,
-    // or cells that collide) are the keys sorted to be sure.
+    // Counted first in hashed tables of saturating counts, one per core
+    // (and per 2^18 boxes at least, so that many cores do not zero and add
+    // more table than there are keys), added up: cells that share a slot
+    // only add to its count, so where no slot passes CROWD no cell does,
+    // and that is the answer for nearly every scene at a few ms for a
+    // million boxes. Only past it (a crowd, or cells that collide) are the
+    // keys sorted to be sure.
     let bits = (4 * aabbs.len())
         .next_power_of_two()
         .trailing_zeros()
         .min(22);
     let slot = |k: u64| (k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize;
-    let chunk = aabbs.len().div_ceil(rayon::current_num_threads());
+    let tables = rayon::current_num_threads().min(aabbs.len().div_ceil(1 << 18));
+    let chunk = aabbs.len().div_ceil(tables.max(1));
     let counts = aabbs
         .par_chunks(chunk)
         .map(|boxes| {
