@@ -636,22 +636,30 @@ const CROWD: usize = 48;
 /// 2^16-per-axis grid over the centres' bounds: the input that makes PLOC
 /// build a chain.
 fn crowded(aabbs: &[Aabb]) -> bool {
-    if aabbs.len() <= CROWD {
-        return false;
-    }
+    aabbs.len() > CROWD && maybe_crowded(aabbs) && crowded_exactly(aabbs)
+}
+
+/// The bits of [`crowded`]'s count table's index for `n` boxes: about four
+/// slots a box, at most 2^22.
+fn slot_bits(n: usize) -> u32 {
+    (4 * n).next_power_of_two().trailing_zeros().min(22)
+}
+
+/// Cell `key`'s slot of a count table of 2^`bits` slots.
+fn slot(key: u64, bits: u32) -> usize {
+    (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize
+}
+
+/// False where no cell can hold more than [`CROWD`] box centres: the
+/// cells are counted in hashed tables of saturating counts, one per core
+/// (and per 2^18 boxes at least, so that many cores do not zero and add
+/// more table than there are keys), added up. Cells that share a slot only
+/// add to its count, so where no slot passes CROWD no cell does, and that
+/// is the answer for nearly every scene at a few ms for a million boxes.
+/// True (a crowd, or cells that collide) sends [`crowded`] to sorting.
+fn maybe_crowded(aabbs: &[Aabb]) -> bool {
     let cell = cell_key(aabbs);
-    // Counted first in hashed tables of saturating counts, one per core
-    // (and per 2^18 boxes at least, so that many cores do not zero and add
-    // more table than there are keys), added up: cells that share a slot
-    // only add to its count, so where no slot passes CROWD no cell does,
-    // and that is the answer for nearly every scene at a few ms for a
-    // million boxes. Only past it (a crowd, or cells that collide) are the
-    // keys sorted to be sure.
-    let bits = (4 * aabbs.len())
-        .next_power_of_two()
-        .trailing_zeros()
-        .min(22);
-    let slot = |k: u64| (k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - bits)) as usize;
+    let bits = slot_bits(aabbs.len());
     let tables = rayon::current_num_threads().min(aabbs.len().div_ceil(1 << 18));
     let chunk = aabbs.len().div_ceil(tables.max(1));
     let counts = aabbs
@@ -659,7 +667,7 @@ fn crowded(aabbs: &[Aabb]) -> bool {
         .map(|boxes| {
             let mut table = vec![0u8; 1 << bits];
             for a in boxes {
-                let s = &mut table[slot(cell(a))];
+                let s = &mut table[slot(cell(a), bits)];
                 *s = s.saturating_add(1);
             }
             table
@@ -671,7 +679,7 @@ fn crowded(aabbs: &[Aabb]) -> bool {
             a
         })
         .unwrap_or_default();
-    counts.iter().any(|&c| c as usize > CROWD) && crowded_exactly(aabbs)
+    counts.iter().any(|&c| c as usize > CROWD)
 }
 
 /// [`crowded`] by sorting every centre's cell key: a crowd is a long run.
@@ -841,5 +849,38 @@ mod tests {
             assert_eq!(exact, crowd > CROWD, "{n} boxes, a crowd of {crowd}");
             assert_eq!(crowded(&aabbs), exact, "{n} boxes, a crowd of {crowd}");
         }
+    }
+
+    #[test]
+    fn cells_that_share_a_slot_are_not_taken_for_a_crowd() {
+        // Two boxes fix the centres' bounds to the unit cube, so a centre
+        // at grid point g / 65535 is in cell g; pick CROWD + 1 distinct
+        // cells whose keys share one slot of the table for the whole input.
+        let n = CROWD + 3;
+        let bits = slot_bits(n);
+        let at = |g: [u64; 3]| {
+            let c = Vec3A::new(g[0] as f32, g[1] as f32, g[2] as f32) / 65535.0;
+            Aabb::new(c, c)
+        };
+        let mut aabbs = vec![at([0, 0, 0]), at([65535; 3])];
+        let key = |g: [u64; 3]| g[0] << 32 | g[1] << 16 | g[2];
+        let target = slot(key([7, 7, 7]), bits);
+        let mut g = 0u64;
+        while aabbs.len() < n {
+            g += 1;
+            let cell = [g % 251 + 3, g / 251 % 251 + 3, g / 63001 + 3];
+            if slot(key(cell), bits) == target {
+                aabbs.push(at(cell));
+            }
+        }
+        // The cells are the ones meant (the grid as `crowded` computes it).
+        let cell = cell_key(&aabbs);
+        let mut keys: Vec<u64> = aabbs[2..].iter().map(&cell).collect();
+        keys.dedup();
+        assert_eq!(keys.len(), CROWD + 1, "distinct cells");
+        assert!(keys.iter().all(|&k| slot(k, bits) == target));
+        assert!(maybe_crowded(&aabbs), "the counts alone cannot tell");
+        assert!(!crowded_exactly(&aabbs));
+        assert!(!crowded(&aabbs));
     }
 }
