@@ -876,6 +876,7 @@ mod tests {
         // The cells are the ones meant (the grid as `crowded` computes it).
         let cell = cell_key(&aabbs);
         let mut keys: Vec<u64> = aabbs[2..].iter().map(&cell).collect();
+        keys.sort_unstable();
         keys.dedup();
         assert_eq!(keys.len(), CROWD + 1, "distinct cells");
         assert!(keys.iter().all(|&k| slot(k, bits) == target));

@@ -153,14 +153,6 @@ pub fn collapse(bvh2: &Bvh2) -> WideTree {
 }
 
 impl Collapse<'_> {
-    fn entry(&self, n: u32, j: u32) -> Entry {
-        let node = &self.bvh2.nodes[n as usize];
-        if node.prim_count != 0 {
-            return leaf_entry(node);
-        }
-        self.table[node.first_index as usize / 2].get(j)
-    }
-
     /// The seven entries of `n`.
     fn entries(&self, n: u32) -> [Entry; 7] {
         let node = &self.bvh2.nodes[n as usize];
@@ -263,7 +255,7 @@ impl Collapse<'_> {
             *count += 1;
             return;
         }
-        let e = self.entry(n, j);
+        let e = self.entries(n)[j as usize];
         for (child, (k, kind)) in [
             (node.first_index, e.left()),
             (node.first_index + 1, e.right()),
