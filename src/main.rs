@@ -155,7 +155,9 @@ struct RenderArgs {
     texture_filter: Option<TextureFilter>,
     /// How each pixel's samples are placed (overrides render.sampler):
     /// sobol (Owen-scrambled Sobol' points, the default: less noise at the
-    /// same spp) or independent (white noise, as Mitsuba's default).
+    /// same spp), multijitter (correlated multi-jittered points, as
+    /// Mitsuba's multijitter) or independent (white noise, as Mitsuba's
+    /// default).
     #[arg(long, value_parser = named::<SamplerKind>())]
     sampler: Option<SamplerKind>,
     /// Override any scene key, validated like the file, e.g.

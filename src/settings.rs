@@ -94,6 +94,10 @@ pub enum SamplerKind {
     /// is its own randomly scrambled (0,2)-sequence over the pixel's
     /// samples, in its own randomly shuffled order.
     Sobol,
+    /// Correlated multi-jittered points (Mitsuba's `multijitter`): each 2D
+    /// draw one sample in each cell of a near-square grid of the pixel's
+    /// spp and in each of its fine rows and columns, padded.
+    Multijitter,
 }
 
 /// `render.light_paths` unless a scene says otherwise (docs/scene-format.md
@@ -241,6 +245,7 @@ impl Named for SamplerKind {
     const NAMES: &'static [(&'static str, Self)] = &[
         ("sobol", SamplerKind::Sobol),
         ("independent", SamplerKind::Independent),
+        ("multijitter", SamplerKind::Multijitter),
     ];
 }
 

@@ -392,17 +392,18 @@ fn info_reports_the_bvh_build_by_phase_and_leaf_blocks_only_where_used() {
 }
 
 #[test]
-fn the_sobol_sampler_beats_independent_samples_at_equal_spp() {
-    // The default sampler against Mitsuba's reference: at 64 spp on the
-    // Cornell box its relMSE is about 2.1× lower than independent samples'
-    // (docs/tradeoff.md). Demanding 1.5× catches a draw whose stratification
-    // is lost (a dimension reused, an order not shuffled, a broken net).
+fn the_stratified_samplers_beat_independent_samples_at_equal_spp() {
+    // The default sampler and multijitter against Mitsuba's reference: at
+    // 64 spp on the Cornell box their relMSE is about 2.1× lower than
+    // independent samples' (docs/tradeoff.md). Demanding 1.5× catches a draw
+    // whose stratification is lost (a dimension reused, an order not
+    // shuffled, a broken net, multijitter's grid not laid out for the spp).
     let dir = scratch("sampler");
     let scene = root().join("scenes/cornell-box.toml");
     let reference =
         limn::compare::read_rgb_exr(&root().join("reference_images/cornell-box.exr")).unwrap();
     let mut err = Vec::new();
-    for sampler in ["independent", "sobol"] {
+    for sampler in ["independent", "sobol", "multijitter"] {
         let out = dir.join(format!("{sampler}.exr"));
         let o = run(&[
             scene.to_str().unwrap(),
@@ -421,9 +422,10 @@ fn the_sobol_sampler_beats_independent_samples_at_equal_spp() {
         err.push(limn::compare::compare(&img, &reference).unwrap().relmse);
     }
     assert!(
-        err[0] > 1.5 * err[1],
-        "relMSE independent {}, sobol {}",
+        err[0] > 1.5 * err[1] && err[0] > 1.5 * err[2],
+        "relMSE independent {}, sobol {}, multijitter {}",
         err[0],
-        err[1]
+        err[1],
+        err[2]
     );
 }

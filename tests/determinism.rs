@@ -57,7 +57,10 @@ fn scene(filter: FilterKind) -> limn::world::Scene {
 }
 
 fn render_with(threads: usize, filter: FilterKind) -> Vec<u64> {
-    let sc = scene(filter);
+    render_scene_with(threads, scene(filter))
+}
+
+fn render_scene_with(threads: usize, sc: limn::world::Scene) -> Vec<u64> {
     // The glass sphere and the sphere light make light tracing run too:
     // its sums are among the bits compared.
     assert!(sc.light_tracer.is_some());
@@ -77,6 +80,22 @@ fn one_and_two_threads_give_identical_pixels() {
         assert!(a.iter().any(|&x| x != 0));
         assert_eq!(a, b, "{filter:?}");
         assert_eq!(a, c, "{filter:?}");
+    }
+}
+
+#[test]
+fn every_sampler_gives_identical_pixels_for_any_thread_count() {
+    use limn::settings::SamplerKind;
+    for kind in [SamplerKind::Independent, SamplerKind::Multijitter] {
+        let with = |threads| {
+            let mut sc = scene(FilterKind::Box);
+            sc.settings.sampler = kind;
+            render_scene_with(threads, sc)
+        };
+        let a = with(1);
+        assert_eq!(a, with(2), "{kind:?}");
+        assert_eq!(a, with(3), "{kind:?}");
+        assert_ne!(a, render_with(1, FilterKind::Box), "{kind:?} is not Sobol'");
     }
 }
 

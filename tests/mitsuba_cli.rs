@@ -126,18 +126,24 @@ fn compare_prints_the_metrics_and_writes_a_heatmap() {
 }
 
 #[test]
-fn the_export_keeps_mitsubas_independent_sampler_and_says_what_limn_uses() {
-    // render.sampler changes only the noise: the export always gives
-    // Mitsuba its `independent` sampler with the scene's spp and seed, and
-    // says so when limn's own is Sobol' (the default).
+fn the_export_gives_mitsuba_the_nearest_sampler_and_says_what_limn_uses() {
+    // render.sampler changes only the noise: the export gives Mitsuba its
+    // `independent` sampler with the scene's spp and seed, and says so
+    // when limn's own is Sobol' (the default); limn's multijitter is
+    // Mitsuba's, whose whole grid (16 × 16 for 256 spp) Mitsuba renders.
     let dir = scratch("export-sampler");
     let source = std::fs::read_to_string(root().join("scenes/cornell-box.toml")).unwrap();
     for (name, extra) in [
         ("default", ""),
         ("independent", "sampler = \"independent\"\n"),
+        ("multijitter", "sampler = \"multijitter\"\n"),
+        ("multijitter-200", "sampler = \"multijitter\"\n"),
     ] {
         let scene = dir.join(format!("{name}.toml"));
-        let body = source.replacen("[render]\n", &format!("[render]\n{extra}"), 1);
+        let mut body = source.replacen("[render]\n", &format!("[render]\n{extra}"), 1);
+        if name == "multijitter-200" {
+            body = body.replacen("spp = 256\n", "spp = 200\n", 1);
+        }
         assert!(
             body.contains("[render]\n"),
             "the scene has a [render] table"
@@ -152,9 +158,21 @@ fn the_export_keeps_mitsubas_independent_sampler_and_says_what_limn_uses() {
         ]);
         assert!(o.status.success(), "{}", text(&o));
         let xml = std::fs::read_to_string(out.join("scene.xml")).unwrap();
-        assert_eq!(xml.matches("<sampler type=\"independent\">").count(), 1);
-        assert!(xml.contains("<integer name=\"sample_count\" value=\"256\"/>"));
+        let mitsuba = if name.starts_with("multijitter") {
+            "multijitter"
+        } else {
+            "independent"
+        };
+        let tag = format!("<sampler type=\"{mitsuba}\">");
+        assert_eq!(xml.matches(&tag).count(), 1, "{name}: {xml}");
+        assert_eq!(xml.matches("<sampler ").count(), 1, "{name}: {xml}");
+        let spp = if name == "multijitter-200" { 200 } else { 256 };
+        let count = format!("<integer name=\"sample_count\" value=\"{spp}\"/>");
+        assert!(xml.contains(&count), "{name}: {xml}");
         let says_sobol = xml.contains("render.sampler is \"sobol\"");
         assert_eq!(says_sobol, name == "default", "{name}: {xml}");
+        // 200 is no m × n grid of m = 14: Mitsuba renders 14 × 15 = 210.
+        let says_grid = xml.contains("Mitsuba renders the whole 14x15 grid, 210 samples");
+        assert_eq!(says_grid, name == "multijitter-200", "{name}: {xml}");
     }
 }

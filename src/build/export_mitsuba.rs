@@ -168,18 +168,36 @@ fn sensor_xml(xml: &mut String, desc: &SceneDescription) -> Result<()> {
         vec3(c.up)
     );
     let _ = writeln!(xml, "        </transform>");
-    // The sampler changes only the noise, never the image, and Mitsuba has
-    // no Owen-scrambled Sobol' sampler; its stratified ones (multijitter,
-    // ldsampler, stratified) round some sample counts. So the export keeps
-    // Mitsuba's default, which renders exactly r.spp samples.
-    if r.sampler == SamplerKind::Sobol {
-        let _ = writeln!(
-            xml,
-            "        <!-- limn's render.sampler is \"sobol\"; Mitsuba's nearest is \"multijitter\" \
-             (it rounds some counts, e.g. 128 to 132). Either way the image is the same, only the noise differs. -->"
-        );
-    }
-    let _ = writeln!(xml, "        <sampler type=\"independent\">");
+    // The sampler changes only the noise, never the image. limn's
+    // multijitter is Mitsuba's; Mitsuba has no Owen-scrambled Sobol'
+    // sampler, and its stratified ones round some sample counts, so a
+    // Sobol' or independent scene keeps Mitsuba's default, which renders
+    // exactly r.spp samples.
+    let mitsuba_sampler = match r.sampler {
+        SamplerKind::Multijitter => {
+            let (m, n) = crate::sampling::multijitter::strata(r.spp);
+            if m * n != r.spp {
+                let _ = writeln!(
+                    xml,
+                    "        <!-- multijitter: Mitsuba renders the whole {m}x{n} grid, {} samples; \
+                     limn renders {} of its cells. The image is the same, only the noise differs. -->",
+                    m * n,
+                    r.spp
+                );
+            }
+            "multijitter"
+        }
+        SamplerKind::Sobol => {
+            let _ = writeln!(
+                xml,
+                "        <!-- limn's render.sampler is \"sobol\"; Mitsuba's nearest is \"multijitter\" \
+                 (it rounds some counts, e.g. 128 to 132). Either way the image is the same, only the noise differs. -->"
+            );
+            "independent"
+        }
+        SamplerKind::Independent => "independent",
+    };
+    let _ = writeln!(xml, "        <sampler type=\"{mitsuba_sampler}\">");
     let _ = writeln!(
         xml,
         "            <integer name=\"sample_count\" value=\"{}\"/>",

@@ -72,8 +72,9 @@ impl ConvergenceEstimate {
     /// The estimated relMSE of `film`, which holds sample indices `held` of
     /// every pixel; call after every pass, in order.
     pub fn update(&mut self, film: &Film, held: Range<u32>) -> f64 {
-        // A piece that does not start at sample 0 has no nets for halves.
-        if self.sampler == SamplerKind::Independent || held.start != 0 {
+        // Only Sobol' halves are nets of their own; a piece that does not
+        // start at sample 0 has none either.
+        if self.sampler != SamplerKind::Sobol || held.start != 0 {
             return film.estimated_relmse();
         }
         let n = held.end;

@@ -116,7 +116,8 @@ pub fn camera_groups_of(
     let width = x1.saturating_sub(x0).max(1) as usize;
     for k in pixels {
         let (qx, qy) = (x0 + (k % width) as u32, y0 + (k / width) as u32);
-        let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy);
+        let pixel = PixelSampler::new(scene.settings.sampler, scene.settings.seed, qx, qy)
+            .with_count(scene.settings.spp);
         if kernel == LaneKernel::Off {
             for s in samples.clone() {
                 let sampler = pixel.sample(s);

@@ -3,4 +3,5 @@
 //! Below geometry in the pipeline: it knows only the settings.
 
 pub mod filter;
+pub mod multijitter;
 pub mod sampler;

@@ -17,6 +17,7 @@
 //! the Russian roulette numbers, are padded: each has its own index
 //! shuffle.
 
+use super::multijitter;
 pub use crate::settings::SamplerKind;
 use glam::Vec2;
 
@@ -33,9 +34,13 @@ pub fn mix64(mut z: u64) -> u64 {
 pub struct Sampler {
     kind: SamplerKind,
     key: u64,
-    /// The sample's index in its pixel, bit-reversed (Sobol' only): the
-    /// form the index shuffle hashes, reversed once per sample.
-    index_reversed: u32,
+    /// The sample's index in its pixel: bit-reversed for Sobol' (the form
+    /// the index shuffle hashes, reversed once per sample), as it is for
+    /// multijitter.
+    index: u32,
+    /// The grid of the pixel's samples (multijitter only, (1, 1)
+    /// otherwise: [`multijitter::strata`]).
+    grid: (u32, u32),
     dimension: u32,
 }
 
@@ -44,6 +49,10 @@ pub struct Sampler {
 pub struct PixelSampler {
     kind: SamplerKind,
     key: u64,
+    /// The pixel's sample count, which multijitter lays out its grid for,
+    /// and the grid.
+    count: u32,
+    grid: (u32, u32),
 }
 
 impl PixelSampler {
@@ -54,8 +63,23 @@ impl PixelSampler {
             // The pixel's samples share one key: they are points of the
             // same scrambled sequences, told apart by their index.
             SamplerKind::Sobol => mix64(k ^ 0x736f_626f_6c00_0000),
+            SamplerKind::Multijitter => mix64(k ^ 0x6d6a_6974_0000_0000),
         };
-        PixelSampler { kind, key }
+        PixelSampler {
+            kind,
+            key,
+            count: 1,
+            grid: (1, 1),
+        }
+    }
+
+    /// The pixel's samples number `count` (the render's spp, whatever
+    /// range of them is rendered): multijitter's grid is laid out for
+    /// them. The other samplers do not depend on it.
+    pub fn with_count(mut self, count: u32) -> Self {
+        self.count = count.max(1);
+        self.grid = multijitter::strata(self.count);
+        self
     }
 
     /// The stream of the pixel's sample `sample_index`.
@@ -65,15 +89,33 @@ impl PixelSampler {
             SamplerKind::Independent => Sampler {
                 kind: self.kind,
                 key: mix64(self.key ^ sample_index as u64),
-                index_reversed: 0,
+                index: 0,
+                grid: (1, 1),
                 dimension: 0,
             },
             SamplerKind::Sobol => Sampler {
                 kind: self.kind,
                 key: self.key,
-                index_reversed: sample_index.reverse_bits(),
+                index: sample_index.reverse_bits(),
+                grid: (1, 1),
                 dimension: 0,
             },
+            // Samples past the count, were any drawn, start grids of their
+            // own, count by count: never a repeat of an earlier sample.
+            SamplerKind::Multijitter => {
+                let round = sample_index / self.count;
+                Sampler {
+                    kind: self.kind,
+                    key: if round == 0 {
+                        self.key
+                    } else {
+                        mix64(self.key ^ (round as u64) << 32)
+                    },
+                    index: sample_index % self.count,
+                    grid: self.grid,
+                    dimension: 0,
+                }
+            }
         }
     }
 }
@@ -93,20 +135,23 @@ impl Sampler {
     /// (`integrator::light_tracing`), hashed apart from every pixel's.
     /// With Sobol', one sample index's paths are the points of its own
     /// scrambled sequences, so each draw is stratified over the paths of a
-    /// batch; otherwise independent numbers.
+    /// batch; otherwise (multijitter too: its grid would need the batch's
+    /// size) independent numbers.
     pub fn light_path(kind: SamplerKind, seed: u64, sample_index: u32, path: u32) -> Self {
         let k = mix64(mix64(seed ^ 0x6c69_6d6e_6c69_6768) ^ sample_index as u64);
         match kind {
-            SamplerKind::Independent => Sampler {
-                kind,
+            SamplerKind::Independent | SamplerKind::Multijitter => Sampler {
+                kind: SamplerKind::Independent,
                 key: mix64(k ^ ((path as u64) << 32 | 0x5054)),
-                index_reversed: 0,
+                index: 0,
+                grid: (1, 1),
                 dimension: 0,
             },
             SamplerKind::Sobol => Sampler {
                 kind,
                 key: mix64(k ^ 0x736f_626f_6c00_5054),
-                index_reversed: path.reverse_bits(),
+                index: path.reverse_bits(),
+                grid: (1, 1),
                 dimension: 0,
             },
         }
@@ -126,12 +171,13 @@ impl Sampler {
         match self.kind {
             SamplerKind::Independent => unit_f32_from_high_bits(h),
             SamplerKind::Sobol => {
-                let (i, _) = shuffled_index_by_table(self.index_reversed, h as u32);
+                let (i, _) = shuffled_index_by_table(self.index, h as u32);
                 // The Owen-scrambled van der Corput point i.reverse_bits():
                 // reversed, hashed, reversed back, the first two reversals
                 // cancelled (tests::reference_2d spells it out).
                 unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
+            SamplerKind::Multijitter => multijitter::draw_1d(self.index, self.grid, h),
         }
     }
 
@@ -157,7 +203,11 @@ impl Sampler {
             }
             SamplerKind::Sobol => {
                 let h = self.dimension_hash();
-                sobol_2d_by_table(self.index_reversed, h as u32, h)
+                sobol_2d_by_table(self.index, h as u32, h)
+            }
+            SamplerKind::Multijitter => {
+                let h = self.dimension_hash();
+                multijitter::draw_2d(self.index, self.grid, h)
             }
         }
     }
@@ -190,11 +240,14 @@ impl Sampler {
             SamplerKind::Sobol => {
                 let shuffle = self.hash_of(GROUP_SHUFFLES + group as u64) as u32;
                 if part == 0 {
-                    sobol_2d_by_table(self.index_reversed, shuffle, h)
+                    sobol_2d_by_table(self.index, shuffle, h)
                 } else {
-                    sobol_34_by_table(self.index_reversed, shuffle, h)
+                    sobol_34_by_table(self.index, shuffle, h)
                 }
             }
+            // Each part a 2D draw of its own, as Mitsuba's multijitter
+            // draws every pair.
+            SamplerKind::Multijitter => multijitter::draw_2d(self.index, self.grid, h),
         }
     }
 
@@ -220,9 +273,10 @@ impl Sampler {
         match self.kind {
             SamplerKind::Independent => unit_f32_from_high_bits(h),
             SamplerKind::Sobol => {
-                let (i, _) = shuffled_index_by_table(self.index_reversed, h as u32);
+                let (i, _) = shuffled_index_by_table(self.index, h as u32);
                 unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
+            SamplerKind::Multijitter => multijitter::draw_1d(self.index, self.grid, h),
         }
     }
 }
@@ -241,7 +295,9 @@ impl PixelSampler {
         let index = |l: usize| first.wrapping_add(l as u32);
         let samplers: [Sampler; FIRST_DRAWS] = std::array::from_fn(|l| self.sample(index(l)));
         let draws = match self.kind {
-            SamplerKind::Independent => samplers.each_ref().map(|s| s.camera_2d()),
+            SamplerKind::Independent | SamplerKind::Multijitter => {
+                samplers.each_ref().map(|s| s.camera_2d())
+            }
             SamplerKind::Sobol => {
                 let h = samplers[0].hash_of(GROUP_PARTS);
                 let shuffle = samplers[0].hash_of(GROUP_SHUFFLES) as u32;
@@ -535,9 +591,9 @@ mod tests {
 
     #[test]
     fn first_draws_in_lanes_are_the_draws_one_at_a_time() {
-        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+        for kind in ALL_KINDS {
             for (x, y) in [(0, 0), (17, 4), (1023, 767)] {
-                let pixel = PixelSampler::new(kind, 9, x, y);
+                let pixel = PixelSampler::new(kind, 9, x, y).with_count(100);
                 // Pass starts, an unaligned start, and indices that wrap.
                 for first in [0u32, 8, 16, 1000, 3, u32::MAX - 3] {
                     let (mut samplers, draws) = pixel.first_draws(first);
@@ -694,17 +750,22 @@ mod tests {
 
     /// The variance over pixels of each pixel's n-sample estimate of f.
     fn estimator_variance(kind: SamplerKind, n: u32, f: impl Fn(&mut Sampler) -> f64) -> f64 {
+        estimator_moments(kind, n, f).1
+    }
+
+    /// The mean and the variance over pixels of each pixel's n-sample
+    /// estimate of f.
+    fn estimator_moments(kind: SamplerKind, n: u32, f: impl Fn(&mut Sampler) -> f64) -> (f64, f64) {
         let pixels = 2000;
         let est: Vec<f64> = (0..pixels)
             .map(|x| {
-                (0..n)
-                    .map(|s| f(&mut Sampler::of_kind(kind, 4, x, 9, s)))
-                    .sum::<f64>()
-                    / n as f64
+                let pixel = PixelSampler::new(kind, 4, x, 9).with_count(n);
+                (0..n).map(|s| f(&mut pixel.sample(s))).sum::<f64>() / n as f64
             })
             .collect();
         let m = est.iter().sum::<f64>() / pixels as f64;
-        est.iter().map(|e| (e - m).powi(2)).sum::<f64>() / (pixels - 1) as f64
+        let v = est.iter().map(|e| (e - m).powi(2)).sum::<f64>() / (pixels - 1) as f64;
+        (m, v)
     }
 
     #[test]
@@ -850,8 +911,8 @@ mod tests {
         // Draws are indexed by the vertex, not taken in turn: a path that
         // used more or fewer numbers earlier (sequential draws here) meets
         // the same ones at vertex k.
-        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
-            let fresh = Sampler::of_kind(kind, 2, 7, 8, 13);
+        for kind in ALL_KINDS {
+            let fresh = PixelSampler::new(kind, 2, 7, 8).with_count(32).sample(13);
             let mut used = fresh.clone();
             for _ in 0..5 {
                 used.next_2d();
@@ -888,6 +949,122 @@ mod tests {
                 }
             }
         }
+    }
+
+    const ALL_KINDS: [SamplerKind; 3] = [
+        SamplerKind::Sobol,
+        SamplerKind::Independent,
+        SamplerKind::Multijitter,
+    ];
+
+    /// Whether `points` (one per sample of a pixel of `count`) lie one in
+    /// each cell of the multijitter grid and in each fine column and row.
+    fn multijittered(points: &[Vec2], count: u32) -> bool {
+        let (m, n) = multijitter::strata(count);
+        let fine = |v: f32| (v as f64 * (m * n) as f64).floor() as u32;
+        let mut cells = vec![0u8; (m * n) as usize];
+        let mut cols = vec![0u8; (m * n) as usize];
+        let mut rows = vec![0u8; (m * n) as usize];
+        for p in points {
+            let (x, y) = (fine(p.x), fine(p.y));
+            cells[((y / m) * m + x / n) as usize] += 1;
+            cols[x as usize] += 1;
+            rows[y as usize] += 1;
+        }
+        [cells, cols, rows]
+            .iter()
+            .all(|v| v.iter().all(|&c| c <= 1))
+    }
+
+    #[test]
+    fn multijitter_stratifies_every_draw_of_a_pixels_samples() {
+        for count in [16u32, 64, 100, 128] {
+            for x in [0u32, 5] {
+                let pixel = PixelSampler::new(SamplerKind::Multijitter, 6, x, 2).with_count(count);
+                let samples: Vec<Sampler> = (0..count).map(|s| pixel.sample(s)).collect();
+                let draws: [&dyn Fn(&Sampler) -> Vec2; 5] = [
+                    &|s| s.camera_2d(),
+                    &|s| s.vertex_2d(0).0,
+                    &|s| s.vertex_2d(0).1,
+                    &|s| s.vertex_2d(4).0,
+                    &|s| s.clone().next_2d(),
+                ];
+                for (d, draw) in draws.iter().enumerate() {
+                    let pts: Vec<Vec2> = samples.iter().map(draw).collect();
+                    assert!(
+                        multijittered(&pts, count),
+                        "count {count} pixel {x} draw {d}"
+                    );
+                }
+                let (m, n) = multijitter::strata(count);
+                for k in [0u32, 3] {
+                    let mut strata: Vec<u32> = samples
+                        .iter()
+                        .map(|s| (s.rr_1d(k) as f64 * (m * n) as f64).floor() as u32)
+                        .collect();
+                    strata.sort_unstable();
+                    strata.dedup();
+                    assert_eq!(strata.len(), count as usize, "rr {k}");
+                }
+            }
+        }
+        // Past the count, each further count of samples is a grid of its
+        // own, not the first one again.
+        let pixel = PixelSampler::new(SamplerKind::Multijitter, 6, 0, 0).with_count(16);
+        let first: Vec<Vec2> = (0..16).map(|s| pixel.sample(s).camera_2d()).collect();
+        let second: Vec<Vec2> = (16..32).map(|s| pixel.sample(s).camera_2d()).collect();
+        assert!(multijittered(&second, 16));
+        assert!(first.iter().all(|p| !second.contains(p)));
+    }
+
+    #[test]
+    fn multijitter_beats_independent_sampling_on_smooth_and_edged_integrands() {
+        // Jittered strata: variance O(n⁻²) for smooth integrands, O(n^-1.5)
+        // across an edge; independent samples O(n⁻¹). At n = 256, demand
+        // 50× and 5×.
+        let n = 256;
+        let gauss = |sm: &mut Sampler| {
+            let p = sm.camera_2d();
+            let (x, y) = (p.x as f64 - 0.3, p.y as f64 - 0.6);
+            (-(x * x + y * y) * 8.0).exp()
+        };
+        let g_m = estimator_variance(SamplerKind::Multijitter, n, gauss);
+        let g_i = estimator_variance(SamplerKind::Independent, n, gauss);
+        assert!(
+            g_m * 50.0 < g_i,
+            "smooth: multijitter {g_m}, independent {g_i}"
+        );
+        let edge = |sm: &mut Sampler| {
+            let p = sm.vertex_2d(1).1;
+            ((p.x as f64 + 0.37 * p.y as f64) < 0.61) as u8 as f64
+        };
+        let e_m = estimator_variance(SamplerKind::Multijitter, n, edge);
+        let e_i = estimator_variance(SamplerKind::Independent, n, edge);
+        assert!(
+            e_m * 5.0 < e_i,
+            "edge: multijitter {e_m}, independent {e_i}"
+        );
+    }
+
+    #[test]
+    fn multijitter_draws_are_padded_against_each_other() {
+        // As `different_draws_are_not_stratified_against_each_other`: two
+        // draws' cells are visited in orders of their own. Were they
+        // visited in one order, a and b would share their column and each
+        // pixel would estimate P(a < 1/2, b < 1/2) = 1/4 as about 1/2.
+        let n = 64;
+        let independent = 0.25 * 0.75 / n as f64;
+        let f = |sm: &mut Sampler| {
+            let (a, b) = sm.vertex_2d(1);
+            ((a.x < 0.5) && (b.x < 0.5)) as u8 as f64
+        };
+        let (m, v) = estimator_moments(SamplerKind::Multijitter, n, f);
+        assert!(
+            v < 1.3 * independent,
+            "variance {v}, independent {independent}"
+        );
+        let se = (v / 2000.0).sqrt();
+        assert!((m - 0.25).abs() < 5.0 * se, "mean {m} ± {se}");
     }
 
     #[test]
