@@ -524,9 +524,15 @@ fn resume_from(
         }
     }
     if meta.scene_hash != hash {
-        return Err(fail(
-            "the partial render is of another scene (or other settings)".into(),
-        ));
+        let hint = if desc.render.sampler == SamplerKind::Multijitter {
+            " (with render.sampler = \"multijitter\" that includes the spp: the grid is laid \
+             out for it, so continue with the partial render's --spp)"
+        } else {
+            ""
+        };
+        return Err(fail(format!(
+            "the partial render is of another scene (or other settings){hint}"
+        )));
     }
     if meta.crop != req.crop || meta.samples.start != req.samples.start {
         return Err(fail(format!(

@@ -47,7 +47,10 @@ fn read_pieces(pieces: &[PathBuf]) -> Result<Vec<Piece>> {
             ));
         }
         if m.scene_hash != first.scene_hash {
-            return differ("scenes or render settings (scene hash)");
+            return differ(
+                "scenes or render settings (scene hash; with render.sampler = \"multijitter\", \
+                 the spp too)",
+            );
         }
     }
     Ok(films)

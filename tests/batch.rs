@@ -936,3 +936,64 @@ fn stats_json_stays_json_whatever_the_paths_hold() {
     assert_eq!(v["scene"].as_str(), Some(s(&odd)), "{js}");
     assert_eq!(v["settings"]["samples"], serde_json::json!([0, 2]), "{js}");
 }
+
+#[test]
+fn multijitter_pieces_and_resumes_keep_the_spp_their_grid_is_laid_out_for() {
+    // Under multijitter the grid is laid out for the render's spp: pieces
+    // of one render merge into it (the same numbers in another grouping),
+    // while samples of a render of another spp are another point set,
+    // which merge and resume refuse, saying why.
+    let dir = scratch("multijitter");
+    let sc = scene(&dir, "box");
+    let mj = ["--sampler", "multijitter", "-q"];
+    let render = |out: &Path, more: &[&str]| {
+        ok(&[&[s(&sc), "-o", s(out)][..], more, &mj[..]].concat());
+    };
+    let (a, b, full) = (dir.join("a.exr"), dir.join("b.exr"), dir.join("full.exr"));
+    render(&a, &["--spp", "16", "--samples", "0..8"]);
+    render(&b, &["--spp", "16", "--samples", "8..16"]);
+    render(&full, &["--spp", "16", "--keep-sums"]);
+    let merged = dir.join("merged.exr");
+    ok(&["merge", "--keep-sums", s(&a), s(&b), "-o", s(&merged)]);
+    let (m, f) = (film(&merged), film(&full));
+    let bound = 2.0 * f64::EPSILON;
+    for (p, q) in m.pixels.iter().zip(&f.pixels) {
+        assert_eq!(p.count, q.count);
+        assert!((p.weighted.y - q.weighted.y).abs() <= bound * q.weighted.y.abs());
+    }
+    // And the sampler matters: the default one's pixels differ.
+    let sobol = dir.join("sobol.exr");
+    ok(&[s(&sc), "-o", s(&sobol), "--spp", "16", "--keep-sums", "-q"]);
+    assert_ne!(film(&sobol).pixels, f.pixels);
+    // Samples 8..16 of a 32-spp render do not complete a 16-spp one.
+    let c = dir.join("c.exr");
+    render(&c, &["--spp", "32", "--samples", "8..16"]);
+    let o = run(&["merge", s(&a), s(&c), "-o", s(&dir.join("m2.exr"))]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("multijitter"), "{err}");
+    // A partial render resumes at its own spp, and to another is refused.
+    let part = dir.join("part.exr");
+    render(&part, &["--spp", "16", "--samples", "0..8", "--keep-sums"]);
+    let resumed = dir.join("resumed.exr");
+    render(
+        &resumed,
+        &["--spp", "16", "--resume", s(&part), "--keep-sums"],
+    );
+    for (p, q) in film(&resumed).pixels.iter().zip(&f.pixels) {
+        assert_eq!(p.count, q.count);
+        assert!((p.weighted.y - q.weighted.y).abs() <= bound * q.weighted.y.abs());
+    }
+    let o = run(&[
+        &[s(&sc), "-o", s(&dir.join("r2.exr")), "--spp", "32"][..],
+        &["--resume", s(&part)][..],
+        &mj[..],
+    ]
+    .concat());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("continue with the partial render's --spp"),
+        "{err}"
+    );
+}

@@ -171,8 +171,8 @@ fn the_export_gives_mitsuba_the_nearest_sampler_and_says_what_limn_uses() {
         assert!(xml.contains(&count), "{name}: {xml}");
         let says_sobol = xml.contains("render.sampler is \"sobol\"");
         assert_eq!(says_sobol, name == "default", "{name}: {xml}");
-        // 200 is no m × n grid of m = 14: Mitsuba renders 14 × 15 = 210.
-        let says_grid = xml.contains("Mitsuba renders the whole 14x15 grid, 210 samples");
+        // 200 fills no grid of 14 rows: Mitsuba renders 15 × 14 = 210.
+        let says_grid = xml.contains("Mitsuba renders its whole grid, 15x14, 210 samples");
         assert_eq!(says_grid, name == "multijitter-200", "{name}: {xml}");
     }
 }

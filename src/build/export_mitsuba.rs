@@ -179,7 +179,7 @@ fn sensor_xml(xml: &mut String, desc: &SceneDescription) -> Result<()> {
             if m * n != r.spp {
                 let _ = writeln!(
                     xml,
-                    "        <!-- multijitter: Mitsuba renders the whole {m}x{n} grid, {} samples; \
+                    "        <!-- multijitter: Mitsuba renders its whole grid, {n}x{m}, {} samples; \
                      limn renders {} of its cells. The image is the same, only the noise differs. -->",
                     m * n,
                     r.spp

@@ -1,7 +1,7 @@
 //! Correlated multi-jittered points (Kensler 2013, "Correlated Multi-Jittered
 //! Sampling"), the layout of Mitsuba 3's `multijitter` sampler: a pixel's
-//! `count` samples in an m × n grid of cells (m = ⌊√count⌋ columns,
-//! n = ⌈count / m⌉ rows), one sample a cell, and within the cells placed so
+//! `count` samples in a grid of n columns by m rows (m = ⌊√count⌋,
+//! n = ⌈count / m⌉), one sample a cell, and within the cells placed so
 //! that the m·n fine columns (width 1 / mn) and the m·n fine rows each hold
 //! one sample too: a 2D draw is stratified like a Latin hypercube and like
 //! a jittered grid at once. Each draw visits the cells in an order of its
@@ -10,26 +10,55 @@
 //!
 //! Every number is a function of (sample index, count, key): any sample can
 //! be drawn alone, as the hashed sampler requires. Where count is not m·n
-//! the samples take count of the m·n cells, at most one each.
+//! the samples take count of the m·n cells, at most one each. A grid holds
+//! at most [`MAX_CELLS`] samples.
 
 use glam::Vec2;
 
 /// The largest f32 below 1.
 const ONE_BELOW: f32 = 1.0 - f32::EPSILON / 2.0;
 
-/// The grid for `count` samples: (m, n) with m = ⌊√count⌋, n = ⌈count / m⌉,
-/// so m·n ≥ count and n − m ≤ 2 (at least one cell each).
+/// The most samples one grid holds, 2^24: its fine strata, 1 / count
+/// wide, are then still wider than an f32's spacing below 1. A pixel of
+/// more samples takes successive grids of this many.
+pub const MAX_CELLS: u32 = 1 << 24;
+
+/// The grid for `count` samples (at most [`MAX_CELLS`]): (m, n) with
+/// m = ⌊√count⌋ rows, n = ⌈count / m⌉ columns, so m·n ≥ count and
+/// n − m ≤ 2 (count < (m + 1)² gives count / m < m + 3).
 pub fn strata(count: u32) -> (u32, u32) {
-    let count = count.max(1);
-    let mut m = (count as f64).sqrt() as u32;
-    // The f64 root of a u32 is within one of the integer root.
-    while m * m > count {
-        m -= 1;
-    }
-    while (m + 1) * (m + 1) <= count {
-        m += 1;
-    }
+    let count = count.clamp(1, MAX_CELLS);
+    let m = count.isqrt();
     (m, count.div_ceil(m))
+}
+
+/// A pixel's grid as the sampler carries it: m, and n − m (at most 2),
+/// in 3 bytes, so that a sample's stream stays 24 bytes (copied into every
+/// path).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Grid {
+    m: u16,
+    extra: u8,
+}
+
+impl Grid {
+    /// One cell (a pixel of one sample, or another sampler).
+    pub const ONE: Grid = Grid { m: 1, extra: 0 };
+
+    /// The grid of [`strata`] for `count` (m ≤ 4096).
+    pub fn new(count: u32) -> Self {
+        let (m, n) = strata(count);
+        Grid {
+            m: m as u16,
+            extra: (n - m) as u8,
+        }
+    }
+
+    /// (m, n).
+    #[inline(always)]
+    pub fn dims(self) -> (u32, u32) {
+        (self.m as u32, self.m as u32 + self.extra as u32)
+    }
 }
 
 /// A keyed permutation of 0..len (`i` < len): a bijection of the b-bit
@@ -68,11 +97,11 @@ pub fn permute(i: u32, len: u32, key: u32) -> u32 {
     // The rotation, (key · len) >> 32, is within 1 / 2^32 of uniform
     // over 0..len, without a division.
     let rotation = ((key.rotate_left(7) as u64 * len as u64) >> 32) as u32;
-    let y = x + rotation;
-    if y >= len {
-        y - len
+    // x + rotation modulo len, without overflowing for any len.
+    if x >= len - rotation {
+        x - (len - rotation)
     } else {
-        y
+        x + rotation
     }
 }
 
@@ -107,31 +136,34 @@ fn place(cell: u32, jitter: f32, cells: u32) -> f32 {
 }
 
 /// Sample `index` (< m·n) of a 2D draw on the grid (m, n) of
-/// [`strata`], the draw's numbers all from the 64-bit `key`.
-#[inline]
+/// [`strata`] (n columns, m rows), the draw's numbers all from the 64-bit
+/// `key`. Out of line:
+/// inlined, it made the sampler's draws too large for LLVM to inline into
+/// the path loop, which cost the Sobol' draws 4% more instructions.
+#[inline(never)]
 pub fn draw_2d(index: u32, (m, n): (u32, u32), key: u64) -> Vec2 {
     let (lo, hi) = (key as u32, (key >> 32) as u32);
     // The draw's own order of the cells, then the cell's column and row.
     let cell = permute(index, m * n, lo);
-    let (col, row) = (cell % m, cell / m);
-    // Correlated: the fine column within a column depends on the row only,
-    // the fine row within a row on the column only, each by one
-    // permutation for the whole draw; so the fine columns and rows each
-    // get one sample.
-    let sub_x = permute(row, n, hi ^ 0x5bd1_e995);
-    let sub_y = permute(col, m, hi.rotate_left(13) ^ 0x1b87_3593);
+    let (col, row) = (cell % n, cell / n);
+    // Correlated: the fine column within a column (one of m) depends on
+    // the row only, the fine row within a row (one of n) on the column
+    // only, each by one permutation for the whole draw; so the fine
+    // columns and rows each get one sample.
+    let sub_x = permute(row, m, hi ^ 0x5bd1_e995);
+    let sub_y = permute(col, n, hi.rotate_left(13) ^ 0x1b87_3593);
     let jx = unit(hash32(cell, lo ^ hi.rotate_left(7)));
     let jy = unit(hash32(cell, hi ^ 0xcc9e_2d51));
     Vec2::new(
-        place(col * n + sub_x, jx, m * n),
-        place(row * m + sub_y, jy, m * n),
+        place(col * m + sub_x, jx, m * n),
+        place(row * n + sub_y, jy, m * n),
     )
 }
 
 /// Sample `index` (< m·n) of a 1D draw: one sample in each of the m·n
 /// strata of [0, 1) (at most one where the pixel has fewer samples), in
-/// the key's order, jittered.
-#[inline]
+/// the key's order, jittered. Out of line, as `draw_2d`.
+#[inline(never)]
 pub fn draw_1d(index: u32, (m, n): (u32, u32), key: u64) -> f32 {
     let (lo, hi) = (key as u32, (key >> 32) as u32);
     let stratum = permute(index, m * n, lo);
@@ -144,10 +176,15 @@ mod tests {
 
     #[test]
     fn the_grid_holds_every_sample_and_is_nearly_square() {
-        for count in 1..=5000u32 {
+        for count in (1..=5000u32).chain(MAX_CELLS - 5000..=MAX_CELLS) {
             let (m, n) = strata(count);
             assert!(m * n >= count && m * (n - 1) < count, "{count}: {m}x{n}");
             assert!(m <= n && n - m <= 2, "{count}: {m}x{n}");
+            assert_eq!(Grid::new(count).dims(), (m, n), "{count}");
+        }
+        // Larger counts take grids of MAX_CELLS (`PixelSampler::sample`).
+        for count in [MAX_CELLS + 1, u32::MAX] {
+            assert_eq!(strata(count), (4096, 4096), "{count}");
         }
         assert_eq!(strata(64), (8, 8));
         assert_eq!(strata(256), (16, 16));
@@ -156,13 +193,22 @@ mod tests {
 
     #[test]
     fn permutations_are_bijections_with_uniform_images() {
-        for len in [1u32, 2, 3, 5, 7, 8, 16, 33, 100, 1024] {
+        for len in [1u32, 2, 3, 5, 7, 8, 16, 33, 100, 1024, 4099] {
             for key in [0u32, 1, 0xdead_beef, 0x8000_0000, u32::MAX] {
                 let mut seen = vec![false; len as usize];
                 for i in 0..len {
                     let p = permute(i, len, key);
                     assert!(p < len && !seen[p as usize], "len {len} key {key:#x}");
                     seen[p as usize] = true;
+                }
+            }
+        }
+        // Indices near the top of the largest domains stay below len (no
+        // overflow in the rotation).
+        for len in [MAX_CELLS, MAX_CELLS - 1, u32::MAX] {
+            for key in [0u32, 0xdead_beef, u32::MAX] {
+                for i in [0, len / 2, len - 2, len - 1] {
+                    assert!(permute(i, len, key) < len, "len {len} key {key:#x} i {i}");
                 }
             }
         }
@@ -195,7 +241,8 @@ mod tests {
             );
             let fine = |v: f32| (v as f64 * (m * n) as f64).floor() as u32;
             let (x, y) = (fine(p.x), fine(p.y));
-            cells.push((y / m) * m + x / n);
+            // n columns of m fine columns, m rows of n fine rows.
+            cells.push((y / n) * n + x / m);
             cols.push(x);
             rows.push(y);
         }

@@ -35,12 +35,12 @@ pub struct Sampler {
     kind: SamplerKind,
     key: u64,
     /// The sample's index in its pixel: bit-reversed for Sobol' (the form
-    /// the index shuffle hashes, reversed once per sample), as it is for
-    /// multijitter.
+    /// the index shuffle hashes, reversed once per sample); for
+    /// multijitter its index within its grid.
     index: u32,
-    /// The grid of the pixel's samples (multijitter only, (1, 1)
-    /// otherwise: [`multijitter::strata`]).
-    grid: (u32, u32),
+    /// The grid of the pixel's samples (multijitter only; 1 × 1
+    /// otherwise).
+    grid: multijitter::Grid,
     dimension: u32,
 }
 
@@ -52,7 +52,7 @@ pub struct PixelSampler {
     /// The pixel's sample count, which multijitter lays out its grid for,
     /// and the grid.
     count: u32,
-    grid: (u32, u32),
+    grid: multijitter::Grid,
 }
 
 impl PixelSampler {
@@ -69,16 +69,18 @@ impl PixelSampler {
             kind,
             key,
             count: 1,
-            grid: (1, 1),
+            grid: multijitter::Grid::ONE,
         }
     }
 
     /// The pixel's samples number `count` (the render's spp, whatever
     /// range of them is rendered): multijitter's grid is laid out for
-    /// them. The other samplers do not depend on it.
+    /// them (above `multijitter::MAX_CELLS`, successive grids of that
+    /// many). The other samplers do not depend on it. Without it a pixel
+    /// counts one sample, and multijitter's draws are independent ones.
     pub fn with_count(mut self, count: u32) -> Self {
-        self.count = count.max(1);
-        self.grid = multijitter::strata(self.count);
+        self.count = count.clamp(1, multijitter::MAX_CELLS);
+        self.grid = multijitter::Grid::new(self.count);
         self
     }
 
@@ -90,14 +92,14 @@ impl PixelSampler {
                 kind: self.kind,
                 key: mix64(self.key ^ sample_index as u64),
                 index: 0,
-                grid: (1, 1),
+                grid: multijitter::Grid::ONE,
                 dimension: 0,
             },
             SamplerKind::Sobol => Sampler {
                 kind: self.kind,
                 key: self.key,
                 index: sample_index.reverse_bits(),
-                grid: (1, 1),
+                grid: multijitter::Grid::ONE,
                 dimension: 0,
             },
             // Samples past the count, were any drawn, start grids of their
@@ -109,7 +111,7 @@ impl PixelSampler {
                     key: if round == 0 {
                         self.key
                     } else {
-                        mix64(self.key ^ (round as u64) << 32)
+                        mix64(self.key ^ ((round as u64) << 32))
                     },
                     index: sample_index % self.count,
                     grid: self.grid,
@@ -144,14 +146,14 @@ impl Sampler {
                 kind: SamplerKind::Independent,
                 key: mix64(k ^ ((path as u64) << 32 | 0x5054)),
                 index: 0,
-                grid: (1, 1),
+                grid: multijitter::Grid::ONE,
                 dimension: 0,
             },
             SamplerKind::Sobol => Sampler {
                 kind,
                 key: mix64(k ^ 0x736f_626f_6c00_5054),
                 index: path.reverse_bits(),
-                grid: (1, 1),
+                grid: multijitter::Grid::ONE,
                 dimension: 0,
             },
         }
@@ -177,7 +179,7 @@ impl Sampler {
                 // cancelled (tests::reference_2d spells it out).
                 unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
-            SamplerKind::Multijitter => multijitter::draw_1d(self.index, self.grid, h),
+            SamplerKind::Multijitter => multijitter::draw_1d(self.index, self.grid.dims(), h),
         }
     }
 
@@ -207,7 +209,7 @@ impl Sampler {
             }
             SamplerKind::Multijitter => {
                 let h = self.dimension_hash();
-                multijitter::draw_2d(self.index, self.grid, h)
+                multijitter::draw_2d(self.index, self.grid.dims(), h)
             }
         }
     }
@@ -229,7 +231,7 @@ impl Sampler {
     /// Part `part` of 4D group `group`: Sobol' dimensions 1 and 2 (part
     /// 0) or 3 and 4 (part 1) of one point, at the index the group's
     /// shuffle gives; each coordinate scrambled by its own seed.
-    #[inline]
+    #[inline(always)]
     fn group_2d(&self, group: u32, part: u32) -> Vec2 {
         let h = self.hash_of(GROUP_PARTS + 2 * group as u64 + part as u64);
         match self.kind {
@@ -247,7 +249,7 @@ impl Sampler {
             }
             // Each part a 2D draw of its own, as Mitsuba's multijitter
             // draws every pair.
-            SamplerKind::Multijitter => multijitter::draw_2d(self.index, self.grid, h),
+            SamplerKind::Multijitter => multijitter::draw_2d(self.index, self.grid.dims(), h),
         }
     }
 
@@ -276,7 +278,7 @@ impl Sampler {
                 let (i, _) = shuffled_index_by_table(self.index, h as u32);
                 unit_f32(lower_bits_hash(i, (h >> 32) as u32).reverse_bits())
             }
-            SamplerKind::Multijitter => multijitter::draw_1d(self.index, self.grid, h),
+            SamplerKind::Multijitter => multijitter::draw_1d(self.index, self.grid.dims(), h),
         }
     }
 }
@@ -293,24 +295,35 @@ impl PixelSampler {
     #[inline(always)]
     pub fn first_draws(&self, first: u32) -> ([Sampler; FIRST_DRAWS], [Vec2; FIRST_DRAWS]) {
         let index = |l: usize| first.wrapping_add(l as u32);
-        let samplers: [Sampler; FIRST_DRAWS] = std::array::from_fn(|l| self.sample(index(l)));
-        let draws = match self.kind {
+        match self.kind {
             SamplerKind::Independent | SamplerKind::Multijitter => {
-                samplers.each_ref().map(|s| s.camera_2d())
+                let samplers: [Sampler; FIRST_DRAWS] =
+                    std::array::from_fn(|l| self.sample(index(l)));
+                let draws = samplers.each_ref().map(|s| s.camera_2d());
+                (samplers, draws)
             }
             SamplerKind::Sobol => {
+                // `sample`'s Sobol' streams, built here without its match
+                // on the kind, which kept the index reversals from being
+                // vectorized.
+                let reversed: [u32; FIRST_DRAWS] = std::array::from_fn(|l| index(l).reverse_bits());
+                let samplers: [Sampler; FIRST_DRAWS] = std::array::from_fn(|l| Sampler {
+                    kind: SamplerKind::Sobol,
+                    key: self.key,
+                    index: reversed[l],
+                    grid: multijitter::Grid::ONE,
+                    dimension: 0,
+                });
                 let h = samplers[0].hash_of(GROUP_PARTS);
                 let shuffle = samplers[0].hash_of(GROUP_SHUFFLES) as u32;
-                let reversed: [u32; FIRST_DRAWS] = std::array::from_fn(|l| index(l).reverse_bits());
                 let (mut x, mut y) = ([0.0f32; FIRST_DRAWS], [0.0f32; FIRST_DRAWS]);
                 for l in 0..FIRST_DRAWS {
                     let d = sobol_2d(reversed[l], shuffle, h);
                     (x[l], y[l]) = (d.x, d.y);
                 }
-                std::array::from_fn(|l| Vec2::new(x[l], y[l]))
+                (samplers, std::array::from_fn(|l| Vec2::new(x[l], y[l])))
             }
-        };
-        (samplers, draws)
+        }
     }
 }
 
@@ -958,7 +971,8 @@ mod tests {
     ];
 
     /// Whether `points` (one per sample of a pixel of `count`) lie one in
-    /// each cell of the multijitter grid and in each fine column and row.
+    /// each cell of the multijitter grid (n columns, m rows) and in each
+    /// fine column and row.
     fn multijittered(points: &[Vec2], count: u32) -> bool {
         let (m, n) = multijitter::strata(count);
         let fine = |v: f32| (v as f64 * (m * n) as f64).floor() as u32;
@@ -967,7 +981,7 @@ mod tests {
         let mut rows = vec![0u8; (m * n) as usize];
         for p in points {
             let (x, y) = (fine(p.x), fine(p.y));
-            cells[((y / m) * m + x / n) as usize] += 1;
+            cells[((y / n) * n + x / m) as usize] += 1;
             cols[x as usize] += 1;
             rows[y as usize] += 1;
         }

@@ -58,11 +58,15 @@ fn read(f: &Path) -> Result<Vec<u8>> {
 }
 
 /// `desc` without what may differ between pieces of one render: where its
-/// files lie, the spp asked for, the size budget.
+/// files lie, the spp asked for (except under multijitter, whose grid is
+/// laid out for it, so that samples of two spp are two point sets), the
+/// size budget.
 fn without_places(desc: &SceneDescription) -> SceneDescription {
     let mut d = desc.clone();
     d.file = PathBuf::new();
-    d.render.spp = 0;
+    if desc.render.sampler != crate::settings::SamplerKind::Multijitter {
+        d.render.spp = 0;
+    }
     d.render.footprint_spp = desc.footprint_spp();
     d.render.allow_huge = false;
     let strip = |p: &mut PathBuf, place: &mut crate::error::Place| {
