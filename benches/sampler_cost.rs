@@ -1,5 +1,5 @@
 //! ns per draw of each sampler (not a test): `cargo bench --bench sampler_cost`.
-//! Pixels of 64 samples, and of 32 for multijitter, whose 5 × 7 grid
+//! Pixels of 64 samples, and of 32 for multijitter, whose 7 × 5 grid
 //! makes its permutations walk (docs/tradeoff.md).
 use limn::sampling::sampler::{PixelSampler, SamplerKind};
 use std::time::Instant;

@@ -28,7 +28,9 @@ pub const MAX_CELLS: u32 = 1 << 24;
 /// n − m ≤ 2 (count < (m + 1)² gives count / m < m + 3).
 pub fn strata(count: u32) -> (u32, u32) {
     let count = count.clamp(1, MAX_CELLS);
-    let m = count.isqrt();
+    // Exact below 2^52: the root of a non-square lies further than an
+    // f64 ulp from the integers around it.
+    let m = (count as f64).sqrt() as u32;
     (m, count.div_ceil(m))
 }
 
@@ -79,8 +81,8 @@ pub fn permute(i: u32, len: u32, key: u32) -> u32 {
     // Two keyed rounds of (⊕ key, × odd, x ⊕ (x >> s)) a turn. The walk
     // takes 2^b / len < 2 turns on average (one where len is a power of
     // two); the second is taken with a select, since whether it is needed
-    // is a coin toss to the branch predictor (26.6 against 31.5 ns a draw
-    // at 32 spp, `cargo bench --bench sampler_cost`), and more in a loop.
+    // is a coin toss to the branch predictor (a sixth less time a draw at
+    // 32 spp, `cargo bench --bench sampler_cost`), and more in a loop.
     let (k0, k1) = (key.wrapping_mul(0x2c1b_3c6d), key.rotate_left(16) | 1);
     let turn = |mut x: u32| {
         x = (x ^ k0).wrapping_mul(k1) & mask;
@@ -97,11 +99,14 @@ pub fn permute(i: u32, len: u32, key: u32) -> u32 {
     // The rotation, (key · len) >> 32, is within 1 / 2^32 of uniform
     // over 0..len, without a division.
     let rotation = ((key.rotate_left(7) as u64 * len as u64) >> 32) as u32;
-    // x + rotation modulo len, without overflowing for any len.
-    if x >= len - rotation {
-        x - (len - rotation)
+    // x + rotation modulo len for any len (the sum may wrap past 2^32 once
+    // len > 2^31), in a form LLVM keeps as a select: as a branch it is a
+    // coin toss that doubled the draw's time.
+    let y = x.wrapping_add(rotation);
+    if y >= len || y < x {
+        y.wrapping_sub(len)
     } else {
-        x + rotation
+        y
     }
 }
 
@@ -137,10 +142,8 @@ fn place(cell: u32, jitter: f32, cells: u32) -> f32 {
 
 /// Sample `index` (< m·n) of a 2D draw on the grid (m, n) of
 /// [`strata`] (n columns, m rows), the draw's numbers all from the 64-bit
-/// `key`. Out of line:
-/// inlined, it made the sampler's draws too large for LLVM to inline into
-/// the path loop, which cost the Sobol' draws 4% more instructions.
-#[inline(never)]
+/// `key`.
+#[inline]
 pub fn draw_2d(index: u32, (m, n): (u32, u32), key: u64) -> Vec2 {
     let (lo, hi) = (key as u32, (key >> 32) as u32);
     // The draw's own order of the cells, then the cell's column and row.
@@ -162,8 +165,8 @@ pub fn draw_2d(index: u32, (m, n): (u32, u32), key: u64) -> Vec2 {
 
 /// Sample `index` (< m·n) of a 1D draw: one sample in each of the m·n
 /// strata of [0, 1) (at most one where the pixel has fewer samples), in
-/// the key's order, jittered. Out of line, as `draw_2d`.
-#[inline(never)]
+/// the key's order, jittered.
+#[inline]
 pub fn draw_1d(index: u32, (m, n): (u32, u32), key: u64) -> f32 {
     let (lo, hi) = (key as u32, (key >> 32) as u32);
     let stratum = permute(index, m * n, lo);
