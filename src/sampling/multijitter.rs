@@ -13,6 +13,7 @@
 //! the samples take count of the m·n cells, at most one each. A grid holds
 //! at most [`MAX_CELLS`] samples.
 
+use super::sampler::{mix64, unit_f32};
 use glam::Vec2;
 
 /// The largest f32 below 1.
@@ -110,19 +111,10 @@ pub fn permute(i: u32, len: u32, key: u32) -> u32 {
     }
 }
 
-/// 24 uniform bits of `h` as a number in [0, 1).
-#[inline]
-fn unit(h: u32) -> f32 {
-    (h >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
-}
-
 /// A 32-bit hash of (value, key), for the jitter.
 #[inline]
 fn hash32(v: u32, key: u32) -> u32 {
-    let mut x = (v as u64) << 32 | key as u64;
-    x = (x ^ (x >> 31)).wrapping_mul(0x7fb5_d329_728e_a185);
-    x = (x ^ (x >> 27)).wrapping_mul(0x81da_def4_bc2d_d44d);
-    (x ^ (x >> 33)) as u32
+    mix64((v as u64) << 32 | key as u64) as u32
 }
 
 /// `(cell + jitter) / cells` as an f32 in its stratum
@@ -155,8 +147,8 @@ pub fn draw_2d(index: u32, (m, n): (u32, u32), key: u64) -> Vec2 {
     // columns and rows each get one sample.
     let sub_x = permute(row, m, hi ^ 0x5bd1_e995);
     let sub_y = permute(col, n, hi.rotate_left(13) ^ 0x1b87_3593);
-    let jx = unit(hash32(cell, lo ^ hi.rotate_left(7)));
-    let jy = unit(hash32(cell, hi ^ 0xcc9e_2d51));
+    let jx = unit_f32(hash32(cell, lo ^ hi.rotate_left(7)));
+    let jy = unit_f32(hash32(cell, hi ^ 0xcc9e_2d51));
     Vec2::new(
         place(col * m + sub_x, jx, m * n),
         place(row * n + sub_y, jy, m * n),
@@ -170,7 +162,7 @@ pub fn draw_2d(index: u32, (m, n): (u32, u32), key: u64) -> Vec2 {
 pub fn draw_1d(index: u32, (m, n): (u32, u32), key: u64) -> f32 {
     let (lo, hi) = (key as u32, (key >> 32) as u32);
     let stratum = permute(index, m * n, lo);
-    place(stratum, unit(hash32(stratum, hi)), m * n)
+    place(stratum, unit_f32(hash32(stratum, hi)), m * n)
 }
 
 #[cfg(test)]
@@ -298,7 +290,7 @@ mod tests {
         let (mut sx, mut sy) = (0.0f64, 0.0f64);
         let mut quarters = [0u32; 4];
         for k in 0..keys {
-            let key = crate::sampling::sampler::mix64(k);
+            let key = mix64(k);
             let p = draw_2d(5, (4, 4), key);
             sx += p.x as f64;
             sy += p.y as f64;

@@ -498,7 +498,7 @@ fn unit_f32_from_high_bits(h: u64) -> f32 {
 
 /// The 32-bit fixed-point fraction `v` / 2³², rounded down to 24 bits.
 #[inline]
-fn unit_f32(v: u32) -> f32 {
+pub(super) fn unit_f32(v: u32) -> f32 {
     (v >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
